@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.16)
+project(terrabox VERSION 0.1.0 LANGUAGES C)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+# The kernels target OpenCL 1.2 and the host uses nothing newer.
+add_compile_definitions(CL_TARGET_OPENCL_VERSION=120)
+find_package(OpenCL REQUIRED)
+find_package(TIFF REQUIRED)
+find_package(PNG REQUIRED)
+
+# Kernels stay plain .cl files; at build time each is turned into a C array
+# (its #include "x.h" lines inlined) so the binary runs from anywhere.
+set(TB_KERNELS mipmap split scan raster raycast)
+set(TB_KERNEL_HEADERS ${CMAKE_SOURCE_DIR}/kernels/common.h)
+set(TB_KERNEL_C ${CMAKE_BINARY_DIR}/kernels_embedded.c)
+set(TB_KERNEL_FILES "")
+foreach(k ${TB_KERNELS})
+  list(APPEND TB_KERNEL_FILES ${CMAKE_SOURCE_DIR}/kernels/${k}.cl)
+endforeach()
+add_custom_command(
+  OUTPUT ${TB_KERNEL_C}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${TB_KERNEL_C} -DKDIR=${CMAKE_SOURCE_DIR}/kernels
+          "-DNAMES=${TB_KERNELS}" -P ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
+  DEPENDS ${TB_KERNEL_FILES} ${TB_KERNEL_HEADERS} ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
+  COMMENT "Embedding OpenCL kernels")
+
+add_library(tbcore STATIC
+  host/status.c
+  host/dem.c host/dem_tiff.c host/dem_hgt.c host/dem_png.c host/dem_procedural.c
+  host/image_io.c
+  host/camera.c
+  host/clctx.c
+  host/scan.c host/mipmap.c host/split.c host/raster.c host/raycast.c
+  host/renderer.c
+  ${TB_KERNEL_C})
+target_include_directories(tbcore PUBLIC ${CMAKE_SOURCE_DIR}/host)
+target_link_libraries(tbcore PUBLIC OpenCL::OpenCL TIFF::TIFF PNG::PNG m)
+
+add_executable(terrabox host/main.c host/cli.c)
+target_link_libraries(terrabox PRIVATE tbcore)
+
+enable_testing()
+add_subdirectory(tests)

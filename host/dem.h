@@ -1,0 +1,55 @@
+/* Digital elevation models in host memory, and the loaders that fill them. */
+#ifndef TB_DEM_H
+#define TB_DEM_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "status.h"
+
+/* Largest accepted side and sample count: beyond them a header is taken as
+ * corrupt or the DEM as too large for this renderer (tiled loading is future work). */
+#define TB_DEM_MAX_SIDE    (1 << 20)
+#define TB_DEM_MAX_SAMPLES ((size_t)1 << 31)
+
+typedef struct tb_dem {
+    int width, height;   /* samples per row, rows */
+    float *h;            /* width*height raw sample values, row 0 first in the
+                            file (north); NaN marks nodata. Owned; tb_dem_free. */
+    double sx, sy, sz;   /* world units per column, per row, per raw unit */
+    int scale_from_file; /* 1 when sx, sy came from the file's georeferencing */
+    char format[32];     /* "GeoTIFF", "TIFF", "SRTM hgt", "PNG", "procedural" */
+    char sample_type[16];/* "uint8", "uint16", "int16", "float32" */
+    int has_nodata;      /* the file declares a nodata value */
+    double nodata;       /* that value (raw units) */
+    size_t nodata_count; /* samples that are NaN in h */
+    float min, max;      /* over samples that are not nodata; NaN if all are */
+} tb_dem;
+
+/* What `terrabox info` prints: every field of tb_dem but the samples, read
+ * from the header alone (min, max and nodata_count are NaN / 0 here). */
+typedef tb_dem tb_dem_info;
+
+/* Loads path, choosing the reader from the file's magic bytes (TIFF, PNG) or,
+ * for raw SRTM, its .hgt extension and length. On failure dem is left empty,
+ * err names the file and the problem, and the status is TB_EIO or TB_EFORMAT
+ * (TB_ELIMIT for absurd sizes, TB_ENOMEM when allocation fails). */
+tb_status tb_dem_load(const char *path, tb_dem *dem, tb_error *err);
+
+/* Reads only the header of path into info (h stays NULL). */
+tb_status tb_dem_info_read(const char *path, tb_dem_info *info, tb_error *err);
+
+/* The built-in default terrain: deterministic ridged fractal noise, width x
+ * height samples, heights in metres (about 0..1500), 30 m spacing. */
+tb_status tb_dem_procedural(int width, int height, uint32_t seed, tb_dem *dem, tb_error *err);
+
+/* Allocates dem->h for width x height samples after overflow and limit
+ * checks (err names `what`, usually the path); fields other than size untouched. */
+tb_status tb_dem_alloc(tb_dem *dem, int width, int height, const char *what, tb_error *err);
+
+/* Recomputes min, max and nodata_count from h. */
+void tb_dem_update_stats(tb_dem *dem);
+
+void tb_dem_free(tb_dem *dem);
+
+#endif

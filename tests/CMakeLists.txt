@@ -1,0 +1,37 @@
+# Every test is its own process with a timeout. Exit status 77 = skipped.
+set(TB_DATA_DEFAULT "${CMAKE_SOURCE_DIR}/../shared/data")
+
+add_library(tbref STATIC reference.c)
+target_link_libraries(tbref PUBLIC m)
+
+function(tb_test name)
+  cmake_parse_arguments(T "REF" "TIMEOUT" "" ${ARGN})
+  add_executable(test-${name} test-${name}.c)
+  target_link_libraries(test-${name} PRIVATE tbcore)
+  if(T_REF)
+    target_link_libraries(test-${name} PRIVATE tbref)
+  endif()
+  target_compile_definitions(test-${name} PRIVATE TB_DEFAULT_DATA_DIR="${TB_DATA_DEFAULT}"
+                             TB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  add_test(NAME ${name} COMMAND test-${name})
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 300)
+  endif()
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${T_TIMEOUT} SKIP_RETURN_CODE 77)
+endfunction()
+
+# Host-only tests (no OpenCL device needed).
+tb_test(dem)
+tb_test(image-io)
+tb_test(reference REF)
+# Kernel tests against the reference.
+tb_test(mipmap REF)
+tb_test(split REF)
+tb_test(raster REF)
+tb_test(raycast REF)
+tb_test(methods REF TIMEOUT 600)
+
+# The command line: exit statuses, messages, no partial output.
+add_test(NAME cli COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:terrabox>
+         TB_TEST_DIR=${CMAKE_CURRENT_SOURCE_DIR} bash ${CMAKE_CURRENT_SOURCE_DIR}/test-cli.sh)
+set_tests_properties(cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
