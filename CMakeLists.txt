@@ -23,10 +23,12 @@ set(TB_KERNEL_FILES "")
 foreach(k ${TB_KERNELS})
   list(APPEND TB_KERNEL_FILES ${CMAKE_SOURCE_DIR}/kernels/${k}.cl)
 endforeach()
+# Commas, not semicolons: a list would split the custom command in the shell.
+string(REPLACE ";" "," TB_KERNEL_NAMES "${TB_KERNELS}")
 add_custom_command(
   OUTPUT ${TB_KERNEL_C}
   COMMAND ${CMAKE_COMMAND} -DOUT=${TB_KERNEL_C} -DKDIR=${CMAKE_SOURCE_DIR}/kernels
-          "-DNAMES=${TB_KERNELS}" -P ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
+          -DNAMES=${TB_KERNEL_NAMES} -P ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
   DEPENDS ${TB_KERNEL_FILES} ${TB_KERNEL_HEADERS} ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
   COMMENT "Embedding OpenCL kernels")
 
@@ -34,7 +36,7 @@ add_library(tbcore STATIC
   host/status.c
   host/dem.c host/dem_tiff.c host/dem_hgt.c host/dem_png.c host/dem_procedural.c
   host/image_io.c
-  host/camera.c
+  host/camera.c host/terrain.c
   host/clctx.c
   host/scan.c host/mipmap.c host/split.c host/raster.c host/raycast.c
   host/renderer.c
@@ -45,5 +47,8 @@ target_link_libraries(tbcore PUBLIC OpenCL::OpenCL TIFF::TIFF PNG::PNG m)
 add_executable(terrabox host/main.c host/cli.c)
 target_link_libraries(terrabox PRIVATE tbcore)
 
-enable_testing()
-add_subdirectory(tests)
+option(TERRABOX_TESTS "Build the test suite" ON)
+if(TERRABOX_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

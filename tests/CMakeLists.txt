@@ -3,13 +3,16 @@ set(TB_DATA_DEFAULT "${CMAKE_SOURCE_DIR}/../shared/data")
 
 add_library(tbref STATIC reference.c)
 target_link_libraries(tbref PUBLIC m)
+add_library(tbtestlib STATIC testlib.c)
+target_link_libraries(tbtestlib PUBLIC tbcore tbref)
+target_compile_definitions(tbtestlib PRIVATE TB_DEFAULT_DATA_DIR="${TB_DATA_DEFAULT}")
 
 function(tb_test name)
   cmake_parse_arguments(T "REF" "TIMEOUT" "" ${ARGN})
   add_executable(test-${name} test-${name}.c)
   target_link_libraries(test-${name} PRIVATE tbcore)
   if(T_REF)
-    target_link_libraries(test-${name} PRIVATE tbref)
+    target_link_libraries(test-${name} PRIVATE tbtestlib)
   endif()
   target_compile_definitions(test-${name} PRIVATE TB_DEFAULT_DATA_DIR="${TB_DATA_DEFAULT}"
                              TB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

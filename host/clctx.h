@@ -1,0 +1,82 @@
+/* The OpenCL context terrabox runs on: one device, one in-order profiling
+ * queue, program building with embedded sources, and error reporting by name. */
+#ifndef TB_CLCTX_H
+#define TB_CLCTX_H
+
+#include <stdio.h>
+
+#ifdef __APPLE__
+#include <OpenCL/cl.h>
+#else
+#include <CL/cl.h>
+#endif
+
+#include "status.h"
+
+typedef struct tb_cl {
+    cl_platform_id platform;
+    cl_device_id device;
+    cl_context context;
+    cl_command_queue queue;
+    char device_name[256];
+    char platform_name[256];
+    char driver_version[128];
+    cl_ulong global_mem, max_alloc, local_mem;
+    size_t max_wg;
+    /* Kernels whose device time is still to be added to a stage's counter
+     * (read from profiling events when the queue drains, not per launch). */
+    struct { cl_event ev; double *ms; } pending[256];
+    int npending;
+} tb_cl;
+
+/* Records the failed call, the stage and the error name in err, then jumps
+ * to the enclosing function's `fail` label, which releases what was made. */
+#define TB_CL_TRY(call, stage, err) do { cl_int e_ = (call); if (e_ != CL_SUCCESS) { \
+    tb_fail((err), TB_ECL, "%s: %s failed: %s", (stage), #call, tb_cl_error_name(e_)); \
+    goto fail; } } while (0)
+
+/* Name of an OpenCL error code ("CL_OUT_OF_RESOURCES"). */
+const char *tb_cl_error_name(cl_int e);
+
+/* Opens the device chosen by sel: NULL or "" for the first device, a decimal
+ * index in the order `terrabox devices` lists, or a substring of a device name. */
+tb_status tb_cl_open(tb_cl *cl, const char *sel, tb_error *err);
+void tb_cl_close(tb_cl *cl);
+
+/* Prints every platform and device with the figures that matter to terrabox. */
+tb_status tb_cl_list(FILE *out, tb_error *err);
+
+/* Builds the embedded kernel file `name` with options; on failure err holds
+ * the options used and the build log. */
+tb_status tb_cl_build(tb_cl *cl, const char *name, const char *options, cl_program *prog, tb_error *err);
+
+/* Creates kernel `name` of prog; err names the stage. */
+tb_status tb_cl_kernel(cl_program prog, const char *name, const char *stage, cl_kernel *k, tb_error *err);
+
+/* Grow-only device buffer: (re)allocates *buf when *cap < bytes. */
+tb_status tb_cl_reserve(tb_cl *cl, cl_mem *buf, size_t *cap, size_t bytes, const char *stage, tb_error *err);
+
+/* Like tb_cl_reserve, but a reallocation keeps the first `keep` bytes. */
+tb_status tb_cl_grow(tb_cl *cl, cl_mem *buf, size_t *cap, size_t bytes, size_t keep, const char *stage,
+                     tb_error *err);
+
+/* Sets kernel arguments from (size, pointer) pairs; stops at the first failure. */
+tb_status tb_cl_args(cl_kernel k, const char *stage, tb_error *err, int n, ...);
+
+/* Enqueues k over global (padded up to a multiple of the local size, chosen
+ * from the kernel's and device's work-group limits: want[] is a wish, NULL to
+ * let terrabox choose). When ms is not NULL the kernel's device time is added
+ * to *ms by the next tb_cl_finish. */
+tb_status tb_cl_run(tb_cl *cl, cl_kernel k, int dims, const size_t *global, const size_t *want,
+                    double *ms, const char *stage, tb_error *err);
+
+/* Waits for the queue and adds the device time of every pending kernel. */
+tb_status tb_cl_finish(tb_cl *cl, const char *stage, tb_error *err);
+
+/* The local size tb_cl_run would use for a 1D launch of k wanting `want`. */
+size_t tb_cl_local_1d(tb_cl *cl, cl_kernel k, size_t want);
+
+/* The embedded source of kernel file `name` (generated at build time). */
+const char *tb_kernel_source(const char *name);
+
+#endif

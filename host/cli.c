@@ -1,0 +1,181 @@
+#include "cli.h"
+
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+void tb_cli_render_help(FILE *out)
+{
+    fputs("usage: terrabox render [DEM] [options]\n"
+          "\n"
+          "Ray casts a height field with OpenCL. DEM: GeoTIFF/TIFF (uint8, uint16, int16,\n"
+          "float32), SRTM .hgt, or 8/16-bit grey PNG; without one, the built-in\n"
+          "procedural terrain (1025x1025 samples, 30 m spacing) is rendered.\n"
+          "\n"
+          "Output:\n"
+          "  -o FILE.png          colour image (default terrabox.png when no other output\n"
+          "                       or --stats is asked for)\n"
+          "  --depth FILE.tif     float32 depth: distance from the eye, +inf on a miss\n"
+          "  --steps FILE.png     heat map of cells visited per ray (log scale, 1..4096)\n"
+          "  --stats              print one JSON object with timings on stdout\n"
+          "  --frames N           render N times, report medians (default 1)\n"
+          "\n"
+          "Method:\n"
+          "  --method boxes|plain boxes: subdivided bounding boxes (the paper, default);\n"
+          "                       plain: per-texel ray casting without acceleration\n"
+          "  --tau N              texels per box side, a power of two (default 16)\n"
+          "  --lod-factor F       split a node while its bottom face covers at least\n"
+          "                       F * tau^2 pixels (default 4)\n"
+          "  --no-lod             boxes of tau x tau texels of the full-resolution DEM\n"
+          "                       everywhere: the exact image\n"
+          "\n"
+          "Camera (world units, SCENE.md; default: the whole DEM from the south, low oblique):\n"
+          "  --eye X,Y,Z  --at X,Y,Z  --up X,Y,Z (default 0,0,1)\n"
+          "  --fov DEG            vertical field of view, in (0, 180) (default 45)\n"
+          "  --size WxH           image size (default 1600x900)\n"
+          "  --sx S --sy S --sz S world units per column, per row, per raw height unit\n"
+          "                       (default: from the file's georeferencing, else 1)\n"
+          "\n"
+          "Device:\n"
+          "  --device N|NAME      index or name substring from `terrabox devices`\n"
+          "\n"
+          "Exit status: 0 success, 1 failure, 2 usage error.\n",
+          out);
+}
+
+static tb_status parse_vec3(const char *opt, const char *s, double v[3], tb_error *err)
+{
+    char *end;
+    const char *p = s;
+    for (int i = 0; i < 3; i++) {
+        errno = 0;
+        v[i] = strtod(p, &end);
+        if (end == p || errno == ERANGE || !isfinite(v[i]) || (i < 2 && *end != ',') || (i == 2 && *end != '\0'))
+            return tb_fail(err, TB_EUSAGE, "%s: '%s' is not three finite numbers X,Y,Z", opt, s);
+        p = end + 1;
+    }
+    return TB_OK;
+}
+
+static tb_status parse_double(const char *opt, const char *s, double *v, tb_error *err)
+{
+    char *end;
+    errno = 0;
+    *v = strtod(s, &end);
+    if (end == s || *end != '\0' || errno == ERANGE || !isfinite(*v))
+        return tb_fail(err, TB_EUSAGE, "%s: '%s' is not a finite number", opt, s);
+    return TB_OK;
+}
+
+static tb_status parse_int(const char *opt, const char *s, long lo, long hi, int *v, tb_error *err)
+{
+    char *end;
+    errno = 0;
+    long x = strtol(s, &end, 10);
+    if (end == s || *end != '\0' || errno == ERANGE || x < lo || x > hi)
+        return tb_fail(err, TB_EUSAGE, "%s: '%s' is not an integer in [%ld, %ld]", opt, s, lo, hi);
+    *v = (int)x;
+    return TB_OK;
+}
+
+static tb_status parse_size(const char *s, int *w, int *h, tb_error *err)
+{
+    char *end;
+    errno = 0;
+    long a = strtol(s, &end, 10);
+    if (end == s || (*end != 'x' && *end != 'X')) goto bad;
+    const char *p = end + 1;
+    long b = strtol(p, &end, 10);
+    if (end == p || *end != '\0' || errno == ERANGE) goto bad;
+    /* 16384 per side keeps every per-pixel buffer (w*h*4 bytes) far from overflow. */
+    if (a < 1 || b < 1 || a > 16384 || b > 16384)
+        return tb_fail(err, TB_EUSAGE, "--size: %s is outside 1x1 .. 16384x16384", s);
+    *w = (int)a;
+    *h = (int)b;
+    return TB_OK;
+bad:
+    return tb_fail(err, TB_EUSAGE, "--size: '%s' is not WxH", s);
+}
+
+enum {
+    O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
+    O_SX, O_SY, O_SZ, O_DEVICE
+};
+
+tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
+{
+    static const struct option opts[] = {
+        {"help", no_argument, 0, 'h'},        {"output", required_argument, 0, 'o'},
+        {"depth", required_argument, 0, O_DEPTH}, {"steps", required_argument, 0, O_STEPS},
+        {"stats", no_argument, 0, O_STATS},   {"frames", required_argument, 0, O_FRAMES},
+        {"method", required_argument, 0, O_METHOD}, {"tau", required_argument, 0, O_TAU},
+        {"lod-factor", required_argument, 0, O_LOD}, {"no-lod", no_argument, 0, O_NOLOD},
+        {"eye", required_argument, 0, O_EYE}, {"at", required_argument, 0, O_AT},
+        {"up", required_argument, 0, O_UP},   {"fov", required_argument, 0, O_FOV},
+        {"size", required_argument, 0, O_SIZE}, {"sx", required_argument, 0, O_SX},
+        {"sy", required_argument, 0, O_SY},   {"sz", required_argument, 0, O_SZ},
+        {"device", required_argument, 0, O_DEVICE}, {0, 0, 0, 0}};
+    memset(o, 0, sizeof *o);
+    o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0,
+                                   .sun = {0.4082482904638631, 0.4082482904638631, 0.8164965809277261}};
+    o->cam = (tb_camera){.up = {0, 0, 1}, .fov = 45.0, .w = 1600, .h = 900};
+    o->frames = 1;
+    optind = 1;
+    opterr = 0;
+    tb_status s = TB_OK;
+    int c;
+    while (!s && (c = getopt_long(argc, argv, ":ho:", opts, NULL)) != -1) {
+        switch (c) {
+        case 'h': o->help = 1; return TB_OK;
+        case 'o': o->out = optarg; break;
+        case O_DEPTH: o->depth = optarg; break;
+        case O_STEPS: o->steps = optarg; break;
+        case O_STATS: o->stats = 1; break;
+        case O_FRAMES: s = parse_int("--frames", optarg, 1, 100000, &o->frames, err); break;
+        case O_METHOD:
+            if (strcmp(optarg, "boxes") == 0) o->params.method = TB_METHOD_BOXES;
+            else if (strcmp(optarg, "plain") == 0) o->params.method = TB_METHOD_PLAIN;
+            else s = tb_fail(err, TB_EUSAGE, "--method: '%s' is not boxes or plain", optarg);
+            break;
+        case O_TAU:
+            s = parse_int("--tau", optarg, 1, 1 << 20, &o->params.tau, err);
+            if (!s && (o->params.tau & (o->params.tau - 1)))
+                s = tb_fail(err, TB_EUSAGE, "--tau: %d is not a power of two", o->params.tau);
+            break;
+        case O_LOD:
+            s = parse_double("--lod-factor", optarg, &o->params.lod_factor, err);
+            if (!s && !(o->params.lod_factor > 0))
+                s = tb_fail(err, TB_EUSAGE, "--lod-factor: %s must be positive", optarg);
+            break;
+        case O_NOLOD: o->params.no_lod = 1; break;
+        case O_EYE: s = parse_vec3("--eye", optarg, o->cam.eye, err); o->has_eye = 1; break;
+        case O_AT: s = parse_vec3("--at", optarg, o->cam.at, err); o->has_at = 1; break;
+        case O_UP: s = parse_vec3("--up", optarg, o->cam.up, err); break;
+        case O_FOV:
+            s = parse_double("--fov", optarg, &o->cam.fov, err);
+            if (!s && !(o->cam.fov > 0 && o->cam.fov < 180))
+                s = tb_fail(err, TB_EUSAGE, "--fov: %s is outside (0, 180) degrees", optarg);
+            break;
+        case O_SIZE: s = parse_size(optarg, &o->cam.w, &o->cam.h, err); break;
+        case O_SX: case O_SY: case O_SZ: {
+            const char *name = c == O_SX ? "--sx" : c == O_SY ? "--sy" : "--sz";
+            double *v = c == O_SX ? &o->sx : c == O_SY ? &o->sy : &o->sz;
+            s = parse_double(name, optarg, v, err);
+            if (!s && !(*v > 0 && *v < 1e12)) s = tb_fail(err, TB_EUSAGE, "%s: %s must be in (0, 1e12)", name, optarg);
+            *(c == O_SX ? &o->has_sx : c == O_SY ? &o->has_sy : &o->has_sz) = 1;
+            break;
+        }
+        case O_DEVICE: o->device = optarg; break;
+        case ':': s = tb_fail(err, TB_EUSAGE, "%s needs a value", argv[optind - 1]); break;
+        default: s = tb_fail(err, TB_EUSAGE, "unknown option '%s' (see terrabox render --help)", argv[optind - 1]);
+        }
+    }
+    if (s) return s;
+    if (optind < argc) o->dem = argv[optind++];
+    if (optind < argc) return tb_fail(err, TB_EUSAGE, "unexpected argument '%s' (one DEM at most)", argv[optind]);
+    if (o->has_eye != o->has_at) return tb_fail(err, TB_EUSAGE, "--eye and --at go together");
+    if (!o->out && !o->depth && !o->steps && !o->stats) o->out = "terrabox.png";
+    return TB_OK;
+}

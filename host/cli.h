@@ -1,0 +1,29 @@
+/* Parsing the command line of `terrabox render` (no side effects). */
+#ifndef TB_CLI_H
+#define TB_CLI_H
+
+#include <stdio.h>
+
+#include "camera.h"
+#include "renderer.h"
+
+typedef struct tb_render_opts {
+    const char *dem;                 /* NULL: the built-in procedural terrain */
+    const char *out, *depth, *steps; /* output files, NULL when not asked for */
+    tb_render_params params;
+    tb_camera cam;                   /* eye/at valid only when has_eye/has_at */
+    int has_eye, has_at;
+    double sx, sy, sz;               /* overrides, when has_s* */
+    int has_sx, has_sy, has_sz;
+    const char *device;
+    int frames;
+    int stats;
+    int help;
+} tb_render_opts;
+
+/* Fills o from argv (argv[0] = "render"); TB_EUSAGE with a message on error. */
+tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err);
+
+void tb_cli_render_help(FILE *out);
+
+#endif

@@ -1,0 +1,227 @@
+/* terrabox: the command line. render, info, devices. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "clctx.h"
+#include "dem.h"
+#include "image_io.h"
+#include "renderer.h"
+
+static void usage(FILE *out)
+{
+    fputs("usage: terrabox COMMAND [args]\n"
+          "\n"
+          "  render [DEM] [options]  ray cast a DEM (or the built-in terrain) to an image\n"
+          "  info DEM                print a DEM's size, type, scale and nodata, read from its header\n"
+          "  devices                 list the OpenCL platforms and devices\n"
+          "\n"
+          "`terrabox COMMAND --help` describes each command.\n",
+          out);
+}
+
+static int fail(const tb_error *err)
+{
+    fprintf(stderr, "terrabox: %s\n", err->msg);
+    return tb_status_exit_code(err->status);
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static double median(double *v, int n)
+{
+    qsort(v, (size_t)n, sizeof *v, cmp_double);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/* The steps heat map: log2 scale from 1 to 4096 steps, dark blue to red to
+ * white, fixed so that images of different methods compare. */
+static void steps_heat(const uint32_t *steps, size_t n, uint8_t *rgba)
+{
+    static const float stops[5][3] = {{0.05f, 0.05f, 0.3f}, {0.1f, 0.5f, 0.9f}, {0.9f, 0.9f, 0.2f},
+                                      {0.9f, 0.15f, 0.1f}, {1, 1, 1}};
+    for (size_t i = 0; i < n; i++) {
+        float x = log2f((float)steps[i] + 1.0f) / 12.0f * 4.0f;
+        x = x < 0 ? 0 : x > 4 ? 4 : x;
+        int k = x >= 4 ? 3 : (int)x;
+        float f = x - k;
+        for (int c = 0; c < 3; c++)
+            rgba[4 * i + c] = (uint8_t)lrintf(255.0f * (stops[k][c] * (1 - f) + stops[k + 1][c] * f));
+        rgba[4 * i + 3] = 255;
+    }
+}
+
+static void json_string(FILE *out, const char *s)
+{
+    fputc('"', out);
+    for (; *s; s++) {
+        if (*s == '"' || *s == '\\') fprintf(out, "\\%c", *s);
+        else if ((unsigned char)*s < 0x20) fprintf(out, "\\u%04x", *s);
+        else fputc(*s, out);
+    }
+    fputc('"', out);
+}
+
+static int cmd_render(int argc, char **argv)
+{
+    tb_error err = {0};
+    tb_render_opts o;
+    if (tb_cli_parse_render(argc, argv, &o, &err)) return fail(&err);
+    if (o.help) {
+        tb_cli_render_help(stdout);
+        return 0;
+    }
+    /* Outputs are checked before any work, so a bad path fails fast. */
+    const char *outs[3] = {o.out, o.depth, o.steps};
+    for (int i = 0; i < 3; i++)
+        if (outs[i] && tb_check_writable(outs[i], &err)) return fail(&err);
+
+    tb_dem dem = {0};
+    tb_cl cl = {0};
+    tb_renderer r = {0};
+    int have_cl = 0, have_r = 0, rc = 0;
+    double *ms = NULL;
+    uint8_t *rgba = NULL;
+    float *depth = NULL;
+    uint32_t *steps = NULL;
+    tb_status s = o.dem ? tb_dem_load(o.dem, &dem, &err) : tb_dem_procedural(1025, 1025, 1, &dem, &err);
+    if (s) goto done;
+    double sx = o.has_sx ? o.sx : dem.sx, sy = o.has_sy ? o.sy : dem.sy, sz = o.has_sz ? o.sz : dem.sz;
+    if (!(sx > 0) || !(sy > 0) || !(sz > 0)) sx = sy = sz = 1;
+    if (!o.has_eye) {
+        double zmin = isnan(dem.min) ? 0 : dem.min * sz, zmax = isnan(dem.max) ? 0 : dem.max * sz;
+        tb_camera_default(&o.cam, (dem.width - 1) * sx, (dem.height - 1) * sy, zmin, zmax);
+    }
+    tb_view view;
+    if ((s = tb_camera_view(&o.cam, &view, &err))) goto done;
+    if ((s = tb_cl_open(&cl, o.device, &err))) goto done;
+    have_cl = 1;
+    if ((s = tb_renderer_init(&r, &cl, &dem, sx, sy, sz, &err))) goto done;
+    have_r = 1;
+
+    size_t npix = (size_t)o.cam.w * o.cam.h;
+    ms = calloc((size_t)o.frames * 4, sizeof *ms);
+    rgba = malloc(npix * 4);
+    depth = malloc(npix * sizeof *depth);
+    steps = malloc(npix * sizeof *steps);
+    if (!ms || !rgba || !depth || !steps) {
+        s = tb_fail(&err, TB_ENOMEM, "render: cannot allocate %zu bytes for a %dx%d image", npix * 13, o.cam.w,
+                    o.cam.h);
+        goto done;
+    }
+    tb_frame_stats st = {0};
+    for (int f = 0; f < o.frames && !s; f++) {
+        s = tb_renderer_frame(&r, &o.cam, &o.params, &st, &err);
+        ms[f] = st.frame_ms;
+        ms[o.frames + f] = st.split_ms;
+        ms[2 * o.frames + f] = st.raster_ms;
+        ms[3 * o.frames + f] = st.raycast_ms;
+    }
+    if (s || (s = tb_renderer_read(&r, rgba, depth, steps, &err))) goto done;
+
+    if (o.out && (s = tb_write_png_rgba(o.out, o.cam.w, o.cam.h, rgba, &err))) goto done;
+    if (o.depth && (s = tb_write_tiff_float(o.depth, o.cam.w, o.cam.h, depth, &err))) goto done;
+    if (o.steps) {
+        steps_heat(steps, npix, rgba);
+        if ((s = tb_write_png_rgba(o.steps, o.cam.w, o.cam.h, rgba, &err))) goto done;
+    }
+    if (o.stats) {
+        double sum = 0;
+        uint32_t smax = 0;
+        size_t hits = 0;
+        for (size_t i = 0; i < npix; i++) {
+            sum += steps[i];
+            if (steps[i] > smax) smax = steps[i];
+            hits += isfinite(depth[i]) != 0;
+        }
+        printf("{\"device\": ");
+        json_string(stdout, cl.device_name);
+        printf(", \"driver\": ");
+        json_string(stdout, cl.driver_version);
+        printf(", \"dem\": ");
+        json_string(stdout, o.dem ? o.dem : "procedural");
+        printf(", \"dem_size\": \"%dx%d\", \"method\": \"%s\", \"tau\": %d, \"lod_factor\": %g, \"no_lod\": %s, "
+               "\"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
+               "\"hit_fraction\": %.6f, \"steps_mean\": %.3f, \"steps_max\": %u, \"frame_ms\": %.3f, "
+               "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"mipmap_ms\": %.3f}\n",
+               dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
+               o.params.no_lod ? "true" : "false", o.cam.w, o.cam.h, o.frames, st.boxes, st.binned, st.split_passes,
+               (double)hits / npix, sum / npix, smax, median(ms, o.frames), median(ms + o.frames, o.frames),
+               median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames), r.mipmap_ms);
+    }
+done:
+    if (s) rc = fail(&err);
+    free(ms);
+    free(rgba);
+    free(depth);
+    free(steps);
+    if (have_r) tb_renderer_release(&r);
+    if (have_cl) tb_cl_close(&cl);
+    tb_dem_free(&dem);
+    return rc;
+}
+
+static int cmd_info(int argc, char **argv)
+{
+    if (argc == 2 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"))) {
+        puts("usage: terrabox info DEM\n\nPrints the DEM's size, sample type, scale and nodata value from its header,\n"
+             "without decoding the samples.");
+        return 0;
+    }
+    tb_error err = {0};
+    if (argc != 2) {
+        tb_fail(&err, TB_EUSAGE, "info takes exactly one DEM (see terrabox info --help)");
+        return fail(&err);
+    }
+    tb_dem_info info = {0};
+    if (tb_dem_info_read(argv[1], &info, &err)) return fail(&err);
+    printf("file: %s\nformat: %s\nsize: %d x %d\nsamples: %s\n", argv[1], info.format, info.width, info.height,
+           info.sample_type);
+    printf("scale: sx %.6g, sy %.6g, sz %.6g (%s)\n", info.sx, info.sy, info.sz,
+           info.scale_from_file ? "from the file" : "default; use --sx --sy --sz");
+    if (info.has_nodata) printf("nodata: %g\n", info.nodata);
+    else printf("nodata: none\n");
+    tb_dem_free(&info);
+    return 0;
+}
+
+static int cmd_devices(int argc, char **argv)
+{
+    if (argc >= 2 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"))) {
+        puts("usage: terrabox devices\n\nLists every OpenCL platform and device; `render --device N` takes the index.");
+        return 0;
+    }
+    tb_error err = {0};
+    if (argc != 1) {
+        tb_fail(&err, TB_EUSAGE, "devices takes no arguments");
+        return fail(&err);
+    }
+    if (tb_cl_list(stdout, &err)) return fail(&err);
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        usage(stderr);
+        return 2;
+    }
+    const char *cmd = argv[1];
+    if (!strcmp(cmd, "render")) return cmd_render(argc - 1, argv + 1);
+    if (!strcmp(cmd, "info")) return cmd_info(argc - 1, argv + 1);
+    if (!strcmp(cmd, "devices")) return cmd_devices(argc - 1, argv + 1);
+    if (!strcmp(cmd, "--help") || !strcmp(cmd, "-h") || !strcmp(cmd, "help")) {
+        usage(stdout);
+        return 0;
+    }
+    fprintf(stderr, "terrabox: unknown command '%s'\n", cmd);
+    usage(stderr);
+    return 2;
+}

@@ -1,0 +1,75 @@
+#include "mipmap.h"
+
+#include <math.h>
+#include <string.h>
+
+static const char *STAGE = "mipmap";
+
+tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, tb_mipmap *mm, double *ms, tb_error *err)
+{
+    memset(mm, 0, sizeof *mm);
+    mm->top = -INFINITY;
+    if (t->W < 2 || t->H < 2) return TB_OK; /* no cells, no surface */
+    tb_status s = tb_cl_build(cl, "mipmap", "", &mm->prog, err);
+    if (!s) s = tb_cl_kernel(mm->prog, "mip_base", STAGE, &mm->k_base, err);
+    if (!s) s = tb_cl_kernel(mm->prog, "mip_reduce", STAGE, &mm->k_reduce, err);
+    if (s) goto fail;
+
+    size_t total = 0;
+    int cw = t->W - 1, ch = t->H - 1;
+    for (int k = 0;; k++) {
+        mm->cw[k] = cw;
+        mm->ch[k] = ch;
+        mm->offset[k] = total;
+        total += (size_t)cw * (size_t)ch;
+        mm->nlevels = k + 1;
+        if (cw == 1 && ch == 1) break;
+        cw = (cw + 1) / 2;
+        ch = (ch + 1) / 2;
+    }
+    size_t cap = 0;
+    s = tb_cl_reserve(cl, &mm->buf, &cap, total * sizeof(float), STAGE, err);
+    if (s) goto fail;
+
+    {
+        size_t g[2] = {(size_t)mm->cw[0], (size_t)mm->ch[0]};
+        s = tb_cl_args(mm->k_base, STAGE, err, 4, sizeof(cl_mem), &t->z, sizeof(int), &t->W, sizeof(int), &t->H,
+                       sizeof(cl_mem), &mm->buf);
+        if (!s) s = tb_cl_run(cl, mm->k_base, 2, g, NULL, ms, STAGE, err);
+    }
+    for (int k = 1; k < mm->nlevels && !s; k++) {
+        size_t g[2] = {(size_t)mm->cw[k], (size_t)mm->ch[k]};
+        cl_uint src = (cl_uint)mm->offset[k - 1], dst = (cl_uint)mm->offset[k];
+        s = tb_cl_args(mm->k_reduce, STAGE, err, 7, sizeof(cl_mem), &mm->buf, sizeof(cl_uint), &src,
+                       sizeof(int), &mm->cw[k - 1], sizeof(int), &mm->ch[k - 1], sizeof(cl_uint), &dst,
+                       sizeof(int), &mm->cw[k], sizeof(int), &mm->ch[k]);
+        if (!s) s = tb_cl_run(cl, mm->k_reduce, 2, g, NULL, ms, STAGE, err);
+    }
+    if (!s) s = tb_cl_finish(cl, STAGE, err);
+    if (!s) s = tb_mipmap_read(cl, mm, mm->nlevels - 1, &mm->top, err);
+    if (s) goto fail;
+    return TB_OK;
+fail:
+    tb_mipmap_release(mm);
+    return s;
+}
+
+tb_status tb_mipmap_read(tb_cl *cl, const tb_mipmap *mm, int k, float *out, tb_error *err)
+{
+    if (k < 0 || k >= mm->nlevels) return tb_fail(err, TB_EUSAGE, "%s: no level %d", STAGE, k);
+    TB_CL_TRY(clEnqueueReadBuffer(cl->queue, mm->buf, CL_TRUE, mm->offset[k] * sizeof(float),
+                                  (size_t)mm->cw[k] * mm->ch[k] * sizeof(float), out, 0, NULL, NULL),
+              STAGE, err);
+    return TB_OK;
+fail:
+    return TB_ECL;
+}
+
+void tb_mipmap_release(tb_mipmap *mm)
+{
+    if (mm->k_base) clReleaseKernel(mm->k_base);
+    if (mm->k_reduce) clReleaseKernel(mm->k_reduce);
+    if (mm->prog) clReleaseProgram(mm->prog);
+    if (mm->buf) clReleaseMemObject(mm->buf);
+    memset(mm, 0, sizeof *mm);
+}

@@ -1,0 +1,28 @@
+/* The maximum mipmap, built once per DEM by kernels/mipmap.cl. */
+#ifndef TB_MIPMAP_H
+#define TB_MIPMAP_H
+
+#include "clctx.h"
+#include "terrain.h"
+
+#define TB_MIP_MAX_LEVELS 32
+
+typedef struct tb_mipmap {
+    cl_program prog;
+    cl_kernel k_base, k_reduce;
+    cl_mem buf;                  /* every level, level k at offset[k] floats */
+    int nlevels;                 /* 0 when the terrain has no cells */
+    int cw[TB_MIP_MAX_LEVELS], ch[TB_MIP_MAX_LEVELS];
+    size_t offset[TB_MIP_MAX_LEVELS];
+    float top;                   /* the root's max; -inf if every cell is void */
+} tb_mipmap;
+
+/* Builds the program and the levels of t; adds the device time to *ms. */
+tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, tb_mipmap *mm, double *ms, tb_error *err);
+
+/* Copies level k (cw[k] * ch[k] floats) to host memory. */
+tb_status tb_mipmap_read(tb_cl *cl, const tb_mipmap *mm, int k, float *out, tb_error *err);
+
+void tb_mipmap_release(tb_mipmap *mm);
+
+#endif

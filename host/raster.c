@@ -1,0 +1,75 @@
+#include "raster.h"
+
+#include <stdio.h>
+#include <string.h>
+
+static const char *STAGE = "raster";
+
+tb_status tb_raster_init(tb_cl *cl, tb_raster *ra, tb_error *err)
+{
+    memset(ra, 0, sizeof *ra);
+    char opts[64];
+    snprintf(opts, sizeof opts, "-DTB_TILE=%d", TB_RASTER_TILE);
+    tb_status s = tb_cl_build(cl, "raster", opts, &ra->prog, err);
+    if (!s) s = tb_cl_kernel(ra->prog, "raster_count", STAGE, &ra->k_count, err);
+    if (!s) s = tb_cl_kernel(ra->prog, "raster_scatter", STAGE, &ra->k_scatter, err);
+    if (!s) s = tb_cl_kernel(ra->prog, "raster_resolve", STAGE, &ra->k_resolve, err);
+    if (s) tb_raster_release(ra);
+    return s;
+}
+
+tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, unsigned nboxes,
+                        const cl_float16 *cam, const cl_float16 *proj, int w, int h, double *ms, tb_error *err)
+{
+    int tx = (w + TB_RASTER_TILE - 1) / TB_RASTER_TILE, ty = (h + TB_RASTER_TILE - 1) / TB_RASTER_TILE;
+    size_t ntiles = (size_t)tx * ty, npix = (size_t)w * h;
+    const cl_uint zero = 0;
+    tb_status s = tb_cl_reserve(cl, &ra->tile_count, &ra->tile_count_cap, (ntiles + 1) * sizeof(cl_uint), STAGE, err);
+    if (!s) s = tb_cl_reserve(cl, &ra->tile_cursor, &ra->tile_cursor_cap, ntiles * sizeof(cl_uint), STAGE, err);
+    if (!s) s = tb_cl_reserve(cl, &ra->entry_box, &ra->entry_box_cap, npix * sizeof(cl_int), STAGE, err);
+    if (!s) s = tb_cl_reserve(cl, &ra->entry_t, &ra->entry_t_cap, npix * sizeof(cl_float), STAGE, err);
+    if (s) return s;
+    TB_CL_TRY(clEnqueueFillBuffer(cl->queue, ra->tile_count, &zero, sizeof zero, 0, (ntiles + 1) * sizeof(cl_uint),
+                                  0, NULL, NULL), STAGE, err);
+    TB_CL_TRY(clEnqueueFillBuffer(cl->queue, ra->tile_cursor, &zero, sizeof zero, 0, ntiles * sizeof(cl_uint), 0,
+                                  NULL, NULL), STAGE, err);
+    size_t nb = nboxes;
+    s = tb_cl_args(ra->k_count, STAGE, err, 9, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
+                   sizeof(cl_float16), cam, sizeof(cl_float16), proj, sizeof(int), &w, sizeof(int), &h,
+                   sizeof(int), &tx, sizeof(int), &ty, sizeof(cl_mem), &ra->tile_count);
+    if (!s) s = tb_cl_run(cl, ra->k_count, 1, &nb, NULL, ms, STAGE, err);
+    /* Counts become offsets in place; tile_count[ntiles] is then the total. */
+    if (!s) s = tb_scan_run(cl, sc, ra->tile_count, ra->tile_count, ntiles, ntiles + 1, ms, err);
+    if (s) return s;
+    cl_uint total = 0;
+    TB_CL_TRY(clEnqueueReadBuffer(cl->queue, ra->tile_count, CL_TRUE, ntiles * sizeof(cl_uint), sizeof total, &total,
+                                  0, NULL, NULL), STAGE, err);
+    ra->binned = total;
+    s = tb_cl_reserve(cl, &ra->tile_list, &ra->tile_list_cap, (size_t)total * sizeof(cl_uint), STAGE, err);
+    if (!s) s = tb_cl_args(ra->k_scatter, STAGE, err, 11, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
+                           sizeof(cl_float16), cam, sizeof(cl_float16), proj, sizeof(int), &w, sizeof(int), &h,
+                           sizeof(int), &tx, sizeof(int), &ty, sizeof(cl_mem), &ra->tile_count,
+                           sizeof(cl_mem), &ra->tile_cursor, sizeof(cl_mem), &ra->tile_list);
+    if (!s) s = tb_cl_run(cl, ra->k_scatter, 1, &nb, NULL, ms, STAGE, err);
+    if (!s) s = tb_cl_args(ra->k_resolve, STAGE, err, 9, sizeof(cl_mem), &boxes, sizeof(cl_float16), cam,
+                           sizeof(int), &w, sizeof(int), &h, sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count,
+                           sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->entry_box,
+                           sizeof(cl_mem), &ra->entry_t);
+    size_t g[2] = {(size_t)w, (size_t)h}, want[2] = {TB_RASTER_TILE, TB_RASTER_TILE};
+    if (!s) s = tb_cl_run(cl, ra->k_resolve, 2, g, want, ms, STAGE, err);
+    return s;
+fail:
+    return TB_ECL;
+}
+
+void tb_raster_release(tb_raster *ra)
+{
+    cl_mem *bufs[] = {&ra->tile_count, &ra->tile_cursor, &ra->tile_list, &ra->entry_box, &ra->entry_t};
+    for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
+        if (*bufs[i]) clReleaseMemObject(*bufs[i]);
+    cl_kernel ks[] = {ra->k_count, ra->k_scatter, ra->k_resolve};
+    for (size_t i = 0; i < 3; i++)
+        if (ks[i]) clReleaseKernel(ks[i]);
+    if (ra->prog) clReleaseProgram(ra->prog);
+    memset(ra, 0, sizeof *ra);
+}

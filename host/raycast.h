@@ -1,0 +1,28 @@
+/* The ray-cast stage (kernels/raycast.cl): colour, depth and steps per pixel. */
+#ifndef TB_RAYCAST_H
+#define TB_RAYCAST_H
+
+#include "clctx.h"
+#include "terrain.h"
+
+typedef enum { TB_START_BOXES = 0, TB_START_ROOT = 1 } tb_start;
+
+typedef struct tb_raycast {
+    cl_program prog[2];              /* by tb_start: built with -DTB_START_AT_ROOT */
+    cl_kernel k[2];
+    cl_mem colour, depth, steps, dummy;
+    size_t colour_cap, depth_cap, steps_cap, dummy_cap;
+} tb_raycast;
+
+tb_status tb_raycast_init(tb_cl *cl, tb_raycast *rc, tb_error *err);
+
+/* Casts every pixel. With TB_START_BOXES, entry_box / entry_t / boxes come
+ * from the rasterizer and split; with TB_START_ROOT they are ignored (NULL).
+ * sun: unit vector towards the sun (world). Adds device time to *ms. */
+tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_start start, const tb_terrain *t,
+                         const cl_float16 *cam, int w, int h, cl_mem entry_box, cl_mem entry_t, cl_mem boxes,
+                         const double sun[3], double *ms, tb_error *err);
+
+void tb_raycast_release(tb_raycast *rc);
+
+#endif

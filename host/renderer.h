@@ -1,0 +1,66 @@
+/* One DEM on one device, rendered frame after frame: owns the stages and
+ * runs them in order (split, raster, ray cast for method A; ray cast alone
+ * for B). */
+#ifndef TB_RENDERER_H
+#define TB_RENDERER_H
+
+#include <stdint.h>
+
+#include "camera.h"
+#include "clctx.h"
+#include "dem.h"
+#include "mipmap.h"
+#include "raster.h"
+#include "raycast.h"
+#include "scan.h"
+#include "split.h"
+#include "terrain.h"
+
+typedef enum { TB_METHOD_BOXES = 0, TB_METHOD_PLAIN = 1 } tb_method;
+
+/* Method names as the command line spells them ("boxes", "plain"). */
+const char *tb_method_name(tb_method m);
+
+typedef struct tb_render_params {
+    tb_method method;
+    int tau;              /* power of two */
+    double lod_factor;
+    int no_lod;
+    double sun[3];        /* unit vector towards the sun (world) */
+} tb_render_params;
+
+/* Timings of one frame: wall time from the first enqueue to the finished
+ * image in device memory, and device time of each stage's kernels. */
+typedef struct tb_frame_stats {
+    double frame_ms, split_ms, raster_ms, raycast_ms;
+    unsigned boxes, binned;
+    int split_passes;
+} tb_frame_stats;
+
+typedef struct tb_renderer {
+    tb_cl *cl;
+    tb_terrain terrain;
+    tb_mipmap mip;
+    tb_scan scan;
+    tb_split split;
+    tb_raster raster;
+    tb_raycast raycast;
+    double mipmap_ms;     /* device time of the mipmap build (once per DEM) */
+    int w, h;             /* size of the last frame */
+} tb_renderer;
+
+/* Uploads dem with scales sx, sy, sz, builds the mipmap and every program. */
+tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
+                           tb_error *err);
+
+/* Renders one frame into device memory. */
+tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_render_params *p, tb_frame_stats *st,
+                            tb_error *err);
+
+/* Copies the last frame's colour (RGBA8), depth (float) and steps (uint32)
+ * to host memory; any pointer may be NULL. */
+tb_status tb_renderer_read(tb_renderer *r, uint8_t *rgba, float *depth, uint32_t *steps, tb_error *err);
+
+void tb_renderer_release(tb_renderer *r);
+
+#endif

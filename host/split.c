@@ -1,0 +1,107 @@
+#include "split.h"
+
+#include <math.h>
+#include <string.h>
+
+static const char *STAGE = "split";
+
+tb_status tb_split_init(tb_cl *cl, tb_split *sp, tb_error *err)
+{
+    memset(sp, 0, sizeof *sp);
+    tb_status s = tb_cl_build(cl, "split", "", &sp->prog, err);
+    if (!s) s = tb_cl_kernel(sp->prog, "split_classify", STAGE, &sp->k_classify, err);
+    if (!s) s = tb_cl_kernel(sp->prog, "split_scatter", STAGE, &sp->k_scatter, err);
+    if (s) tb_split_release(sp);
+    return s;
+}
+
+static int log2_int(int v)
+{
+    int l = 0;
+    while ((1 << (l + 1)) <= v) l++;
+    return l;
+}
+
+tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t, const tb_mipmap *mm,
+                       const tb_split_params *p, double *ms, tb_error *err)
+{
+    sp->nboxes = 0;
+    sp->passes = 0;
+    if (mm->nlevels == 0 || mm->top == -INFINITY) return TB_OK; /* nothing to render */
+
+    int ltau = log2_int(p->tau), no_lod = p->no_lod;
+    int cw0 = mm->cw[0], ch0 = mm->ch[0];
+    float zmin = t->zmin, split_area = (float)(p->lod_factor * p->tau * p->tau);
+    size_t n = 1;
+    int cur = 0;
+    cl_int root[2] = {0, 0};
+    tb_status s = tb_cl_reserve(cl, &sp->nodes[0], &sp->nodes_cap[0], sizeof root, STAGE, err);
+    if (s) return s;
+    TB_CL_TRY(clEnqueueWriteBuffer(cl->queue, sp->nodes[0], CL_FALSE, 0, sizeof root, root, 0, NULL, NULL),
+              STAGE, err);
+
+    size_t leaf_total = 0;
+    for (int k = mm->nlevels - 1; k >= 0 && n > 0; k--) {
+        sp->passes++;
+        s = tb_cl_reserve(cl, &sp->counts, &sp->counts_cap, (2 * n + 1) * sizeof(cl_uint), STAGE, err);
+        if (!s) s = tb_cl_reserve(cl, &sp->flags, &sp->flags_cap, n, STAGE, err);
+        if (s) return s;
+        cl_uint nn = (cl_uint)n, off_k = (cl_uint)mm->offset[k];
+        /* A level-0 pass has no children; its child-level arguments are unused. */
+        int kc = k > 0 ? k - 1 : 0;
+        cl_uint off_c = (cl_uint)mm->offset[kc];
+        s = tb_cl_args(sp->k_classify, STAGE, err, 21, sizeof(cl_mem), &sp->nodes[cur], sizeof(cl_uint), &nn,
+                       sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
+                       sizeof(cl_uint), &off_c, sizeof(int), &mm->cw[kc], sizeof(int), &mm->ch[kc],
+                       sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin,
+                       sizeof(cl_float16), &p->cam, sizeof(cl_float16), &p->proj, sizeof(int), &p->w,
+                       sizeof(int), &p->h, sizeof(float), &split_area, sizeof(int), &ltau, sizeof(int), &no_lod,
+                       sizeof(cl_mem), &sp->counts, sizeof(cl_mem), &sp->flags);
+        if (!s) s = tb_cl_run(cl, sp->k_classify, 1, &n, NULL, ms, STAGE, err);
+        if (!s) s = tb_scan_run(cl, sc, sp->counts, sp->counts, 2 * n, 2 * n + 1, ms, err);
+        if (s) return s;
+
+        /* The one read-back of the pass: how many children and leaves. */
+        cl_uint tot[2];
+        TB_CL_TRY(clEnqueueReadBuffer(cl->queue, sp->counts, CL_FALSE, n * sizeof(cl_uint), sizeof(cl_uint),
+                                      &tot[0], 0, NULL, NULL), STAGE, err);
+        TB_CL_TRY(clEnqueueReadBuffer(cl->queue, sp->counts, CL_TRUE, 2 * n * sizeof(cl_uint), sizeof(cl_uint),
+                                      &tot[1], 0, NULL, NULL), STAGE, err);
+        size_t nchild = tot[0], nleaf = tot[1] - tot[0];
+
+        int nxt = 1 - cur;
+        s = tb_cl_reserve(cl, &sp->nodes[nxt], &sp->nodes_cap[nxt], nchild * sizeof(cl_int2), STAGE, err);
+        if (!s) s = tb_cl_grow(cl, &sp->leaves, &sp->leaves_cap, (leaf_total + nleaf) * sizeof(cl_int4),
+                               leaf_total * sizeof(cl_int4), STAGE, err);
+        if (!s) s = tb_cl_grow(cl, &sp->boxes, &sp->boxes_cap, (leaf_total + nleaf) * sizeof(cl_float8),
+                               leaf_total * sizeof(cl_float8), STAGE, err);
+        if (s) return s;
+        cl_uint base = (cl_uint)leaf_total;
+        s = tb_cl_args(sp->k_scatter, STAGE, err, 16, sizeof(cl_mem), &sp->nodes[cur], sizeof(cl_uint), &nn,
+                       sizeof(int), &k, sizeof(cl_mem), &sp->flags, sizeof(cl_mem), &sp->counts,
+                       sizeof(cl_mem), &mm->buf, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
+                       sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin, sizeof(int), &ltau,
+                       sizeof(cl_mem), &sp->nodes[nxt], sizeof(cl_mem), &sp->leaves, sizeof(cl_mem), &sp->boxes,
+                       sizeof(cl_uint), &base);
+        if (!s) s = tb_cl_run(cl, sp->k_scatter, 1, &n, NULL, ms, STAGE, err);
+        if (s) return s;
+        leaf_total += nleaf;
+        n = nchild;
+        cur = nxt;
+    }
+    sp->nboxes = (unsigned)leaf_total;
+    return TB_OK;
+fail:
+    return TB_ECL;
+}
+
+void tb_split_release(tb_split *sp)
+{
+    cl_mem *bufs[] = {&sp->nodes[0], &sp->nodes[1], &sp->counts, &sp->flags, &sp->leaves, &sp->boxes};
+    for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
+        if (*bufs[i]) clReleaseMemObject(*bufs[i]);
+    if (sp->k_classify) clReleaseKernel(sp->k_classify);
+    if (sp->k_scatter) clReleaseKernel(sp->k_scatter);
+    if (sp->prog) clReleaseProgram(sp->prog);
+    memset(sp, 0, sizeof *sp);
+}

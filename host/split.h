@@ -1,0 +1,41 @@
+/* The per-frame quadtree splitting loop (kernels/split.cl): from the root,
+ * one pass per level, nodes are dropped (frustum), split (LOD rule) or kept
+ * as leaves, compacted on the device by a prefix sum. The leaves are the
+ * frame's boxes. */
+#ifndef TB_SPLIT_H
+#define TB_SPLIT_H
+
+#include "clctx.h"
+#include "mipmap.h"
+#include "scan.h"
+#include "terrain.h"
+
+/* What a frame's split needs to know besides the terrain. */
+typedef struct tb_split_params {
+    cl_float16 cam, proj;  /* tb_camera_pack */
+    int w, h;              /* image size */
+    int tau;               /* texels per box side, a power of two */
+    double lod_factor;     /* split when bottom area >= lod_factor * tau^2 pixels */
+    int no_lod;            /* split down to tau x tau texels of level 0 */
+} tb_split_params;
+
+typedef struct tb_split {
+    cl_program prog;
+    cl_kernel k_classify, k_scatter;
+    cl_mem nodes[2], counts, flags;
+    size_t nodes_cap[2], counts_cap, flags_cap;
+    cl_mem leaves, boxes;  /* int4 (k, i, j, m) and float8 (lo, m, hi, k) per box */
+    size_t leaves_cap, boxes_cap;
+    unsigned nboxes;       /* boxes of the last frame */
+    int passes;            /* levels visited in the last frame */
+} tb_split;
+
+tb_status tb_split_init(tb_cl *cl, tb_split *sp, tb_error *err);
+
+/* Runs the loop for one frame; adds device time to *ms. */
+tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t, const tb_mipmap *mm,
+                       const tb_split_params *p, double *ms, tb_error *err);
+
+void tb_split_release(tb_split *sp);
+
+#endif

@@ -1,0 +1,24 @@
+/* A DEM on the device: heights in world units, rows flipped so that row
+ * v = 0 is the south edge (grid space, docs/DESIGN.md). This is the only
+ * module that knows the heights sit in one buffer; a tiled terrain would
+ * replace it behind the same fields the stages read. */
+#ifndef TB_TERRAIN_H
+#define TB_TERRAIN_H
+
+#include "clctx.h"
+#include "dem.h"
+
+typedef struct tb_terrain {
+    cl_mem z;            /* W*H floats, z = h * sz, NaN = nodata */
+    int W, H;
+    double sx, sy, sz;   /* world units per texel and per raw unit */
+    float zmin, zmax;    /* over non-nodata samples, world units (NaN if none) */
+} tb_terrain;
+
+/* Uploads dem with the given scales. Fails with TB_ELIMIT, stating the sizes,
+ * when the heights do not fit the device's max allocation or memory. */
+tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
+                            tb_terrain *t, tb_error *err);
+void tb_terrain_release(tb_terrain *t);
+
+#endif

@@ -1,0 +1,32 @@
+/* Maximum mipmap (Tevs et al. 2008), built once per DEM. */
+
+/* Level 0: one value per cell, the max of its four corner samples, which
+ * bounds the bilinear patch from above; -inf marks a void cell (a nodata
+ * corner), so it never raises a max and its box can be dropped. */
+kernel void mip_base(global const float *z, int W, int H, global float *m0)
+{
+    int i = get_global_id(0), j = get_global_id(1);
+    int cw = W - 1, ch = H - 1;
+    if (i >= cw || j >= ch) return;
+    size_t a = (size_t)j * W + i;
+    float h00 = z[a], h10 = z[a + 1], h01 = z[a + W], h11 = z[a + W + 1];
+    float m = fmax(fmax(h00, h10), fmax(h01, h11));
+    if (isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11)) m = -INFINITY;
+    m0[(size_t)j * cw + i] = m;
+}
+
+/* Level k from level k-1 (all levels share one buffer; offsets in floats,
+ * since sub-buffer offsets must be aligned to the device's base alignment): max of the children that exist (odd edges have
+ * fewer), so the bound stays conservative for any size. */
+kernel void mip_reduce(global float *mip, uint src_off, int sw, int sh, uint dst_off, int dw, int dh)
+{
+    int i = get_global_id(0), j = get_global_id(1);
+    if (i >= dw || j >= dh) return;
+    global const float *src = mip + src_off;
+    global float *dst = mip + dst_off;
+    int i0 = 2 * i, j0 = 2 * j;
+    int i1 = min(i0 + 1, sw - 1), j1 = min(j0 + 1, sh - 1);
+    float m = fmax(fmax(src[(size_t)j0 * sw + i0], src[(size_t)j0 * sw + i1]),
+                   fmax(src[(size_t)j1 * sw + i0], src[(size_t)j1 * sw + i1]));
+    dst[(size_t)j * dw + i] = m;
+}

@@ -1,0 +1,102 @@
+/* The tiled box rasterizer: the paper's occlusion-culling pass. Boxes are
+ * binned to TB_TILE x TB_TILE pixel tiles (count, host-driven device scan,
+ * scatter); then every pixel finds, among its tile's boxes, the first one its
+ * ray enters (a depth test on the slab entry). cam and proj as in split.cl. */
+#include "common.h"
+
+#ifndef TB_TILE
+#define TB_TILE 16
+#endif
+
+/* The tiles a box can cover: the bounds of its eight projected corners plus
+ * a pixel of margin; every tile when a corner is at or behind the eye plane.
+ * Returns 0 when no pixel ray can enter the box. */
+int tb_box_tiles(float8 box, float16 cam, float16 proj, int w, int h, int tiles_x, int tiles_y,
+                 int4 *rect)
+{
+    float xmin = INFINITY, xmax = -INFINITY, ymin = INFINITY, ymax = -INFINITY;
+    int near = 0, ahead = 0;
+    for (int c = 0; c < 8; c++) {
+        float3 P = (float3)((c & 1) ? box.s4 : box.s0, (c & 2) ? box.s5 : box.s1,
+                            (c & 4) ? box.s6 : box.s2);
+        float3 D = P - cam.s012;
+        float depth = dot(D, proj.s012);
+        float len = length((float3)(D.x * proj.sb, D.y * proj.sf, D.z));
+        ahead |= depth > 0.0f;
+        if (depth <= 1e-6f * len) {
+            near = 1;
+            continue;
+        }
+        float xn = dot(D, proj.s456) / (depth * proj.s3);
+        float yn = dot(D, proj.s89a) / (depth * proj.s7);
+        float px = (xn + 1.0f) * 0.5f * (float)w, py = (1.0f - yn) * 0.5f * (float)h;
+        xmin = fmin(xmin, px); xmax = fmax(xmax, px);
+        ymin = fmin(ymin, py); ymax = fmax(ymax, py);
+    }
+    /* Pixel rays all have a positive forward component: a box wholly behind
+     * the eye plane is never entered. */
+    if (!ahead) return 0;
+    if (near) {
+        *rect = (int4)(0, 0, tiles_x - 1, tiles_y - 1);
+        return 1;
+    }
+    if (xmax < -1.0f || ymax < -1.0f || xmin > (float)w + 1.0f || ymin > (float)h + 1.0f) return 0;
+    int x0 = clamp((int)floor(xmin - 1.0f), 0, w - 1), x1 = clamp((int)floor(xmax + 1.0f), 0, w - 1);
+    int y0 = clamp((int)floor(ymin - 1.0f), 0, h - 1), y1 = clamp((int)floor(ymax + 1.0f), 0, h - 1);
+    *rect = (int4)(x0 / TB_TILE, y0 / TB_TILE, x1 / TB_TILE, y1 / TB_TILE);
+    return 1;
+}
+
+kernel void raster_count(global const float8 *boxes, uint nb, float16 cam, float16 proj,
+                         int w, int h, int tiles_x, int tiles_y, global uint *tile_count)
+{
+    uint b = get_global_id(0);
+    if (b >= nb) return;
+    int4 r;
+    if (!tb_box_tiles(boxes[b], cam, proj, w, h, tiles_x, tiles_y, &r)) return;
+    for (int ty = r.y; ty <= r.w; ty++)
+        for (int tx = r.x; tx <= r.z; tx++)
+            atomic_inc(&tile_count[ty * tiles_x + tx]);
+}
+
+kernel void raster_scatter(global const float8 *boxes, uint nb, float16 cam, float16 proj,
+                           int w, int h, int tiles_x, int tiles_y,
+                           global const uint *tile_offset, global uint *tile_cursor,
+                           global uint *tile_list)
+{
+    uint b = get_global_id(0);
+    if (b >= nb) return;
+    int4 r;
+    if (!tb_box_tiles(boxes[b], cam, proj, w, h, tiles_x, tiles_y, &r)) return;
+    for (int ty = r.y; ty <= r.w; ty++)
+        for (int tx = r.x; tx <= r.z; tx++) {
+            int t = ty * tiles_x + tx;
+            tile_list[tile_offset[t] + atomic_inc(&tile_cursor[t])] = b;
+        }
+}
+
+/* Per pixel: the first box entered (smallest entry t, ties to the smaller
+ * index so the result does not depend on the scatter's atomic order), or -1. */
+kernel void raster_resolve(global const float8 *boxes, float16 cam, int w, int h, int tiles_x,
+                           global const uint *tile_offset, global const uint *tile_list,
+                           global int *entry_box, global float *entry_t)
+{
+    int px = get_global_id(0), py = get_global_id(1);
+    if (px >= w || py >= h) return;
+    float3 o = cam.s012, d = tb_pixel_dir(cam, px, py, w, h);
+    int t = (py / TB_TILE) * tiles_x + px / TB_TILE;
+    uint begin = tile_offset[t], end = tile_offset[t + 1];
+    float best_t = INFINITY;
+    int best = -1;
+    for (uint e = begin; e < end; e++) {
+        int b = (int)tile_list[e];
+        float8 bx = boxes[b];
+        float tn, tf;
+        if (tb_ray_box(o, d, bx.s012, bx.s456, &tn, &tf) && (tn < best_t || (tn == best_t && b < best))) {
+            best_t = tn;
+            best = b;
+        }
+    }
+    entry_box[py * w + px] = best;
+    entry_t[py * w + px] = best_t;
+}

@@ -1,0 +1,133 @@
+/* The quadtree splitting loop, one level per pass (the paper's geometry
+ * shader with stream output). split_classify decides every node of the pass;
+ * a device prefix sum over its counts gives each output its slot;
+ * split_scatter writes children to the next pass and leaves as boxes.
+ *
+ * cam is the packed grid-space camera of common.h. proj holds the camera
+ * basis dualised to grid space, so that dot(P - E, proj.s012) equals the world
+ * dot product with the forward vector for grid-space points P, E:
+ *   s012 forward * (sx, sy, 1)   s3 tan(fov/2) * w/h
+ *   s456 right   * (sx, sy, 1)   s7 tan(fov/2)
+ *   s89a up      * (sx, sy, 1)   sb sx, sf sy                         */
+#include "common.h"
+
+#define TB_FLAG_LEAF 16u
+
+/* World length of a grid-space vector. */
+float tb_world_len(float3 g, float16 proj)
+{
+    return length((float3)(g.x * proj.sb, g.y * proj.sf, g.z));
+}
+
+/* Grid-space box of node (k, i, j), top at its max. */
+void tb_node_box(int k, int i, int j, int cw0, int ch0, float zmin, float zmax,
+                 float3 *lo, float3 *hi)
+{
+    *lo = (float3)((float)(i << k), (float)(j << k), zmin);
+    *hi = (float3)((float)min((i + 1) << k, cw0), (float)min((j + 1) << k, ch0), zmax);
+}
+
+/* 1 when all eight corners lie strictly outside one of the four side planes
+ * of the view frustum (planes through the eye and the image edges). */
+int tb_outside_frustum(float3 lo, float3 hi, float16 cam, float16 proj)
+{
+    float3 n[4] = {proj.s3 * proj.s012 + proj.s456, proj.s3 * proj.s012 - proj.s456,
+                   proj.s7 * proj.s012 + proj.s89a, proj.s7 * proj.s012 - proj.s89a};
+    for (int p = 0; p < 4; p++) {
+        int inside = 0;
+        for (int c = 0; c < 8; c++) {
+            float3 P = (float3)((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
+            inside |= dot(P - cam.s012, n[p]) >= 0.0f;
+        }
+        if (!inside) return 1;
+    }
+    return 0;
+}
+
+/* Area in pixels of the projected bottom face; infinite when a corner is at
+ * or behind the eye plane (the face then covers the screen edge to edge). */
+float tb_bottom_area(float3 lo, float3 hi, float16 cam, float16 proj, int w, int h)
+{
+    float2 q[4];
+    float3 P[4] = {(float3)(lo.x, lo.y, lo.z), (float3)(hi.x, lo.y, lo.z),
+                   (float3)(hi.x, hi.y, lo.z), (float3)(lo.x, hi.y, lo.z)};
+    for (int c = 0; c < 4; c++) {
+        float3 D = P[c] - cam.s012;
+        float depth = dot(D, proj.s012);
+        if (depth <= 1e-6f * tb_world_len(D, proj)) return INFINITY;
+        float xn = dot(D, proj.s456) / (depth * proj.s3);
+        float yn = dot(D, proj.s89a) / (depth * proj.s7);
+        q[c] = (float2)((xn + 1.0f) * 0.5f * (float)w, (1.0f - yn) * 0.5f * (float)h);
+    }
+    float a = 0.0f;
+    for (int c = 0; c < 4; c++) {
+        float2 p0 = q[c], p1 = q[(c + 1) & 3];
+        a += p0.x * p1.y - p1.x * p0.y;
+    }
+    return 0.5f * fabs(a);
+}
+
+/* Decides each node of level k. counts[idx] = children written if it splits,
+ * counts[n + idx] = 1 if it is a leaf; flags[idx] = bit c for child c that
+ * exists, TB_FLAG_LEAF for a leaf, 0 when dropped. */
+kernel void split_classify(global const int2 *nodes, uint n, int k,
+                           global const float *mip, uint off_k, int cwk,
+                           uint off_c, int cwc, int chc,
+                           int cw0, int ch0, float zmin,
+                           float16 cam, float16 proj, int w, int h,
+                           float split_area, int ltau, int no_lod,
+                           global uint *counts, global uchar *flags)
+{
+    uint idx = get_global_id(0);
+    if (idx >= n) return;
+    int2 nd = nodes[idx];
+    float zmax = mip[off_k + (size_t)nd.y * cwk + nd.x];
+    float3 lo, hi;
+    tb_node_box(k, nd.x, nd.y, cw0, ch0, zmin, zmax, &lo, &hi);
+
+    uint flag = 0, nchild = 0;
+    if (zmax != -INFINITY && !tb_outside_frustum(lo, hi, cam, proj)) {
+        int split = k > ltau && (no_lod || tb_bottom_area(lo, hi, cam, proj, w, h) >= split_area);
+        if (split) {
+            for (int c = 0; c < 4; c++) {
+                int ci = 2 * nd.x + (c & 1), cj = 2 * nd.y + (c >> 1);
+                if (ci < cwc && cj < chc && mip[off_c + (size_t)cj * cwc + ci] != -INFINITY) {
+                    flag |= 1u << c;
+                    nchild++;
+                }
+            }
+        } else {
+            flag = TB_FLAG_LEAF;
+        }
+    }
+    counts[idx] = nchild;
+    counts[n + idx] = flag == TB_FLAG_LEAF;
+    flags[idx] = (uchar)flag;
+}
+
+/* Writes the outputs at the slots the scan gave: children to next, leaves to
+ * leaves (k, i, j, m) and boxes (lo.xyz, m, hi.xyz, k) from leaf_base on. */
+kernel void split_scatter(global const int2 *nodes, uint n, int k,
+                          global const uchar *flags, global const uint *scan,
+                          global const float *mip, uint off_k, int cwk,
+                          int cw0, int ch0, float zmin, int ltau,
+                          global int2 *next, global int4 *leaves, global float8 *boxes,
+                          uint leaf_base)
+{
+    uint idx = get_global_id(0);
+    if (idx >= n) return;
+    uint flag = flags[idx];
+    int2 nd = nodes[idx];
+    if (flag == TB_FLAG_LEAF) {
+        uint slot = leaf_base + scan[n + idx] - scan[n];
+        int m = max(0, k - ltau);
+        float3 lo, hi;
+        tb_node_box(k, nd.x, nd.y, cw0, ch0, zmin, mip[off_k + (size_t)nd.y * cwk + nd.x], &lo, &hi);
+        leaves[slot] = (int4)(k, nd.x, nd.y, m);
+        boxes[slot] = (float8)(lo, (float)m, hi, (float)k);
+    } else if (flag) {
+        uint slot = scan[idx];
+        for (int c = 0; c < 4; c++)
+            if (flag & (1u << c)) next[slot++] = (int2)(2 * nd.x + (c & 1), 2 * nd.y + (c >> 1));
+    }
+}

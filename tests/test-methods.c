@@ -1,0 +1,102 @@
+/* End to end: with --no-lod, method A (boxes) and method B (plain) give the
+ * same depth map, and both match the exact double-precision reference, on
+ * synthetic DEMs and on real ones from the shared data folder. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "test.h"
+#include "testlib.h"
+
+static float *render_depth(tb_renderer *r, const tb_camera *cam, tb_method m)
+{
+    tb_error err = {0};
+    tb_render_params p = {.method = m, .tau = 16, .lod_factor = 4, .no_lod = 1, .sun = {0, 0, 1}};
+    tb_frame_stats st;
+    float *depth = malloc((size_t)cam->w * cam->h * sizeof *depth);
+    CHECK(depth != NULL);
+    if (tb_renderer_frame(r, cam, &p, &st, &err) || tb_renderer_read(r, NULL, depth, NULL, &err)) {
+        fprintf(stderr, "%s\n", err.msg);
+        exit(1);
+    }
+    return depth;
+}
+
+static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, const char *name)
+{
+    tb_error err = {0};
+    tb_renderer r;
+    if (tb_renderer_init(&r, cl, dem, sx, sy, sz, &err)) {
+        fprintf(stderr, "%s: %s\n", name, err.msg);
+        exit(1);
+    }
+    float *grid = tl_grid(dem, sz);
+    ref_terrain rt = {dem->width, dem->height, grid, sx, sy};
+    ref_mipmap rm;
+    CHECK(ref_mipmap_build(&rt, &rm) == 0);
+    int ok = 1;
+    double views[][3] = {{0, 25, 0.9}, {30, 6, 0.45}, {200, 55, 0.5}};
+    for (size_t v = 0; v < 3; v++) {
+        tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, views[v][0], views[v][1], views[v][2], 200, 112);
+        float *a = render_depth(&r, &cam, TB_METHOD_BOXES), *b = render_depth(&r, &cam, TB_METHOD_PLAIN);
+        long n = (long)cam.w * cam.h;
+        double *bd = malloc((size_t)n * sizeof *bd), *ex = malloc((size_t)n * sizeof *ex);
+        CHECK(bd && ex);
+        ref_camera rc = tl_to_ref_camera(&cam);
+        double lo[3] = {0, 0, rm.zmin}, hi[3] = {dem->width - 1, dem->height - 1, rm.zmax};
+        for (int py = 0; py < cam.h; py++)
+            for (int px = 0; px < cam.w; px++) {
+                long i = (long)py * cam.w + px;
+                double o[3], d[3], tn, tf;
+                ref_pixel_ray(&rc, sx, sy, px, py, o, d);
+                ex[i] = ref_ray_box(o, d, lo, hi, &tn, &tf) ? ref_cast(&rt, &rm, o, d, 0, tn, NULL) : INFINITY;
+                bd[i] = b[i];
+            }
+        char what[160];
+        snprintf(what, sizeof what, "%s view %zu: boxes vs plain", name, v);
+        tl_depth_cmp c = tl_compare_depth(a, bd, n, 1e-4);
+        ok &= tl_depth_ok(what, &c, 1e-4);
+        snprintf(what, sizeof what, "%s view %zu: boxes vs exact", name, v);
+        c = tl_compare_depth(a, ex, n, 1e-4);
+        ok &= tl_depth_ok(what, &c, 1e-4);
+        snprintf(what, sizeof what, "%s view %zu: plain vs exact", name, v);
+        c = tl_compare_depth(b, ex, n, 1e-4);
+        ok &= tl_depth_ok(what, &c, 1e-4);
+        free(a);
+        free(b);
+        free(bd);
+        free(ex);
+    }
+    free(grid);
+    ref_mipmap_free(&rm);
+    tb_renderer_release(&r);
+    return ok;
+}
+
+int main(void)
+{
+    tb_cl cl;
+    tl_open_device(&cl);
+    int ok = 1;
+    tb_dem dem;
+    tl_dem_hills(&dem, 333, 257, 30, 0, 21);
+    ok &= check_dem(&cl, &dem, 1, 1, 1, "hills 333x257");
+    tb_dem_free(&dem);
+    tb_error err;
+    CHECK(tb_dem_procedural(513, 513, 1, &dem, &err) == TB_OK);
+    ok &= check_dem(&cl, &dem, dem.sx, dem.sy, dem.sz, "procedural 513^2");
+    tb_dem_free(&dem);
+    struct { const char *rel; double sx, sy, sz; } real[] = {
+        {"puget_sound/ps_height_1k.png", 160, 160, 0.1},
+        {"pyhgtmap/N43E007.hgt", 0, 0, 1},          /* SRTM tile with voids; scale from the file */
+        {"osgearth/mt_everest_90m.tif", 0, 0, 1}};  /* GeoTIFF with voids */
+    for (size_t i = 0; i < sizeof real / sizeof real[0]; i++) {
+        if (!tl_dem_shared(&dem, real[i].rel)) continue;
+        double sx = real[i].sx ? real[i].sx : dem.sx, sy = real[i].sy ? real[i].sy : dem.sy;
+        ok &= check_dem(&cl, &dem, sx, sy, real[i].sz, real[i].rel);
+        tb_dem_free(&dem);
+    }
+    tb_cl_close(&cl);
+    CHECK(ok);
+    return 0;
+}

@@ -1,0 +1,79 @@
+/* The device max mipmap equals the reference level by level, exactly, for
+ * odd and even sizes, with and without voids. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "test.h"
+#include "testlib.h"
+
+static void check_dem(tb_cl *cl, const tb_dem *dem, double sz, const char *what)
+{
+    tb_error err = {0};
+    tb_terrain t;
+    tb_mipmap mm;
+    double ms = 0;
+    if (tb_terrain_upload(cl, dem, 1, 1, sz, &t, &err) || tb_mipmap_build(cl, &t, &mm, &ms, &err)) {
+        fprintf(stderr, "%s: %s\n", what, err.msg);
+        exit(1);
+    }
+    float *grid = tl_grid(dem, sz);
+    ref_terrain rt = {dem->width, dem->height, grid, 1, 1};
+    ref_mipmap rm;
+    int have = ref_mipmap_build(&rt, &rm) == 0;
+    CHECK_INT_EQ(mm.nlevels, have ? rm.nlevels : 0);
+    for (int k = 0; k < mm.nlevels; k++) {
+        CHECK_INT_EQ(mm.cw[k], rm.cw[k]);
+        CHECK_INT_EQ(mm.ch[k], rm.ch[k]);
+        size_t n = (size_t)mm.cw[k] * mm.ch[k];
+        float *lv = malloc(n * sizeof *lv);
+        CHECK(lv != NULL);
+        CHECK(tb_mipmap_read(cl, &mm, k, lv, &err) == TB_OK);
+        for (size_t i = 0; i < n; i++) {
+            float want = rm.data[rm.offset[k] + i];
+            if (!(lv[i] == want)) {
+                fprintf(stderr, "%s: level %d cell %zu: device %.9g, reference %.9g\n", what, k, i, lv[i], want);
+                exit(1);
+            }
+        }
+        free(lv);
+    }
+    if (have) {
+        CHECK(mm.top == rm.data[rm.offset[rm.nlevels - 1]]);
+        ref_mipmap_free(&rm);
+    }
+    printf("%-34s %5dx%-5d levels %2d ok\n", what, dem->width, dem->height, mm.nlevels);
+    free(grid);
+    tb_mipmap_release(&mm);
+    tb_terrain_release(&t);
+}
+
+int main(void)
+{
+    tb_cl cl;
+    tl_open_device(&cl);
+    static const int sizes[][2] = {{1, 1}, {2, 2}, {3, 5}, {5, 3}, {7, 5}, {17, 17}, {33, 2}, {367, 359},
+                                   {1025, 1025}, {1201, 1201}, {4097, 31}};
+    for (size_t i = 0; i < sizeof sizes / sizeof sizes[0]; i++) {
+        for (int voids = 0; voids < 2; voids++) {
+            tb_dem dem;
+            char what[64];
+            snprintf(what, sizeof what, "hills%s", voids ? " with voids" : "");
+            tl_dem_hills(&dem, sizes[i][0], sizes[i][1], 100, voids ? 7 : 0, (unsigned)i);
+            check_dem(&cl, &dem, voids ? 0.5 : 1.0, what);
+            tb_dem_free(&dem);
+        }
+    }
+    /* All void: every level is -inf. */
+    tb_dem dem;
+    tl_dem_hills(&dem, 9, 6, 10, 1, 3);
+    check_dem(&cl, &dem, 1, "all void");
+    tb_dem_free(&dem);
+    /* Real data, where present. */
+    if (tl_dem_shared(&dem, "osgearth/mt_everest_90m.tif")) {
+        check_dem(&cl, &dem, 1, "mt_everest_90m.tif (voids)");
+        tb_dem_free(&dem);
+    }
+    tb_cl_close(&cl);
+    return 0;
+}

@@ -1,0 +1,147 @@
+#define _DEFAULT_SOURCE
+#include "testlib.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "test.h"
+
+void tl_open_device(tb_cl *cl)
+{
+    tb_error err = {0};
+    if (tb_cl_open(cl, getenv("TERRABOX_DEVICE"), &err)) {
+        fprintf(stderr, "no OpenCL device: %s\n", err.msg);
+        exit(1);
+    }
+    printf("device: %s (%s)\n", cl->device_name, cl->driver_version);
+}
+
+static double hash01(unsigned x)
+{
+    x ^= x >> 16;
+    x *= 0x7feb352dU;
+    x ^= x >> 15;
+    x *= 0x846ca68bU;
+    x ^= x >> 16;
+    return (x & 0xffffff) / (double)0x1000000;
+}
+
+void tl_dem_hills(tb_dem *dem, int w, int h, double amp, int void_every, unsigned seed)
+{
+    tb_error err;
+    memset(dem, 0, sizeof *dem);
+    CHECK(tb_dem_alloc(dem, w, h, "hills", &err) == TB_OK);
+    double p[8];
+    for (int i = 0; i < 8; i++) p[i] = hash01(seed * 31 + i) * 6.283;
+    for (int r = 0; r < h; r++)
+        for (int c = 0; c < w; c++) {
+            double x = c * 0.07, y = r * 0.05;
+            double v = sin(x + p[0]) * cos(y * 1.3 + p[1]) + 0.5 * sin(2.7 * x + 1.9 * y + p[2]) +
+                       0.25 * fabs(sin(5.1 * x - 3.7 * y + p[3])) + 0.15 * (hash01(seed ^ (unsigned)(r * w + c)) - 0.5);
+            float hv = (float)(amp * (1.5 + v));
+            if (void_every > 0 && (unsigned)(r * 7919 + c * 104729 + seed) % (unsigned)void_every == 0) hv = NAN;
+            dem->h[(size_t)r * w + c] = hv;
+        }
+    dem->sx = dem->sy = dem->sz = 1;
+    tb_dem_update_stats(dem);
+}
+
+int tl_dem_shared(tb_dem *dem, const char *rel)
+{
+    char path[1024];
+    if (!tb_test_data_file(path, sizeof path, rel)) return 0;
+    tb_error err = {0};
+    if (tb_dem_load(path, dem, &err)) {
+        fprintf(stderr, "%s\n", err.msg);
+        exit(1);
+    }
+    return 1;
+}
+
+float *tl_grid(const tb_dem *dem, double sz)
+{
+    size_t n = (size_t)dem->width * dem->height;
+    float *g = malloc(n * sizeof *g);
+    CHECK(g != NULL);
+    for (int r = 0; r < dem->height; r++)
+        for (int c = 0; c < dem->width; c++) {
+            float v = dem->h[(size_t)r * dem->width + c];
+            g[(size_t)(dem->height - 1 - r) * dem->width + c] = isnan(v) ? NAN : (float)(v * sz);
+        }
+    return g;
+}
+
+tb_camera tl_camera_orbit(const tb_dem *dem, double sx, double sy, double sz, double az_deg, double el_deg,
+                          double dist_factor, int w, int h)
+{
+    double X = (dem->width - 1) * sx, Y = (dem->height - 1) * sy;
+    double zmid = isnan(dem->max) ? 0 : 0.5 * (dem->min + dem->max) * sz;
+    double diag = sqrt(X * X + Y * Y), az = az_deg * M_PI / 180, el = el_deg * M_PI / 180;
+    tb_camera c = {.fov = 45, .w = w, .h = h, .up = {0, 0, 1}};
+    c.at[0] = 0.5 * X;
+    c.at[1] = 0.5 * Y;
+    c.at[2] = zmid;
+    c.eye[0] = c.at[0] + dist_factor * diag * cos(el) * sin(az);
+    c.eye[1] = c.at[1] - dist_factor * diag * cos(el) * cos(az);
+    c.eye[2] = c.at[2] + dist_factor * diag * sin(el);
+    return c;
+}
+
+ref_camera tl_to_ref_camera(const tb_camera *c)
+{
+    ref_camera r;
+    memcpy(r.eye, c->eye, sizeof r.eye);
+    memcpy(r.at, c->at, sizeof r.at);
+    memcpy(r.up, c->up, sizeof r.up);
+    r.fov_deg = c->fov;
+    r.w = c->w;
+    r.h = c->h;
+    return r;
+}
+
+static int cmp_d(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+tl_depth_cmp tl_compare_depth(const float *a, const double *b, long n, double rel_tol)
+{
+    tl_depth_cmp c = {0};
+    double *rel = malloc((size_t)n * sizeof *rel);
+    CHECK(rel != NULL);
+    c.pixels = n;
+    for (long i = 0; i < n; i++) {
+        CHECK(!isnan(a[i]));
+        int ha = isfinite(a[i]), hb = isfinite(b[i]);
+        c.hits_a += ha;
+        c.hits_b += hb;
+        if (ha != hb) {
+            c.hitmiss_diff++;
+            continue;
+        }
+        if (!ha) continue;
+        double e = fabs(a[i] - b[i]) / fmax(b[i], 1e-30);
+        rel[c.both_hit++] = e;
+        if (e > rel_tol) c.rel_bad++;
+        if (e > c.rel_max) c.rel_max = e;
+    }
+    if (c.both_hit) {
+        qsort(rel, (size_t)c.both_hit, sizeof *rel, cmp_d);
+        c.rel_p999 = rel[(size_t)floor(0.999 * (c.both_hit - 1))];
+    }
+    free(rel);
+    return c;
+}
+
+int tl_depth_ok(const char *what, const tl_depth_cmp *c, double rel_tol)
+{
+    double hm = c->pixels ? (double)c->hitmiss_diff / c->pixels : 0;
+    double bad = c->both_hit ? (double)c->rel_bad / c->both_hit : 0;
+    printf("%-44s pixels %ld hits %ld/%ld hit/miss differ %ld (%.4f%%) rel>%g %ld (%.4f%%) p99.9 %.2e max %.2e\n", what,
+           c->pixels, c->hits_a, c->hits_b, c->hitmiss_diff, 100 * hm, rel_tol, c->rel_bad, 100 * bad, c->rel_p999,
+           c->rel_max);
+    return hm <= 0.001 && bad <= 0.001;
+}

@@ -1,0 +1,47 @@
+/* What the kernel tests share: a device, synthetic DEMs, the grid-space view
+ * of a DEM for the reference, and depth-map comparison. */
+#ifndef TB_TESTLIB_H
+#define TB_TESTLIB_H
+
+#include "dem.h"
+#include "reference.h"
+#include "renderer.h"
+
+/* Opens the device named by $TERRABOX_DEVICE (default: the first); exits 1
+ * with the error when there is none (the suite needs an OpenCL device). */
+void tl_open_device(tb_cl *cl);
+
+/* Synthetic DEMs (raw values, row 0 north, sx = sy = sz = 1 unless set):
+ * rolling hills with ridges; every `void_every`-th sample in a sparse pattern
+ * set to NaN when void_every > 0. Deterministic from seed. */
+void tl_dem_hills(tb_dem *dem, int w, int h, double amp, int void_every, unsigned seed);
+
+/* Loads a file from the shared data folder; returns 0 (after a SKIP line) if absent. */
+int tl_dem_shared(tb_dem *dem, const char *rel);
+
+/* The reference's view of a DEM: heights * sz with rows flipped (row 0 south). */
+float *tl_grid(const tb_dem *dem, double sz);
+
+/* A camera looking at the middle of the DEM from direction (az, el) degrees
+ * at distance dist_factor * the footprint's diagonal. */
+tb_camera tl_camera_orbit(const tb_dem *dem, double sx, double sy, double sz, double az_deg, double el_deg,
+                          double dist_factor, int w, int h);
+
+ref_camera tl_to_ref_camera(const tb_camera *c);
+
+/* Agreement of two depth maps (inf = miss). */
+typedef struct tl_depth_cmp {
+    long pixels, hits_a, hits_b, hitmiss_diff, both_hit, rel_bad;
+    double rel_max, rel_p999;
+} tl_depth_cmp;
+
+/* Compares a against b (b is the reference); rel_bad counts both-hit pixels
+ * with |a-b|/b > rel_tol. */
+tl_depth_cmp tl_compare_depth(const float *a, const double *b, long n, double rel_tol);
+
+/* Prints the comparison and checks the issue's thresholds: identical hit/miss
+ * on >= 99.9% of pixels and rel error <= rel_tol on >= 99.9% of hit pixels.
+ * Returns 1 on pass. */
+int tl_depth_ok(const char *what, const tl_depth_cmp *c, double rel_tol);
+
+#endif
