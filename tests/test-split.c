@@ -56,7 +56,9 @@ static void check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, 
     CHECK(ref_mipmap_build(&rt, &rm) == 0);
     ref_camera rc = tl_to_ref_camera(cam);
     ref_leaf *rl = NULL;
-    long nr = ref_split(&rt, &rm, &rc, tau, lodf, no_lod, &rl);
+    ref_leaf *rdrop = NULL;
+    long ndrop = 0;
+    long nr = ref_split_ex(&rt, &rm, &rc, tau, lodf, no_lod, &rl, &rdrop, &ndrop);
     CHECK(nr >= 0);
     leaf *R = malloc((size_t)(nr ? nr : 1) * sizeof *R);
     for (long i = 0; i < nr; i++) R[i] = (leaf){rl[i].k, rl[i].i, rl[i].j, rl[i].m, rl[i].margin};
@@ -83,6 +85,10 @@ static void check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, 
         /* Explained if a reference leaf over the same cells was decided at a small margin. */
         int ok = 0;
         for (long j = 0; j < nr && !ok; j++) ok = overlaps(&D[i], &R[j]) && R[j].margin < 1e-4;
+        for (long j = 0; j < ndrop && !ok; j++) {
+            leaf dn = {rdrop[j].k, rdrop[j].i, rdrop[j].j, -1, rdrop[j].margin};
+            ok = overlaps(&D[i], &dn) && dn.margin < 1e-4;
+        }
         if (!ok) {
             fprintf(stderr, "  device leaf (%d,%d,%d) not in the reference\n", D[i].k, D[i].i, D[i].j);
             unexplained++;
@@ -95,6 +101,7 @@ static void check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, 
     free(D);
     free(R);
     free(rl);
+    free(rdrop);
     free(grid);
     ref_mipmap_free(&rm);
 }

@@ -1,0 +1,91 @@
+#!/usr/bin/env bash
+# The command line: exit statuses (0 ok, 1 failure, 2 usage), one-line
+# errors naming the file or option, and no output file left by a failure.
+set -u
+tb=${TERRABOX:?TERRABOX must name the binary}
+data=${TERRABOX_DATA:-${TB_TEST_DIR:?}/../../shared/data}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+pass=0 fail=0
+
+# expect STATUS PATTERN -- ARGS...: runs terrabox, checks the exit status and
+# that stderr matches PATTERN (grep -E), and that no output file was left.
+expect() {
+    local want=$1 pat=$2
+    shift 3
+    rm -f "$tmp/out.png" "$tmp/out.tif"
+    "$tb" "$@" >"$tmp/stdout" 2>"$tmp/stderr"
+    local got=$?
+    local ok=1
+    [ "$got" -eq "$want" ] || ok=0
+    if [ -n "$pat" ] && ! grep -Eq -- "$pat" "$tmp/stderr"; then ok=0; fi
+    if [ "$want" -ne 0 ] && { [ -e "$tmp/out.png" ] || [ -e "$tmp/out.tif" ]; }; then ok=0; fi
+    if [ "$want" -ne 0 ] && ls "$tmp" | grep -q '\.tmp\.'; then ok=0; fi
+    if [ $ok -eq 1 ]; then
+        pass=$((pass + 1))
+    else
+        fail=$((fail + 1))
+        echo "FAIL: terrabox $* -> status $got (want $want), stderr: $(head -c 300 "$tmp/stderr")"
+    fi
+}
+
+small="--size 64x36"
+# Usage errors: status 2.
+expect 2 "unknown command"            -- frobnicate
+expect 2 "usage"                      --
+expect 2 "unknown option '--bogus'"   -- render --bogus -o "$tmp/out.png"
+expect 2 "--tau: 3 is not a power of two" -- render --tau 3 -o "$tmp/out.png"
+expect 2 "--tau"                      -- render --tau 0 -o "$tmp/out.png"
+expect 2 "--method: 'fast'"           -- render --method fast -o "$tmp/out.png"
+expect 2 "--eye: '1,2' is not three"  -- render --eye 1,2 --at 0,0,0 -o "$tmp/out.png"
+expect 2 "--eye: .* not three"        -- render --eye 1,2,3,4 --at 0,0,0 -o "$tmp/out.png"
+expect 2 "--at: .* not three"         -- render --eye 1,2,3 --at a,b,c -o "$tmp/out.png"
+expect 2 "--eye and --at go together" -- render --eye 1,2,3 -o "$tmp/out.png"
+expect 2 "--eye equals --at"          -- render --eye 5,5,5 --at 5,5,5 $small -o "$tmp/out.png"
+expect 2 "parallel to the view"       -- render --eye 5,5,100 --at 5,5,0 --up 0,0,1 $small -o "$tmp/out.png"
+expect 2 "--fov: 180 is outside"      -- render --fov 180 -o "$tmp/out.png"
+expect 2 "--fov: 0 is outside"        -- render --fov 0 -o "$tmp/out.png"
+expect 2 "--fov: nan"                 -- render --fov nan -o "$tmp/out.png"
+expect 2 "--size: '12' is not WxH"    -- render --size 12 -o "$tmp/out.png"
+expect 2 "--size: 0x5"                -- render --size 0x5 -o "$tmp/out.png"
+expect 2 "--size: 99999999x99999999"  -- render --size 99999999x99999999 -o "$tmp/out.png"
+expect 2 "--sz: -1 must be"           -- render --sz -1 -o "$tmp/out.png"
+expect 2 "--frames"                   -- render --frames 0 -o "$tmp/out.png"
+expect 2 "--lod-factor"               -- render --lod-factor 0 -o "$tmp/out.png"
+expect 2 "needs a value"              -- render -o
+expect 2 "one DEM at most"            -- render a.tif b.tif -o "$tmp/out.png"
+expect 2 "--device 99: no such device" -- render --device 99 $small -o "$tmp/out.png"
+expect 2 "info takes exactly one DEM" -- info
+# Failures: status 1, the file named.
+expect 1 "$tmp/missing.tif"           -- render "$tmp/missing.tif" -o "$tmp/out.png"
+printf 'garbage, not a DEM' > "$tmp/junk.tif"
+expect 1 "$tmp/junk.tif"              -- render "$tmp/junk.tif" $small -o "$tmp/out.png"
+: > "$tmp/empty.png"
+expect 1 "$tmp/empty.png"             -- render "$tmp/empty.png" $small -o "$tmp/out.png"
+head -c 1000 /dev/zero > "$tmp/short.hgt"
+expect 1 "$tmp/short.hgt"             -- render "$tmp/short.hgt" $small -o "$tmp/out.png"
+expect 1 "$tmp/nodir/x.png"           -- render $small -o "$tmp/nodir/x.png"
+expect 1 "$tmp/nodir/d.tif"           -- render $small -o "$tmp/out.png" --depth "$tmp/nodir/d.tif"
+expect 1 "$tmp/junk.tif"              -- info "$tmp/junk.tif"
+
+# Successes: the default scene, every output, stats as one JSON line.
+expect 0 "" -- render $small -o "$tmp/ok.png" --depth "$tmp/ok.tif" --steps "$tmp/steps.png"
+for f in ok.png ok.tif steps.png; do
+    if [ -s "$tmp/$f" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $f not written"; fi
+done
+expect 0 "" -- render $small --method plain --stats --frames 2
+if grep -q '"method": "plain"' "$tmp/stdout" && grep -q '"frame_ms"' "$tmp/stdout"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --stats JSON: $(cat "$tmp/stdout")"; fi
+expect 0 "" -- render --help
+expect 0 "" -- devices
+expect 0 "" -- info --help
+if [ -f "$data/pyhgtmap/N43E006.hgt" ]; then
+    expect 0 "" -- info "$data/pyhgtmap/N43E006.hgt"
+    if grep -q "1201 x 1201" "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: info size"; fi
+    expect 0 "" -- render "$data/pyhgtmap/N43E006.hgt" $small -o "$tmp/ok.png"
+else
+    echo "SKIP: $data/pyhgtmap/N43E006.hgt not found (set TERRABOX_DATA)"
+fi
+
+echo "cli: $pass passed, $fail failed"
+[ "$fail" -eq 0 ]
