@@ -97,8 +97,16 @@ kernel void raycast(global const float *z, int W, int H, float16 cam, int w, int
                  * slip between two patches. */
                 float fa = have_prev ? f_prev : C;
                 float fb = C + L * (B + L * A);
+                /* Where the ray enters its first cell, and where it leaves the
+                 * terrain box, a surface lying exactly on a box face (flat sea
+                 * at a box's max, or at zmin) gives f = +-rounding (of o.z +
+                 * t d.z, hence the eye's height in tol): count a value within
+                 * rounding of zero as a hit there. */
+                float tol = 4e-6f * (fabs(o.z) + fabs(t_in * d.z) +
+                                     fmax(fmax(fabs(h00), fabs(h10)), fmax(fabs(h01), fabs(h11))));
+                int last = t_out >= tb1;
                 float root = -1.0f;
-                if (fa == 0.0f) {
+                if (fa == 0.0f || (nsteps == 1 && fabs(C) <= tol)) {
                     root = 0.0f;
                 } else if ((fa < 0.0f) != (fb < 0.0f) || fb == 0.0f) {
                     root = tb_first_root(A, B, C, L, fa, fb);
@@ -112,6 +120,7 @@ kernel void raycast(global const float *z, int W, int H, float16 cam, int w, int
                             root = tb_first_root(A, B, C, tvx, fa, fv);
                     }
                 }
+                if (root < 0.0f && last && fabs(fb) <= tol) root = L;
                 if (root >= 0.0f) {
                     t_hit = t_in + root;
                     float s = s0 + root * ds, qh = q0 + root * dq;

@@ -45,7 +45,7 @@ expect 2 "--eye equals --at"          -- render --eye 5,5,5 --at 5,5,5 $small -o
 expect 2 "parallel to the view"       -- render --eye 5,5,100 --at 5,5,0 --up 0,0,1 $small -o "$tmp/out.png"
 expect 2 "--fov: 180 is outside"      -- render --fov 180 -o "$tmp/out.png"
 expect 2 "--fov: 0 is outside"        -- render --fov 0 -o "$tmp/out.png"
-expect 2 "--fov: nan"                 -- render --fov nan -o "$tmp/out.png"
+expect 2 "--fov: 'nan'"                -- render --fov nan -o "$tmp/out.png"
 expect 2 "--size: '12' is not WxH"    -- render --size 12 -o "$tmp/out.png"
 expect 2 "--size: 0x5"                -- render --size 0x5 -o "$tmp/out.png"
 expect 2 "--size: 99999999x99999999"  -- render --size 99999999x99999999 -o "$tmp/out.png"
