@@ -56,8 +56,9 @@ void tb_camera_default(tb_camera *cam, double xmax, double ymax, double zmin, do
     double cx = 0.5 * xmax, cy = 0.5 * ymax, cz = 0.5 * (zmin + zmax);
     double radius = 0.5 * sqrt(xmax * xmax + ymax * ymax + (zmax - zmin) * (zmax - zmin));
     double tany = tan(cam->fov * M_PI / 360.0), tanx = tany * cam->w / cam->h;
-    /* The bounding sphere fits the narrower of the two fields of view. */
-    double dist = radius / sin(atan(tanx < tany ? tanx : tany)) * 1.02;
+    /* The footprint's diagonal fits the horizontal field of view; seen from
+     * 25 degrees up, its vertical extent is about 0.6 of that. */
+    double dist = fmax(radius / sin(atan(tanx)), 0.6 * radius / sin(atan(tany))) * 1.02;
     double el = 25.0 * M_PI / 180.0;
     cam->eye[0] = cx;
     cam->eye[1] = cy - dist * cos(el);

@@ -24,8 +24,7 @@ tb_status tb_camera_view(const tb_camera *cam, tb_view *view, tb_error *err);
 
 /* The default view of a terrain spanning [0, xmax] x [0, ymax] x [zmin, zmax]
  * in world units: from the south, 25 degrees above the horizon, far enough
- * that the terrain's bounding sphere fits the narrower field of view
- * (cam->fov, w and h must be set). */
+ * that the whole terrain fits the image (cam->fov, w and h must be set). */
 void tb_camera_default(tb_camera *cam, double xmax, double ymax, double zmin, double zmax);
 
 /* The kernels' cameras: cam in grid space (common.h), proj dualised to grid
