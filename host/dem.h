@@ -44,12 +44,25 @@ tb_status tb_dem_info_read(const char *path, tb_dem_info *info, tb_error *err);
 tb_status tb_dem_procedural(int width, int height, uint32_t seed, tb_dem *dem, tb_error *err);
 
 /* Allocates dem->h for width x height samples after overflow and limit
- * checks (err names `what`, usually the path); fields other than size untouched. */
+ * checks (err names `what`, usually the path); fields other than size untouched.
+ * A previous dem->h is overwritten, not freed. */
 tb_status tb_dem_alloc(tb_dem *dem, int width, int height, const char *what, tb_error *err);
 
 /* Recomputes min, max and nodata_count from h. */
 void tb_dem_update_stats(tb_dem *dem);
 
 void tb_dem_free(tb_dem *dem);
+
+/* Checks width x height against TB_DEM_MAX_SIDE and TB_DEM_MAX_SAMPLES
+ * (TB_ELIMIT, or TB_EFORMAT for a side < 1) without allocating, so header-only
+ * readers reject the same sizes tb_dem_alloc does. */
+tb_status tb_dem_check_size(uint64_t width, uint64_t height, const char *what, tb_error *err);
+
+/* The format readers tb_dem_load and tb_dem_info_read dispatch to (and
+ * tb_read_tiff_float reuses). Each fills every field; with header_only set,
+ * h stays NULL. On failure dem is left zeroed. Not for callers outside host/. */
+tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
+tb_status tb_dem_hgt_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
+tb_status tb_dem_png_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
 
 #endif

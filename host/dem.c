@@ -1,0 +1,163 @@
+/* DEM allocation, statistics, and the loader that picks a format reader. */
+#define _POSIX_C_SOURCE 200809L
+
+#include "dem.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/stat.h>
+
+typedef tb_status (*dem_reader)(const char *path, tb_dem *dem, int header_only, tb_error *err);
+
+tb_status tb_dem_check_size(uint64_t width, uint64_t height, const char *what, tb_error *err)
+{
+    if (width < 1 || height < 1)
+        return tb_fail(err, TB_EFORMAT, "%s: invalid size %llu x %llu samples", what,
+                       (unsigned long long)width, (unsigned long long)height);
+    if (width > TB_DEM_MAX_SIDE || height > TB_DEM_MAX_SIDE)
+        return tb_fail(err, TB_ELIMIT, "%s: %llu x %llu samples: a side exceeds the limit of %d",
+                       what, (unsigned long long)width, (unsigned long long)height,
+                       TB_DEM_MAX_SIDE);
+    /* Both sides are <= 2^20 here, so the product fits in 64 bits. */
+    uint64_t n = width * height;
+    if (n > (uint64_t)TB_DEM_MAX_SAMPLES)
+        return tb_fail(err, TB_ELIMIT, "%s: %llu x %llu = %llu samples exceeds the limit of %llu",
+                       what, (unsigned long long)width, (unsigned long long)height,
+                       (unsigned long long)n, (unsigned long long)TB_DEM_MAX_SAMPLES);
+    return TB_OK;
+}
+
+tb_status tb_dem_alloc(tb_dem *dem, int width, int height, const char *what, tb_error *err)
+{
+    if (width < 1 || height < 1)
+        return tb_fail(err, TB_EFORMAT, "%s: invalid size %d x %d samples", what, width, height);
+    tb_status st = tb_dem_check_size((uint64_t)width, (uint64_t)height, what, err);
+    if (st != TB_OK)
+        return st;
+    uint64_t n = (uint64_t)width * (uint64_t)height;
+    /* size_t may be 32 bits: check the byte count, not just the sample count. */
+    if (n > SIZE_MAX / sizeof(float))
+        return tb_fail(err, TB_ELIMIT, "%s: %d x %d samples do not fit in this address space",
+                       what, width, height);
+    size_t bytes = (size_t)n * sizeof(float);
+    float *h = malloc(bytes);
+    if (!h)
+        return tb_fail(err, TB_ENOMEM, "%s: cannot allocate %zu bytes for %d x %d samples",
+                       what, bytes, width, height);
+    dem->h = h; /* any previous h is the caller's: dem may be uninitialised */
+    dem->width = width;
+    dem->height = height;
+    return TB_OK;
+}
+
+void tb_dem_update_stats(tb_dem *dem)
+{
+    size_t n = (size_t)dem->width * (size_t)dem->height;
+    size_t voids = 0;
+    float lo = INFINITY, hi = -INFINITY;
+    for (size_t i = 0; i < n; i++) {
+        float v = dem->h[i];
+        if (isnan(v)) {
+            voids++;
+            continue;
+        }
+        if (v < lo) lo = v;
+        if (v > hi) hi = v;
+    }
+    dem->nodata_count = voids;
+    dem->min = voids == n ? NAN : lo;
+    dem->max = voids == n ? NAN : hi;
+}
+
+void tb_dem_free(tb_dem *dem)
+{
+    if (!dem)
+        return;
+    free(dem->h);
+    memset(dem, 0, sizeof *dem);
+}
+
+static int has_hgt_extension(const char *path)
+{
+    size_t n = strlen(path);
+    return n >= 4 && strcasecmp(path + n - 4, ".hgt") == 0;
+}
+
+/* Reads up to 8 leading bytes; also turns a missing, unreadable or directory
+ * path into TB_EIO before any format reader sees it. */
+static tb_status read_magic(const char *path, unsigned char magic[8], size_t *got, tb_error *err)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return tb_fail(err, TB_EIO, "%s: cannot open: %s", path, strerror(errno));
+    struct stat sb;
+    if (fstat(fileno(f), &sb) == 0 && S_ISDIR(sb.st_mode)) {
+        fclose(f);
+        return tb_fail(err, TB_EIO, "%s: is a directory, not a DEM file", path);
+    }
+    *got = fread(magic, 1, 8, f);
+    int failed = ferror(f);
+    int saved = errno;
+    fclose(f);
+    if (failed)
+        return tb_fail(err, TB_EIO, "%s: cannot read: %s", path, strerror(saved));
+    return TB_OK;
+}
+
+static dem_reader pick_reader(const unsigned char *m, size_t n, const char *path)
+{
+    static const unsigned char png_sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    /* Classic TIFF (42) and BigTIFF (43), both byte orders. */
+    if (n >= 4 && ((m[0] == 'I' && m[1] == 'I' && (m[2] == 42 || m[2] == 43) && m[3] == 0) ||
+                   (m[0] == 'M' && m[1] == 'M' && m[2] == 0 && (m[3] == 42 || m[3] == 43))))
+        return tb_dem_tiff_read;
+    if (n >= 8 && memcmp(m, png_sig, 8) == 0)
+        return tb_dem_png_read;
+    /* Raw SRTM has no magic: only the name says what it is. */
+    if (has_hgt_extension(path))
+        return tb_dem_hgt_read;
+    return NULL;
+}
+
+static tb_status dem_read(const char *path, tb_dem *dem, int header_only, tb_error *err)
+{
+    memset(dem, 0, sizeof *dem);
+    unsigned char magic[8];
+    size_t got = 0;
+    tb_status st = read_magic(path, magic, &got, err);
+    if (st != TB_OK)
+        return st;
+    dem_reader reader = pick_reader(magic, got, path);
+    if (!reader) {
+        if (got == 0)
+            return tb_fail(err, TB_EFORMAT, "%s: file is empty", path);
+        return tb_fail(err, TB_EFORMAT,
+                       "%s: not a TIFF, PNG or SRTM .hgt file (unrecognised first bytes)", path);
+    }
+    st = reader(path, dem, header_only, err);
+    if (st != TB_OK) {
+        tb_dem_free(dem);
+        return st;
+    }
+    if (header_only) {
+        dem->min = dem->max = NAN;
+        dem->nodata_count = 0;
+    } else {
+        tb_dem_update_stats(dem);
+    }
+    return TB_OK;
+}
+
+tb_status tb_dem_load(const char *path, tb_dem *dem, tb_error *err)
+{
+    return dem_read(path, dem, 0, err);
+}
+
+tb_status tb_dem_info_read(const char *path, tb_dem_info *info, tb_error *err)
+{
+    return dem_read(path, info, 1, err);
+}

@@ -1,0 +1,421 @@
+/* TIFF and GeoTIFF elevation rasters through libtiff.
+ *
+ * libtiff's global warning/error handlers are set to NULL on every open so
+ * unknown tags (GeoTIFF keys, GDAL metadata) print nothing; that write is
+ * process-global and not thread-safe, which is acceptable for this program.
+ * The messages themselves are captured per handle (TIFFOpenOptions, libtiff
+ * >= 4.5) and end up in tb_error. */
+#define _POSIX_C_SOURCE 200809L
+
+#include "dem.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <tiffio.h>
+
+#define TIFFTAG_MODELPIXELSCALE   33550
+#define TIFFTAG_MODELTIEPOINT     33922
+#define TIFFTAG_MODELTRANSFORM    34264
+#define TIFFTAG_GEOKEYDIRECTORY   34735
+#define TIFFTAG_GDALNODATA        42113
+
+#define GEOKEY_MODELTYPE      1024
+#define GEOKEY_RASTERTYPE     1025
+#define GEOKEY_GEOGRAPHICTYPE 2048
+#define GEOKEY_PROJECTEDTYPE  3072
+#define MODELTYPE_GEOGRAPHIC  2
+#define RASTER_PIXELISPOINT   2
+
+#define EARTH_RADIUS 6378137.0
+#define PI 3.14159265358979323846
+
+/* libtiff's own allocations for one handle; a corrupt header asking for more
+ * fails cleanly instead of exhausting memory. */
+#define TIFF_MAX_SINGLE_ALLOC ((tmsize_t)1 << 31)
+/* Our tile buffer: larger tiles are taken as a corrupt header. */
+#define TIFF_MAX_TILE_BYTES ((uint64_t)1 << 30)
+
+typedef enum { S_UINT8, S_UINT16, S_INT16, S_FLOAT32 } sample_kind;
+
+/* The first message libtiff reported for one handle. */
+typedef struct tiff_log {
+    const char *path; /* stripped from the front of messages: err.msg names it already */
+    char text[400];
+} tiff_log;
+
+typedef struct tiff_layout {
+    uint32_t width, height;
+    sample_kind kind;
+    int bytes;        /* per sample */
+    float nodata;     /* valid when dem->has_nodata */
+} tiff_layout;
+
+static int tiff_on_error(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
+{
+    (void)tif;
+    (void)module;
+    tiff_log *log = user;
+    if (log->text[0])
+        return 1;
+    char msg[sizeof log->text];
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    const char *m = msg;
+    size_t n = log->path ? strlen(log->path) : 0;
+    if (n && strncmp(m, log->path, n) == 0 && m[n] == ':')
+        m += n + 1 + (m[n + 1] == ' ');
+    snprintf(log->text, sizeof log->text, "%s", m);
+    /* Keep err.msg one line. */
+    for (char *p = log->text; *p; p++)
+        if (*p == '\n' || *p == '\r')
+            *p = ' ';
+    return 1; /* handled: skip the global handlers */
+}
+
+static int tiff_on_warning(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
+{
+    (void)tif; (void)user; (void)module; (void)fmt; (void)ap;
+    return 1;
+}
+
+static const char *tiff_why(const tiff_log *log)
+{
+    return log->text[0] ? log->text : "libtiff gave no reason";
+}
+
+static TIFF *tiff_open(const char *path, tiff_log *log)
+{
+    TIFFSetErrorHandler(NULL);
+    TIFFSetWarningHandler(NULL);
+    TIFFOpenOptions *opts = TIFFOpenOptionsAlloc();
+    if (!opts) {
+        snprintf(log->text, sizeof log->text, "out of memory");
+        return NULL;
+    }
+    TIFFOpenOptionsSetErrorHandlerExtR(opts, tiff_on_error, log);
+    TIFFOpenOptionsSetWarningHandlerExtR(opts, tiff_on_warning, log);
+    TIFFOpenOptionsSetMaxSingleMemAlloc(opts, TIFF_MAX_SINGLE_ALLOC);
+    /* "m": plain reads, so a file truncated under us is an error, not SIGBUS. */
+    TIFF *tif = TIFFOpenExt(path, "rm", opts);
+    TIFFOpenOptionsFree(opts);
+    return tif;
+}
+
+/* Fetches a tag of the given type whether libtiff knows it or registered it
+ * on the fly as anonymous (GeoTIFF tags are unknown to plain libtiff). */
+static int tiff_get_array(TIFF *tif, uint32_t tag, TIFFDataType type, uint32_t *count,
+                          const void **data)
+{
+    const TIFFField *f = TIFFFindField(tif, tag, TIFF_ANY);
+    if (!f || TIFFFieldDataType(f) != type)
+        return 0;
+    void *p = NULL;
+    if (!TIFFFieldPassCount(f)) {
+        /* Only ASCII tags come without a count (a NUL-terminated string). */
+        if (type != TIFF_ASCII || !TIFFGetField(tif, tag, &p) || !p)
+            return 0;
+        *count = (uint32_t)strlen(p) + 1;
+    } else if (TIFFFieldReadCount(f) == TIFF_VARIABLE2) {
+        uint32_t n = 0;
+        if (!TIFFGetField(tif, tag, &n, &p))
+            return 0;
+        *count = n;
+    } else {
+        uint16_t n = 0;
+        if (!TIFFGetField(tif, tag, &n, &p))
+            return 0;
+        *count = n;
+    }
+    *data = p;
+    return p != NULL && *count > 0;
+}
+
+static tb_status tiff_sample_kind(TIFF *tif, const char *path, tiff_layout *lay, tb_dem *dem,
+                                  tb_error *err)
+{
+    uint16_t spp = 1, bps = 1, fmt = SAMPLEFORMAT_UINT, photo = PHOTOMETRIC_MINISBLACK;
+    TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLESPERPIXEL, &spp);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_BITSPERSAMPLE, &bps);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLEFORMAT, &fmt);
+    TIFFGetField(tif, TIFFTAG_PHOTOMETRIC, &photo);
+    if (spp != 1)
+        return tb_fail(err, TB_EFORMAT,
+                       "%s: %u samples per pixel (only single-band elevation TIFFs are supported)",
+                       path, (unsigned)spp);
+    if (photo == PHOTOMETRIC_PALETTE)
+        return tb_fail(err, TB_EFORMAT, "%s: palette colour image, not elevation samples", path);
+    static const struct {
+        uint16_t fmt, bps;
+        sample_kind kind;
+        const char *name;
+    } known[] = {
+        {SAMPLEFORMAT_UINT, 8, S_UINT8, "uint8"},
+        {SAMPLEFORMAT_UINT, 16, S_UINT16, "uint16"},
+        {SAMPLEFORMAT_INT, 16, S_INT16, "int16"},
+        {SAMPLEFORMAT_IEEEFP, 32, S_FLOAT32, "float32"},
+    };
+    for (size_t i = 0; i < sizeof known / sizeof known[0]; i++) {
+        if (known[i].fmt == fmt && known[i].bps == bps) {
+            lay->kind = known[i].kind;
+            lay->bytes = bps / 8;
+            snprintf(dem->sample_type, sizeof dem->sample_type, "%s", known[i].name);
+            return TB_OK;
+        }
+    }
+    const char *fname = fmt == SAMPLEFORMAT_UINT ? "unsigned integer"
+                      : fmt == SAMPLEFORMAT_INT ? "signed integer"
+                      : fmt == SAMPLEFORMAT_IEEEFP ? "floating-point" : "unknown-format";
+    return tb_fail(err, TB_EFORMAT,
+                   "%s: unsupported sample type: %u-bit %s (supported: uint8, uint16, int16, float32)",
+                   path, (unsigned)bps, fname);
+}
+
+/* GeoKeyDirectory: header {version, revision, minor, count}, then one
+ * {key, location, count, value} entry per key; location 0 = value inline. */
+typedef struct geo_keys {
+    int model_type, raster_type, has_geographic, has_projected;
+} geo_keys;
+
+static void tiff_parse_geokeys(const uint16_t *k, uint32_t n, geo_keys *g)
+{
+    if (n < 4)
+        return;
+    uint32_t keys = k[3];
+    for (uint32_t i = 0; i < keys && 4 + 4 * (uint64_t)i + 3 < n; i++) {
+        const uint16_t *e = k + 4 + 4 * i;
+        int inline_value = e[1] == 0;
+        switch (e[0]) {
+        case GEOKEY_MODELTYPE: if (inline_value) g->model_type = e[3]; break;
+        case GEOKEY_RASTERTYPE: if (inline_value) g->raster_type = e[3]; break;
+        case GEOKEY_GEOGRAPHICTYPE: g->has_geographic = 1; break;
+        case GEOKEY_PROJECTEDTYPE: g->has_projected = 1; break;
+        default: break;
+        }
+    }
+}
+
+/* Pixel size and the map Y of the raster's centre row, from ModelPixelScale
+ * + ModelTiepoint or, failing that, an unrotated ModelTransformation. */
+typedef struct geo_ref {
+    int has_scale, has_centre;
+    double dx, dy, centre_y;
+} geo_ref;
+
+static void tiff_georef(TIFF *tif, double centre_row, geo_ref *r)
+{
+    uint32_t n = 0;
+    const void *p = NULL;
+    if (tiff_get_array(tif, TIFFTAG_MODELPIXELSCALE, TIFF_DOUBLE, &n, &p) && n >= 2) {
+        const double *s = p;
+        if (isfinite(s[0]) && isfinite(s[1]) && s[0] != 0 && s[1] != 0) {
+            r->has_scale = 1;
+            r->dx = fabs(s[0]);
+            r->dy = fabs(s[1]);
+        }
+        if (r->has_scale && tiff_get_array(tif, TIFFTAG_MODELTIEPOINT, TIFF_DOUBLE, &n, &p) &&
+            n >= 6) {
+            const double *t = p; /* raster (I, J, K) -> model (X, Y, Z) */
+            r->has_centre = 1;
+            r->centre_y = t[4] - (centre_row - t[1]) * r->dy;
+        }
+        return;
+    }
+    if (tiff_get_array(tif, TIFFTAG_MODELTRANSFORM, TIFF_DOUBLE, &n, &p) && n >= 16) {
+        const double *m = p; /* row-major 4x4: X = m0 I + m1 J + m3, Y = m4 I + m5 J + m7 */
+        if (m[1] == 0 && m[4] == 0 && m[0] != 0 && m[5] != 0 && isfinite(m[0]) &&
+            isfinite(m[5])) {
+            r->has_scale = r->has_centre = 1;
+            r->dx = fabs(m[0]);
+            r->dy = fabs(m[5]);
+            r->centre_y = m[5] * centre_row + m[7];
+        }
+    }
+}
+
+static void tiff_scale(TIFF *tif, const tiff_layout *lay, tb_dem *dem)
+{
+    geo_keys g = {0, 0, 0, 0};
+    uint32_t n = 0;
+    const void *p = NULL;
+    int has_keys = tiff_get_array(tif, TIFFTAG_GEOKEYDIRECTORY, TIFF_SHORT, &n, &p) && n >= 4;
+    if (has_keys)
+        tiff_parse_geokeys(p, n, &g);
+    int geographic = g.model_type == MODELTYPE_GEOGRAPHIC ||
+                     (g.model_type == 0 && g.has_geographic && !g.has_projected);
+    /* PixelIsArea puts raster coordinate 0 on the north edge of row 0,
+     * PixelIsPoint on its centre. */
+    double centre_row = g.raster_type == RASTER_PIXELISPOINT ? (lay->height - 1) / 2.0
+                                                             : lay->height / 2.0;
+    geo_ref r = {0, 0, 0, 0, 0};
+    tiff_georef(tif, centre_row, &r);
+
+    dem->sx = dem->sy = dem->sz = 1;
+    if (r.has_scale) {
+        dem->scale_from_file = 1;
+        if (geographic) {
+            /* Degrees to metres at the centre latitude; without a tiepoint the
+             * latitude is unknown and the equator (cos = 1) is assumed. */
+            double phi = r.has_centre ? fmax(-90.0, fmin(90.0, r.centre_y)) : 0.0;
+            dem->sy = r.dy * PI / 180.0 * EARTH_RADIUS;
+            dem->sx = r.dx * PI / 180.0 * EARTH_RADIUS * cos(phi * PI / 180.0);
+        } else {
+            dem->sx = r.dx;
+            dem->sy = r.dy;
+        }
+    }
+    snprintf(dem->format, sizeof dem->format, "%s", has_keys || r.has_scale ? "GeoTIFF" : "TIFF");
+}
+
+/* GDAL_NODATA is an ASCII number ("-32768", "nan", "-3.4e+38"). */
+static void tiff_nodata(TIFF *tif, tiff_layout *lay, tb_dem *dem)
+{
+    uint32_t n = 0;
+    const void *p = NULL;
+    if (!tiff_get_array(tif, TIFFTAG_GDALNODATA, TIFF_ASCII, &n, &p))
+        return;
+    char text[64];
+    size_t len = n < sizeof text - 1 ? n : sizeof text - 1;
+    memcpy(text, p, len);
+    text[len] = '\0';
+    char *end = NULL;
+    double v = strtod(text, &end);
+    if (end == text)
+        return;
+    dem->has_nodata = 1;
+    dem->nodata = v;
+    lay->nodata = (float)v;
+}
+
+static tb_status tiff_header(TIFF *tif, const char *path, tiff_layout *lay, tb_dem *dem,
+                             tb_error *err)
+{
+    if (!TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &lay->width) ||
+        !TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &lay->height))
+        return tb_fail(err, TB_EFORMAT, "%s: TIFF has no image width or length", path);
+    tb_status st = tb_dem_check_size(lay->width, lay->height, path, err);
+    if (st != TB_OK)
+        return st;
+    dem->width = (int)lay->width;
+    dem->height = (int)lay->height;
+    st = tiff_sample_kind(tif, path, lay, dem, err);
+    if (st != TB_OK)
+        return st;
+    tiff_scale(tif, lay, dem);
+    tiff_nodata(tif, lay, dem);
+    return TB_OK;
+}
+
+/* Converts n samples of src (native byte order: libtiff swaps) to float,
+ * mapping the nodata value to NaN. */
+static void tiff_convert(const unsigned char *src, float *dst, size_t n, const tiff_layout *lay,
+                         int has_nodata)
+{
+    for (size_t i = 0; i < n; i++) {
+        float v;
+        switch (lay->kind) {
+        case S_UINT8: v = src[i]; break;
+        case S_UINT16: { uint16_t x; memcpy(&x, src + 2 * i, 2); v = x; break; }
+        case S_INT16: { int16_t x; memcpy(&x, src + 2 * i, 2); v = x; break; }
+        default: memcpy(&v, src + 4 * i, 4); break;
+        }
+        /* Every integer sample is exact in float, so comparing floats is exact. */
+        dst[i] = has_nodata && v == lay->nodata ? NAN : v;
+    }
+}
+
+static tb_status tiff_read_tiles(TIFF *tif, const char *path, const tiff_layout *lay, tb_dem *dem,
+                                 tiff_log *log, tb_error *err)
+{
+    uint32_t tw = 0, th = 0;
+    if (!TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw) || !TIFFGetField(tif, TIFFTAG_TILELENGTH, &th) ||
+        tw == 0 || th == 0)
+        return tb_fail(err, TB_EFORMAT, "%s: tiled TIFF without a valid tile size", path);
+    uint64_t need;
+    if (__builtin_mul_overflow((uint64_t)tw, (uint64_t)th, &need) ||
+        __builtin_mul_overflow(need, (uint64_t)lay->bytes, &need) || need > TIFF_MAX_TILE_BYTES)
+        return tb_fail(err, TB_ELIMIT, "%s: tile of %u x %u samples is too large", path, tw, th);
+    tmsize_t tsize = TIFFTileSize(tif);
+    if (tsize <= 0 || (uint64_t)tsize < need)
+        return tb_fail(err, TB_EFORMAT, "%s: inconsistent tile size: %s", path, tiff_why(log));
+    unsigned char *buf = malloc((size_t)tsize);
+    if (!buf)
+        return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a %lld-byte tile buffer", path,
+                       (long long)tsize);
+    tb_status st = TB_OK;
+    for (uint32_t y = 0; y < lay->height && st == TB_OK; y += th) {
+        for (uint32_t x = 0; x < lay->width && st == TB_OK; x += tw) {
+            uint32_t tile = TIFFComputeTile(tif, x, y, 0, 0);
+            tmsize_t got = TIFFReadEncodedTile(tif, tile, buf, tsize);
+            /* Edge tiles are stored full size; only their top-left part is image. */
+            uint32_t cols = lay->width - x < tw ? lay->width - x : tw;
+            uint32_t rows = lay->height - y < th ? lay->height - y : th;
+            uint64_t used = ((uint64_t)(rows - 1) * tw + cols) * (uint64_t)lay->bytes;
+            if (got < 0 || (uint64_t)got < used) {
+                st = tb_fail(err, TB_EFORMAT, "%s: cannot decode tile %u (at column %u, row %u): %s",
+                             path, tile, x, y, tiff_why(log));
+                break;
+            }
+            for (uint32_t r = 0; r < rows; r++)
+                tiff_convert(buf + (size_t)r * tw * lay->bytes,
+                             dem->h + (size_t)(y + r) * lay->width + x, cols, lay, dem->has_nodata);
+        }
+    }
+    free(buf);
+    return st;
+}
+
+/* Strips go row by row: TIFFReadScanline copes with any compression and with
+ * huge single-strip files without a strip-sized buffer. */
+static tb_status tiff_read_strips(TIFF *tif, const char *path, const tiff_layout *lay,
+                                  tb_dem *dem, tiff_log *log, tb_error *err)
+{
+    tmsize_t lsize = TIFFScanlineSize(tif);
+    if (lsize <= 0 || (uint64_t)lsize < (uint64_t)lay->width * (uint64_t)lay->bytes)
+        return tb_fail(err, TB_EFORMAT, "%s: inconsistent row size: %s", path, tiff_why(log));
+    unsigned char *buf = malloc((size_t)lsize);
+    if (!buf)
+        return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a %lld-byte row buffer", path,
+                       (long long)lsize);
+    tb_status st = TB_OK;
+    for (uint32_t y = 0; y < lay->height; y++) {
+        if (TIFFReadScanline(tif, buf, y, 0) < 0) {
+            st = tb_fail(err, TB_EFORMAT, "%s: cannot decode row %u: %s", path, y, tiff_why(log));
+            break;
+        }
+        tiff_convert(buf, dem->h + (size_t)y * lay->width, lay->width, lay, dem->has_nodata);
+    }
+    free(buf);
+    return st;
+}
+
+tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_error *err)
+{
+    memset(dem, 0, sizeof *dem);
+    /* Tell "cannot open" (TB_EIO) apart from "not a TIFF" (TB_EFORMAT). */
+    FILE *probe = fopen(path, "rb");
+    if (!probe)
+        return tb_fail(err, TB_EIO, "%s: cannot open: %s", path, strerror(errno));
+    fclose(probe);
+
+    tiff_log log = {path, {0}};
+    TIFF *tif = tiff_open(path, &log);
+    if (!tif)
+        return tb_fail(err, TB_EFORMAT, "%s: truncated or corrupt TIFF: %s", path, tiff_why(&log));
+    tiff_layout lay;
+    memset(&lay, 0, sizeof lay);
+    tb_status st = tiff_header(tif, path, &lay, dem, err);
+    if (st == TB_OK && !header_only) {
+        log.text[0] = '\0'; /* a complaint about some tag must not mask a decode error */
+        st = tb_dem_alloc(dem, dem->width, dem->height, path, err);
+        if (st == TB_OK)
+            st = TIFFIsTiled(tif) ? tiff_read_tiles(tif, path, &lay, dem, &log, err)
+                                  : tiff_read_strips(tif, path, &lay, dem, &log, err);
+    }
+    TIFFClose(tif);
+    if (st != TB_OK)
+        tb_dem_free(dem);
+    return st;
+}
