@@ -20,24 +20,24 @@ float3 tb_pixel_dir(float16 cam, int px, int py, int w, int h)
     return (float3)(d.x * cam.sb, d.y * cam.sf, d.z);
 }
 
-/* Slab test of o + t d against [lo, hi]. A zero direction component is
- * handled explicitly: 0 * inf would be NaN. Returns 1 with the entry (0 if o
- * is inside) and exit when the ray meets the box at some t >= 0. */
-int tb_ray_box(float3 o, float3 d, float3 lo, float3 hi, float *t_enter, float *t_exit)
+/* Reciprocal of a ray direction for tb_ray_box. A zero component becomes a
+ * huge finite value of the same sign instead of inf: then (lo - o) * inv is 0,
+ * not NaN, when o lies on the slab's face, and the branch-free test below
+ * treats a ray along a face as inside the slab. */
+float3 tb_inv_dir(float3 d)
 {
-    float tn = 0.0f, tf = INFINITY;
-    float oa[3] = {o.x, o.y, o.z}, da[3] = {d.x, d.y, d.z};
-    float la[3] = {lo.x, lo.y, lo.z}, ha[3] = {hi.x, hi.y, hi.z};
-    for (int a = 0; a < 3; a++) {
-        if (da[a] == 0.0f) {
-            if (oa[a] < la[a] || oa[a] > ha[a]) return 0;
-            continue;
-        }
-        float inv = 1.0f / da[a];
-        float t0 = (la[a] - oa[a]) * inv, t1 = (ha[a] - oa[a]) * inv;
-        tn = fmax(tn, fmin(t0, t1));
-        tf = fmin(tf, fmax(t0, t1));
-    }
+    return 1.0f / select(d, copysign((float3)(1e-30f), d), d == (float3)(0.0f));
+}
+
+/* Slab test of o + t d (inv = tb_inv_dir(d)) against [lo, hi]: returns 1 with
+ * the entry (0 if o is inside) and the exit when the ray meets the box at some
+ * t >= 0. Vector min/max, no branch: it runs once per box per pixel. */
+int tb_ray_box(float3 o, float3 inv, float3 lo, float3 hi, float *t_enter, float *t_exit)
+{
+    float3 t0 = (lo - o) * inv, t1 = (hi - o) * inv;
+    float3 a = fmin(t0, t1), b = fmax(t0, t1);
+    float tn = fmax(fmax(a.x, a.y), fmax(a.z, 0.0f));
+    float tf = fmin(fmin(b.x, b.y), b.z);
     *t_enter = tn;
     *t_exit = tf;
     return tn <= tf;

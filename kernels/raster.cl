@@ -83,7 +83,7 @@ kernel void raster_resolve(global const float8 *boxes, float16 cam, int w, int h
 {
     int px = get_global_id(0), py = get_global_id(1);
     if (px >= w || py >= h) return;
-    float3 o = cam.s012, d = tb_pixel_dir(cam, px, py, w, h);
+    float3 o = cam.s012, inv = tb_inv_dir(tb_pixel_dir(cam, px, py, w, h));
     int t = (py / TB_TILE) * tiles_x + px / TB_TILE;
     uint begin = tile_offset[t], end = tile_offset[t + 1];
     float best_t = INFINITY;
@@ -92,7 +92,7 @@ kernel void raster_resolve(global const float8 *boxes, float16 cam, int w, int h
         int b = (int)tile_list[e];
         float8 bx = boxes[b];
         float tn, tf;
-        if (tb_ray_box(o, d, bx.s012, bx.s456, &tn, &tf) && (tn < best_t || (tn == best_t && b < best))) {
+        if (tb_ray_box(o, inv, bx.s012, bx.s456, &tn, &tf) && (tn < best_t || (tn == best_t && b < best))) {
             best_t = tn;
             best = b;
         }

@@ -45,7 +45,7 @@ kernel void raycast(global const float *z, int W, int H, float16 cam, int w, int
     float tb0, tb1;
     int cw0 = W - 1, ch0 = H - 1;
     int have_box = cw0 > 0 && ch0 > 0 &&
-                   tb_ray_box(o, d, (float3)(0.0f, 0.0f, zmin),
+                   tb_ray_box(o, tb_inv_dir(d), (float3)(0.0f, 0.0f, zmin),
                               (float3)((float)cw0, (float)ch0, zmax), &tb0, &tb1);
 #if TB_START_AT_ROOT
     int m = 0;
@@ -79,8 +79,20 @@ kernel void raycast(global const float *z, int W, int H, float16 cam, int w, int
             t_out = fmax(t_out, t_in);
 
             float h00 = TB_Z(u0, v0), h10 = TB_Z(u1, v0), h01 = TB_Z(u0, v1), h11 = TB_Z(u1, v1);
+            float hmax = fmax(fmax(h00, h10), fmax(h01, h11)), hmin = fmin(fmin(h00, h10), fmin(h01, h11));
+            float z_in = o.z + t_in * d.z, z_out = o.z + t_out * d.z;
+            /* Rounding of o.z + t d.z and of the heights: a sign within tol of
+             * zero is not trusted (see the end-of-ray cases below). */
+            float tol = 4e-6f * (fabs(o.z) + fabs(t_in * d.z) + fmax(fabs(hmax), fabs(hmin)));
+            int last = t_out >= tb1;
             if (isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11)) {
                 have_prev = 0; /* a hole: the sign of the last cell does not carry */
+            } else if (fmin(z_in, z_out) - hmax > tol || hmin - fmax(z_in, z_out) > tol) {
+                /* The patch lies between its lowest and highest corner: a ray
+                 * clear of that range over the whole cell cannot meet it. This
+                 * is most cells, so the quadratic below is the rare path. */
+                f_prev = z_out - (z_out > hmax ? hmax : hmin);
+                have_prev = 1;
             } else {
                 float wu = (float)(u1 - u0), wv = (float)(v1 - v0);
                 float3 q = o + t_in * d;
@@ -97,28 +109,22 @@ kernel void raycast(global const float *z, int W, int H, float16 cam, int w, int
                  * slip between two patches. */
                 float fa = have_prev ? f_prev : C;
                 float fb = C + L * (B + L * A);
+                float root = -1.0f;
                 /* Where the ray enters its first cell, and where it leaves the
                  * terrain box, a surface lying exactly on a box face (flat sea
-                 * at a box's max, or at zmin) gives f = +-rounding (of o.z +
-                 * t d.z, hence the eye's height in tol): count a value within
-                 * rounding of zero as a hit there. */
-                float tol = 4e-6f * (fabs(o.z) + fabs(t_in * d.z) +
-                                     fmax(fmax(fabs(h00), fabs(h10)), fmax(fabs(h01), fabs(h11))));
-                int last = t_out >= tb1;
-                float root = -1.0f;
+                 * at a box's max, or at zmin) gives f = +-rounding: a value
+                 * within tol of zero counts as a hit there. */
                 if (fa == 0.0f || (nsteps == 1 && fabs(C) <= tol)) {
                     root = 0.0f;
                 } else if ((fa < 0.0f) != (fb < 0.0f) || fb == 0.0f) {
                     root = tb_first_root(A, B, C, L, fa, fb);
-                } else if (A != 0.0f) {
-                    /* Same sign at both ends: the ray may still dip through
-                     * the patch and back, around the quadratic's vertex. */
+                } else if ((B < 0.0f) != (B + 2.0f * A * L < 0.0f)) {
+                    /* Same sign at both ends but the slope changes sign: the
+                     * ray may dip through the patch and back around the
+                     * quadratic's vertex. */
                     float tvx = -B / (2.0f * A);
-                    if (tvx > 0.0f && tvx < L) {
-                        float fv = C + tvx * (B + tvx * A);
-                        if ((fv < 0.0f) != (fa < 0.0f) || fv == 0.0f)
-                            root = tb_first_root(A, B, C, tvx, fa, fv);
-                    }
+                    float fv = C + tvx * (B + tvx * A);
+                    if ((fv < 0.0f) != (fa < 0.0f) || fv == 0.0f) root = tb_first_root(A, B, C, tvx, fa, fv);
                 }
                 if (root < 0.0f && last && fabs(fb) <= tol) root = L;
                 if (root >= 0.0f) {
@@ -155,7 +161,8 @@ kernel void raycast(global const float *z, int W, int H, float16 cam, int w, int
         float k = clamp(dw.z, 0.0f, 1.0f);
         rgb = mix((float3)(0.78f, 0.86f, 0.94f), (float3)(0.36f, 0.55f, 0.84f), k);
     }
-    colour[pix] = convert_uchar4_sat_rte((float4)(rgb * 255.0f, 255.0f));
+    /* +0.5 and truncation: an explicit rounding mode (_rte) is slow on CPUs. */
+    colour[pix] = convert_uchar4_sat((float4)(rgb * 255.0f + 0.5f, 255.0f));
     depth[pix] = t_hit;
     steps[pix] = nsteps;
 }
