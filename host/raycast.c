@@ -18,7 +18,7 @@ tb_status tb_raycast_init(tb_cl *cl, tb_raycast *rc, tb_error *err)
 }
 
 tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_start start, const tb_terrain *t,
-                         const cl_float16 *cam, int w, int h, cl_mem entry_box, cl_mem entry_t, cl_mem boxes,
+                         const cl_float16 *cam, int w, int h, const tb_raycast_start *from,
                          const double sun[3], double *ms, tb_error *err)
 {
     size_t npix = (size_t)w * h;
@@ -26,9 +26,8 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_start start, const tb_ter
     if (!s) s = tb_cl_reserve(cl, &rc->depth, &rc->depth_cap, npix * sizeof(cl_float), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &rc->steps, &rc->steps_cap, npix * sizeof(cl_uint), STAGE, err);
     if (s) return s;
-    if (!entry_box) entry_box = rc->dummy;
-    if (!entry_t) entry_t = rc->dummy;
-    if (!boxes) boxes = rc->dummy;
+    tb_raycast_start none = {rc->dummy, rc->dummy, rc->dummy, 1, 0};
+    if (start == TB_START_ROOT || !from) from = &none;
     cl_float4 sun4 = {{(cl_float)sun[0], (cl_float)sun[1], (cl_float)sun[2], 0}};
     /* An all-void terrain has NaN bounds; no ray can hit it anyway. */
     float zmin = t->zmin == t->zmin ? t->zmin : 0, zmax = t->zmax == t->zmax ? t->zmax : 0;
@@ -36,9 +35,10 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_start start, const tb_ter
     int W = t->W, H = t->H;
     if (t->zmin != t->zmin) W = H = 0;
     cl_kernel k = rc->k[start];
-    s = tb_cl_args(k, STAGE, err, 17, sizeof(cl_mem), &t->z, sizeof(int), &W, sizeof(int), &H,
-                   sizeof(cl_float16), cam, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem), &entry_box,
-                   sizeof(cl_mem), &entry_t, sizeof(cl_mem), &boxes, sizeof(float), &zmin, sizeof(float), &zmax,
+    s = tb_cl_args(k, STAGE, err, 19, sizeof(cl_mem), &t->z, sizeof(int), &W, sizeof(int), &H,
+                   sizeof(cl_float16), cam, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem), &from->entry_box,
+                   sizeof(cl_mem), &from->entry_t, sizeof(cl_mem), &from->levelmap, sizeof(int), &from->map_w,
+                   sizeof(int), &from->ltau, sizeof(float), &zmin, sizeof(float), &zmax,
                    sizeof(cl_float4), &sun4, sizeof(float), &sx, sizeof(float), &sy, sizeof(cl_mem), &rc->colour,
                    sizeof(cl_mem), &rc->depth, sizeof(cl_mem), &rc->steps);
     size_t g[2] = {(size_t)w, (size_t)h};

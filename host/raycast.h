@@ -16,11 +16,19 @@ typedef struct tb_raycast {
 
 tb_status tb_raycast_init(tb_cl *cl, tb_raycast *rc, tb_error *err);
 
-/* Casts every pixel. With TB_START_BOXES, entry_box / entry_t / boxes come
- * from the rasterizer and split; with TB_START_ROOT they are ignored (NULL).
- * sun: unit vector towards the sun (world). Adds device time to *ms. */
+/* Where method A's rays start and at which level each region is cast: the
+ * rasterizer's per-pixel first box and the split's level map (split.h). */
+typedef struct tb_raycast_start {
+    cl_mem entry_box, entry_t;
+    cl_mem levelmap;
+    int map_w, ltau;
+} tb_raycast_start;
+
+/* Casts every pixel. With TB_START_BOXES, `from` says where rays start; with
+ * TB_START_ROOT it is ignored (may be NULL). sun: unit vector towards the sun
+ * (world). Adds device time to *ms. */
 tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_start start, const tb_terrain *t,
-                         const cl_float16 *cam, int w, int h, cl_mem entry_box, cl_mem entry_t, cl_mem boxes,
+                         const cl_float16 *cam, int w, int h, const tb_raycast_start *from,
                          const double sun[3], double *ms, tb_error *err);
 
 void tb_raycast_release(tb_raycast *rc);

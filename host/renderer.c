@@ -50,15 +50,16 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
         s = tb_split_run(r->cl, &r->split, &r->scan, &r->terrain, &r->mip, &sp, &st->split_ms, err);
         if (!s) s = tb_raster_run(r->cl, &r->raster, &r->scan, r->split.boxes, r->split.nboxes, &sp.cam, &sp.proj,
                                   cam->w, cam->h, &st->raster_ms, err);
-        if (!s) s = tb_raycast_run(r->cl, &r->raycast, TB_START_BOXES, &r->terrain, &sp.cam, cam->w, cam->h,
-                                   r->raster.entry_box, r->raster.entry_t, r->split.boxes, p->sun,
-                                   &st->raycast_ms, err);
+        tb_raycast_start from = {r->raster.entry_box, r->raster.entry_t, r->split.levelmap, r->split.map_w,
+                                 r->split.ltau};
+        if (!s) s = tb_raycast_run(r->cl, &r->raycast, TB_START_BOXES, &r->terrain, &sp.cam, cam->w, cam->h, &from,
+                                   p->sun, &st->raycast_ms, err);
         st->boxes = r->split.nboxes;
         st->binned = r->raster.binned;
         st->split_passes = r->split.passes;
     } else {
-        s = tb_raycast_run(r->cl, &r->raycast, TB_START_ROOT, &r->terrain, &sp.cam, cam->w, cam->h, NULL, NULL,
-                           NULL, p->sun, &st->raycast_ms, err);
+        s = tb_raycast_run(r->cl, &r->raycast, TB_START_ROOT, &r->terrain, &sp.cam, cam->w, cam->h, NULL, p->sun,
+                           &st->raycast_ms, err);
     }
     tb_status fs = tb_cl_finish(r->cl, STAGE, s ? NULL : err);
     st->frame_ms = now_ms() - t0;

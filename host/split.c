@@ -11,6 +11,7 @@ tb_status tb_split_init(tb_cl *cl, tb_split *sp, tb_error *err)
     tb_status s = tb_cl_build(cl, "split", "", &sp->prog, err);
     if (!s) s = tb_cl_kernel(sp->prog, "split_classify", STAGE, &sp->k_classify, err);
     if (!s) s = tb_cl_kernel(sp->prog, "split_scatter", STAGE, &sp->k_scatter, err);
+    if (!s) s = tb_cl_kernel(sp->prog, "split_levelmap", STAGE, &sp->k_levelmap, err);
     if (s) tb_split_release(sp);
     return s;
 }
@@ -27,15 +28,25 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
 {
     sp->nboxes = 0;
     sp->passes = 0;
+    int ltau = log2_int(p->tau), no_lod = p->no_lod;
+    int cw0 = mm->nlevels ? mm->cw[0] : 0, ch0 = mm->nlevels ? mm->ch[0] : 0;
+    sp->ltau = ltau;
+    sp->map_w = (cw0 + p->tau - 1) / p->tau;
+    sp->map_h = (ch0 + p->tau - 1) / p->tau;
+    size_t map_n = (size_t)sp->map_w * sp->map_h;
+    const cl_int none = -1;
+    tb_status s = tb_cl_reserve(cl, &sp->levelmap, &sp->levelmap_cap, map_n * sizeof(cl_int), STAGE, err);
+    if (s) return s;
+    if (map_n)
+        TB_CL_TRY(clEnqueueFillBuffer(cl->queue, sp->levelmap, &none, sizeof none, 0, map_n * sizeof(cl_int), 0, NULL,
+                                      NULL), STAGE, err);
     if (mm->nlevels == 0 || mm->top == -INFINITY) return TB_OK; /* nothing to render */
 
-    int ltau = log2_int(p->tau), no_lod = p->no_lod;
-    int cw0 = mm->cw[0], ch0 = mm->ch[0];
     float zmin = t->zmin, split_area = (float)(p->lod_factor * p->tau * p->tau);
     size_t n = 1;
     int cur = 0;
     cl_int root[2] = {0, 0};
-    tb_status s = tb_cl_reserve(cl, &sp->nodes[0], &sp->nodes_cap[0], sizeof root, STAGE, err);
+    s = tb_cl_reserve(cl, &sp->nodes[0], &sp->nodes_cap[0], sizeof root, STAGE, err);
     if (s) return s;
     TB_CL_TRY(clEnqueueWriteBuffer(cl->queue, sp->nodes[0], CL_FALSE, 0, sizeof root, root, 0, NULL, NULL),
               STAGE, err);
@@ -90,18 +101,24 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
         cur = nxt;
     }
     sp->nboxes = (unsigned)leaf_total;
-    return TB_OK;
+    size_t nl = leaf_total;
+    s = tb_cl_args(sp->k_levelmap, STAGE, err, 7, sizeof(cl_mem), &sp->leaves, sizeof(cl_uint), &sp->nboxes,
+                   sizeof(int), &ltau, sizeof(int), &cw0, sizeof(int), &ch0, sizeof(int), &sp->map_w,
+                   sizeof(cl_mem), &sp->levelmap);
+    if (!s) s = tb_cl_run(cl, sp->k_levelmap, 1, &nl, NULL, ms, STAGE, err);
+    return s;
 fail:
     return TB_ECL;
 }
 
 void tb_split_release(tb_split *sp)
 {
-    cl_mem *bufs[] = {&sp->nodes[0], &sp->nodes[1], &sp->counts, &sp->flags, &sp->leaves, &sp->boxes};
+    cl_mem *bufs[] = {&sp->nodes[0], &sp->nodes[1], &sp->counts, &sp->flags, &sp->leaves, &sp->boxes, &sp->levelmap};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);
     if (sp->k_classify) clReleaseKernel(sp->k_classify);
     if (sp->k_scatter) clReleaseKernel(sp->k_scatter);
+    if (sp->k_levelmap) clReleaseKernel(sp->k_levelmap);
     if (sp->prog) clReleaseProgram(sp->prog);
     memset(sp, 0, sizeof *sp);
 }

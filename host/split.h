@@ -21,11 +21,14 @@ typedef struct tb_split_params {
 
 typedef struct tb_split {
     cl_program prog;
-    cl_kernel k_classify, k_scatter;
+    cl_kernel k_classify, k_scatter, k_levelmap;
     cl_mem nodes[2], counts, flags;
     size_t nodes_cap[2], counts_cap, flags_cap;
     cl_mem leaves, boxes;  /* int4 (k, i, j, m) and float8 (lo, m, hi, k) per box */
     size_t leaves_cap, boxes_cap;
+    cl_mem levelmap;       /* int per tau x tau block: its leaf's cast level, -1 if none */
+    size_t levelmap_cap;
+    int map_w, map_h, ltau;/* blocks per row and column, log2(tau) */
     unsigned nboxes;       /* boxes of the last frame */
     int passes;            /* levels visited in the last frame */
 } tb_split;

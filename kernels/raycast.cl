@@ -1,12 +1,24 @@
-/* The ray cast: from a start point, walk the cells of one mip level with a 2D
+/* The ray cast: from a start point, walk the cells along the ray with a 2D
  * DDA and intersect each cell's bilinear patch exactly (docs/DESIGN.md).
- * TB_START_AT_ROOT = 1 is method B (start at the terrain box, level 0);
- * 0 is method A (start at the pixel's first box, at that box's level). */
+ * TB_START_AT_ROOT = 1 is method B: start at the terrain box, every cell at
+ * level 0. 0 is method A: start at the pixel's first box; each region is
+ * walked at the level of the leaf covering it (the frame's level map), so a
+ * ray that leaves its box goes on at the level of each box it passes. */
 #include "common.h"
 
 #ifndef TB_START_AT_ROOT
 #define TB_START_AT_ROOT 0
 #endif
+
+/* The cell of a level with cells of 2^m texels (n of them) holding x; on a
+ * boundary, the one a ray going in direction dir enters. */
+int tb_start_cell(float x, float dir, int m, int n)
+{
+    float cs = (float)(1 << m);
+    int c = (int)floor(x / cs);
+    if (dir < 0.0f && (float)c * cs == x) c--;
+    return clamp(c, 0, n - 1);
+}
 
 /* Sample (u, v) of the device DEM (row v = 0 south). */
 #define TB_Z(u, v) z[(size_t)(v) * W + (u)]
@@ -30,7 +42,8 @@ float tb_first_root(float A, float B, float C, float tmax, float fa, float fb)
 
 kernel void raycast(global const float *z, int W, int H, float16 cam, int w, int h,
                     global const int *entry_box, global const float *entry_t,
-                    global const float8 *boxes, float zmin, float zmax,
+                    global const int *levelmap, int map_w, int ltau,
+                    float zmin, float zmax,
                     float4 sun, float sx, float sy,
                     global uchar4 *colour, global float *depth, global uint *steps)
 {
@@ -48,26 +61,33 @@ kernel void raycast(global const float *z, int W, int H, float16 cam, int w, int
                    tb_ray_box(o, tb_inv_dir(d), (float3)(0.0f, 0.0f, zmin),
                               (float3)((float)cw0, (float)ch0, zmax), &tb0, &tb1);
 #if TB_START_AT_ROOT
-    int m = 0;
     float t_start = tb0;
 #else
     int b = entry_box[pix];
     have_box = have_box && b >= 0;
-    int m = have_box ? (int)boxes[b].s3 : 0;
     float t_start = have_box ? fmax(entry_t[pix], tb0) : 0.0f;
 #endif
     if (have_box) {
-        int cs = 1 << m;
-        int na = (cw0 + cs - 1) >> m, nb = (ch0 + cs - 1) >> m;
         float3 p = o + t_start * d;
-        int a = clamp((int)floor(p.x / cs), 0, na - 1);
-        int c = clamp((int)floor(p.y / cs), 0, nb - 1);
         int su = d.x > 0.0f ? 1 : -1, sv = d.y > 0.0f ? 1 : -1;
         float iu = 1.0f / d.x, iv = 1.0f / d.y;
+        /* The level of the region at p: -1 (no leaf: culled or void) is
+         * walked as one empty cell per block. */
+#if TB_START_AT_ROOT
+        int m = 0, skip = 0;
+#else
+        int map_h = ((ch0 - 1) >> ltau) + 1;
+        int m = levelmap[tb_start_cell(p.y, d.y, ltau, map_h) * map_w + tb_start_cell(p.x, d.x, ltau, map_w)];
+        int skip = m < 0;
+        if (skip) m = ltau;
+#endif
+        int na = ((cw0 - 1) >> m) + 1, nb = ((ch0 - 1) >> m) + 1;
+        int a = tb_start_cell(p.x, d.x, m, na), c = tb_start_cell(p.y, d.y, m, nb);
         float t_in = t_start, f_prev = 0.0f;
         int have_prev = 0;
-        /* Every step enters a new cell of a na x nb grid along a line. */
-        uint max_steps = (uint)(na + nb + 2);
+        /* Each step enters a new cell, at least as large as a level-0 cell,
+         * or re-levels in place once: a bound no correct walk reaches. */
+        uint max_steps = (uint)(2 * (cw0 + ch0) + 4);
         while (nsteps < max_steps) {
             nsteps++;
             int u0 = a << m, u1 = min((a + 1) << m, cw0);
@@ -85,12 +105,14 @@ kernel void raycast(global const float *z, int W, int H, float16 cam, int w, int
              * zero is not trusted (see the end-of-ray cases below). */
             float tol = 4e-6f * (fabs(o.z) + fabs(t_in * d.z) + fmax(fabs(hmax), fabs(hmin)));
             int last = t_out >= tb1;
-            if (isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11)) {
+            if (skip || isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11)) {
                 have_prev = 0; /* a hole: the sign of the last cell does not carry */
-            } else if (fmin(z_in, z_out) - hmax > tol || hmin - fmax(z_in, z_out) > tol) {
+            } else if ((fmin(z_in, z_out) - hmax > tol && !(have_prev && f_prev < 0.0f)) ||
+                       (hmin - fmax(z_in, z_out) > tol && !(have_prev && f_prev >= 0.0f))) {
                 /* The patch lies between its lowest and highest corner: a ray
-                 * clear of that range over the whole cell cannot meet it. This
-                 * is most cells, so the quadratic below is the rare path. */
+                 * clear of that range over the whole cell, on the side it was
+                 * on, cannot meet it. This is most cells, so the quadratic
+                 * below is the rare path. */
                 f_prev = z_out - (z_out > hmax ? hmax : hmin);
                 have_prev = 1;
             } else {
@@ -104,27 +126,27 @@ kernel void raycast(global const float *z, int W, int H, float16 cam, int w, int
                 float B = d.z - (bb * ds + cc * dq + ee * (s0 * dq + q0 * ds));
                 float A = -ee * ds * dq;
                 float L = t_out - t_in;
-                /* The sign at entry comes from the previous cell's exit when
-                 * there was one, so rounding at a shared edge cannot let a ray
-                 * slip between two patches. */
-                float fa = have_prev ? f_prev : C;
                 float fb = C + L * (B + L * A);
                 float root = -1.0f;
-                /* Where the ray enters its first cell, and where it leaves the
-                 * terrain box, a surface lying exactly on a box face (flat sea
-                 * at a box's max, or at zmin) gives f = +-rounding: a value
-                 * within tol of zero counts as a hit there. */
-                if (fa == 0.0f || (nsteps == 1 && fabs(C) <= tol)) {
+                /* A hit at the cell's entry when: the ray starts on the
+                 * surface; or, in its first cell, it is within rounding of
+                 * it (a surface lying on a box face, like flat sea at a box's
+                 * max, gives f = +-rounding); or the sign carried from the
+                 * previous cell's exit differs from this cell's. Across a
+                 * shared edge of one level the two agree up to rounding, so
+                 * no ray slips between patches; where regions of two levels
+                 * meet, it is the wall that closes the crack between them. */
+                if (C == 0.0f || (nsteps == 1 && fabs(C) <= tol) || (have_prev && (f_prev < 0.0f) != (C < 0.0f))) {
                     root = 0.0f;
-                } else if ((fa < 0.0f) != (fb < 0.0f) || fb == 0.0f) {
-                    root = tb_first_root(A, B, C, L, fa, fb);
+                } else if ((C < 0.0f) != (fb < 0.0f) || fb == 0.0f) {
+                    root = tb_first_root(A, B, C, L, C, fb);
                 } else if ((B < 0.0f) != (B + 2.0f * A * L < 0.0f)) {
                     /* Same sign at both ends but the slope changes sign: the
                      * ray may dip through the patch and back around the
                      * quadratic's vertex. */
                     float tvx = -B / (2.0f * A);
                     float fv = C + tvx * (B + tvx * A);
-                    if ((fv < 0.0f) != (fa < 0.0f) || fv == 0.0f) root = tb_first_root(A, B, C, tvx, fa, fv);
+                    if ((fv < 0.0f) != (C < 0.0f) || fv == 0.0f) root = tb_first_root(A, B, C, tvx, C, fv);
                 }
                 if (root < 0.0f && last && fabs(fb) <= tol) root = L;
                 if (root >= 0.0f) {
@@ -138,8 +160,33 @@ kernel void raycast(global const float *z, int W, int H, float16 cam, int w, int
                 have_prev = 1;
             }
             if (t_out >= tb1) break;
-            if (tu <= tv) a += su; else c += sv;
+            int step_u = tu <= tv;
+            if (step_u) a += su; else c += sv;
             if (a < 0 || a >= na || c < 0 || c >= nb) break;
+#if !TB_START_AT_ROOT
+            /* Only a boundary on a multiple of tau can lead into another
+             * block. The block being entered comes from the exact boundary
+             * just crossed on one axis and the ray's position on the other. */
+            int crossed = step_u ? (d.x > 0.0f ? u1 : u0) : (d.y > 0.0f ? v1 : v0);
+            if (crossed & ((1 << ltau) - 1)) {
+                t_in = t_out;
+                continue;
+            }
+            float px = step_u ? (float)crossed : o.x + t_out * d.x;
+            float py = step_u ? o.y + t_out * d.y : (float)crossed;
+            int mn = levelmap[tb_start_cell(py, d.y, ltau, map_h) * map_w + tb_start_cell(px, d.x, ltau, map_w)];
+            int skip_n = mn < 0;
+            if (skip_n) mn = ltau;
+            if (mn != m || skip_n != skip) {
+                /* A region of another level: find the cell of that level. */
+                m = mn;
+                skip = skip_n;
+                na = ((cw0 - 1) >> m) + 1;
+                nb = ((ch0 - 1) >> m) + 1;
+                a = tb_start_cell(px, d.x, m, na);
+                c = tb_start_cell(py, d.y, m, nb);
+            }
+#endif
             t_in = t_out;
         }
     }

@@ -131,3 +131,19 @@ kernel void split_scatter(global const int2 *nodes, uint n, int k,
             if (flag & (1u << c)) next[slot++] = (int2)(2 * nd.x + (c & 1), 2 * nd.y + (c >> 1));
     }
 }
+
+/* The frame's level map: for every block of 2^ltau x 2^ltau level-0 cells,
+ * the cast level m of the leaf covering it (the host fills it with -1 first:
+ * no leaf, nothing to hit). Leaves are disjoint, so writes never collide. */
+kernel void split_levelmap(global const int4 *leaves, uint n, int ltau, int cw0, int ch0, int bw,
+                           global int *map)
+{
+    uint l = get_global_id(0);
+    if (l >= n) return;
+    int4 f = leaves[l];
+    int k = f.x, u0 = f.y << k, v0 = f.z << k;
+    int u1 = min((f.y + 1) << k, cw0), v1 = min((f.z + 1) << k, ch0);
+    for (int bj = v0 >> ltau; bj <= (v1 - 1) >> ltau; bj++)
+        for (int bi = u0 >> ltau; bi <= (u1 - 1) >> ltau; bi++)
+            map[bj * bw + bi] = f.w;
+}

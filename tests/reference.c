@@ -682,3 +682,114 @@ double ref_cast(const ref_terrain *t, const ref_mipmap *mm, const double o[3], c
         *steps = nsteps;
     return hit;
 }
+
+/* ------------------------------------------------------ level map, cast A */
+
+int *ref_level_map(const ref_leaf *leaves, long n, int W, int H, int tau, int *bw, int *bh)
+{
+    long long cw0 = W - 1, ch0 = H - 1;
+    *bw = (int)((cw0 + tau - 1) / tau);
+    *bh = (int)((ch0 + tau - 1) / tau);
+    size_t nb = (size_t)*bw * (size_t)*bh;
+    int *map = malloc((nb ? nb : 1) * sizeof *map);
+    if (!map)
+        return NULL;
+    for (size_t i = 0; i < nb; i++)
+        map[i] = -1;
+    for (long l = 0; l < n; l++) {
+        /* The leaf's level-0 cells, then every block that holds one of them. */
+        long long u0 = (long long)leaves[l].i << leaves[l].k, u1 = min_ll((long long)(leaves[l].i + 1) << leaves[l].k, cw0);
+        long long v0 = (long long)leaves[l].j << leaves[l].k, v1 = min_ll((long long)(leaves[l].j + 1) << leaves[l].k, ch0);
+        for (long long bj = v0 / tau; bj <= (v1 - 1) / tau; bj++)
+            for (long long bi = u0 / tau; bi <= (u1 - 1) / tau; bi++)
+                map[(size_t)bj * (size_t)*bw + (size_t)bi] = leaves[l].m;
+    }
+    return map;
+}
+
+double ref_cast_map(const ref_terrain *t, const ref_mipmap *mm, const double o[3], const double d[3],
+                    const int *map, int bw, int bh, int tau, double t_start, long *steps)
+{
+    long nsteps = 0;
+    if (steps)
+        *steps = 0;
+    if (!t || !mm || mm->nlevels == 0 || t->W < 2 || t->H < 2)
+        return INFINITY;
+    if (d[0] == 0.0 && d[1] == 0.0 && d[2] == 0.0)
+        return INFINITY;
+    double zpad = 1e-9 * (1.0 + fmax(fabs(mm->zmin), fabs(mm->zmax)));
+    double lo[3] = {0.0, 0.0, mm->zmin - zpad};
+    double hi[3] = {(double)(t->W - 1), (double)(t->H - 1), mm->zmax + zpad};
+    double tn, tf;
+    if (!slab_interval(o, d, lo, hi, &tn, &tf))
+        return INFINITY;
+    double t0 = tn > t_start ? tn : t_start;
+    if (!(t0 <= tf))
+        return INFINITY;
+    long long na = t->W - 1, nb = t->H - 1;
+    long long a = start_cell(o[0] + t0 * d[0], d[0], 1, na);
+    long long b = start_cell(o[1] + t0 * d[1], d[1], 1, nb);
+    int su = d[0] > 0.0 ? 1 : d[0] < 0.0 ? -1 : 0;
+    int sv = d[1] > 0.0 ? 1 : d[1] < 0.0 ? -1 : 0;
+    double tin = t0, hit = INFINITY, fprev = 0.0;
+    int have_prev = 0;
+    for (;;) {
+        double tu = su > 0 ? ((double)(a + 1) - o[0]) / d[0] : su < 0 ? ((double)a - o[0]) / d[0] : INFINITY;
+        double tv = sv > 0 ? ((double)(b + 1) - o[1]) / d[1] : sv < 0 ? ((double)b - o[1]) / d[1] : INFINITY;
+        double tout = fmin(fmin(tu, tv), tf);
+        if (tout < tin)
+            tout = tin;
+        nsteps++;
+        int m = map[(size_t)(b / tau) * (size_t)bw + (size_t)(a / tau)];
+        (void)bh;
+        if (m >= 0) {
+            /* The level-m cell holding level-0 cell (a, b), tested only over
+             * this level-0 cell's stretch of the ray. */
+            coarse g = {t->z, t->W, t->H, 1LL << m, 0, 0};
+            long long ca = a >> m, cb = b >> m;
+            patch p;
+            p.u0 = (double)(ca * g.s);
+            p.v0 = (double)(cb * g.s);
+            p.wu = (double)min_ll((ca + 1) * g.s, g.W - 1) - p.u0;
+            p.wv = (double)min_ll((cb + 1) * g.s, g.H - 1) - p.v0;
+            p.z00 = coarse_sample(&g, ca, cb);
+            p.z10 = coarse_sample(&g, ca + 1, cb);
+            p.z01 = coarse_sample(&g, ca, cb + 1);
+            p.z11 = coarse_sample(&g, ca + 1, cb + 1);
+            if (!isnan(p.z00) && !isnan(p.z10) && !isnan(p.z01) && !isnan(p.z11)) {
+                p.zlo = fmin(fmin(p.z00, p.z10), fmin(p.z01, p.z11));
+                p.zhi = fmax(fmax(p.z00, p.z10), fmax(p.z01, p.z11));
+                p.o = o;
+                p.d = d;
+                /* Where two regions of different levels meet, their surfaces
+                 * need not: the ray passing from above one to below the other
+                 * hits the wall that closes the crack, at the boundary. */
+                double fa = patch_f(&p, tin, NULL);
+                if (have_prev && fa != 0.0 && (fa < 0.0) != (fprev < 0.0)) {
+                    hit = tin;
+                    break;
+                }
+                if (patch_hit(&p, tin, tout, &hit))
+                    break;
+                fprev = patch_f(&p, tout, NULL);
+                have_prev = 1;
+            } else {
+                have_prev = 0;
+            }
+        } else {
+            have_prev = 0;
+        }
+        if (tout >= tf)
+            break;
+        if (tu <= tout)
+            a += su;
+        if (tv <= tout)
+            b += sv;
+        if (a < 0 || a >= na || b < 0 || b >= nb)
+            break;
+        tin = tout;
+    }
+    if (steps)
+        *steps = nsteps;
+    return hit;
+}

@@ -99,4 +99,22 @@ int ref_ray_box(const double o[3], const double d[3], const double lo[3], const 
 double ref_cast(const ref_terrain *t, const ref_mipmap *mm, const double o[3], const double d[3],
                 int m, double t_start, long *steps);
 
+
+/* The level map of method A (DESIGN.md "Level map"): for each block of
+ * tau x tau level-0 cells, (bw = ceil((W-1)/tau)) x (bh = ...) of them, the
+ * cast level m of the leaf covering it, -1 where no leaf does. Built from a
+ * leaf list (k, i, j, m); returns a malloc'd bw*bh array, row-major in j. */
+int *ref_level_map(const ref_leaf *leaves, long n, int W, int H, int tau, int *bw, int *bh);
+
+/* First hit t >= t_start of the ray with method A's surface: in every block
+ * the level-m surface of its map entry, none where the entry is -1. Walks
+ * level-0 cells (unlike the kernel, which walks each region at its own level)
+ * and tests, over each level-0 cell's t-interval, the patch of the level-m
+ * cell that contains it. Where the ray's height above the surface changes
+ * sign across a cell boundary between two non-void cells (only possible where
+ * regions of different levels meet), it hits there: the wall closing the
+ * crack. *steps (may be NULL) counts level-0 cells visited. */
+double ref_cast_map(const ref_terrain *t, const ref_mipmap *mm, const double o[3], const double d[3],
+                    const int *map, int bw, int bh, int tau, double t_start, long *steps);
+
 #endif

@@ -1,7 +1,8 @@
 /* The ray-cast kernel's depth against the double-precision reference cast
- * from the same start (the pixel's first box and its level for method A, the
- * terrain box at level 0 for B): relative error <= 1e-4 on >= 99.9% of hit
- * pixels, identical hit/miss on >= 99.9%. */
+ * from the same start (for method A the pixel's first box, each region at the
+ * level of its leaf; for B the terrain box at level 0): relative error <= 1e-4
+ * on >= 99.9% of hit pixels, identical hit/miss on >= 99.9%. Method A's level
+ * map must equal the one the reference builds from the same leaves. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -22,16 +23,32 @@ static int check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, c
     float *depth = malloc((size_t)npix * sizeof *depth);
     cl_int *eb = malloc((size_t)npix * sizeof *eb);
     cl_float *et = malloc((size_t)npix * sizeof *et);
-    cl_float8 *boxes = malloc((size_t)(nb ? nb : 1) * sizeof *boxes);
+    cl_int4 *leaves = malloc((size_t)(nb ? nb : 1) * sizeof *leaves);
+    ref_leaf *rl = malloc((size_t)(nb ? nb : 1) * sizeof *rl);
     double *ref = malloc((size_t)npix * sizeof *ref);
-    CHECK(depth && eb && et && boxes && ref);
+    CHECK(depth && eb && et && leaves && rl && ref);
     CHECK(tb_renderer_read(r, NULL, depth, NULL, &err) == TB_OK);
     int boxes_method = p->method == TB_METHOD_BOXES;
     if (boxes_method) {
         cl_command_queue q = r->cl->queue;
         CHECK(clEnqueueReadBuffer(q, r->raster.entry_box, CL_TRUE, 0, (size_t)npix * sizeof *eb, eb, 0, 0, 0) == 0);
         CHECK(clEnqueueReadBuffer(q, r->raster.entry_t, CL_TRUE, 0, (size_t)npix * sizeof *et, et, 0, 0, 0) == 0);
-        if (nb) CHECK(clEnqueueReadBuffer(q, r->split.boxes, CL_TRUE, 0, (size_t)nb * sizeof *boxes, boxes, 0, 0, 0) == 0);
+        if (nb) CHECK(clEnqueueReadBuffer(q, r->split.leaves, CL_TRUE, 0, (size_t)nb * sizeof *leaves, leaves, 0, 0, 0) == 0);
+    }
+    int bw = 0, bh = 0, *map = NULL;
+    if (boxes_method) {
+        for (long l = 0; l < nb; l++)
+            rl[l] = (ref_leaf){leaves[l].s[0], leaves[l].s[1], leaves[l].s[2], leaves[l].s[3], 0};
+        map = ref_level_map(rl, nb, dem->width, dem->height, p->tau, &bw, &bh);
+        CHECK(map != NULL);
+        CHECK_INT_EQ(bw, r->split.map_w);
+        CHECK_INT_EQ(bh, r->split.map_h);
+        int *dmap = malloc((size_t)bw * bh * sizeof *dmap + 1);
+        CHECK(dmap != NULL);
+        CHECK(clEnqueueReadBuffer(r->cl->queue, r->split.levelmap, CL_TRUE, 0, (size_t)bw * bh * sizeof *dmap, dmap, 0,
+                                  0, 0) == 0);
+        for (long i = 0; i < (long)bw * bh; i++) CHECK_INT_EQ(dmap[i], map[i]);
+        free(dmap);
     }
     float *grid = tl_grid(dem, r->terrain.sz);
     ref_terrain rt = {dem->width, dem->height, grid, r->terrain.sx, r->terrain.sy};
@@ -48,11 +65,24 @@ static int check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, c
             if (!ref_ray_box(o, d, lo, hi, &tn, &tf)) continue;
             if (boxes_method) {
                 if (eb[i] < 0) continue;
-                ref[i] = ref_cast(&rt, &rm, o, d, (int)boxes[eb[i]].s[3], fmax(et[i], tn), NULL);
+                ref[i] = ref_cast_map(&rt, &rm, o, d, map, bw, bh, p->tau, fmax(et[i], tn), NULL);
             } else {
                 ref[i] = ref_cast(&rt, &rm, o, d, 0, tn, NULL);
             }
         }
+    if (getenv("TB_DEBUG_PIX")) {
+        int shown = 0;
+        for (long i = 0; i < npix && shown < 6; i++)
+            if (isfinite(ref[i]) && fabs(depth[i] - ref[i]) > 1e-3 * ref[i]) {
+                shown++;
+                double o[3], d[3];
+                ref_pixel_ray(&rc, r->terrain.sx, r->terrain.sy, (int)(i % cam->w), (int)(i / cam->w), o, d);
+                double tt = fmin(depth[i], ref[i]);
+                printf("pix %ld dev %.6g ref %.6g  entry %.6g  at min: u %.3f v %.3f z %.3f  d %.3g %.3g %.3g\n", i,
+                       depth[i], ref[i], boxes_method ? et[i] : 0, o[0] + tt * d[0], o[1] + tt * d[1],
+                       o[2] + tt * d[2], d[0], d[1], d[2]);
+            }
+    }
     tl_depth_cmp c = tl_compare_depth(depth, ref, npix, 1e-4);
     char line[160];
     snprintf(line, sizeof line, "%s [%s%s]", what, tb_method_name(p->method), p->no_lod ? " no-lod" : "");
@@ -60,7 +90,9 @@ static int check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, c
     free(depth);
     free(eb);
     free(et);
-    free(boxes);
+    free(leaves);
+    free(rl);
+    free(map);
     free(ref);
     free(grid);
     ref_mipmap_free(&rm);
