@@ -73,10 +73,51 @@ static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double 
     return ok;
 }
 
+/* DEMs with no surface (1x1, all void) render all sky on every method; a
+ * flat 2x2 DEM seen from above is hit everywhere it covers, at the right t. */
+static void check_degenerate(tb_cl *cl)
+{
+    tb_error err = {0};
+    struct { int w, h, voids; double amp; int expect_hits; const char *what; } cases[] = {
+        {1, 1, 0, 10, 0, "1x1"}, {7, 5, 1, 10, 0, "all void"}, {2, 2, 0, 0, 1, "flat 2x2"}};
+    for (size_t k = 0; k < 3; k++) {
+        tb_dem dem;
+        tl_dem_hills(&dem, cases[k].w, cases[k].h, cases[k].amp, cases[k].voids, 1);
+        if (cases[k].amp == 0)
+            for (int i = 0; i < dem.width * dem.height; i++) dem.h[i] = 5;
+        tb_dem_update_stats(&dem);
+        tb_renderer r;
+        CHECK(tb_renderer_init(&r, cl, &dem, 1, 1, 1, &err) == TB_OK);
+        /* Straight down from 10 above the flat top (z = 5): depth 5 at the centre. */
+        tb_camera cam = {.eye = {0.5, 0.5, 15}, .at = {0.5, 0.5, 0}, .up = {0, 1, 0}, .fov = 20, .w = 9, .h = 9};
+        for (int m = 0; m < 2; m++) {
+            tb_render_params p = {.method = m ? TB_METHOD_PLAIN : TB_METHOD_BOXES, .tau = 16, .lod_factor = 4,
+                                  .sun = {0, 0, 1}};
+            tb_frame_stats st;
+            float depth[81];
+            uint8_t rgba[81 * 4];
+            CHECK(tb_renderer_frame(&r, &cam, &p, &st, &err) == TB_OK);
+            CHECK(tb_renderer_read(&r, rgba, depth, NULL, &err) == TB_OK);
+            long hits = 0;
+            for (int i = 0; i < 81; i++) hits += isfinite(depth[i]) != 0;
+            printf("%-10s %-6s hits %ld of 81\n", cases[k].what, tb_method_name(p.method), hits);
+            if (cases[k].expect_hits) {
+                CHECK_NEAR(depth[40], 10.0, 1e-4);
+                CHECK_GE(hits, 1);
+            } else {
+                CHECK_INT_EQ(hits, 0);
+            }
+        }
+        tb_renderer_release(&r);
+        tb_dem_free(&dem);
+    }
+}
+
 int main(void)
 {
     tb_cl cl;
     tl_open_device(&cl);
+    check_degenerate(&cl);
     int ok = 1;
     tb_dem dem;
     tl_dem_hills(&dem, 333, 257, 30, 0, 21);
