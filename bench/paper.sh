@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The paper's setup: derived/sierra_4096.tif (4096^2, 16-bit), 1600x900,
-# tau = 16, A (boxes) against B (plain) on the same frame, for a low camera
-# looking across the terrain to the horizon and a high oblique one.
+# tau = 16, A (boxes) against B (plain) on the same frame, for three cameras:
+# low (5 km, above every peak, looking across the range to the horizon),
+# ground (about 270 m above a ridge, looking along the range: the paper's
+# game-like view) and high (160 km, oblique, the whole DEM).
 # Each round renders A then B in turn (FRAMES frames each, median taken by
 # terrabox); the table reports the median over ROUNDS rounds and the A:B ratio
 # of the medians, both measured in this one run.
@@ -20,6 +22,7 @@ frames=${FRAMES:-3}
 scale="--sx 73.4 --sy 92.6 --sz 1"
 declare -A view
 view[low]="--eye 230000,8000,5000 --at 140000,200000,3000 --fov 60"
+view[ground]="--eye 180000,120000,2850 --at 130000,250000,2700 --fov 60"
 view[high]="--eye 150000,-120000,160000 --at 150000,190000,1500 --fov 50"
 
 field() { grep -o "\"$2\": [^,}]*" <<<"$1" | head -1 | sed 's/.*: //; s/"//g'; }
@@ -27,8 +30,8 @@ median() { sort -g | awk '{v[NR]=$1} END {print (NR%2 ? v[(NR+1)/2] : (v[NR/2]+v
 
 echo "# $(date -u +%Y-%m-%d) $(uname -n), $($tb devices | head -1)"
 echo "# rounds $rounds x frames $frames; command: $tb render $dem $scale --size 1600x900 --tau 16 <view> --frames $frames --stats --method boxes|plain"
-printf '%-5s %-6s %10s %9s %9s %9s %7s %10s %9s\n' view method frame_ms split_ms raster_ms cast_ms boxes steps_mean steps_max
-for v in low high; do
+printf '%-6s %-6s %10s %9s %9s %9s %7s %10s %9s\n' view method frame_ms split_ms raster_ms cast_ms boxes steps_mean steps_max
+for v in low ground high; do
     for m in boxes plain; do : > "/tmp/tb_bench_${v}_${m}"; done
     for r in $(seq "$rounds"); do
         for m in boxes plain; do
@@ -40,11 +43,11 @@ for v in low high; do
         f=/tmp/tb_bench_${v}_${m}
         med() { while read -r l; do field "$l" "$1"; done < "$f" | median; }
         last=$(tail -1 "$f")
-        printf '%-5s %-6s %10.1f %9.2f %9.2f %9.1f %7s %10s %9s\n' $v $m "$(med frame_ms)" "$(med split_ms)" \
+        printf '%-6s %-6s %10.1f %9.2f %9.2f %9.1f %7s %10s %9s\n' $v $m "$(med frame_ms)" "$(med split_ms)" \
             "$(med raster_ms)" "$(med raycast_ms)" "$(field "$last" boxes)" "$(field "$last" steps_mean)" \
             "$(field "$last" steps_max)"
         eval "ms_$m=$(med frame_ms)"
     done
-    awk -v a="$ms_boxes" -v b="$ms_plain" -v v="$v" 'BEGIN {printf "%-5s A:B speed-up %.1fx\n", v, b / a}'
+    awk -v a="$ms_boxes" -v b="$ms_plain" -v v="$v" 'BEGIN {printf "%-6s A:B speed-up %.1fx\n", v, b / a}'
     rm -f /tmp/tb_bench_${v}_*
 done

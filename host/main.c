@@ -132,6 +132,12 @@ static int cmd_render(int argc, char **argv)
         steps_heat(steps, npix, rgba);
         if ((s = tb_write_png_rgba(o.steps, o.cam.w, o.cam.h, rgba, &err))) goto done;
     }
+    if (o.frames > 1 && !o.stats) {
+        /* medians sort their input: take the frame times last */
+        double med = median(ms, o.frames);
+        fprintf(stderr, "terrabox: %d frames, median %.2f ms per frame (%s, %s)\n", o.frames, med,
+                tb_method_name(o.params.method), cl.device_name);
+    }
     if (o.stats) {
         double sum = 0;
         uint32_t smax = 0;
