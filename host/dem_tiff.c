@@ -8,6 +8,7 @@
 #define _POSIX_C_SOURCE 200809L
 
 #include "dem.h"
+#include "tiff_log.h"
 
 #include <errno.h>
 #include <math.h>
@@ -41,12 +42,6 @@
 
 typedef enum { S_UINT8, S_UINT16, S_INT16, S_FLOAT32 } sample_kind;
 
-/* The first message libtiff reported for one handle. */
-typedef struct tiff_log {
-    const char *path; /* stripped from the front of messages: err.msg names it already */
-    char text[400];
-} tiff_log;
-
 typedef struct tiff_layout {
     uint32_t width, height;
     sample_kind kind;
@@ -54,49 +49,10 @@ typedef struct tiff_layout {
     float nodata;     /* valid when dem->has_nodata */
 } tiff_layout;
 
-static int tiff_on_error(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
+static TIFF *tiff_open(const char *path, tb_tiff_log *log)
 {
-    (void)tif;
-    (void)module;
-    tiff_log *log = user;
-    if (log->text[0])
-        return 1;
-    char msg[sizeof log->text];
-    vsnprintf(msg, sizeof msg, fmt, ap);
-    const char *m = msg;
-    size_t n = log->path ? strlen(log->path) : 0;
-    if (n && strncmp(m, log->path, n) == 0 && m[n] == ':')
-        m += n + 1 + (m[n + 1] == ' ');
-    snprintf(log->text, sizeof log->text, "%s", m);
-    /* Keep err.msg one line. */
-    for (char *p = log->text; *p; p++)
-        if (*p == '\n' || *p == '\r')
-            *p = ' ';
-    return 1; /* handled: skip the global handlers */
-}
-
-static int tiff_on_warning(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
-{
-    (void)tif; (void)user; (void)module; (void)fmt; (void)ap;
-    return 1;
-}
-
-static const char *tiff_why(const tiff_log *log)
-{
-    return log->text[0] ? log->text : "libtiff gave no reason";
-}
-
-static TIFF *tiff_open(const char *path, tiff_log *log)
-{
-    TIFFSetErrorHandler(NULL);
-    TIFFSetWarningHandler(NULL);
-    TIFFOpenOptions *opts = TIFFOpenOptionsAlloc();
-    if (!opts) {
-        snprintf(log->text, sizeof log->text, "out of memory");
-        return NULL;
-    }
-    TIFFOpenOptionsSetErrorHandlerExtR(opts, tiff_on_error, log);
-    TIFFOpenOptionsSetWarningHandlerExtR(opts, tiff_on_warning, log);
+    TIFFOpenOptions *opts = tb_tiff_log_options(log);
+    if (!opts) return NULL;
     TIFFOpenOptionsSetMaxSingleMemAlloc(opts, TIFF_MAX_SINGLE_ALLOC);
     /* "m": plain reads, so a file truncated under us is an error, not SIGBUS. */
     TIFF *tif = TIFFOpenExt(path, "rm", opts);
@@ -327,7 +283,7 @@ static void tiff_convert(const unsigned char *src, float *dst, size_t n, const t
 }
 
 static tb_status tiff_read_tiles(TIFF *tif, const char *path, const tiff_layout *lay, tb_dem *dem,
-                                 tiff_log *log, tb_error *err)
+                                 tb_tiff_log *log, tb_error *err)
 {
     uint32_t tw = 0, th = 0;
     if (!TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw) || !TIFFGetField(tif, TIFFTAG_TILELENGTH, &th) ||
@@ -339,7 +295,7 @@ static tb_status tiff_read_tiles(TIFF *tif, const char *path, const tiff_layout 
         return tb_fail(err, TB_ELIMIT, "%s: tile of %u x %u samples is too large", path, tw, th);
     tmsize_t tsize = TIFFTileSize(tif);
     if (tsize <= 0 || (uint64_t)tsize < need)
-        return tb_fail(err, TB_EFORMAT, "%s: inconsistent tile size: %s", path, tiff_why(log));
+        return tb_fail(err, TB_EFORMAT, "%s: inconsistent tile size: %s", path, tb_tiff_log_why(log));
     unsigned char *buf = malloc((size_t)tsize);
     if (!buf)
         return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a %lld-byte tile buffer", path,
@@ -355,7 +311,7 @@ static tb_status tiff_read_tiles(TIFF *tif, const char *path, const tiff_layout 
             uint64_t used = ((uint64_t)(rows - 1) * tw + cols) * (uint64_t)lay->bytes;
             if (got < 0 || (uint64_t)got < used) {
                 st = tb_fail(err, TB_EFORMAT, "%s: cannot decode tile %u (at column %u, row %u): %s",
-                             path, tile, x, y, tiff_why(log));
+                             path, tile, x, y, tb_tiff_log_why(log));
                 break;
             }
             for (uint32_t r = 0; r < rows; r++)
@@ -370,11 +326,11 @@ static tb_status tiff_read_tiles(TIFF *tif, const char *path, const tiff_layout 
 /* Strips go row by row: TIFFReadScanline copes with any compression and with
  * huge single-strip files without a strip-sized buffer. */
 static tb_status tiff_read_strips(TIFF *tif, const char *path, const tiff_layout *lay,
-                                  tb_dem *dem, tiff_log *log, tb_error *err)
+                                  tb_dem *dem, tb_tiff_log *log, tb_error *err)
 {
     tmsize_t lsize = TIFFScanlineSize(tif);
     if (lsize <= 0 || (uint64_t)lsize < (uint64_t)lay->width * (uint64_t)lay->bytes)
-        return tb_fail(err, TB_EFORMAT, "%s: inconsistent row size: %s", path, tiff_why(log));
+        return tb_fail(err, TB_EFORMAT, "%s: inconsistent row size: %s", path, tb_tiff_log_why(log));
     unsigned char *buf = malloc((size_t)lsize);
     if (!buf)
         return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a %lld-byte row buffer", path,
@@ -382,7 +338,7 @@ static tb_status tiff_read_strips(TIFF *tif, const char *path, const tiff_layout
     tb_status st = TB_OK;
     for (uint32_t y = 0; y < lay->height; y++) {
         if (TIFFReadScanline(tif, buf, y, 0) < 0) {
-            st = tb_fail(err, TB_EFORMAT, "%s: cannot decode row %u: %s", path, y, tiff_why(log));
+            st = tb_fail(err, TB_EFORMAT, "%s: cannot decode row %u: %s", path, y, tb_tiff_log_why(log));
             break;
         }
         tiff_convert(buf, dem->h + (size_t)y * lay->width, lay->width, lay, dem->has_nodata);
@@ -400,10 +356,10 @@ tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_er
         return tb_fail(err, TB_EIO, "%s: cannot open: %s", path, strerror(errno));
     fclose(probe);
 
-    tiff_log log = {path, {0}};
+    tb_tiff_log log = {path, {0}};
     TIFF *tif = tiff_open(path, &log);
     if (!tif)
-        return tb_fail(err, TB_EFORMAT, "%s: truncated or corrupt TIFF: %s", path, tiff_why(&log));
+        return tb_fail(err, TB_EFORMAT, "%s: truncated or corrupt TIFF: %s", path, tb_tiff_log_why(&log));
     tiff_layout lay;
     memset(&lay, 0, sizeof lay);
     tb_status st = tiff_header(tif, path, &lay, dem, err);

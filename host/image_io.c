@@ -8,6 +8,7 @@
 #define _POSIX_C_SOURCE 200809L
 
 #include "image_io.h"
+#include "tiff_log.h"
 #include "dem.h"
 
 #include <errno.h>
@@ -194,53 +195,18 @@ tb_status tb_write_png_rgba(const char *path, int w, int h, const uint8_t *rgba,
 
 /* ---- float32 TIFF ---- */
 
-typedef struct tiffw_log {
-    const char *name; /* the temporary file: stripped from the front of messages */
-    char text[400];
-} tiffw_log;
-
-static int tiffw_on_error(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
-{
-    (void)tif;
-    (void)module;
-    tiffw_log *log = user;
-    if (log->text[0])
-        return 1;
-    char msg[sizeof log->text];
-    vsnprintf(msg, sizeof msg, fmt, ap);
-    const char *m = msg;
-    size_t n = log->name ? strlen(log->name) : 0;
-    if (n && strncmp(m, log->name, n) == 0 && m[n] == ':')
-        m += n + 1 + (m[n + 1] == ' ');
-    snprintf(log->text, sizeof log->text, "%s", m);
-    for (char *p = log->text; *p; p++)
-        if (*p == '\n' || *p == '\r')
-            *p = ' ';
-    return 1;
-}
-
-static int tiffw_on_warning(TIFF *tif, void *user, const char *module, const char *fmt, va_list ap)
-{
-    (void)tif; (void)user; (void)module; (void)fmt; (void)ap;
-    return 1;
-}
-
 /* Opens a TIFF writer on a duplicate of fd: TIFFClose closes its own
  * descriptor, and we still need ours to fsync and to see close() fail. */
-static TIFF *tiffw_open(int fd, const char *name, tiffw_log *log)
+static TIFF *tiffw_open(int fd, const char *name, tb_tiff_log *log)
 {
-    TIFFSetErrorHandler(NULL);
-    TIFFSetWarningHandler(NULL);
     int dfd = dup(fd);
     if (dfd < 0) {
         snprintf(log->text, sizeof log->text, "%s", strerror(errno));
         return NULL;
     }
-    TIFFOpenOptions *opts = TIFFOpenOptionsAlloc();
+    TIFFOpenOptions *opts = tb_tiff_log_options(log);
     TIFF *tif = NULL;
     if (opts) {
-        TIFFOpenOptionsSetErrorHandlerExtR(opts, tiffw_on_error, log);
-        TIFFOpenOptionsSetWarningHandlerExtR(opts, tiffw_on_warning, log);
         tif = TIFFFdOpenExt(dfd, name, "w", opts);
         TIFFOpenOptionsFree(opts);
     }
@@ -285,7 +251,7 @@ tb_status tb_write_tiff_float(const char *path, int w, int h, const float *data,
     tmp_file t;
     if ((st = tmp_create(path, &t, err)) != TB_OK)
         return st;
-    tiffw_log log = {t.name, {0}};
+    tb_tiff_log log = {t.name, {0}};
     TIFF *tif = tiffw_open(t.fd, t.name, &log);
     int ok = tif && tiffw_encode(tif, w, h, data);
     if (tif)
@@ -293,7 +259,7 @@ tb_status tb_write_tiff_float(const char *path, int w, int h, const float *data,
     if (!ok) {
         tmp_discard(&t);
         return tb_fail(err, TB_EIO, "%s: cannot write TIFF: %s", path,
-                       log.text[0] ? log.text : "libtiff gave no reason");
+                       tb_tiff_log_why(&log));
     }
     return tmp_commit(path, &t, err);
 }

@@ -597,6 +597,24 @@ static long long start_cell(double x, double dir, long long s, long long n)
     return a;
 }
 
+/* The stretch [t0, tf] of the ray, from t_start on, inside the terrain's
+ * bounding box; 0 if there is none. Its z slab is widened by a hair so that
+ * a hit exactly on z = zmin or zmax (a flat DEM, a ray grazing the top
+ * sample) is not lost to the rounding of the slab's t; the surface lies in
+ * [zmin, zmax] anyway, so this changes no hit. */
+static int terrain_interval(const ref_terrain *t, const ref_mipmap *mm, const double o[3], const double d[3],
+                            double t_start, double *t0, double *tf)
+{
+    double zpad = 1e-9 * (1.0 + fmax(fabs(mm->zmin), fabs(mm->zmax)));
+    double lo[3] = {0.0, 0.0, mm->zmin - zpad};
+    double hi[3] = {(double)(t->W - 1), (double)(t->H - 1), mm->zmax + zpad};
+    double tn;
+    if (!slab_interval(o, d, lo, hi, &tn, tf))
+        return 0;
+    *t0 = tn > t_start ? tn : t_start;
+    return *t0 <= *tf;
+}
+
 double ref_cast(const ref_terrain *t, const ref_mipmap *mm, const double o[3], const double d[3],
                 int m, double t_start, long *steps)
 {
@@ -612,18 +630,8 @@ double ref_cast(const ref_terrain *t, const ref_mipmap *mm, const double o[3], c
     if (m > 40)
         m = 40; /* 2^40 already exceeds any int extent: one cell */
 
-    /* The terrain's bounding box. Its z slab is widened by a hair so that a
-     * hit exactly on z = zmin or zmax (a flat DEM, a ray grazing the top
-     * sample) is not lost to the rounding of the slab's t; the surface lies in
-     * [zmin, zmax] anyway, so this changes no hit. */
-    double zpad = 1e-9 * (1.0 + fmax(fabs(mm->zmin), fabs(mm->zmax)));
-    double lo[3] = {0.0, 0.0, mm->zmin - zpad};
-    double hi[3] = {(double)(t->W - 1), (double)(t->H - 1), mm->zmax + zpad};
-    double tn, tf;
-    if (!slab_interval(o, d, lo, hi, &tn, &tf))
-        return INFINITY;
-    double t0 = tn > t_start ? tn : t_start;
-    if (!(t0 <= tf))
+    double t0, tf;
+    if (!terrain_interval(t, mm, o, d, t_start, &t0, &tf))
         return INFINITY;
 
     coarse g = {t->z, t->W, t->H, 1LL << m, 0, 0};
@@ -717,14 +725,8 @@ double ref_cast_map(const ref_terrain *t, const ref_mipmap *mm, const double o[3
         return INFINITY;
     if (d[0] == 0.0 && d[1] == 0.0 && d[2] == 0.0)
         return INFINITY;
-    double zpad = 1e-9 * (1.0 + fmax(fabs(mm->zmin), fabs(mm->zmax)));
-    double lo[3] = {0.0, 0.0, mm->zmin - zpad};
-    double hi[3] = {(double)(t->W - 1), (double)(t->H - 1), mm->zmax + zpad};
-    double tn, tf;
-    if (!slab_interval(o, d, lo, hi, &tn, &tf))
-        return INFINITY;
-    double t0 = tn > t_start ? tn : t_start;
-    if (!(t0 <= tf))
+    double t0, tf;
+    if (!terrain_interval(t, mm, o, d, t_start, &t0, &tf))
         return INFINITY;
     long long na = t->W - 1, nb = t->H - 1;
     long long a = start_cell(o[0] + t0 * d[0], d[0], 1, na);

@@ -5,6 +5,7 @@
 
 #include "dem.h"
 #include "test.h"
+#include "test_tmpdir.h"
 
 #include <dirent.h>
 #include <math.h>
@@ -66,25 +67,10 @@ static void write_prefix(const char *src, const char *dst, size_t keep)
     free(b);
 }
 
-static void remove_tmpdir(void)
+
+static void remove_tmpdir_at_exit(void)
 {
-    DIR *d = opendir(tmpdir);
-    if (!d)
-        return;
-    struct dirent *e;
-    char p[512];
-    while ((e = readdir(d)) != NULL) {
-        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0)
-            continue;
-        snprintf(p, sizeof p, "%s/%s", tmpdir, e->d_name);
-        struct stat sb;
-        if (stat(p, &sb) == 0 && S_ISDIR(sb.st_mode))
-            rmdir(p);
-        else
-            unlink(p);
-    }
-    closedir(d);
-    rmdir(tmpdir);
+    tb_test_remove_tree(tmpdir);
 }
 
 static int same_samples(const tb_dem *a, const tb_dem *b)
@@ -1096,7 +1082,7 @@ int main(void)
 {
     snprintf(tmpdir, sizeof tmpdir, "/tmp/tb-test-dem-XXXXXX");
     CHECK(mkdtemp(tmpdir) != NULL);
-    atexit(remove_tmpdir); /* also after a failed CHECK (exit(1)) */
+    atexit(remove_tmpdir_at_exit); /* also after a failed CHECK (exit(1)) */
 
     test_alloc_limits();
     test_synth_tiff_layouts();

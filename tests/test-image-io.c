@@ -4,6 +4,7 @@
 
 #include "image_io.h"
 #include "test.h"
+#include "test_tmpdir.h"
 
 #include <dirent.h>
 #include <math.h>
@@ -24,31 +25,9 @@ static const char *tmp_path(char *buf, size_t n, const char *name)
     return buf;
 }
 
-static void remove_tree(const char *dir)
-{
-    DIR *d = opendir(dir);
-    if (!d)
-        return;
-    struct dirent *e;
-    char p[512];
-    while ((e = readdir(d)) != NULL) {
-        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0)
-            continue;
-        snprintf(p, sizeof p, "%s/%s", dir, e->d_name);
-        struct stat sb;
-        if (lstat(p, &sb) == 0 && S_ISDIR(sb.st_mode))
-            remove_tree(p);
-        else
-            unlink(p);
-    }
-    closedir(d);
-    chmod(dir, 0700);
-    rmdir(dir);
-}
-
 static void cleanup(void)
 {
-    remove_tree(tmpdir);
+    tb_test_remove_tree(tmpdir);
 }
 
 /* Entries in dir other than . and .. */

@@ -10,13 +10,10 @@
 static void check_case(tb_renderer *r, const tb_camera *cam, int tau, double lodf, int no_lod, const char *what)
 {
     tb_error err = {0};
-    tb_view view;
-    CHECK(tb_camera_view(cam, &view, &err) == TB_OK);
-    tb_split_params sp = {.w = cam->w, .h = cam->h, .tau = tau, .lod_factor = lodf, .no_lod = no_lod};
-    tb_camera_pack(cam, &view, r->terrain.sx, r->terrain.sy, &sp.cam, &sp.proj);
+    tb_split_params sp;
+    tl_split(r, cam, tau, lodf, no_lod, &sp);
     double ms = 0;
-    if (tb_split_run(r->cl, &r->split, &r->scan, &r->terrain, &r->mip, &sp, &ms, &err) ||
-        tb_raster_run(r->cl, &r->raster, &r->scan, r->split.boxes, r->split.nboxes, &sp.cam, &sp.proj, cam->w,
+    if (tb_raster_run(r->cl, &r->raster, &r->scan, r->split.boxes, r->split.nboxes, &sp.cam, &sp.proj, cam->w,
                       cam->h, &ms, &err) ||
         tb_cl_finish(r->cl, "raster", &err)) {
         fprintf(stderr, "%s: %s\n", what, err.msg);

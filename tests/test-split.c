@@ -30,17 +30,7 @@ static int overlaps(const leaf *a, const leaf *b)
 static void check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, int tau, double lodf, int no_lod,
                        const char *what)
 {
-    tb_error err = {0};
-    tb_view view;
-    CHECK(tb_camera_view(cam, &view, &err) == TB_OK);
-    tb_split_params sp = {.w = cam->w, .h = cam->h, .tau = tau, .lod_factor = lodf, .no_lod = no_lod};
-    tb_camera_pack(cam, &view, r->terrain.sx, r->terrain.sy, &sp.cam, &sp.proj);
-    double ms = 0;
-    if (tb_split_run(r->cl, &r->split, &r->scan, &r->terrain, &r->mip, &sp, &ms, &err) ||
-        tb_cl_finish(r->cl, "split", &err)) {
-        fprintf(stderr, "%s: %s\n", what, err.msg);
-        exit(1);
-    }
+    tl_split(r, cam, tau, lodf, no_lod, NULL);
     long nd = r->split.nboxes;
     cl_int4 *dl = malloc((size_t)(nd ? nd : 1) * sizeof *dl);
     CHECK(dl != NULL);

@@ -101,6 +101,22 @@ ref_camera tl_to_ref_camera(const tb_camera *c)
     return r;
 }
 
+void tl_split(tb_renderer *r, const tb_camera *cam, int tau, double lod_factor, int no_lod, tb_split_params *out)
+{
+    tb_error err = {0};
+    tb_view view;
+    CHECK(tb_camera_view(cam, &view, &err) == TB_OK);
+    tb_split_params sp = {.w = cam->w, .h = cam->h, .tau = tau, .lod_factor = lod_factor, .no_lod = no_lod};
+    tb_camera_pack(cam, &view, r->terrain.sx, r->terrain.sy, &sp.cam, &sp.proj);
+    double ms = 0;
+    if (tb_split_run(r->cl, &r->split, &r->scan, &r->terrain, &r->mip, &sp, &ms, &err) ||
+        tb_cl_finish(r->cl, "split", &err)) {
+        fprintf(stderr, "split: %s\n", err.msg);
+        exit(1);
+    }
+    if (out) *out = sp;
+}
+
 static int cmp_d(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;

@@ -29,6 +29,10 @@ tb_camera tl_camera_orbit(const tb_dem *dem, double sx, double sy, double sz, do
 
 ref_camera tl_to_ref_camera(const tb_camera *c);
 
+/* Runs the split of one frame on r's device (and waits for it); exits with
+ * the error on failure. sp (may be NULL) receives the packed parameters. */
+void tl_split(tb_renderer *r, const tb_camera *cam, int tau, double lod_factor, int no_lod, tb_split_params *sp);
+
 /* Agreement of two depth maps (inf = miss). */
 typedef struct tl_depth_cmp {
     long pixels, hits_a, hits_b, hitmiss_diff, both_hit, rel_bad;
