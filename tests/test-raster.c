@@ -20,7 +20,7 @@ static void check_case(tb_renderer *r, const tb_camera *cam, int tau, double lod
         exit(1);
     }
     long nb = r->split.nboxes, npix = (long)cam->w * cam->h;
-    cl_float8 *boxes = malloc((size_t)(nb ? nb : 1) * sizeof *boxes);
+    float (*boxes)[8] = malloc((size_t)(nb ? nb : 1) * sizeof *boxes); /* float8 each; malloc does not align cl_float8 */
     cl_int *eb = malloc((size_t)npix * sizeof *eb);
     cl_float *et = malloc((size_t)npix * sizeof *et);
     CHECK(boxes && eb && et);
@@ -39,8 +39,8 @@ static void check_case(tb_renderer *r, const tb_camera *cam, int tau, double lod
             ref_pixel_ray(&rc, r->terrain.sx, r->terrain.sy, px, py, o, d);
             double best = INFINITY;
             for (long b = 0; b < nb; b++) {
-                double lo[3] = {boxes[b].s[0], boxes[b].s[1], boxes[b].s[2]};
-                double hi[3] = {boxes[b].s[4], boxes[b].s[5], boxes[b].s[6]};
+                double lo[3] = {boxes[b][0], boxes[b][1], boxes[b][2]};
+                double hi[3] = {boxes[b][4], boxes[b][5], boxes[b][6]};
                 double tn, tf;
                 if (ref_ray_box(o, d, lo, hi, &tn, &tf) && tn < best) best = tn;
             }
@@ -55,8 +55,8 @@ static void check_case(tb_renderer *r, const tb_camera *cam, int tau, double lod
                 ok = b >= 0 && b < nb && fabs(et[p] - best) <= tol;
                 if (ok) {
                     /* The chosen box must itself be entered at that distance. */
-                    double lo[3] = {boxes[b].s[0], boxes[b].s[1], boxes[b].s[2]};
-                    double hi[3] = {boxes[b].s[4], boxes[b].s[5], boxes[b].s[6]};
+                    double lo[3] = {boxes[b][0], boxes[b][1], boxes[b][2]};
+                    double hi[3] = {boxes[b][4], boxes[b][5], boxes[b][6]};
                     double tn, tf;
                     ok = ref_ray_box(o, d, lo, hi, &tn, &tf) && fabs(tn - best) <= tol;
                 }
