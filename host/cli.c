@@ -24,8 +24,11 @@ void tb_cli_render_help(FILE *out)
           "                       (on stderr, or in the --stats JSON) (default 1)\n"
           "\n"
           "Method:\n"
-          "  --method boxes|plain boxes: subdivided bounding boxes (the paper, default);\n"
-          "                       plain: per-texel ray casting without acceleration\n"
+          "  --method M           boxes: subdivided bounding boxes (the paper's A, default);\n"
+          "                       plain: per-texel ray casting without acceleration (B);\n"
+          "                       maxmip: per-ray maximum-mipmap traversal, same LOD (C);\n"
+          "                       march: fixed steps of --step texels, refined at the hit\n"
+          "  --step S             texels between samples of --method march (default 1)\n"
           "  --tau N              texels per box side, a power of two (default 16)\n"
           "  --lod-factor F       split a node while its bottom face covers at least\n"
           "                       F * tau^2 pixels (default 4)\n"
@@ -102,7 +105,7 @@ bad:
 
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
-    O_SX, O_SY, O_SZ, O_DEVICE
+    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -117,9 +120,9 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"up", required_argument, 0, O_UP},   {"fov", required_argument, 0, O_FOV},
         {"size", required_argument, 0, O_SIZE}, {"sx", required_argument, 0, O_SX},
         {"sy", required_argument, 0, O_SY},   {"sz", required_argument, 0, O_SZ},
-        {"device", required_argument, 0, O_DEVICE}, {0, 0, 0, 0}};
+        {"device", required_argument, 0, O_DEVICE}, {"step", required_argument, 0, O_STEP}, {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
-    o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0,
+    o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
                                    .sun = {0.4082482904638631, 0.4082482904638631, 0.8164965809277261}};
     o->cam = (tb_camera){.up = {0, 0, 1}, .fov = 45.0, .w = 1600, .h = 900};
     o->frames = 1;
@@ -136,9 +139,14 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         case O_STATS: o->stats = 1; break;
         case O_FRAMES: s = parse_int("--frames", optarg, 1, 100000, &o->frames, err); break;
         case O_METHOD:
-            if (strcmp(optarg, "boxes") == 0) o->params.method = TB_METHOD_BOXES;
-            else if (strcmp(optarg, "plain") == 0) o->params.method = TB_METHOD_PLAIN;
-            else s = tb_fail(err, TB_EUSAGE, "--method: '%s' is not boxes or plain", optarg);
+            o->params.method = tb_method_from_name(optarg);
+            if (o->params.method == TB_METHOD_COUNT)
+                s = tb_fail(err, TB_EUSAGE, "--method: '%s' is not boxes, plain, maxmip or march", optarg);
+            break;
+        case O_STEP:
+            s = parse_double("--step", optarg, &o->params.march_step, err);
+            if (!s && !(o->params.march_step >= 1e-3 && o->params.march_step <= 1e6))
+                s = tb_fail(err, TB_EUSAGE, "--step: %s is outside [0.001, 1e6] texels", optarg);
             break;
         case O_TAU:
             s = parse_int("--tau", optarg, 1, 1 << 20, &o->params.tau, err);

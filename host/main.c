@@ -154,11 +154,11 @@ static int cmd_render(int argc, char **argv)
         printf(", \"dem\": ");
         json_string(stdout, o.dem ? o.dem : "procedural");
         printf(", \"dem_size\": \"%dx%d\", \"method\": \"%s\", \"tau\": %d, \"lod_factor\": %g, \"no_lod\": %s, "
-               "\"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
+               "\"march_step\": %g, \"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
                "\"hit_fraction\": %.6f, \"steps_mean\": %.3f, \"steps_max\": %u, \"frame_ms\": %.3f, "
                "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"mipmap_ms\": %.3f}\n",
                dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
-               o.params.no_lod ? "true" : "false", o.cam.w, o.cam.h, o.frames, st.boxes, st.binned, st.split_passes,
+               o.params.no_lod ? "true" : "false", o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.binned, st.split_passes,
                (double)hits / npix, sum / npix, smax, median(ms, o.frames), median(ms + o.frames, o.frames),
                median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames), r.mipmap_ms);
     }

@@ -47,6 +47,16 @@ tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, tb_mipmap *mm, double 
     }
     if (!s) s = tb_cl_finish(cl, STAGE, err);
     if (!s) s = tb_mipmap_read(cl, mm, mm->nlevels - 1, &mm->top, err);
+    if (!s) {
+        cl_uint4 lv[TB_MIP_MAX_LEVELS];
+        for (int k = 0; k < mm->nlevels; k++)
+            lv[k] = (cl_uint4){{(cl_uint)mm->offset[k], (cl_uint)mm->cw[k], (cl_uint)mm->ch[k], 0}};
+        cl_int e;
+        mm->levels = clCreateBuffer(cl->context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
+                                    (size_t)mm->nlevels * sizeof(cl_uint4), lv, &e);
+        if (e != CL_SUCCESS)
+            s = tb_fail(err, TB_ECL, "%s: clCreateBuffer(levels) failed: %s", STAGE, tb_cl_error_name(e));
+    }
     if (s) goto fail;
     return TB_OK;
 fail:
@@ -71,5 +81,6 @@ void tb_mipmap_release(tb_mipmap *mm)
     if (mm->k_reduce) clReleaseKernel(mm->k_reduce);
     if (mm->prog) clReleaseProgram(mm->prog);
     if (mm->buf) clReleaseMemObject(mm->buf);
+    if (mm->levels) clReleaseMemObject(mm->levels);
     memset(mm, 0, sizeof *mm);
 }

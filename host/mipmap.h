@@ -11,6 +11,7 @@ typedef struct tb_mipmap {
     cl_program prog;
     cl_kernel k_base, k_reduce;
     cl_mem buf;                  /* every level, level k at offset[k] floats */
+    cl_mem levels;               /* cl_uint4 (offset, cw, ch, 0) per level, for kernels that walk levels */
     int nlevels;                 /* 0 when the terrain has no cells */
     int cw[TB_MIP_MAX_LEVELS], ch[TB_MIP_MAX_LEVELS];
     size_t offset[TB_MIP_MAX_LEVELS];

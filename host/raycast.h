@@ -5,31 +5,35 @@
 #include "clctx.h"
 #include "terrain.h"
 
-typedef enum { TB_START_BOXES = 0, TB_START_ROOT = 1 } tb_start;
+/* The walks of kernels/raycast.cl (its TB_METHOD values). */
+typedef enum { TB_WALK_BOXES = 0, TB_WALK_PLAIN = 1, TB_WALK_MAXMIP = 2, TB_WALK_MARCH = 3, TB_WALK_COUNT } tb_walk;
 
 typedef struct tb_raycast {
-    cl_program prog[2];              /* by tb_start: built with -DTB_START_AT_ROOT */
-    cl_kernel k[2];
+    cl_program prog[TB_WALK_COUNT];  /* built on first use, with -DTB_METHOD */
+    cl_kernel k[TB_WALK_COUNT];
     cl_mem colour, depth, steps, dummy;
     size_t colour_cap, depth_cap, steps_cap, dummy_cap;
 } tb_raycast;
 
 tb_status tb_raycast_init(tb_cl *cl, tb_raycast *rc, tb_error *err);
 
-/* Where method A's rays start and at which level each region is cast: the
- * rasterizer's per-pixel first box and the split's level map (split.h). */
-typedef struct tb_raycast_start {
+/* What the walks read besides the terrain; NULL buffers where a walk does not
+ * use them: A reads the rasterizer's per-pixel first box (entry_box, entry_t)
+ * and the split's level map; C the level map and the max mipmap; march the
+ * step length in texels. */
+typedef struct tb_raycast_inputs {
     cl_mem entry_box, entry_t;
     cl_mem levelmap;
     int map_w, ltau;
-} tb_raycast_start;
+    cl_mem mip, levels;
+    int nlevels;
+    float march_step;
+} tb_raycast_inputs;
 
-/* Casts every pixel. With TB_START_BOXES, `from` says where rays start; with
- * TB_START_ROOT it is ignored (may be NULL). sun: unit vector towards the sun
+/* Casts every pixel with the given walk. sun: unit vector towards the sun
  * (world). Adds device time to *ms. */
-tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_start start, const tb_terrain *t,
-                         const cl_float16 *cam, int w, int h, const tb_raycast_start *from,
-                         const double sun[3], double *ms, tb_error *err);
+tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, const cl_float16 *cam,
+                         int w, int h, const tb_raycast_inputs *in, const double sun[3], double *ms, tb_error *err);
 
 void tb_raycast_release(tb_raycast *rc);
 

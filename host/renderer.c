@@ -6,9 +6,22 @@
 
 static const char *STAGE = "render";
 
+_Static_assert((int)TB_METHOD_BOXES == (int)TB_WALK_BOXES && (int)TB_METHOD_PLAIN == (int)TB_WALK_PLAIN &&
+                   (int)TB_METHOD_MAXMIP == (int)TB_WALK_MAXMIP && (int)TB_METHOD_MARCH == (int)TB_WALK_MARCH,
+               "methods and ray-cast walks are numbered alike");
+
+static const char *const METHOD_NAMES[TB_METHOD_COUNT] = {"boxes", "plain", "maxmip", "march"};
+
 const char *tb_method_name(tb_method m)
 {
-    return m == TB_METHOD_PLAIN ? "plain" : "boxes";
+    return m < TB_METHOD_COUNT ? METHOD_NAMES[m] : "unknown";
+}
+
+tb_method tb_method_from_name(const char *name)
+{
+    for (int m = 0; m < TB_METHOD_COUNT; m++)
+        if (strcmp(name, METHOD_NAMES[m]) == 0) return (tb_method)m;
+    return TB_METHOD_COUNT;
 }
 
 static double now_ms(void)
@@ -46,21 +59,27 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
     r->h = cam->h;
 
     double t0 = now_ms();
-    if (p->method == TB_METHOD_BOXES) {
+    int uses_split = p->method == TB_METHOD_BOXES || p->method == TB_METHOD_MAXMIP;
+    tb_raycast_inputs in = {.mip = r->mip.buf, .levels = r->mip.levels, .nlevels = r->mip.nlevels,
+                            .march_step = (float)p->march_step};
+    if (uses_split) {
         s = tb_split_run(r->cl, &r->split, &r->scan, &r->terrain, &r->mip, &sp, &st->split_ms, err);
-        if (!s) s = tb_raster_run(r->cl, &r->raster, &r->scan, r->split.boxes, r->split.nboxes, &sp.cam, &sp.proj,
-                                  cam->w, cam->h, &st->raster_ms, err);
-        tb_raycast_start from = {r->raster.entry_box, r->raster.entry_t, r->split.levelmap, r->split.map_w,
-                                 r->split.ltau};
-        if (!s) s = tb_raycast_run(r->cl, &r->raycast, TB_START_BOXES, &r->terrain, &sp.cam, cam->w, cam->h, &from,
-                                   p->sun, &st->raycast_ms, err);
+        in.levelmap = r->split.levelmap;
+        in.map_w = r->split.map_w;
+        in.ltau = r->split.ltau;
         st->boxes = r->split.nboxes;
-        st->binned = r->raster.binned;
         st->split_passes = r->split.passes;
-    } else {
-        s = tb_raycast_run(r->cl, &r->raycast, TB_START_ROOT, &r->terrain, &sp.cam, cam->w, cam->h, NULL, p->sun,
-                           &st->raycast_ms, err);
     }
+    if (!s && p->method == TB_METHOD_BOXES) {
+        s = tb_raster_run(r->cl, &r->raster, &r->scan, r->split.boxes, r->split.nboxes, &sp.cam, &sp.proj, cam->w,
+                          cam->h, &st->raster_ms, err);
+        in.entry_box = r->raster.entry_box;
+        in.entry_t = r->raster.entry_t;
+        st->binned = r->raster.binned;
+    }
+    /* The walks are numbered like the methods (raycast.h). */
+    if (!s) s = tb_raycast_run(r->cl, &r->raycast, (tb_walk)p->method, &r->terrain, &sp.cam, cam->w, cam->h, &in,
+                               p->sun, &st->raycast_ms, err);
     tb_status fs = tb_cl_finish(r->cl, STAGE, s ? NULL : err);
     st->frame_ms = now_ms() - t0;
     return s ? s : fs;

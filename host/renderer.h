@@ -1,6 +1,6 @@
 /* One DEM on one device, rendered frame after frame: owns the stages and
- * runs them in order (split, raster, ray cast for method A; ray cast alone
- * for B). */
+ * runs the ones a method needs (A: split, raster, ray cast; C: split for the
+ * LOD level map, ray cast; B and march: ray cast alone). */
 #ifndef TB_RENDERER_H
 #define TB_RENDERER_H
 
@@ -16,16 +16,21 @@
 #include "split.h"
 #include "terrain.h"
 
-typedef enum { TB_METHOD_BOXES = 0, TB_METHOD_PLAIN = 1 } tb_method;
+/* A: subdivided bounding boxes (the paper). B: plain per-texel ray casting.
+ * C: per-ray maximum-mipmap traversal with A's LOD rule. march: fixed steps. */
+typedef enum { TB_METHOD_BOXES = 0, TB_METHOD_PLAIN, TB_METHOD_MAXMIP, TB_METHOD_MARCH, TB_METHOD_COUNT } tb_method;
 
-/* Method names as the command line spells them ("boxes", "plain"). */
+/* Method names as the command line spells them ("boxes", "plain", "maxmip",
+ * "march"), and back (TB_METHOD_COUNT for an unknown name). */
 const char *tb_method_name(tb_method m);
+tb_method tb_method_from_name(const char *name);
 
 typedef struct tb_render_params {
     tb_method method;
     int tau;              /* power of two */
     double lod_factor;
     int no_lod;
+    double march_step;    /* texels between samples of method march */
     double sun[3];        /* unit vector towards the sun (world) */
 } tb_render_params;
 

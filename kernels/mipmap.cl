@@ -1,18 +1,20 @@
 /* Maximum mipmap (Tevs et al. 2008), built once per DEM. */
 
-/* Level 0: one value per cell, the max of its four corner samples, which
- * bounds the bilinear patch from above; -inf marks a void cell (a nodata
- * corner), so it never raises a max and its box can be dropped. */
+/* Level 0: one value per cell, the max of its corner samples, which bounds
+ * the bilinear patch from above. Nodata corners are left out, but the finite
+ * corners of a void cell still count: then every finite sample a node touches
+ * lies under the node's max, which the walks rely on when they carry the
+ * ray's side of the surface past a skipped node (and the coarse LOD surfaces,
+ * made of samples, never rise above their box). -inf: all four are nodata. */
 kernel void mip_base(global const float *z, int W, int H, global float *m0)
 {
     int i = get_global_id(0), j = get_global_id(1);
     int cw = W - 1, ch = H - 1;
     if (i >= cw || j >= ch) return;
     size_t a = (size_t)j * W + i;
-    float h00 = z[a], h10 = z[a + 1], h01 = z[a + W], h11 = z[a + W + 1];
-    float m = fmax(fmax(h00, h10), fmax(h01, h11));
-    if (isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11)) m = -INFINITY;
-    m0[(size_t)j * cw + i] = m;
+    /* fmax returns the other operand for a NaN: nodata drops out by itself. */
+    float m = fmax(fmax(z[a], z[a + 1]), fmax(z[a + W], z[a + W + 1]));
+    m0[(size_t)j * cw + i] = isnan(m) ? -INFINITY : m;
 }
 
 /* Level k from level k-1 (all levels share one buffer; offsets in floats,

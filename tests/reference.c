@@ -68,25 +68,23 @@ int ref_mipmap_build(const ref_terrain *t, ref_mipmap *mm)
     if (!data)
         return -1;
 
-    /* Level 0: max of the four corners; any NaN corner makes the cell void. */
+    /* Level 0: max of the cell's non-NaN corners (-inf if all four are NaN),
+     * so that every finite sample a node touches is under its max, even one
+     * whose every cell is void (DESIGN.md). */
     float *m0 = data;
     for (int j = 0; j < H - 1; j++)
         for (int i = 0; i < W - 1; i++) {
             float c[4] = {z[(size_t)j * W + i], z[(size_t)j * W + i + 1],
                           z[(size_t)(j + 1) * W + i], z[(size_t)(j + 1) * W + i + 1]};
             float mx = -INFINITY;
-            int void_cell = 0;
-            for (int q = 0; q < 4; q++) {
-                if (isnan(c[q]))
-                    void_cell = 1;
-                else if (c[q] > mx)
+            for (int q = 0; q < 4; q++)
+                if (!isnan(c[q]) && c[q] > mx)
                     mx = c[q];
-            }
-            m0[(size_t)j * (W - 1) + i] = void_cell ? -INFINITY : mx;
+            m0[(size_t)j * (W - 1) + i] = mx;
         }
 
-    /* Level k: max of the children that exist (odd edges have fewer); a void
-     * child is -inf and so never wins. */
+    /* Level k: max of the children that exist (odd edges have fewer); an
+     * all-nodata child is -inf and so never wins. */
     for (int k = 1; k < n; k++) {
         const float *src = data + mm->offset[k - 1];
         float *dst = data + mm->offset[k];

@@ -36,7 +36,7 @@ expect 2 "usage"                      --
 expect 2 "unknown option '--bogus'"   -- render --bogus -o "$tmp/out.png"
 expect 2 "--tau: 3 is not a power of two" -- render --tau 3 -o "$tmp/out.png"
 expect 2 "--tau"                      -- render --tau 0 -o "$tmp/out.png"
-expect 2 "--method: 'fast'"           -- render --method fast -o "$tmp/out.png"
+expect 2 "--method: 'fast' is not boxes, plain, maxmip or march" -- render --method fast -o "$tmp/out.png"
 expect 2 "--eye: '1,2' is not three"  -- render --eye 1,2 --at 0,0,0 -o "$tmp/out.png"
 expect 2 "--eye: .* not three"        -- render --eye 1,2,3,4 --at 0,0,0 -o "$tmp/out.png"
 expect 2 "--at: .* not three"         -- render --eye 1,2,3 --at a,b,c -o "$tmp/out.png"
@@ -52,6 +52,7 @@ expect 2 "--size: 99999999x99999999"  -- render --size 99999999x99999999 -o "$tm
 expect 2 "--sz: -1 must be"           -- render --sz -1 -o "$tmp/out.png"
 expect 2 "--frames"                   -- render --frames 0 -o "$tmp/out.png"
 expect 2 "--lod-factor"               -- render --lod-factor 0 -o "$tmp/out.png"
+expect 2 "--step: 0 is outside"       -- render --method march --step 0 -o "$tmp/out.png"
 expect 2 "needs a value"              -- render -o
 expect 2 "one DEM at most"            -- render a.tif b.tif -o "$tmp/out.png"
 expect 2 "--device 99: no such device" -- render --device 99 $small -o "$tmp/out.png"
@@ -74,6 +75,10 @@ for f in ok.png ok.tif steps.png; do
     if [ -s "$tmp/$f" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $f not written"; fi
 done
 expect 0 "" -- render $small --method plain --stats --frames 2
+for m in maxmip march; do
+    expect 0 "" -- render $small --method $m --stats
+    if grep -q "\"method\": \"$m\"" "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --method $m stats"; fi
+done
 if grep -q '"method": "plain"' "$tmp/stdout" && grep -q '"frame_ms"' "$tmp/stdout"; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: --stats JSON: $(cat "$tmp/stdout")"; fi
 expect 0 "" -- render --help

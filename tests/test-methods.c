@@ -1,6 +1,7 @@
-/* End to end: with --no-lod, method A (boxes) and method B (plain) give the
- * same depth map, and both match the exact double-precision reference, on
- * synthetic DEMs and on real ones from the shared data folder. */
+/* End to end: with --no-lod, methods A (boxes), B (plain) and C (maxmip)
+ * give the same depth map, and all match the exact double-precision
+ * reference, on synthetic DEMs and on real ones from the shared data folder;
+ * method march converges to B as its step shrinks. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -8,10 +9,10 @@
 #include "test.h"
 #include "testlib.h"
 
-static float *render_depth(tb_renderer *r, const tb_camera *cam, tb_method m)
+static float *render_depth_step(tb_renderer *r, const tb_camera *cam, tb_method m, double step)
 {
     tb_error err = {0};
-    tb_render_params p = {.method = m, .tau = 16, .lod_factor = 4, .no_lod = 1, .sun = {0, 0, 1}};
+    tb_render_params p = {.method = m, .tau = 16, .lod_factor = 4, .no_lod = 1, .march_step = step, .sun = {0, 0, 1}};
     tb_frame_stats st;
     float *depth = malloc((size_t)cam->w * cam->h * sizeof *depth);
     CHECK(depth != NULL);
@@ -20,6 +21,11 @@ static float *render_depth(tb_renderer *r, const tb_camera *cam, tb_method m)
         exit(1);
     }
     return depth;
+}
+
+static float *render_depth(tb_renderer *r, const tb_camera *cam, tb_method m)
+{
+    return render_depth_step(r, cam, m, 1.0);
 }
 
 static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, const char *name)
@@ -39,6 +45,7 @@ static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double 
     for (size_t v = 0; v < 3; v++) {
         tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, views[v][0], views[v][1], views[v][2], 200, 112);
         float *a = render_depth(&r, &cam, TB_METHOD_BOXES), *b = render_depth(&r, &cam, TB_METHOD_PLAIN);
+        float *c = render_depth(&r, &cam, TB_METHOD_MAXMIP);
         long n = (long)cam.w * cam.h;
         double *bd = malloc((size_t)n * sizeof *bd), *ex = malloc((size_t)n * sizeof *ex);
         CHECK(bd && ex);
@@ -54,15 +61,19 @@ static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double 
             }
         char what[160];
         snprintf(what, sizeof what, "%s view %zu: boxes vs plain", name, v);
-        tl_depth_cmp c = tl_compare_depth(a, bd, n, 1e-4);
-        ok &= tl_depth_ok(what, &c, 1e-4);
+        tl_depth_cmp c_ = tl_compare_depth(a, bd, n, 1e-4);
+        ok &= tl_depth_ok(what, &c_, 1e-4);
+        snprintf(what, sizeof what, "%s view %zu: maxmip vs plain", name, v);
+        c_ = tl_compare_depth(c, bd, n, 1e-4);
+        ok &= tl_depth_ok(what, &c_, 1e-4);
         snprintf(what, sizeof what, "%s view %zu: boxes vs exact", name, v);
-        c = tl_compare_depth(a, ex, n, 1e-4);
-        ok &= tl_depth_ok(what, &c, 1e-4);
+        c_ = tl_compare_depth(a, ex, n, 1e-4);
+        ok &= tl_depth_ok(what, &c_, 1e-4);
         snprintf(what, sizeof what, "%s view %zu: plain vs exact", name, v);
-        c = tl_compare_depth(b, ex, n, 1e-4);
-        ok &= tl_depth_ok(what, &c, 1e-4);
+        c_ = tl_compare_depth(b, ex, n, 1e-4);
+        ok &= tl_depth_ok(what, &c_, 1e-4);
         free(a);
+        free(c);
         free(b);
         free(bd);
         free(ex);
@@ -113,11 +124,51 @@ static void check_degenerate(tb_cl *cl)
     }
 }
 
+/* March against plain as the step shrinks: the pixels with the wrong hit/miss
+ * or a depth off by more than 1e-4 must become fewer, and at 1/8 texel be
+ * rare. (The worst pixels stay bad: a ray that steps over a thin crest hits
+ * what lies behind it. That error is what march is for.) */
+static void check_march(tb_cl *cl)
+{
+    tb_error err = {0};
+    tb_dem dem;
+    tl_dem_hills(&dem, 257, 193, 40, 0, 33);
+    tb_renderer r;
+    CHECK(tb_renderer_init(&r, cl, &dem, 1, 1, 1, &err) == TB_OK);
+    tb_camera cam = tl_camera_orbit(&dem, 1, 1, 1, 20, 8, 0.6, 200, 112);
+    long n = (long)cam.w * cam.h;
+    float *b = render_depth(&r, &cam, TB_METHOD_PLAIN);
+    double *bd = malloc((size_t)n * sizeof *bd);
+    CHECK(bd != NULL);
+    for (long i = 0; i < n; i++) bd[i] = b[i];
+    double steps[] = {8, 4, 2, 1, 0.5, 0.125};
+    long prev_wrong = n + 1, prev_bad = n + 1;
+    for (size_t k = 0; k < sizeof steps / sizeof steps[0]; k++) {
+        float *m = render_depth_step(&r, &cam, TB_METHOD_MARCH, steps[k]);
+        tl_depth_cmp c = tl_compare_depth(m, bd, n, 1e-4);
+        printf("march step %-6g vs plain: hit/miss differ %ld, depth off by > 1e-4 %ld, p99.9 rel %.2e\n", steps[k],
+               c.hitmiss_diff, c.rel_bad, c.rel_p999);
+        /* Convergence, with a little slack for the pixels one step flips. */
+        CHECK_LE(c.hitmiss_diff, prev_wrong + n / 2000);
+        CHECK_LE(c.rel_bad, prev_bad + n / 2000);
+        prev_wrong = c.hitmiss_diff;
+        prev_bad = c.rel_bad;
+        free(m);
+    }
+    CHECK_LE(prev_wrong, n / 1000);
+    CHECK_LE(prev_bad, n / 200);
+    free(b);
+    free(bd);
+    tb_renderer_release(&r);
+    tb_dem_free(&dem);
+}
+
 int main(void)
 {
     tb_cl cl;
     tl_open_device(&cl);
     check_degenerate(&cl);
+    check_march(&cl);
     int ok = 1;
     tb_dem dem;
     tl_dem_hills(&dem, 333, 257, 30, 0, 21);

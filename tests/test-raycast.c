@@ -29,14 +29,17 @@ static int check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, c
     CHECK(depth && eb && et && leaves && rl && ref);
     CHECK(tb_renderer_read(r, NULL, depth, NULL, &err) == TB_OK);
     int boxes_method = p->method == TB_METHOD_BOXES;
+    int uses_map = boxes_method || p->method == TB_METHOD_MAXMIP; /* C has A's LOD: the same level map */
+    if (uses_map && nb)
+        CHECK(clEnqueueReadBuffer(r->cl->queue, r->split.leaves, CL_TRUE, 0, (size_t)nb * sizeof *leaves, leaves, 0, 0,
+                                  0) == 0);
     if (boxes_method) {
         cl_command_queue q = r->cl->queue;
         CHECK(clEnqueueReadBuffer(q, r->raster.entry_box, CL_TRUE, 0, (size_t)npix * sizeof *eb, eb, 0, 0, 0) == 0);
         CHECK(clEnqueueReadBuffer(q, r->raster.entry_t, CL_TRUE, 0, (size_t)npix * sizeof *et, et, 0, 0, 0) == 0);
-        if (nb) CHECK(clEnqueueReadBuffer(q, r->split.leaves, CL_TRUE, 0, (size_t)nb * sizeof *leaves, leaves, 0, 0, 0) == 0);
     }
     int bw = 0, bh = 0, *map = NULL;
-    if (boxes_method) {
+    if (uses_map) {
         for (long l = 0; l < nb; l++)
             rl[l] = (ref_leaf){leaves[l].s[0], leaves[l].s[1], leaves[l].s[2], leaves[l].s[3], 0};
         map = ref_level_map(rl, nb, dem->width, dem->height, p->tau, &bw, &bh);
@@ -66,6 +69,8 @@ static int check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, c
             if (boxes_method) {
                 if (eb[i] < 0) continue;
                 ref[i] = ref_cast_map(&rt, &rm, o, d, map, bw, bh, p->tau, fmax(et[i], tn), NULL);
+            } else if (uses_map) {
+                ref[i] = ref_cast_map(&rt, &rm, o, d, map, bw, bh, p->tau, tn, NULL);
             } else {
                 ref[i] = ref_cast(&rt, &rm, o, d, 0, tn, NULL);
             }
@@ -125,6 +130,10 @@ int main(void)
             p.no_lod = 1;
             ok &= check_case(&r, &dem, &cam, &p, what);
             p.method = TB_METHOD_PLAIN;
+            ok &= check_case(&r, &dem, &cam, &p, what);
+            p.method = TB_METHOD_MAXMIP;
+            ok &= check_case(&r, &dem, &cam, &p, what);
+            p.no_lod = 0;
             ok &= check_case(&r, &dem, &cam, &p, what);
         }
         tb_renderer_release(&r);
