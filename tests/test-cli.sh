@@ -75,12 +75,12 @@ for f in ok.png ok.tif steps.png; do
     if [ -s "$tmp/$f" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $f not written"; fi
 done
 expect 0 "" -- render $small --method plain --stats --frames 2
+if grep -q '"method": "plain"' "$tmp/stdout" && grep -q '"frame_ms"' "$tmp/stdout"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --stats JSON: $(cat "$tmp/stdout")"; fi
 for m in maxmip march; do
     expect 0 "" -- render $small --method $m --stats
     if grep -q "\"method\": \"$m\"" "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --method $m stats"; fi
 done
-if grep -q '"method": "plain"' "$tmp/stdout" && grep -q '"frame_ms"' "$tmp/stdout"; then pass=$((pass + 1));
-else fail=$((fail + 1)); echo "FAIL: --stats JSON: $(cat "$tmp/stdout")"; fi
 expect 0 "" -- render --help
 expect 0 "" -- devices
 expect 0 "" -- info --help

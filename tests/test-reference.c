@@ -171,7 +171,8 @@ static void test_pixel_ray(void)
 /* ------------------------------------------------------------ (c) mipmap */
 
 /* The node's max from its definition: over the level-0 cells it covers, the
- * max corner of each non-void cell. */
+ * max of their corners that are not nodata (a void cell's finite corners
+ * count too: DESIGN.md). */
 static float brute_node_max(const ref_terrain *t, int k, int i, int j)
 {
     int cw0 = t->W - 1, ch0 = t->H - 1;
@@ -181,10 +182,8 @@ static float brute_node_max(const ref_terrain *t, int k, int i, int j)
         for (long long ci = i * s; ci < (i + 1) * s && ci < cw0; ci++) {
             float c[4] = {t->z[cj * t->W + ci], t->z[cj * t->W + ci + 1],
                           t->z[(cj + 1) * t->W + ci], t->z[(cj + 1) * t->W + ci + 1]};
-            if (isnan(c[0]) || isnan(c[1]) || isnan(c[2]) || isnan(c[3]))
-                continue;
             for (int q = 0; q < 4; q++)
-                if (c[q] > mx)
+                if (!isnan(c[q]) && c[q] > mx)
                     mx = c[q];
         }
     return mx;
@@ -198,7 +197,7 @@ static void check_mipmap(int W, int H, double pnan, int mode)
         if (rng_uniform(0, 1) < pnan || mode == 1)
             z[q] = NAN;
     }
-    if (mode == 2) { /* all NaN but one isolated sample: no non-void cell */
+    if (mode == 2) { /* all NaN but one isolated sample: no non-void cell, yet a finite max */
         for (int q = 0; q < W * H; q++)
             z[q] = NAN;
         z[(H / 2) * W + W / 2] = 7.5f;
@@ -242,7 +241,7 @@ static void check_mipmap(int W, int H, double pnan, int mode)
         CHECK(mm.zmin == INFINITY);
     }
     if (mode == 2) {
-        CHECK(mm.zmax == -INFINITY);
+        CHECK(mm.zmax == 7.5);
         CHECK(mm.zmin == 7.5);
     }
     ref_mipmap_free(&mm);
