@@ -8,6 +8,7 @@
 #include "cli.h"
 #include "clctx.h"
 #include "dem.h"
+#include "heatmap.h"
 #include "image_io.h"
 #include "renderer.h"
 
@@ -39,23 +40,6 @@ static double median(double *v, int n)
 {
     qsort(v, (size_t)n, sizeof *v, cmp_double);
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-/* The steps heat map: log2 scale from 1 to 4096 steps, dark blue to red to
- * white, fixed so that images of different methods compare. */
-static void steps_heat(const uint32_t *steps, size_t n, uint8_t *rgba)
-{
-    static const float stops[5][3] = {{0.05f, 0.05f, 0.3f}, {0.1f, 0.5f, 0.9f}, {0.9f, 0.9f, 0.2f},
-                                      {0.9f, 0.15f, 0.1f}, {1, 1, 1}};
-    for (size_t i = 0; i < n; i++) {
-        float x = log2f((float)steps[i] + 1.0f) / 12.0f * 4.0f;
-        x = x < 0 ? 0 : x > 4 ? 4 : x;
-        int k = x >= 4 ? 3 : (int)x;
-        float f = x - k;
-        for (int c = 0; c < 3; c++)
-            rgba[4 * i + c] = (uint8_t)lrintf(255.0f * (stops[k][c] * (1 - f) + stops[k + 1][c] * f));
-        rgba[4 * i + 3] = 255;
-    }
 }
 
 static void json_string(FILE *out, const char *s)
@@ -129,7 +113,7 @@ static int cmd_render(int argc, char **argv)
     if (o.out && (s = tb_write_png_rgba(o.out, o.cam.w, o.cam.h, rgba, &err))) goto done;
     if (o.depth && (s = tb_write_tiff_float(o.depth, o.cam.w, o.cam.h, depth, &err))) goto done;
     if (o.steps) {
-        steps_heat(steps, npix, rgba);
+        tb_heatmap_steps(steps, npix, rgba);
         if ((s = tb_write_png_rgba(o.steps, o.cam.w, o.cam.h, rgba, &err))) goto done;
     }
     if (o.frames > 1 && !o.stats) {
