@@ -35,8 +35,9 @@ add_custom_command(
 add_library(tbcore STATIC
   host/status.c
   host/dem.c host/dem_tiff.c host/dem_hgt.c host/dem_png.c host/dem_procedural.c
-  host/image_io.c host/tiff_log.c
+  host/image_io.c host/tiff_log.c host/heatmap.c
   host/camera.c host/terrain.c
+  host/path.c
   host/clctx.c
   host/scan.c host/mipmap.c host/split.c host/raster.c host/raycast.c
   host/renderer.c
