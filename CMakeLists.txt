@@ -37,7 +37,7 @@ add_library(tbcore STATIC
   host/dem.c host/dem_tiff.c host/dem_hgt.c host/dem_png.c host/dem_procedural.c
   host/image_io.c host/tiff_log.c host/heatmap.c
   host/camera.c host/terrain.c
-  host/path.c
+  host/path.c host/flight.c
   host/clctx.c
   host/scan.c host/mipmap.c host/split.c host/raster.c host/raycast.c
   host/renderer.c

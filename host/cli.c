@@ -35,6 +35,13 @@ void tb_cli_render_help(FILE *out)
           "  --no-lod             boxes of tau x tau texels of the full-resolution DEM\n"
           "                       everywhere: the exact image\n"
           "\n"
+          "Camera path:\n"
+          "  --path FILE          render every frame of a camera path (docs/PATHS.md): --frames\n"
+          "                       frames (default 240) to numbered PNGs in -o DIR, or timing\n"
+          "                       only with --no-output; prints mean, median and max fps, and\n"
+          "                       with --stats one JSON line per frame and a summary line\n"
+          "  --no-output          with --path: write no images\n"
+          "\n"
           "Camera (world units, SCENE.md; default: the whole DEM from the south, low oblique):\n"
           "  --eye X,Y,Z  --at X,Y,Z  --up X,Y,Z (default 0,0,1)\n"
           "  --fov DEG            vertical field of view, in (0, 180) (default 45)\n"
@@ -105,7 +112,7 @@ bad:
 
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
-    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP
+    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -120,7 +127,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"up", required_argument, 0, O_UP},   {"fov", required_argument, 0, O_FOV},
         {"size", required_argument, 0, O_SIZE}, {"sx", required_argument, 0, O_SX},
         {"sy", required_argument, 0, O_SY},   {"sz", required_argument, 0, O_SZ},
-        {"device", required_argument, 0, O_DEVICE}, {"step", required_argument, 0, O_STEP}, {0, 0, 0, 0}};
+        {"device", required_argument, 0, O_DEVICE}, {"step", required_argument, 0, O_STEP},
+        {"path", required_argument, 0, O_PATH}, {"no-output", no_argument, 0, O_NO_OUTPUT}, {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
     o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
                                    .sun = {0.4082482904638631, 0.4082482904638631, 0.8164965809277261}};
@@ -137,7 +145,12 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         case O_DEPTH: o->depth = optarg; break;
         case O_STEPS: o->steps = optarg; break;
         case O_STATS: o->stats = 1; break;
-        case O_FRAMES: s = parse_int("--frames", optarg, 1, 100000, &o->frames, err); break;
+        case O_FRAMES:
+            s = parse_int("--frames", optarg, 1, 100000, &o->frames, err);
+            o->has_frames = 1;
+            break;
+        case O_PATH: o->path = optarg; break;
+        case O_NO_OUTPUT: o->no_output = 1; break;
         case O_METHOD:
             o->params.method = tb_method_from_name(optarg);
             if (o->params.method == TB_METHOD_COUNT)
@@ -185,6 +198,15 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     if (optind < argc) o->dem = argv[optind++];
     if (optind < argc) return tb_fail(err, TB_EUSAGE, "unexpected argument '%s' (one DEM at most)", argv[optind]);
     if (o->has_eye != o->has_at) return tb_fail(err, TB_EUSAGE, "--eye and --at go together");
+    if (o->path) {
+        if (o->has_eye) return tb_fail(err, TB_EUSAGE, "--path sets the camera: no --eye/--at with it");
+        if (o->depth || o->steps) return tb_fail(err, TB_EUSAGE, "--path writes colour frames only: no --depth/--steps");
+        if (!o->out == !o->no_output)
+            return tb_fail(err, TB_EUSAGE, "--path needs either -o DIR (numbered PNGs) or --no-output");
+        if (!o->has_frames) o->frames = 240;
+        return TB_OK;
+    }
+    if (o->no_output) return tb_fail(err, TB_EUSAGE, "--no-output goes with --path");
     if (!o->out && !o->depth && !o->steps && !o->stats) o->out = "terrabox.png";
     return TB_OK;
 }

@@ -16,7 +16,9 @@ typedef struct tb_render_opts {
     double sx, sy, sz;               /* overrides, when has_s* */
     int has_sx, has_sy, has_sz;
     const char *device;
-    int frames;
+    const char *path;                /* --path FILE: render a camera path */
+    int no_output;                   /* --no-output: time the path only */
+    int frames, has_frames;
     int stats;
     int help;
 } tb_render_opts;

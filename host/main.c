@@ -8,6 +8,7 @@
 #include "cli.h"
 #include "clctx.h"
 #include "dem.h"
+#include "flight.h"
 #include "heatmap.h"
 #include "image_io.h"
 #include "renderer.h"
@@ -62,10 +63,13 @@ static int cmd_render(int argc, char **argv)
         tb_cli_render_help(stdout);
         return 0;
     }
-    /* Outputs are checked before any work, so a bad path fails fast. */
-    const char *outs[3] = {o.out, o.depth, o.steps};
+    /* Outputs are checked before any work, so a bad path fails fast (a
+     * --path output directory is made when the frames start). */
+    const char *outs[3] = {o.path ? NULL : o.out, o.depth, o.steps};
     for (int i = 0; i < 3; i++)
         if (outs[i] && tb_check_writable(outs[i], &err)) return fail(&err);
+    tb_path path = {0};
+    if (o.path && tb_path_load(o.path, &path, &err)) return fail(&err);
 
     tb_dem dem = {0};
     tb_cl cl = {0};
@@ -79,7 +83,9 @@ static int cmd_render(int argc, char **argv)
     if (s) goto done;
     double sx = o.has_sx ? o.sx : dem.sx, sy = o.has_sy ? o.sy : dem.sy, sz = o.has_sz ? o.sz : dem.sz;
     if (!(sx > 0) || !(sy > 0) || !(sz > 0)) sx = sy = sz = 1;
-    if (!o.has_eye) {
+    if (!o.has_eye && o.path) {
+        tb_path_camera(&path, 0, 1, &o.cam);
+    } else if (!o.has_eye) {
         double zmin = isnan(dem.min) ? 0 : dem.min * sz, zmax = isnan(dem.max) ? 0 : dem.max * sz;
         tb_camera_default(&o.cam, (dem.width - 1) * sx, (dem.height - 1) * sy, zmin, zmax);
     }
@@ -89,6 +95,21 @@ static int cmd_render(int argc, char **argv)
     have_cl = 1;
     if ((s = tb_renderer_init(&r, &cl, &dem, sx, sy, sz, &err))) goto done;
     have_r = 1;
+    if (o.path) {
+        tb_flight_opts fo = {.out_dir = o.no_output ? NULL : o.out, .nframes = o.frames,
+                             .stats = o.stats ? stdout : NULL, .progress = stderr, .device = cl.device_name};
+        tb_flight_summary sum;
+        if ((s = tb_flight_run(&r, &path, &o.cam, &o.params, &fo, &sum, &err))) goto done;
+        fprintf(stderr, "terrabox: %d frames (%s, %s): mean %.2f fps, median %.2f fps, max %.2f fps, min %.2f fps\n",
+                sum.frames, tb_method_name(o.params.method), cl.device_name, sum.mean_fps, sum.median_fps,
+                sum.max_fps, sum.min_fps);
+        if (o.stats)
+            printf("{\"summary\": true, \"device\": \"%s\", \"method\": \"%s\", \"tau\": %d, \"size\": \"%dx%d\", "
+                   "\"frames\": %d, \"mean_fps\": %.3f, \"median_fps\": %.3f, \"max_fps\": %.3f, \"min_fps\": %.3f}\n",
+                   cl.device_name, tb_method_name(o.params.method), o.params.tau, o.cam.w, o.cam.h, sum.frames,
+                   sum.mean_fps, sum.median_fps, sum.max_fps, sum.min_fps);
+        goto done;
+    }
 
     size_t npix = (size_t)o.cam.w * o.cam.h;
     ms = calloc((size_t)o.frames * 4, sizeof *ms);
@@ -155,6 +176,7 @@ done:
     if (have_r) tb_renderer_release(&r);
     if (have_cl) tb_cl_close(&cl);
     tb_dem_free(&dem);
+    tb_path_free(&path);
     return rc;
 }
 

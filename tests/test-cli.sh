@@ -69,6 +69,22 @@ expect 1 "$tmp/nodir/x.png"           -- render $small -o "$tmp/nodir/x.png"
 expect 1 "$tmp/nodir/d.tif"           -- render $small -o "$tmp/out.png" --depth "$tmp/nodir/d.tif"
 expect 1 "$tmp/junk.tif"              -- info "$tmp/junk.tif"
 
+# Camera paths.
+printf '# two keyframes over the default terrain\n15000,-20000,9000  15000,15000,500  45\n20000,-15000,8000, 15000,15000,500, 40\n' > "$tmp/ok.path"
+printf '15000,-20000,9000 15000,15000,500 45\n1 2 3 4 5\n' > "$tmp/bad.path"
+expect 1 "$tmp/missing.path"          -- render --path "$tmp/missing.path" --no-output
+expect 1 "$tmp/bad.path:2: expected 7 numbers, got 5" -- render --path "$tmp/bad.path" --no-output $small
+expect 2 "needs either -o DIR"        -- render --path "$tmp/ok.path" $small
+expect 2 "no --eye/--at"              -- render --path "$tmp/ok.path" --no-output --eye 1,2,3 --at 0,0,0
+expect 2 "no --depth/--steps"         -- render --path "$tmp/ok.path" -o "$tmp/frames" --depth "$tmp/d.tif"
+expect 2 "--no-output goes with --path" -- render --no-output
+expect 0 "mean .* fps, median"        -- render --path "$tmp/ok.path" --frames 3 --no-output --stats $small
+if [ "$(grep -c '"frame_ms"' "$tmp/stdout")" -eq 3 ] && grep -q '"summary": true' "$tmp/stdout"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --path --stats lines: $(cat "$tmp/stdout")"; fi
+expect 0 "" -- render --path "$tmp/ok.path" --frames 3 -o "$tmp/frames" $small
+if [ "$(ls "$tmp/frames" | grep -c '^frame_0000[0-2].png$')" -eq 3 ]; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --path frames: $(ls "$tmp/frames")"; fi
+
 # Successes: the default scene, every output, stats as one JSON line.
 expect 0 "" -- render $small -o "$tmp/ok.png" --depth "$tmp/ok.tif" --steps "$tmp/steps.png"
 for f in ok.png ok.tif steps.png; do

@@ -1,0 +1,97 @@
+#define _POSIX_C_SOURCE 200809L
+#include "flight.h"
+
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "image_io.h"
+
+static const char *STAGE = "path";
+
+static int cmp_d(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static tb_status make_dir(const char *dir, tb_error *err)
+{
+    struct stat st;
+    if (stat(dir, &st) == 0) {
+        if (S_ISDIR(st.st_mode)) return TB_OK;
+        return tb_fail(err, TB_EIO, "%s: exists and is not a directory", dir);
+    }
+    if (mkdir(dir, 0777) != 0) return tb_fail(err, TB_EIO, "%s: cannot create directory: %s", dir, strerror(errno));
+    return TB_OK;
+}
+
+static void progress(FILE *f, int done, int total, double ms)
+{
+    if (!f) return;
+    if (isatty(fileno(f))) {
+        int width = 40, fill = total ? done * width / total : width;
+        fprintf(f, "\r[%.*s%*s] %d/%d  %.1f fps", fill, "########################################", width - fill, "",
+                done, total, ms > 0 ? 1e3 / ms : 0.0);
+        if (done == total) fputc('\n', f);
+    } else if (done == total || done % (total / 20 > 0 ? total / 20 : 1) == 0) {
+        fprintf(f, "frame %d/%d: %.2f ms\n", done, total, ms);
+    }
+    fflush(f);
+}
+
+tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *size, const tb_render_params *p,
+                        const tb_flight_opts *fo, tb_flight_summary *sum, tb_error *err)
+{
+    memset(sum, 0, sizeof *sum);
+    int n = fo->nframes < 1 ? 1 : fo->nframes;
+    tb_status s = fo->out_dir ? make_dir(fo->out_dir, err) : TB_OK;
+    if (s) return s;
+    size_t npix = (size_t)size->w * size->h;
+    double *ms = malloc((size_t)n * sizeof *ms);
+    uint8_t *rgba = fo->out_dir ? malloc(npix * 4) : NULL;
+    size_t plen = fo->out_dir ? strlen(fo->out_dir) + 32 : 0;
+    char *file = fo->out_dir ? malloc(plen) : NULL;
+    if (!ms || (fo->out_dir && (!rgba || !file))) {
+        s = tb_fail(err, TB_ENOMEM, "%s: cannot allocate buffers for %d frames", STAGE, n);
+        goto done;
+    }
+    double total = 0;
+    for (int f = 0; f < n && !s; f++) {
+        tb_camera cam = *size;
+        tb_path_camera(path, f, n, &cam);
+        tb_frame_stats st;
+        s = tb_renderer_frame(r, &cam, p, &st, err);
+        if (s) break;
+        ms[f] = st.frame_ms;
+        total += st.frame_ms;
+        if (fo->out_dir) {
+            snprintf(file, plen, "%s/frame_%05d.png", fo->out_dir, f);
+            s = tb_renderer_read(r, rgba, NULL, NULL, err);
+            if (!s) s = tb_write_png_rgba(file, cam.w, cam.h, rgba, err);
+        }
+        if (fo->stats)
+            fprintf(fo->stats,
+                    "{\"frame\": %d, \"frame_ms\": %.3f, \"split_ms\": %.3f, \"raster_ms\": %.3f, "
+                    "\"raycast_ms\": %.3f, \"boxes\": %u, \"eye\": [%.3f, %.3f, %.3f], \"at\": [%.3f, %.3f, %.3f]}\n",
+                    f, st.frame_ms, st.split_ms, st.raster_ms, st.raycast_ms, st.boxes, cam.eye[0], cam.eye[1],
+                    cam.eye[2], cam.at[0], cam.at[1], cam.at[2]);
+        progress(fo->progress, f + 1, n, st.frame_ms);
+    }
+    if (!s) {
+        sum->frames = n;
+        sum->mean_fps = total > 0 ? 1e3 * n / total : 0;
+        qsort(ms, (size_t)n, sizeof *ms, cmp_d);
+        double med = n % 2 ? ms[n / 2] : 0.5 * (ms[n / 2 - 1] + ms[n / 2]);
+        sum->median_fps = med > 0 ? 1e3 / med : 0;
+        sum->max_fps = ms[0] > 0 ? 1e3 / ms[0] : 0;
+        sum->min_fps = ms[n - 1] > 0 ? 1e3 / ms[n - 1] : 0;
+    }
+done:
+    free(ms);
+    free(rgba);
+    free(file);
+    return s;
+}

@@ -1,0 +1,31 @@
+/* Rendering a camera path frame by frame (`terrabox render --path`): numbered
+ * PNGs or timing only, progress on stderr, fps at the end. */
+#ifndef TB_FLIGHT_H
+#define TB_FLIGHT_H
+
+#include <stdio.h>
+
+#include "path.h"
+#include "renderer.h"
+
+typedef struct tb_flight_opts {
+    const char *out_dir;  /* frames go to out_dir/frame_00000.png ...; NULL: timing only */
+    int nframes;
+    FILE *stats;          /* one JSON line per frame and a summary line; NULL: none */
+    FILE *progress;       /* a bar when it is a terminal, plain lines otherwise; NULL: none */
+    const char *device;   /* for the summary */
+} tb_flight_opts;
+
+/* The rates a flight achieved: mean = frames / total time, median and max
+ * from the per-frame times (max fps = the fastest frame). */
+typedef struct tb_flight_summary {
+    int frames;
+    double mean_fps, median_fps, max_fps, min_fps;
+} tb_flight_summary;
+
+/* Renders every frame of path at cam's size with params p. Creates out_dir
+ * (one level) when missing. */
+tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *size, const tb_render_params *p,
+                        const tb_flight_opts *fo, tb_flight_summary *sum, tb_error *err);
+
+#endif
