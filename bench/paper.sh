@@ -2,7 +2,7 @@
 # The paper's setup: derived/sierra_4096.tif (4096^2, 16-bit), 1600x900,
 # tau = 16, A (boxes) against B (plain) on the same frame, for three cameras:
 # low (5 km, above every peak, looking across the range to the horizon),
-# ground (about 270 m above a ridge, looking along the range: the paper's
+# ground (about 430 m above the ground below it, looking along the range: the paper's
 # game-like view) and high (160 km, oblique, the whole DEM).
 # Each round renders A then B in turn (FRAMES frames each, median taken by
 # terrabox); the table reports the median over ROUNDS rounds and the A:B ratio
