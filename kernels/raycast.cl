@@ -7,7 +7,11 @@
  *             mipmap (Tevs et al. 2008) down to each region's level;
  *   TB_MARCH  fixed steps of `march_step` texels with a refinement between
  *             the last two samples (misses thin features: that is its point).
- * All but march share one cell test, so their surfaces are the same. */
+ * All but march share one cell test, so their surfaces are the same.
+ *
+ * The helpers below are always_inline: PoCL 3.1 left tb_cell_test a call,
+ * with its carry and hit behind pointers to private memory, and the walks
+ * ran 1.5x (A) to 2x (B) slower. Do not drop the attribute without timing. */
 #include "common.h"
 
 #define TB_BOXES 0
@@ -20,7 +24,7 @@
 
 /* The cell of a level with cells of 2^m texels (n of them) holding x; on a
  * boundary, the one a ray going in direction dir enters. */
-int tb_start_cell(float x, float dir, int m, int n)
+__attribute__((always_inline)) int tb_start_cell(float x, float dir, int m, int n)
 {
     float cs = (float)(1 << m);
     int c = (int)floor(x / cs);
@@ -34,7 +38,7 @@ int tb_start_cell(float x, float dir, int m, int n)
 /* Smallest root of A t^2 + B t + C in [0, tmax] given that one exists there
  * (the caller saw a sign change); the cancellation-free form needs no special
  * case for A = 0. The secant fallback covers roots lost to rounding. */
-float tb_first_root(float A, float B, float C, float tmax, float fa, float fb)
+__attribute__((always_inline)) float tb_first_root(float A, float B, float C, float tmax, float fa, float fb)
 {
     float disc = fmax(B * B - 4.0f * A * C, 0.0f);
     float qq = -0.5f * (B + copysign(sqrt(disc), B));
@@ -69,7 +73,7 @@ typedef struct tb_grid {
 /* Tests the level-m cell (a, c) over the ray's [t_in, t_out]. first: t_in is
  * where the ray starts; last: t_out is where it leaves the terrain box. A
  * skipped cell (no leaf there) or a void one breaks the sign carry. */
-int tb_cell_test(tb_grid g, int m, int a, int c, int skip, float3 o, float3 d, float t_in, float t_out,
+__attribute__((always_inline)) int tb_cell_test(tb_grid g, int m, int a, int c, int skip, float3 o, float3 d, float t_in, float t_out,
                  int first, int last, tb_carry *cr, tb_hit *hit)
 {
     global const float *z = g.z;
@@ -139,7 +143,7 @@ int tb_cell_test(tb_grid g, int m, int a, int c, int skip, float3 o, float3 d, f
 
 /* The level at p of the frame's level map, or (with *skip) ltau where no leaf
  * covers it. */
-int tb_map_level(global const int *levelmap, int map_w, int map_h, int ltau, float px, float py, float3 d,
+__attribute__((always_inline)) int tb_map_level(global const int *levelmap, int map_w, int map_h, int ltau, float px, float py, float3 d,
                  int *skip)
 {
     int m = levelmap[tb_start_cell(py, d.y, ltau, map_h) * map_w + tb_start_cell(px, d.x, ltau, map_w)];
@@ -149,7 +153,7 @@ int tb_map_level(global const int *levelmap, int map_w, int map_h, int ltau, flo
 
 /* Methods A and B: a 2D DDA from t_start to t_end over the cells of each
  * region's level (A: the level map; B: level 0 everywhere). */
-int tb_walk_dda(tb_grid g, global const int *levelmap, int map_w, int map_h, int ltau, float3 o, float3 d,
+__attribute__((always_inline)) int tb_walk_dda(tb_grid g, global const int *levelmap, int map_w, int map_h, int ltau, float3 o, float3 d,
                 float t_start, float t_end, uint *nsteps, tb_hit *hit)
 {
     int cw0 = g.cw0, ch0 = g.ch0;
@@ -212,7 +216,7 @@ int tb_walk_dda(tb_grid g, global const int *levelmap, int map_w, int map_h, int
  * the node (and goes up a level when it leaves the parent too), otherwise it
  * descends; at the region's cast level (the level map: the same LOD rule as
  * A) it tests the cell. levels[k] = (offset, cw, ch) of mip level k. */
-int tb_walk_maxmip(tb_grid g, global const float *mip, global const uint4 *levels, int nlev,
+__attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const float *mip, global const uint4 *levels, int nlev,
                    global const int *levelmap, int map_w, int map_h, int ltau, float3 o, float3 d,
                    float t_start, float t_end, uint *nsteps, tb_hit *hit)
 {
