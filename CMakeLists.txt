@@ -16,7 +16,7 @@ find_package(PNG REQUIRED)
 
 # Kernels stay plain .cl files; at build time each is turned into a C array
 # (its #include "x.h" lines inlined) so the binary runs from anywhere.
-set(TB_KERNELS mipmap split scan raster raycast)
+set(TB_KERNELS mipmap split scan raster raycast microbench)
 set(TB_KERNEL_HEADERS ${CMAKE_SOURCE_DIR}/kernels/common.h)
 set(TB_KERNEL_C ${CMAKE_BINARY_DIR}/kernels_embedded.c)
 set(TB_KERNEL_FILES "")
@@ -53,3 +53,5 @@ if(TERRABOX_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+add_subdirectory(bench)

@@ -1,6 +1,7 @@
-/* Shared by the kernels: the packed camera and the ray of a pixel, and the
- * slab test, all in grid space (docs/DESIGN.md). Inlined into each kernel
- * file at build time, so every .cl file compiles on its own with -I kernels.
+/* Shared by the kernels: the packed camera and the ray of a pixel, the slab
+ * test and the patch quadratic's root, all in grid space (docs/DESIGN.md).
+ * Inlined into each kernel file at build time, so every .cl file compiles on
+ * its own with -I kernels.
  *
  * The camera travels as one float16 (host/camera.c packs it):
  *   s012 eye in grid space   s3 tan(fov/2) * w/h
@@ -41,6 +42,23 @@ int tb_ray_box(float3 o, float3 inv, float3 lo, float3 hi, float *t_enter, float
     *t_enter = tn;
     *t_exit = tf;
     return tn <= tf;
+}
+
+/* Smallest root of A t^2 + B t + C in [0, tmax] given that one exists there
+ * (the caller saw a sign change); the cancellation-free form needs no special
+ * case for A = 0. The secant fallback covers roots lost to rounding. */
+__attribute__((always_inline)) float tb_first_root(float A, float B, float C, float tmax, float fa, float fb)
+{
+    float disc = fmax(B * B - 4.0f * A * C, 0.0f);
+    float qq = -0.5f * (B + copysign(sqrt(disc), B));
+    float r1 = qq != 0.0f ? C / qq : INFINITY;
+    float r2 = A != 0.0f ? qq / A : INFINITY;
+    float tol = 1e-5f * tmax;
+    float best = INFINITY;
+    if (r1 >= -tol && r1 <= tmax + tol) best = r1;
+    if (r2 >= -tol && r2 <= tmax + tol) best = fmin(best, r2);
+    if (best == INFINITY) best = fa / (fa - fb) * tmax;
+    return clamp(best, 0.0f, tmax);
 }
 
 #endif

@@ -35,23 +35,6 @@ __attribute__((always_inline)) int tb_start_cell(float x, float dir, int m, int 
 /* Sample (u, v) of the device DEM (row v = 0 south). */
 #define TB_Z(u, v) z[(size_t)(v) * W + (u)]
 
-/* Smallest root of A t^2 + B t + C in [0, tmax] given that one exists there
- * (the caller saw a sign change); the cancellation-free form needs no special
- * case for A = 0. The secant fallback covers roots lost to rounding. */
-__attribute__((always_inline)) float tb_first_root(float A, float B, float C, float tmax, float fa, float fb)
-{
-    float disc = fmax(B * B - 4.0f * A * C, 0.0f);
-    float qq = -0.5f * (B + copysign(sqrt(disc), B));
-    float r1 = qq != 0.0f ? C / qq : INFINITY;
-    float r2 = A != 0.0f ? qq / A : INFINITY;
-    float tol = 1e-5f * tmax;
-    float best = INFINITY;
-    if (r1 >= -tol && r1 <= tmax + tol) best = r1;
-    if (r2 >= -tol && r2 <= tmax + tol) best = fmin(best, r2);
-    if (best == INFINITY) best = fa / (fa - fb) * tmax;
-    return clamp(best, 0.0f, tmax);
-}
-
 /* What a walk carries from cell to cell: the sign of the ray's height above
  * the surface where it left the last non-void cell. */
 typedef struct tb_carry {

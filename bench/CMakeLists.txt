@@ -1,0 +1,56 @@
+# The benchmarks of bench/RESULTS.md: tb-micro, one microbenchmark per kernel
+# stage (micro.c; bench/compare compares two of its JSON files), and the
+# paper's Table 1, Fig. 8 and error against run time (table1.c, fig8.c,
+# pareto.c on benchlib.c). bench/run-all.sh runs them all.
+
+# The commit is recorded at configure time; TB_COMMIT in the environment
+# overrides it at run time (a build configured before the last commit, or a
+# tree outside git).
+set(TB_COMMIT_CONFIGURED "unknown")
+find_package(Git QUIET)
+if(GIT_FOUND)
+  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --short HEAD
+                  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                  OUTPUT_VARIABLE tb_git_head OUTPUT_STRIP_TRAILING_WHITESPACE
+                  RESULT_VARIABLE tb_git_rc ERROR_QUIET)
+  if(tb_git_rc EQUAL 0 AND tb_git_head)
+    set(TB_COMMIT_CONFIGURED "${tb_git_head}")
+    # Re-configure when HEAD moves (a checkout changes HEAD, a commit the
+    # branch's ref), so the recorded commit does not go stale.
+    execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --git-path HEAD --symbolic-full-name HEAD
+                    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                    OUTPUT_VARIABLE tb_git_paths OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+    string(REPLACE "\n" ";" tb_git_paths "${tb_git_paths}")
+    list(GET tb_git_paths 0 tb_git_head_file)
+    set(tb_git_watch ${tb_git_head_file})
+    list(LENGTH tb_git_paths tb_n)
+    if(tb_n GREATER 1)
+      list(GET tb_git_paths 1 tb_ref)
+      execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --git-path ${tb_ref}
+                      WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                      OUTPUT_VARIABLE tb_ref_file OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+      list(APPEND tb_git_watch ${tb_ref_file})
+    endif()
+    foreach(f ${tb_git_watch})
+      if(NOT IS_ABSOLUTE "${f}")
+        set(f "${CMAKE_SOURCE_DIR}/${f}")
+      endif()
+      if(EXISTS "${f}")
+        set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${f}")
+      endif()
+    endforeach()
+  endif()
+endif()
+
+add_executable(tb-micro micro.c)
+target_link_libraries(tb-micro PRIVATE tbcore)
+target_compile_definitions(tb-micro PRIVATE TB_COMMIT_CONFIGURED="${TB_COMMIT_CONFIGURED}"
+                           TB_DEFAULT_DATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data")
+
+add_library(tbbench STATIC benchlib.c)
+target_link_libraries(tbbench PUBLIC tbcore)
+target_compile_definitions(tbbench PRIVATE TB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+foreach(b table1 fig8 pareto)
+  add_executable(tb-${b} ${b}.c)
+  target_link_libraries(tb-${b} PRIVATE tbbench)
+endforeach()

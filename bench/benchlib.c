@@ -1,0 +1,119 @@
+#define _POSIX_C_SOURCE 200809L
+#include "benchlib.h"
+
+#include <getopt.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+static void die(const tb_error *err)
+{
+    fprintf(stderr, "bench: %s\n", err->msg);
+    exit(tb_status_exit_code(err->status));
+}
+
+void bl_parse(int argc, char **argv, const char *name, bl_opts *o)
+{
+    static char out[256];
+    static char dem[1024];
+    const char *data = getenv("TERRABOX_DATA");
+    snprintf(dem, sizeof dem, "%s/derived/sierra_4096.tif", data && *data ? data : TB_SOURCE_DIR "/../shared/data");
+    snprintf(out, sizeof out, "%s/bench/%s", TB_SOURCE_DIR, name);
+    *o = (bl_opts){.dem = dem, .sx = 73.4, .sy = 92.6, .sz = 1, .view = "low", .w = 1600, .h = 900,
+                   .rounds = 3, .frames = 3, .out = out};
+    static const struct option opts[] = {{"dem", 1, 0, 'd'},    {"sx", 1, 0, 'x'},    {"sy", 1, 0, 'y'},
+                                         {"sz", 1, 0, 'z'},     {"view", 1, 0, 'v'},  {"size", 1, 0, 's'},
+                                         {"rounds", 1, 0, 'r'}, {"frames", 1, 0, 'f'}, {"out", 1, 0, 'o'},
+                                         {"device", 1, 0, 'D'}, {"help", 0, 0, 'h'},  {0, 0, 0, 0}};
+    int c;
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
+        switch (c) {
+        case 'd': o->dem = optarg; break;
+        case 'x': o->sx = atof(optarg); break;
+        case 'y': o->sy = atof(optarg); break;
+        case 'z': o->sz = atof(optarg); break;
+        case 'v': o->view = optarg; break;
+        case 's':
+            if (sscanf(optarg, "%dx%d", &o->w, &o->h) != 2 || o->w < 1 || o->h < 1) goto usage;
+            break;
+        case 'r': o->rounds = atoi(optarg); break;
+        case 'f': o->frames = atoi(optarg); break;
+        case 'o': o->out = optarg; break;
+        case 'D': o->device = optarg; break;
+        default: goto usage;
+        }
+    }
+    if (o->rounds < 1 || o->frames < 1 || !(o->sx > 0 && o->sy > 0 && o->sz > 0) || optind != argc) goto usage;
+    if (strcmp(o->view, "low") && strcmp(o->view, "ground") && strcmp(o->view, "high")) goto usage;
+    return;
+usage:
+    fprintf(stderr,
+            "usage: %s [--dem FILE --sx S --sy S --sz S] [--view low|ground|high] [--size WxH]\n"
+            "       [--rounds R] [--frames F] [--out PREFIX] [--device N|NAME]\n"
+            "Defaults: the paper DEM (derived/sierra_4096.tif in $TERRABOX_DATA or ../shared/data),\n"
+            "its scales 73.4, 92.6, 1, view low, 1600x900, 3 rounds of 3 frames, out bench/%s.\n",
+            argv[0], name);
+    exit(2);
+}
+
+void bl_setup(const bl_opts *o, tb_dem *dem, tb_cl *cl, tb_renderer *r)
+{
+    tb_error err = {0};
+    if (tb_dem_load(o->dem, dem, &err) || tb_cl_open(cl, o->device, &err) ||
+        tb_renderer_init(r, cl, dem, o->sx, o->sy, o->sz, &err))
+        die(&err);
+}
+
+tb_camera bl_view(const bl_opts *o)
+{
+    /* The views of bench/paper.sh, in the paper DEM's world metres. */
+    tb_camera c = {.up = {0, 0, 1}, .w = o->w, .h = o->h};
+    if (!strcmp(o->view, "ground")) {
+        c = (tb_camera){{180000, 120000, 2850}, {130000, 250000, 2700}, {0, 0, 1}, 60, o->w, o->h};
+    } else if (!strcmp(o->view, "high")) {
+        c = (tb_camera){{150000, -120000, 160000}, {150000, 190000, 1500}, {0, 0, 1}, 50, o->w, o->h};
+    } else {
+        c = (tb_camera){{230000, 8000, 5000}, {140000, 200000, 3000}, {0, 0, 1}, 60, o->w, o->h};
+    }
+    return c;
+}
+
+static int cmp_d(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+double bl_median(double *v, int n)
+{
+    qsort(v, (size_t)n, sizeof *v, cmp_d);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double bl_time(tb_renderer *r, const tb_camera *cam, const tb_render_params *p, int frames, tb_frame_stats *last)
+{
+    tb_error err = {0};
+    double ms[256];
+    if (frames > 256) frames = 256;
+    for (int f = 0; f < frames; f++) {
+        if (tb_renderer_frame(r, cam, p, last, &err)) die(&err);
+        ms[f] = last->frame_ms;
+    }
+    return bl_median(ms, frames);
+}
+
+void bl_read(tb_renderer *r, uint8_t *rgba, float *depth, uint32_t *steps)
+{
+    tb_error err = {0};
+    if (tb_renderer_read(r, rgba, depth, steps, &err)) die(&err);
+}
+
+void bl_header(FILE *f, const char *name, const bl_opts *o, const tb_cl *cl)
+{
+    char date[32];
+    time_t now = time(NULL);
+    strftime(date, sizeof date, "%Y-%m-%d", gmtime(&now));
+    fprintf(f, "# %s, %s, device %s, driver %s (%s)\n# DEM %s (sx %g sy %g sz %g), view %s, %dx%d, %d rounds x %d frames\n",
+            name, date, cl->device_name, cl->driver_version, cl->platform_name, o->dem, o->sx, o->sy, o->sz,
+            o->view, o->w, o->h, o->rounds, o->frames);
+}

@@ -1,0 +1,45 @@
+/* What the paper benchmarks share: options, the benchmark DEM and its views,
+ * timing by medians, and image error metrics. */
+#ifndef TB_BENCHLIB_H
+#define TB_BENCHLIB_H
+
+#include <stdint.h>
+#include <stdio.h>
+
+#include "camera.h"
+#include "dem.h"
+#include "renderer.h"
+
+typedef struct bl_opts {
+    const char *dem;        /* default: derived/sierra_4096.tif in the data folder */
+    double sx, sy, sz;      /* default: the paper DEM's 73.4, 92.6, 1 */
+    const char *view;       /* low | ground | high (bench/paper.sh) */
+    int w, h;               /* default 1600x900 */
+    int rounds, frames;     /* default 3 rounds of 3 frames */
+    const char *out;        /* output prefix (CSV, PNG), default "bench/<name>" */
+    const char *device;
+} bl_opts;
+
+/* Parses the common options (see bl_usage); exits 2 on a bad one. */
+void bl_parse(int argc, char **argv, const char *name, bl_opts *o);
+
+/* Loads the DEM, opens the device and builds the renderer; exits 1 with the
+ * error on failure. */
+void bl_setup(const bl_opts *o, tb_dem *dem, tb_cl *cl, tb_renderer *r);
+
+/* The named view of the paper DEM at the options' size. */
+tb_camera bl_view(const bl_opts *o);
+
+/* Renders `frames` frames and returns the median frame time (wall, ms);
+ * *last gets the last frame's stats. Exits on error. */
+double bl_time(tb_renderer *r, const tb_camera *cam, const tb_render_params *p, int frames, tb_frame_stats *last);
+
+double bl_median(double *v, int n);
+
+/* Reads the last frame back (any pointer may be NULL); exits on error. */
+void bl_read(tb_renderer *r, uint8_t *rgba, float *depth, uint32_t *steps);
+
+/* "date, device, driver" for the first lines of every report. */
+void bl_header(FILE *f, const char *name, const bl_opts *o, const tb_cl *cl);
+
+#endif

@@ -1,0 +1,172 @@
+/* Error against run time for every setting that trades accuracy for speed:
+ * A and C with LOD factors 1..16 and tau 4..256, march with steps 0.5..8
+ * texels, and the exact settings (B, A and C with --no-lod) for reference.
+ * Error is measured against B's image (the exact surface; tests check it
+ * against the double-precision reference): pixels with the wrong hit/miss,
+ * median and 99th-percentile relative depth error over pixels both hit,
+ * PSNR of the colour image, and `bad`, the fraction of pixels with the wrong
+ * hit/miss or a depth off by more than 0.1%, which ranks the settings.
+ * Frame times are medians over rounds of per-round medians, settings
+ * interleaved within each round. Writes <out>_<view>.csv with a `pareto`
+ * column (1: no other setting is both faster and less wrong). */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "benchlib.h"
+
+typedef struct setting {
+    tb_render_params p;
+    double *ms;              /* per round */
+    double frame_ms, wrong, med_rel, p99_rel, bad, psnr;
+    int pareto;
+} setting;
+
+static int cmp_d(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* Errors of (depth, rgba) against the reference (rd, rc). */
+static void measure(setting *s, const float *depth, const uint8_t *rgba, const float *rd, const uint8_t *rc,
+                    size_t n, double *scratch)
+{
+    size_t wrong = 0, both = 0, bad = 0;
+    double se = 0;
+    for (size_t i = 0; i < n; i++) {
+        int ha = isfinite(depth[i]), hb = isfinite(rd[i]);
+        if (ha != hb) {
+            wrong++;
+            bad++;
+        } else if (ha) {
+            double e = fabs(depth[i] - rd[i]) / rd[i];
+            scratch[both++] = e;
+            bad += e > 1e-3;
+        }
+        for (int c = 0; c < 3; c++) {
+            double d = (double)rgba[4 * i + c] - rc[4 * i + c];
+            se += d * d;
+        }
+    }
+    qsort(scratch, both, sizeof *scratch, cmp_d);
+    s->wrong = (double)wrong / n;
+    s->bad = (double)bad / n;
+    s->med_rel = both ? scratch[both / 2] : 0;
+    s->p99_rel = both ? scratch[(size_t)(0.99 * (both - 1))] : 0;
+    double mse = se / (3.0 * n);
+    s->psnr = mse > 0 ? 10 * log10(255.0 * 255.0 / mse) : INFINITY;
+}
+
+int main(int argc, char **argv)
+{
+    bl_opts o;
+    bl_parse(argc, argv, "pareto", &o);
+    tb_dem dem;
+    tb_cl cl;
+    tb_renderer r;
+    bl_setup(&o, &dem, &cl, &r);
+    tb_camera cam = bl_view(&o);
+
+    setting set[96];
+    int ns = 0;
+    const tb_render_params base = {.tau = 16, .lod_factor = 4, .march_step = 1, .sun = {0.408, 0.408, 0.816}};
+    tb_render_params p = base;
+    p.method = TB_METHOD_PLAIN;
+    set[ns++].p = p; /* the reference itself, first */
+    const tb_method lodded[2] = {TB_METHOD_BOXES, TB_METHOD_MAXMIP};
+    for (int m = 0; m < 2; m++) {
+        p = base;
+        p.method = lodded[m];
+        p.no_lod = 1;
+        set[ns++].p = p;
+        p.no_lod = 0;
+        for (int t = 4; t <= 256; t *= 2)
+            for (double f = 1; f <= 16; f *= 2) {
+                p.tau = t;
+                p.lod_factor = f;
+                set[ns++].p = p;
+            }
+    }
+    for (double st = 0.5; st <= 8; st *= 2) {
+        p = base;
+        p.method = TB_METHOD_MARCH;
+        p.march_step = st;
+        set[ns++].p = p;
+    }
+    size_t n = (size_t)o.w * o.h;
+    float *rd = malloc(n * sizeof *rd), *depth = malloc(n * sizeof *depth);
+    uint8_t *rc = malloc(n * 4), *rgba = malloc(n * 4);
+    double *scratch = malloc(n * sizeof *scratch);
+    if (!rd || !depth || !rc || !rgba || !scratch) {
+        fprintf(stderr, "pareto: out of memory\n");
+        return 1;
+    }
+    for (int i = 0; i < ns; i++) {
+        set[i].ms = calloc((size_t)o.rounds, sizeof(double));
+        if (!set[i].ms) return 1;
+    }
+    tb_frame_stats st;
+    for (int k = 0; k < o.rounds; k++) {
+        for (int i = 0; i < ns; i++) {
+            if (k == 0) bl_time(&r, &cam, &set[i].p, 1, &st); /* warm-up: kernels compile on first use */
+            set[i].ms[k] = bl_time(&r, &cam, &set[i].p, o.frames, &st);
+            if (k > 0) continue;
+            /* Errors are deterministic: measured once, in the first round. */
+            if (i == 0) {
+                bl_read(&r, rc, rd, NULL);
+            } else {
+                bl_read(&r, rgba, depth, NULL);
+                measure(&set[i], depth, rgba, rd, rc, n, scratch);
+            }
+        }
+        fprintf(stderr, "pareto: round %d of %d done\n", k + 1, o.rounds);
+    }
+    for (int i = 0; i < ns; i++) set[i].frame_ms = bl_median(set[i].ms, o.rounds);
+    for (int i = 0; i < ns; i++) {
+        set[i].pareto = 1;
+        for (int j = 0; j < ns && set[i].pareto; j++)
+            if (j != i && set[j].frame_ms <= set[i].frame_ms && set[j].bad <= set[i].bad &&
+                (set[j].frame_ms < set[i].frame_ms || set[j].bad < set[i].bad))
+                set[i].pareto = 0;
+    }
+    char path[1024];
+    snprintf(path, sizeof path, "%s_%s.csv", o.out, o.view);
+    FILE *csv = fopen(path, "w");
+    if (!csv) {
+        perror(path);
+        return 1;
+    }
+    bl_header(csv, "pareto", &o, &cl);
+    bl_header(stdout, "pareto", &o, &cl);
+    fprintf(csv, "method,tau,lod_factor,no_lod,step,frame_ms,wrong_hitmiss,median_rel,p99_rel,bad,psnr_db,pareto\n");
+    printf("| method | tau | lod | step | frame ms | wrong hit/miss | median rel | p99 rel | bad | PSNR dB | front |\n");
+    printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|\n");
+    for (int i = 0; i < ns; i++) {
+        const tb_render_params *q = &set[i].p;
+        int lodded = q->method == TB_METHOD_BOXES || q->method == TB_METHOD_MAXMIP;
+        fprintf(csv, "%s,%d,%g,%d,%g,%.3f,%.6g,%.6g,%.6g,%.6g,%.3f,%d\n", tb_method_name(q->method), q->tau,
+                q->lod_factor, q->no_lod, q->march_step, set[i].frame_ms, set[i].wrong, set[i].med_rel,
+                set[i].p99_rel, set[i].bad, set[i].psnr, set[i].pareto);
+        char tau[16] = "", lod[16] = "", step[16] = "";
+        if (lodded) snprintf(tau, sizeof tau, "%d", q->tau);
+        if (lodded) snprintf(lod, sizeof lod, "%s", q->no_lod ? "off" : "");
+        if (lodded && !q->no_lod) snprintf(lod, sizeof lod, "%g", q->lod_factor);
+        if (q->method == TB_METHOD_MARCH) snprintf(step, sizeof step, "%g", q->march_step);
+        printf("| %s | %s | %s | %s | %.1f | %.4f%% | %.2e | %.2e | %.4f%% | %.1f | %s |\n", tb_method_name(q->method),
+               tau, lod, step, set[i].frame_ms, 100 * set[i].wrong, set[i].med_rel, set[i].p99_rel, 100 * set[i].bad,
+               set[i].psnr, set[i].pareto ? "yes" : "");
+    }
+    fclose(csv);
+    printf("(CSV: %s)\n", path);
+    for (int i = 0; i < ns; i++) free(set[i].ms);
+    free(rd);
+    free(depth);
+    free(rc);
+    free(rgba);
+    free(scratch);
+    tb_renderer_release(&r);
+    tb_cl_close(&cl);
+    tb_dem_free(&dem);
+    return 0;
+}

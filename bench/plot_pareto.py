@@ -1,0 +1,58 @@
+#!/usr/bin/env python3
+"""Draws error against frame time from bench/pareto's CSV, log scales, the
+Pareto front joined by a line. Needs matplotlib (Debian: python3-matplotlib;
+bench only, not needed to build or test terrabox).
+
+usage: bench/plot_pareto.py bench/pareto_low.csv [out.png]"""
+import csv
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+FLOOR = 1e-6  # exact settings have bad = 0; drawn on this floor
+
+
+def main():
+    src = sys.argv[1]
+    out = sys.argv[2] if len(sys.argv) > 2 else src.rsplit(".", 1)[0] + ".png"
+    with open(src) as f:
+        text = f.read().splitlines()
+    head = [l.strip("# ") for l in text if l.startswith("#")]
+    lines = [l for l in text if not l.startswith("#")]
+    rows = list(csv.DictReader(lines))
+    style = {"boxes": ("o", "tab:blue", "A boxes"), "maxmip": ("s", "tab:orange", "C maxmip"),
+             "march": ("^", "tab:green", "march"), "plain": ("*", "black", "B plain (reference)")}
+    fig, ax = plt.subplots(figsize=(9, 6), dpi=110)
+    for method, (marker, colour, label) in style.items():
+        pts = [r for r in rows if r["method"] == method]
+        ax.scatter([float(r["frame_ms"]) for r in pts], [max(float(r["bad"]), FLOOR) for r in pts],
+                   marker=marker, color=colour, label=label, s=36, alpha=0.8)
+    front = sorted((r for r in rows if r["pareto"] == "1"), key=lambda r: float(r["frame_ms"]))
+    ax.plot([float(r["frame_ms"]) for r in front], [max(float(r["bad"]), FLOOR) for r in front],
+            color="red", lw=1, label="Pareto front")
+    for r in front:
+        if r["method"] in ("boxes", "maxmip"):
+            tag = "no-lod" if r["no_lod"] == "1" else f"t{r['tau']} f{r['lod_factor']}"
+        elif r["method"] == "march":
+            tag = f"step {r['step']}"
+        else:
+            tag = ""
+        ax.annotate(tag, (float(r["frame_ms"]), max(float(r["bad"]), FLOOR)), fontsize=7,
+                    xytext=(4, 4), textcoords="offset points")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("median frame time (ms)")
+    ax.set_ylabel("fraction of pixels wrong (hit/miss, or depth off by > 0.1%)")
+    ax.set_title("\n".join(head[:2]), fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out)
+    print(out)
+
+
+if __name__ == "__main__":
+    main()

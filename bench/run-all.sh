@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Every benchmark of bench/RESULTS.md, in one go (about 15 minutes on 2 CPU
+# cores): Table 1 (tau sweep, A/B/C), the camera paths' fps, Fig. 8 (steps
+# images), error against run time (CSV and Pareto plot) and the kernel
+# microbenchmarks. Writes its outputs into bench/ and a log to bench/run-all.log.
+#   usage: bench/run-all.sh [BUILD_DIR]   (env: TERRABOX_DATA, ROUNDS=3, FRAMES=3, PATH_FRAMES=120)
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+build=${1:-$here/../build}
+data=${TERRABOX_DATA:-$here/../../shared/data}
+dem=$data/derived/sierra_4096.tif
+rounds=${ROUNDS:-3}
+frames=${FRAMES:-3}
+path_frames=${PATH_FRAMES:-120}
+[ -f "$dem" ] || { echo "run-all: $dem not found (set TERRABOX_DATA)" >&2; exit 1; }
+for t in terrabox bench/tb-table1 bench/tb-fig8 bench/tb-pareto bench/tb-micro; do
+    [ -x "$build/$t" ] || { echo "run-all: $build/$t is not built" >&2; exit 1; }
+done
+export TERRABOX_DATA=$data
+common=(--rounds "$rounds" --frames "$frames")
+log=$here/run-all.log
+exec > >(tee "$log") 2>&1
+
+echo "## Table 1 (low and ground views)"
+for v in low ground; do "$build/bench/tb-table1" --view $v "${common[@]}"; done
+echo "## Camera paths ($path_frames frames each, 1600x900, tau 16)"
+for p in flythrough overview; do
+    for m in boxes maxmip plain; do
+        echo -n "$p $m: "
+        "$build/terrabox" render "$dem" --sx 73.4 --sy 92.6 --sz 1 --path "$here/$p.path" --frames "$path_frames" \
+            --no-output --method $m 2>&1 | tail -1
+    done
+done
+echo "## Fig. 8 (low view)"
+"$build/bench/tb-fig8" --view low --frames "$frames"
+echo "## Error against run time (low view)"
+"$build/bench/tb-pareto" --view low "${common[@]}"
+if python3 -c 'import matplotlib' 2>/dev/null; then
+    python3 "$here/plot_pareto.py" "$here/pareto_low.csv" "$here/pareto_low.png"
+else
+    echo "(matplotlib missing: scripts/install-bench-deps.sh installs it; no plot drawn)"
+fi
+echo "## Kernel microbenchmarks"
+"$build/bench/tb-micro" --paper --json "$here/micro.json"
