@@ -31,8 +31,8 @@ for p in flythrough overview; do
             --no-output --method $m 2>&1 | tail -1
     done
 done
-echo "## Fig. 8 (low view)"
-"$build/bench/tb-fig8" --view low --frames "$frames"
+echo "## Fig. 8 (low view, 800x450 panels)"
+"$build/bench/tb-fig8" --view low --frames "$frames" --size 800x450  # panels of 800x450 keep the PNG small
 echo "## Error against run time (low view)"
 "$build/bench/tb-pareto" --view low "${common[@]}"
 if python3 -c 'import matplotlib' 2>/dev/null; then
