@@ -35,8 +35,14 @@ echo "## Fig. 8 (low view, 800x450 panels)"
 "$build/bench/tb-fig8" --view low --frames "$frames" --size 800x450  # panels of 800x450 keep the PNG small
 echo "## Error against run time (low view)"
 "$build/bench/tb-pareto" --view low "${common[@]}"
-if python3 -c 'import matplotlib' 2>/dev/null; then
-    python3 "$here/plot_pareto.py" "$here/pareto_low.csv" "$here/pareto_low.png"
+# Debian's python3-matplotlib lives under /usr/bin/python3, which another
+# python3 earlier on PATH (pyenv, a venv) does not see.
+py=""
+for p in /usr/bin/python3 python3; do
+    if "$p" -c 'import matplotlib' 2>/dev/null; then py=$p; break; fi
+done
+if [ -n "$py" ]; then
+    "$py" "$here/plot_pareto.py" "$here/pareto_low.csv" "$here/pareto_low.png"
 else
     echo "(matplotlib missing: scripts/install-bench-deps.sh installs it; no plot drawn)"
 fi

@@ -13,7 +13,6 @@ typedef struct tb_flight_opts {
     int nframes;
     FILE *stats;          /* one JSON line per frame and a summary line; NULL: none */
     FILE *progress;       /* a bar when it is a terminal, plain lines otherwise; NULL: none */
-    const char *device;   /* for the summary */
 } tb_flight_opts;
 
 /* The rates a flight achieved: mean = frames / total time, median and max

@@ -97,17 +97,20 @@ static int cmd_render(int argc, char **argv)
     have_r = 1;
     if (o.path) {
         tb_flight_opts fo = {.out_dir = o.no_output ? NULL : o.out, .nframes = o.frames,
-                             .stats = o.stats ? stdout : NULL, .progress = stderr, .device = cl.device_name};
+                             .stats = o.stats ? stdout : NULL, .progress = stderr};
         tb_flight_summary sum;
         if ((s = tb_flight_run(&r, &path, &o.cam, &o.params, &fo, &sum, &err))) goto done;
         fprintf(stderr, "terrabox: %d frames (%s, %s): mean %.2f fps, median %.2f fps, max %.2f fps, min %.2f fps\n",
                 sum.frames, tb_method_name(o.params.method), cl.device_name, sum.mean_fps, sum.median_fps,
                 sum.max_fps, sum.min_fps);
-        if (o.stats)
-            printf("{\"summary\": true, \"device\": \"%s\", \"method\": \"%s\", \"tau\": %d, \"size\": \"%dx%d\", "
-                   "\"frames\": %d, \"mean_fps\": %.3f, \"median_fps\": %.3f, \"max_fps\": %.3f, \"min_fps\": %.3f}\n",
-                   cl.device_name, tb_method_name(o.params.method), o.params.tau, o.cam.w, o.cam.h, sum.frames,
-                   sum.mean_fps, sum.median_fps, sum.max_fps, sum.min_fps);
+        if (o.stats) {
+            printf("{\"summary\": true, \"device\": ");
+            json_string(stdout, cl.device_name);
+            printf(", \"method\": \"%s\", \"tau\": %d, \"size\": \"%dx%d\", \"frames\": %d, \"mean_fps\": %.3f, "
+                   "\"median_fps\": %.3f, \"max_fps\": %.3f, \"min_fps\": %.3f}\n",
+                   tb_method_name(o.params.method), o.params.tau, o.cam.w, o.cam.h, sum.frames, sum.mean_fps,
+                   sum.median_fps, sum.max_fps, sum.min_fps);
+        }
         goto done;
     }
 
