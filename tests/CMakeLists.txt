@@ -39,3 +39,11 @@ tb_test(methods REF TIMEOUT 600)
 add_test(NAME cli COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:terrabox>
          TB_TEST_DIR=${CMAKE_CURRENT_SOURCE_DIR} bash ${CMAKE_CURRENT_SOURCE_DIR}/test-cli.sh)
 set_tests_properties(cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# Every kernel under Oclgrind's memory, uninitialised-value and data-race checks.
+add_executable(oclgrind-scene oclgrind-scene.c)
+target_link_libraries(oclgrind-scene PRIVATE tbtestlib)
+target_compile_definitions(oclgrind-scene PRIVATE TB_DEFAULT_DATA_DIR="${TB_DATA_DEFAULT}")
+add_test(NAME oclgrind COMMAND ${CMAKE_COMMAND} -E env SCENE=$<TARGET_FILE:oclgrind-scene>
+         bash ${CMAKE_CURRENT_SOURCE_DIR}/test-oclgrind.sh)
+set_tests_properties(oclgrind PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)

@@ -1,0 +1,47 @@
+/* A small scene through every kernel and every method, for tests/test-oclgrind.sh
+ * to run under Oclgrind's memory, uninitialised-value and data-race checks:
+ * a 41x33 DEM with voids and a cliff, two cameras (one inside the footprint),
+ * 40x23 pixels, tau 4 so that the split has several levels. Prints one line
+ * per frame; exits 1 on any error. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "test.h"
+#include "testlib.h"
+
+int main(void)
+{
+    tb_cl cl;
+    tl_open_device(&cl);
+    tb_error err = {0};
+    tb_dem dem;
+    tl_dem_hills(&dem, 41, 33, 8, 17, 4);
+    for (int r = 0; r < dem.height; r++) dem.h[(size_t)r * dem.width + 20] = 60; /* a cliff */
+    tb_dem_update_stats(&dem);
+    tb_renderer r;
+    if (tb_renderer_init(&r, &cl, &dem, 1, 1, 1, &err)) {
+        fprintf(stderr, "%s\n", err.msg);
+        return 1;
+    }
+    tb_camera cams[2] = {tl_camera_orbit(&dem, 1, 1, 1, 20, 30, 0.9, 40, 23),
+                         {.eye = {12, 5, 25}, .at = {30, 28, 5}, .up = {0, 0, 1}, .fov = 70, .w = 40, .h = 23}};
+    for (int c = 0; c < 2; c++)
+        for (int m = 0; m < TB_METHOD_COUNT; m++) {
+            tb_render_params p = {.method = (tb_method)m, .tau = 4, .lod_factor = 1, .march_step = 1,
+                                  .sun = {0, 0, 1}};
+            tb_frame_stats st;
+            float depth[40 * 23];
+            if (tb_renderer_frame(&r, &cams[c], &p, &st, &err) || tb_renderer_read(&r, NULL, depth, NULL, &err)) {
+                fprintf(stderr, "%s\n", err.msg);
+                return 1;
+            }
+            long hits = 0;
+            for (int i = 0; i < 40 * 23; i++) hits += isfinite(depth[i]) != 0;
+            printf("camera %d %-6s boxes %4u hits %ld\n", c, tb_method_name(p.method), st.boxes, hits);
+        }
+    tb_renderer_release(&r);
+    tb_dem_free(&dem);
+    tb_cl_close(&cl);
+    return 0;
+}
