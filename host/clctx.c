@@ -71,6 +71,12 @@ static const char *device_type_name(cl_device_type t)
     return "other";
 }
 
+int tb_cl_device_count(void)
+{
+    device_list dl;
+    return list_devices(&dl, NULL) == TB_OK ? dl.n : 0;
+}
+
 tb_status tb_cl_list(FILE *out, tb_error *err)
 {
     device_list dl;

@@ -43,6 +43,9 @@ const char *tb_cl_error_name(cl_int e);
 tb_status tb_cl_open(tb_cl *cl, const char *sel, tb_error *err);
 void tb_cl_close(tb_cl *cl);
 
+/* How many devices `terrabox devices` lists (0 when there is no platform). */
+int tb_cl_device_count(void);
+
 /* Prints every platform and device with the figures that matter to terrabox. */
 tb_status tb_cl_list(FILE *out, tb_error *err);
 

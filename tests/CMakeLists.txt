@@ -35,6 +35,16 @@ tb_test(raster REF)
 tb_test(raycast REF)
 tb_test(methods REF TIMEOUT 600)
 
+# Portability: PoCL's two CPU drivers (and any other device found) agree.
+tb_test(portability REF)
+set_tests_properties(portability PROPERTIES ENVIRONMENT "POCL_DEVICES=pthread basic")
+# The kernel tests once more on PoCL's `basic` driver (one thread per device).
+foreach(t mipmap split raster raycast methods)
+  add_test(NAME ${t}-basic COMMAND test-${t})
+  set_tests_properties(${t}-basic PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
+                       ENVIRONMENT "POCL_DEVICES=pthread basic;TERRABOX_DEVICE=basic")
+endforeach()
+
 # The command line: exit statuses, messages, no partial output.
 add_test(NAME cli COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:terrabox>
          TB_TEST_DIR=${CMAKE_CURRENT_SOURCE_DIR} bash ${CMAKE_CURRENT_SOURCE_DIR}/test-cli.sh)
