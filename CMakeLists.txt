@@ -40,7 +40,7 @@ add_library(tbcore STATIC
   host/path.c host/flight.c
   host/clctx.c
   host/scan.c host/mipmap.c host/split.c host/raster.c host/raycast.c
-  host/renderer.c
+  host/renderer.c host/crossdev.c
   ${TB_KERNEL_C})
 target_include_directories(tbcore PUBLIC ${CMAKE_SOURCE_DIR}/host)
 target_link_libraries(tbcore PUBLIC OpenCL::OpenCL TIFF::TIFF PNG::PNG m)

@@ -50,7 +50,10 @@ void tb_cli_render_help(FILE *out)
           "                       (default: from the file's georeferencing, else 1)\n"
           "\n"
           "Device:\n"
-          "  --device N|NAME      index or name substring from `terrabox devices`\n"
+          "  --device N|NAME|all  index or name substring from `terrabox devices`; all: the\n"
+          "                       frame on every device, each depth map compared with the\n"
+          "                       first device's (exit 1 if any disagrees); outputs are the\n"
+          "                       first device's\n"
           "\n"
           "Exit status: 0 success, 1 failure, 2 usage error.\n",
           out);
@@ -204,6 +207,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         if (!o->out == !o->no_output)
             return tb_fail(err, TB_EUSAGE, "--path needs either -o DIR (numbered PNGs) or --no-output");
         if (!o->has_frames) o->frames = 240;
+        if (o->device && !strcmp(o->device, "all")) return tb_fail(err, TB_EUSAGE, "--device all renders one frame: not with --path");
         return TB_OK;
     }
     if (o->no_output) return tb_fail(err, TB_EUSAGE, "--no-output goes with --path");

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "crossdev.h"
 #include "clctx.h"
 #include "dem.h"
 #include "flight.h"
@@ -54,6 +55,27 @@ static void json_string(FILE *out, const char *s)
     fputc('"', out);
 }
 
+/* --device all: the frame on every device, compared with device 0's; the
+ * outputs are device 0's. Returns the exit status (1 if any disagrees). */
+static int render_all_devices(const tb_render_opts *o, const tb_dem *dem, double sx, double sy, double sz,
+                              tb_error *err)
+{
+    size_t npix = (size_t)o->cam.w * o->cam.h;
+    float *depth = malloc(npix * sizeof *depth);
+    uint8_t *rgba = malloc(npix * 4);
+    int agree = 0, rc;
+    tb_status s = !depth || !rgba ? tb_fail(err, TB_ENOMEM, "render: cannot allocate a %dx%d image", o->cam.w, o->cam.h)
+                                  : tb_crossdev_run(dem, sx, sy, sz, &o->cam, &o->params, stdout, depth, rgba, &agree, err);
+    if (!s && o->out) s = tb_write_png_rgba(o->out, o->cam.w, o->cam.h, rgba, err);
+    if (!s && o->depth) s = tb_write_tiff_float(o->depth, o->cam.w, o->cam.h, depth, err);
+    if (s) rc = fail(err);
+    else if (!agree) rc = (fprintf(stderr, "terrabox: devices disagree (see above)\n"), 1);
+    else rc = 0;
+    free(depth);
+    free(rgba);
+    return rc;
+}
+
 static int cmd_render(int argc, char **argv)
 {
     tb_error err = {0};
@@ -91,6 +113,10 @@ static int cmd_render(int argc, char **argv)
     }
     tb_view view;
     if ((s = tb_camera_view(&o.cam, &view, &err))) goto done;
+    if (o.device && !strcmp(o.device, "all")) {
+        rc = render_all_devices(&o, &dem, sx, sy, sz, &err);
+        goto done;
+    }
     if ((s = tb_cl_open(&cl, o.device, &err))) goto done;
     have_cl = 1;
     if ((s = tb_renderer_init(&r, &cl, &dem, sx, sy, sz, &err))) goto done;
@@ -172,6 +198,7 @@ static int cmd_render(int argc, char **argv)
     }
 done:
     if (s) rc = fail(&err);
+    /* rc may already hold render_all_devices' status */
     free(ms);
     free(rgba);
     free(depth);

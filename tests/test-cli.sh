@@ -97,6 +97,10 @@ for m in maxmip march; do
     expect 0 "" -- render $small --method $m --stats
     if grep -q "\"method\": \"$m\"" "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --method $m stats"; fi
 done
+POCL_DEVICES="pthread basic" expect 0 "" -- render --device all $small -o "$tmp/all.png"
+if grep -q "device 1 .*: agree" "$tmp/stdout" && [ -s "$tmp/all.png" ]; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --device all: $(cat "$tmp/stdout")"; fi
+expect 2 "not with --path" -- render --device all --path "$tmp/ok.path" --no-output
 expect 0 "" -- render --help
 expect 0 "" -- devices
 expect 0 "" -- info --help
