@@ -34,6 +34,7 @@ tb_test(split REF)
 tb_test(raster REF)
 tb_test(raycast REF)
 tb_test(methods REF TIMEOUT 600)
+tb_test(stiff REF TIMEOUT 600)
 
 # Portability: PoCL's two CPU drivers (and any other device found) agree.
 tb_test(portability REF)
@@ -57,3 +58,16 @@ target_compile_definitions(oclgrind-scene PRIVATE TB_DEFAULT_DATA_DIR="${TB_DATA
 add_test(NAME oclgrind COMMAND ${CMAKE_COMMAND} -E env SCENE=$<TARGET_FILE:oclgrind-scene>
          bash ${CMAKE_CURRENT_SOURCE_DIR}/test-oclgrind.sh)
 set_tests_properties(oclgrind PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+
+# Fuzz findings kept as regression tests: each target of tests/fuzz/fuzz-load.c
+# replays its stored corpus (scripts/fuzz.sh does the fuzzing itself).
+set(TB_FUZZ_TARGETS tiff hgt png path)
+foreach(i RANGE 1 4)
+  math(EXPR idx "${i} - 1")
+  list(GET TB_FUZZ_TARGETS ${idx} name)
+  add_executable(replay-${name} fuzz/fuzz-load.c fuzz/replay.c)
+  target_link_libraries(replay-${name} PRIVATE tbcore)
+  target_compile_definitions(replay-${name} PRIVATE TB_FUZZ_TARGET=${i})
+  add_test(NAME fuzz-${name} COMMAND replay-${name} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${name})
+  set_tests_properties(fuzz-${name} PROPERTIES TIMEOUT 300)
+endforeach()
