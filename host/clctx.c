@@ -2,6 +2,7 @@
 #include "clctx.h"
 
 #include <stdarg.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -150,6 +151,18 @@ tb_status tb_cl_open(tb_cl *cl, const char *sel, tb_error *err)
     clGetDeviceInfo(cl->device, CL_DEVICE_LOCAL_MEM_SIZE, sizeof cl->local_mem, &cl->local_mem, NULL);
     clGetDeviceInfo(cl->device, CL_DEVICE_MAX_WORK_GROUP_SIZE, sizeof cl->max_wg, &cl->max_wg, NULL);
 
+    const char *fault = getenv("TERRABOX_FAULT");
+    if (fault && *fault) {
+        static const char *const kinds[] = {"", "alloc", "enqueue", "build", "finish"};
+        char kind[16] = "";
+        long at = 0;
+        if (sscanf(fault, "%15[a-z]:%ld", kind, &at) == 2 && at > 0)
+            for (int k = 1; k < 5; k++)
+                if (!strcmp(kind, kinds[k])) cl->fault = (tb_fault)k;
+        if (!cl->fault)
+            return tb_fail(err, TB_EUSAGE, "TERRABOX_FAULT=%s: expected alloc|enqueue|build|finish:N", fault);
+        cl->fault_at = at;
+    }
     cl_int e;
     cl->context = clCreateContext(NULL, 1, &cl->device, NULL, NULL, &e);
     TB_CL_TRY(e, "device", err);
@@ -159,6 +172,27 @@ tb_status tb_cl_open(tb_cl *cl, const char *sel, tb_error *err)
 fail:
     tb_cl_close(cl);
     return TB_ECL;
+}
+
+cl_int tb_cl_fault(tb_cl *cl, tb_fault kind)
+{
+    static const cl_int injected[] = {CL_SUCCESS, CL_MEM_OBJECT_ALLOCATION_FAILURE, CL_OUT_OF_RESOURCES,
+                                      CL_BUILD_PROGRAM_FAILURE, CL_DEVICE_NOT_AVAILABLE};
+    if (kind != cl->fault || !cl->fault_at) return CL_SUCCESS;
+    return ++cl->fault_calls == cl->fault_at ? injected[kind] : CL_SUCCESS;
+}
+
+tb_status tb_cl_buffer(tb_cl *cl, cl_mem_flags flags, size_t bytes, void *host, cl_mem *buf, const char *stage,
+                       tb_error *err)
+{
+    cl_int e = tb_cl_fault(cl, TB_FAULT_ALLOC);
+    *buf = NULL;
+    if (e == CL_SUCCESS) *buf = clCreateBuffer(cl->context, flags, bytes, host, &e);
+    if (e != CL_SUCCESS) {
+        *buf = NULL;
+        return tb_fail(err, TB_ECL, "%s: clCreateBuffer(%zu bytes) failed: %s", stage, bytes, tb_cl_error_name(e));
+    }
+    return TB_OK;
 }
 
 void tb_cl_close(tb_cl *cl)
@@ -183,7 +217,8 @@ tb_status tb_cl_build(tb_cl *cl, const char *name, const char *options, cl_progr
     *prog = clCreateProgramWithSource(cl->context, 1, &src, NULL, &e);
     if (e != CL_SUCCESS)
         return tb_fail(err, TB_ECL, "%s: clCreateProgramWithSource failed: %s", name, tb_cl_error_name(e));
-    e = clBuildProgram(*prog, 1, &cl->device, opts, NULL, NULL);
+    e = tb_cl_fault(cl, TB_FAULT_BUILD);
+    if (e == CL_SUCCESS) e = clBuildProgram(*prog, 1, &cl->device, opts, NULL, NULL);
     if (e != CL_SUCCESS) {
         size_t n = 0;
         clGetProgramBuildInfo(*prog, cl->device, CL_PROGRAM_BUILD_LOG, 0, NULL, &n);
@@ -194,7 +229,7 @@ tb_status tb_cl_build(tb_cl *cl, const char *name, const char *options, cl_progr
             log[n] = '\0';
         }
         tb_fail(err, TB_ECL, "kernels/%s.cl: clBuildProgram failed: %s (options: %s)\n%s", name,
-                tb_cl_error_name(e), opts, log ? log : "(no build log)");
+                tb_cl_error_name(e), opts, log && log[0] ? log : "(the build log is empty)");
         free(log);
         clReleaseProgram(*prog);
         *prog = NULL;
@@ -225,10 +260,8 @@ tb_status tb_cl_reserve(tb_cl *cl, cl_mem *buf, size_t *cap, size_t bytes, const
     if (*buf) clReleaseMemObject(*buf);
     *buf = NULL;
     *cap = 0;
-    cl_int e;
-    *buf = clCreateBuffer(cl->context, CL_MEM_READ_WRITE, want, NULL, &e);
-    if (e != CL_SUCCESS)
-        return tb_fail(err, TB_ECL, "%s: clCreateBuffer(%zu bytes) failed: %s", stage, want, tb_cl_error_name(e));
+    tb_status s = tb_cl_buffer(cl, CL_MEM_READ_WRITE, want, NULL, buf, stage, err);
+    if (s) return s;
     *cap = want;
     return TB_OK;
 }
@@ -288,7 +321,8 @@ size_t tb_cl_local_1d(tb_cl *cl, cl_kernel k, size_t want)
 
 tb_status tb_cl_finish(tb_cl *cl, const char *stage, tb_error *err)
 {
-    cl_int e = clFinish(cl->queue);
+    cl_int e = tb_cl_fault(cl, TB_FAULT_FINISH);
+    if (e == CL_SUCCESS) e = clFinish(cl->queue);
     tb_status s = TB_OK;
     if (e != CL_SUCCESS) s = tb_fail(err, TB_ECL, "%s: clFinish failed: %s", stage, tb_cl_error_name(e));
     for (int i = 0; i < cl->npending; i++) {
@@ -328,7 +362,9 @@ tb_status tb_cl_run(tb_cl *cl, cl_kernel k, int dims, const size_t *global, cons
         if (s) return s;
     }
     cl_event ev = NULL;
-    cl_int e = clEnqueueNDRangeKernel(cl->queue, k, (cl_uint)dims, NULL, padded, local, 0, NULL, ms ? &ev : NULL);
+    cl_int e = tb_cl_fault(cl, TB_FAULT_ENQUEUE);
+    if (e == CL_SUCCESS)
+        e = clEnqueueNDRangeKernel(cl->queue, k, (cl_uint)dims, NULL, padded, local, 0, NULL, ms ? &ev : NULL);
     if (e != CL_SUCCESS) {
         char kname[128] = "?";
         clGetKernelInfo(k, CL_KERNEL_FUNCTION_NAME, sizeof kname, kname, NULL);

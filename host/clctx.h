@@ -13,6 +13,9 @@
 
 #include "status.h"
 
+/* Calls the fault-injection hook can make fail (tests; see tb_cl_open). */
+typedef enum { TB_FAULT_NONE = 0, TB_FAULT_ALLOC, TB_FAULT_ENQUEUE, TB_FAULT_BUILD, TB_FAULT_FINISH } tb_fault;
+
 typedef struct tb_cl {
     cl_platform_id platform;
     cl_device_id device;
@@ -27,6 +30,9 @@ typedef struct tb_cl {
      * (read from profiling events when the queue drains, not per launch). */
     struct { cl_event ev; double *ms; } pending[256];
     int npending;
+    /* Fault injection: the fault_at-th call of kind fault fails (0: never). */
+    tb_fault fault;
+    long fault_at, fault_calls;
 } tb_cl;
 
 /* Records the failed call, the stage and the error name in err, then jumps
@@ -39,7 +45,12 @@ typedef struct tb_cl {
 const char *tb_cl_error_name(cl_int e);
 
 /* Opens the device chosen by sel: NULL or "" for the first device, a decimal
- * index in the order `terrabox devices` lists, or a substring of a device name. */
+ * index in the order `terrabox devices` lists, or a substring of a device name.
+ * For tests, $TERRABOX_FAULT = KIND:N makes the N-th call of one kind fail as
+ * a real device would: alloc (buffer creation: CL_MEM_OBJECT_ALLOCATION_FAILURE),
+ * enqueue (a kernel launch: CL_OUT_OF_RESOURCES), build (a program build:
+ * CL_BUILD_PROGRAM_FAILURE), finish (waiting for the queue, a lost device:
+ * CL_DEVICE_NOT_AVAILABLE). */
 tb_status tb_cl_open(tb_cl *cl, const char *sel, tb_error *err);
 void tb_cl_close(tb_cl *cl);
 
@@ -55,6 +66,14 @@ tb_status tb_cl_build(tb_cl *cl, const char *name, const char *options, cl_progr
 
 /* Creates kernel `name` of prog; err names the stage. */
 tb_status tb_cl_kernel(cl_program prog, const char *name, const char *stage, cl_kernel *k, tb_error *err);
+
+/* The fault hook: returns the injected error when this call of `kind` is the
+ * one to fail, else CL_SUCCESS. Every wrapped call asks it first. */
+cl_int tb_cl_fault(tb_cl *cl, tb_fault kind);
+
+/* clCreateBuffer through the fault hook; err names the stage. */
+tb_status tb_cl_buffer(tb_cl *cl, cl_mem_flags flags, size_t bytes, void *host, cl_mem *buf, const char *stage,
+                       tb_error *err);
 
 /* Grow-only device buffer: (re)allocates *buf when *cap < bytes. */
 tb_status tb_cl_reserve(tb_cl *cl, cl_mem *buf, size_t *cap, size_t bytes, const char *stage, tb_error *err);

@@ -51,11 +51,8 @@ tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, tb_mipmap *mm, double 
         cl_uint4 lv[TB_MIP_MAX_LEVELS];
         for (int k = 0; k < mm->nlevels; k++)
             lv[k] = (cl_uint4){{(cl_uint)mm->offset[k], (cl_uint)mm->cw[k], (cl_uint)mm->ch[k], 0}};
-        cl_int e;
-        mm->levels = clCreateBuffer(cl->context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
-                                    (size_t)mm->nlevels * sizeof(cl_uint4), lv, &e);
-        if (e != CL_SUCCESS)
-            s = tb_fail(err, TB_ECL, "%s: clCreateBuffer(levels) failed: %s", STAGE, tb_cl_error_name(e));
+        s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, (size_t)mm->nlevels * sizeof(cl_uint4), lv,
+                         &mm->levels, STAGE, err);
     }
     if (s) goto fail;
     return TB_OK;

@@ -32,11 +32,9 @@ tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, 
             }
         }
     }
-    cl_int e;
-    t->z = clCreateBuffer(cl->context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, z, &e);
+    tb_status s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, z, &t->z, "terrain", err);
     free(z);
-    if (e != CL_SUCCESS)
-        return tb_fail(err, TB_ECL, "terrain: clCreateBuffer(%zu bytes) failed: %s", bytes, tb_cl_error_name(e));
+    if (s) return s;
     t->W = dem->width;
     t->H = dem->height;
     t->sx = sx;

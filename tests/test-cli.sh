@@ -85,6 +85,17 @@ expect 0 "" -- render --path "$tmp/ok.path" --frames 3 -o "$tmp/frames" $small
 if [ "$(ls "$tmp/frames" | grep -c '^frame_0000[0-2].png$')" -eq 3 ]; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: --path frames: $(ls "$tmp/frames")"; fi
 
+# OpenCL faults, injected by the wrapper's hook (host/clctx.h): named, status
+# 1, no output file (and, in the sanitizer pass, no leak).
+TERRABOX_FAULT=alloc:1 expect 1 "terrain: clCreateBuffer.*CL_MEM_OBJECT_ALLOCATION_FAILURE" -- render $small -o "$tmp/out.png"
+TERRABOX_FAULT=alloc:12 expect 1 "clCreateBuffer.*CL_MEM_OBJECT_ALLOCATION_FAILURE" -- render $small -o "$tmp/out.png"
+TERRABOX_FAULT=enqueue:1 expect 1 "mipmap: clEnqueueNDRangeKernel\(mip_base\) failed: CL_OUT_OF_RESOURCES" -- render $small -o "$tmp/out.png"
+TERRABOX_FAULT=enqueue:20 expect 1 "clEnqueueNDRangeKernel.*CL_OUT_OF_RESOURCES" -- render $small -o "$tmp/out.png"
+TERRABOX_FAULT=build:2 expect 1 "kernels/scan.cl: clBuildProgram failed: CL_BUILD_PROGRAM_FAILURE" -- render $small -o "$tmp/out.png"
+TERRABOX_FAULT=finish:2 expect 1 "render: clFinish failed: CL_DEVICE_NOT_AVAILABLE" -- render $small -o "$tmp/out.png"
+TERRABOX_FAULT=finish:3 expect 1 "CL_DEVICE_NOT_AVAILABLE" -- render $small --path "$tmp/ok.path" --frames 3 -o "$tmp/ff"
+TERRABOX_FAULT=bogus expect 2 "TERRABOX_FAULT=bogus" -- render $small -o "$tmp/out.png"
+
 # Successes: the default scene, every output, stats as one JSON line.
 expect 0 "" -- render $small -o "$tmp/ok.png" --depth "$tmp/ok.tif" --steps "$tmp/steps.png"
 for f in ok.png ok.tif steps.png; do
