@@ -10,7 +10,7 @@ pkgs=(
   build-essential cmake pkg-config
   ocl-icd-opencl-dev opencl-headers opencl-c-headers clinfo   # ICD loader + headers
   pocl-opencl-icd                                             # the CPU device
-  oclgrind                                                    # kernel memory/race checks (tests)
+  oclgrind valgrind                                           # kernel and host memory checks (tests)
   libtiff-dev libpng-dev                                      # DEM and image I/O
 )
 missing=()

@@ -10,8 +10,9 @@ cd "$(dirname "$0")/.."
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j2
 (cd build && ctest --output-on-failure -j2)
-# Oclgrind intercepts OpenCL under LD_PRELOAD, which ASan's runtime refuses.
+# Oclgrind and Valgrind run the program under their own runtimes, which
+# ASan's cannot share: those two run in the Release pass only.
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug \
       -DCMAKE_C_FLAGS="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" >/dev/null
 cmake --build build-asan -j2
-(cd build-asan && ctest --output-on-failure -j2 -E '^oclgrind$')
+(cd build-asan && ctest --output-on-failure -j2 -E '^(oclgrind|valgrind)$')

@@ -59,6 +59,11 @@ add_test(NAME oclgrind COMMAND ${CMAKE_COMMAND} -E env SCENE=$<TARGET_FILE:oclgr
          bash ${CMAKE_CURRENT_SOURCE_DIR}/test-oclgrind.sh)
 set_tests_properties(oclgrind PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 
+# The host side of a render under Valgrind (kernels compile under it: slow).
+add_test(NAME valgrind COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:terrabox>
+         bash ${CMAKE_CURRENT_SOURCE_DIR}/test-valgrind.sh)
+set_tests_properties(valgrind PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
+
 # Fuzz findings kept as regression tests: each target of tests/fuzz/fuzz-load.c
 # replays its stored corpus (scripts/fuzz.sh does the fuzzing itself).
 set(TB_FUZZ_TARGETS tiff hgt png path)
