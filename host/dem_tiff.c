@@ -16,6 +16,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <tiffio.h>
 
 #define TIFFTAG_MODELPIXELSCALE   33550
@@ -347,6 +348,27 @@ static tb_status tiff_read_strips(TIFF *tif, const char *path, const tiff_layout
     return st;
 }
 
+/* Refuses a header whose samples could not come from a file this size, before
+ * anything is allocated for them: uncompressed, the samples must fit the file;
+ * compressed, past 64 MiB of samples, no more than 1024 bytes of samples per
+ * byte of file (deflate's ceiling is about 1032:1, LZW's lower). Found by
+ * fuzzing: a 646-byte file claiming 607 million samples. */
+static tb_status tiff_size_plausible(TIFF *tif, const char *path, const tiff_layout *lay, tb_error *err)
+{
+    struct stat st;
+    if (stat(path, &st) != 0) return TB_OK; /* the read will fail and say why */
+    uint64_t raw = (uint64_t)lay->width * lay->height * (uint64_t)lay->bytes;
+    uint64_t file = (uint64_t)st.st_size;
+    uint16_t comp = COMPRESSION_NONE;
+    TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &comp);
+    if (comp == COMPRESSION_NONE ? raw > file : raw > ((uint64_t)64 << 20) && raw / 1024 > file)
+        return tb_fail(err, TB_EFORMAT,
+                       "%s: the header claims %ux%u samples (%llu bytes), more than a %llu-byte file can hold%s",
+                       path, lay->width, lay->height, (unsigned long long)raw, (unsigned long long)file,
+                       comp == COMPRESSION_NONE ? " uncompressed" : " at 1024:1 compression");
+    return TB_OK;
+}
+
 tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_error *err)
 {
     memset(dem, 0, sizeof *dem);
@@ -363,6 +385,7 @@ tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_er
     tiff_layout lay;
     memset(&lay, 0, sizeof lay);
     tb_status st = tiff_header(tif, path, &lay, dem, err);
+    if (st == TB_OK && !header_only) st = tiff_size_plausible(tif, path, &lay, err);
     if (st == TB_OK && !header_only) {
         log.text[0] = '\0'; /* a complaint about some tag must not mask a decode error */
         st = tb_dem_alloc(dem, dem->width, dem->height, path, err);

@@ -104,7 +104,15 @@ static int cmd_render(int argc, char **argv)
     tb_status s = o.dem ? tb_dem_load(o.dem, &dem, &err) : tb_dem_procedural(1025, 1025, 1, &dem, &err);
     if (s) goto done;
     double sx = o.has_sx ? o.sx : dem.sx, sy = o.has_sy ? o.sy : dem.sy, sz = o.has_sz ? o.sz : dem.sz;
-    if (!(sx > 0) || !(sy > 0) || !(sz > 0)) sx = sy = sz = 1;
+    /* The file's scales get the bounds the options have: outside them 1/s
+     * overflows float32 in the kernels. */
+    const double scale[3] = {sx, sy, sz};
+    for (int i = 0; i < 3 && !s; i++)
+        if (!(scale[i] >= 1e-9 && scale[i] <= 1e12))
+            s = tb_fail(&err, TB_EFORMAT, "%s: its %s scale %g is outside [1e-9, 1e12]; give --%s",
+                        o.dem ? o.dem : "procedural", i == 0 ? "x" : i == 1 ? "y" : "z", scale[i],
+                        i == 0 ? "sx" : i == 1 ? "sy" : "sz");
+    if (s) goto done;
     if (!o.has_eye && o.path) {
         tb_path_camera(&path, 0, 1, &o.cam);
     } else if (!o.has_eye) {
