@@ -22,9 +22,8 @@ float3 tb_pixel_dir(float16 cam, int px, int py, int w, int h)
 }
 
 /* Reciprocal of a ray direction for tb_ray_box. A zero component becomes a
- * huge finite value of the same sign instead of inf: then (lo - o) * inv is 0,
- * not NaN, when o lies on the slab's face, and the branch-free test below
- * treats a ray along a face as inside the slab. */
+ * huge finite value of the same sign instead of inf, so that (lo - o) * inv is
+ * never 0 * inf = NaN; tb_ray_box recognises it. */
 float3 tb_inv_dir(float3 d)
 {
     return 1.0f / select(d, copysign((float3)(1e-30f), d), d == (float3)(0.0f));
@@ -37,6 +36,12 @@ int tb_ray_box(float3 o, float3 inv, float3 lo, float3 hi, float *t_enter, float
 {
     float3 t0 = (lo - o) * inv, t1 = (hi - o) * inv;
     float3 a = fmin(t0, t1), b = fmax(t0, t1);
+    /* A ray along an axis-aligned face: with inv = +-1e30 the face its sign
+     * points to gives t = 0 and would end the slab there. A zero component
+     * inside the slab (faces included) constrains nothing. */
+    int3 along = fabs(inv) >= (float3)(1e30f) && o >= lo && o <= hi;
+    a = select(a, (float3)(-INFINITY), along);
+    b = select(b, (float3)(INFINITY), along);
     float tn = fmax(fmax(a.x, a.y), fmax(a.z, 0.0f));
     float tf = fmin(fmin(b.x, b.y), b.z);
     *t_enter = tn;

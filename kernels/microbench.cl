@@ -63,7 +63,7 @@ kernel void mb_cell_test(global const float *z, int W, int H, float16 cam, int w
      * last (a surface on a box face, like flat sea at the DEM's minimum). The
      * root is solved for every pixel, so every pixel pays one full test. */
     float hmax = fmax(fmax(h00, h10), fmax(h01, h11)), hmin = fmin(fmin(h00, h10), fmin(h01, h11));
-    float tol = 4e-6f * (fabs(o.z) + fabs(t_in * d.z) + fmax(fabs(hmax), fabs(hmin)));
+    float tol = 4.0f * FLT_EPSILON * (fabs(o.z) + fabs(t_in * d.z) + fmax(fabs(hmax), fabs(hmin)));
     float r = tb_first_root(A, B, C, L, C, fb);
     float root = fabs(C) <= tol ? 0.0f : ((C < 0.0f) != (fb < 0.0f) || fb == 0.0f) ? r : -1.0f;
     if (root < 0.0f && (B < 0.0f) != (B + 2.0f * A * L < 0.0f)) {

@@ -72,7 +72,7 @@ __attribute__((always_inline)) int tb_cell_test(tb_grid g, int m, int a, int c, 
     float z_in = o.z + t_in * d.z, z_out = o.z + t_out * d.z;
     /* Rounding of o.z + t d.z and of the heights: a sign within tol of zero
      * is not trusted (see the end-of-ray cases below). */
-    float tol = 4e-6f * (fabs(o.z) + fabs(t_in * d.z) + fmax(fabs(hmax), fabs(hmin)));
+    float tol = 4.0f * FLT_EPSILON * (fabs(o.z) + fabs(t_in * d.z) + fmax(fabs(hmax), fabs(hmin)));
     if ((fmin(z_in, z_out) - hmax > tol && !(cr->have_prev && cr->f_prev < 0.0f)) ||
         (hmin - fmax(z_in, z_out) > tol && !(cr->have_prev && cr->f_prev >= 0.0f))) {
         /* The patch lies between its lowest and highest corner: a ray clear
@@ -225,7 +225,7 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const float 
         if (k > mt) {
             float M = mip[lv.x + (uint)j * lv.y + (uint)i];
             float z_lo = fmin(o.z + t * d.z, o.z + t_out * d.z);
-            float tol = 4e-6f * (fabs(o.z) + fabs(t * d.z) + fabs(M));
+            float tol = 4.0f * FLT_EPSILON * (fabs(o.z) + fabs(t * d.z) + fabs(M));
             if (M == -INFINITY) {
                 cr.have_prev = 0; /* all void below: nothing to hit, no sign to carry */
             } else if (z_lo - M > tol && !(cr.have_prev && cr.f_prev < 0.0f)) {
@@ -244,8 +244,11 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const float 
         int step_u = tu <= tv;
         int crossed = step_u ? (d.x > 0.0f ? u1 : u0) : (d.y > 0.0f ? v1 : v0);
         if (step_u ? (d.x > 0.0f ? u1 >= cw0 : u0 <= 0) : (d.y > 0.0f ? v1 >= ch0 : v0 <= 0)) break;
-        px = step_u ? (float)crossed : o.x + t_out * d.x;
-        py = step_u ? o.y + t_out * d.y : (float)crossed;
+        /* The other coordinate stays inside this node: rounded freely, it
+         * could fall past the node's corner and send the walk back and forth
+         * between the two nodes beside it until the step bound. */
+        px = step_u ? (float)crossed : clamp(o.x + t_out * d.x, (float)u0, (float)u1);
+        py = step_u ? clamp(o.y + t_out * d.y, (float)v0, (float)v1) : (float)crossed;
         t = t_out;
         /* Leaving the parent too: go up, where the next steps may be larger. */
         if (k < top && !(crossed & ((2 << k) - 1))) k++;
