@@ -3,9 +3,12 @@
 # memory access): out-of-bounds and invalid accesses, data races and API
 # misuse must all be zero. The scene is tests/oclgrind-scene.c.
 # Not --uninitialized: Oclgrind 21.10 (Debian 12) crashes in that plugin
-# (SIGSEGV in a memcpy in Uninitialized::instructionExecuted) on these
-# kernels, and before it does it reports the root node that
-# clEnqueueWriteBuffer wrote as uninitialised: its reports cannot be trusted.
+# (SIGSEGV in a memcpy in Uninitialized::instructionExecuted) on any kernel
+# that takes a vector argument by value: a one-line kernel with a float4
+# argument crashes it, the same with a float argument does not. Ours take the
+# camera (float16) and the sun (float4) by value. Before crashing it also
+# reports the root node that clEnqueueWriteBuffer wrote as uninitialised.
+# Passing those vectors in a small constant buffer would let the check run.
 set -u
 scene=${SCENE:?SCENE must name the oclgrind-scene binary}
 if ! command -v oclgrind >/dev/null; then
