@@ -56,12 +56,21 @@ usage:
     exit(2);
 }
 
-void bl_setup(const bl_opts *o, tb_dem *dem, tb_cl *cl, tb_renderer *r)
+void bl_start(int argc, char **argv, const char *name, bl_bench *b)
 {
     tb_error err = {0};
-    if (tb_dem_load(o->dem, dem, &err) || tb_cl_open(cl, o->device, &err) ||
-        tb_renderer_init(r, cl, dem, o->sx, o->sy, o->sz, &err))
+    bl_parse(argc, argv, name, &b->o);
+    if (tb_dem_load(b->o.dem, &b->dem, &err) || tb_cl_open(&b->cl, b->o.device, &err) ||
+        tb_renderer_init(&b->r, &b->cl, &b->dem, b->o.sx, b->o.sy, b->o.sz, &err))
         die(&err);
+    b->cam = bl_view(&b->o);
+}
+
+void bl_finish(bl_bench *b)
+{
+    tb_renderer_release(&b->r);
+    tb_cl_close(&b->cl);
+    tb_dem_free(&b->dem);
 }
 
 tb_camera bl_view(const bl_opts *o)

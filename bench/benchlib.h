@@ -23,9 +23,19 @@ typedef struct bl_opts {
 /* Parses the common options (see bl_usage); exits 2 on a bad one. */
 void bl_parse(int argc, char **argv, const char *name, bl_opts *o);
 
-/* Loads the DEM, opens the device and builds the renderer; exits 1 with the
- * error on failure. */
-void bl_setup(const bl_opts *o, tb_dem *dem, tb_cl *cl, tb_renderer *r);
+/* One benchmark's state: its options, the DEM on a device, the view. */
+typedef struct bl_bench {
+    bl_opts o;
+    tb_dem dem;
+    tb_cl cl;
+    tb_renderer r;
+    tb_camera cam;
+} bl_bench;
+
+/* Parses the options, loads the DEM, opens the device, builds the renderer
+ * and sets the view; exits with the error on failure. */
+void bl_start(int argc, char **argv, const char *name, bl_bench *b);
+void bl_finish(bl_bench *b);
 
 /* The named view of the paper DEM at the options' size. */
 tb_camera bl_view(const bl_opts *o);

@@ -10,13 +10,11 @@
 
 int main(int argc, char **argv)
 {
-    bl_opts o;
-    bl_parse(argc, argv, "fig8", &o);
-    tb_dem dem;
-    tb_cl cl;
-    tb_renderer r;
-    bl_setup(&o, &dem, &cl, &r);
-    tb_camera cam = bl_view(&o);
+    bl_bench b;
+    bl_start(argc, argv, "fig8", &b);
+    const bl_opts o = b.o;
+    tb_renderer *r = &b.r;
+    tb_camera cam = b.cam;
     size_t npix = (size_t)o.w * o.h;
     const int gap = 8, W = 3 * o.w + 2 * gap;
     uint32_t *steps = malloc(npix * sizeof *steps);
@@ -25,7 +23,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "fig8: out of memory\n");
         return 1;
     }
-    bl_header(stdout, "fig8", &o, &cl);
+    bl_header(stdout, "fig8", &o, &b.cl);
     const tb_method order[3] = {TB_METHOD_PLAIN, TB_METHOD_MAXMIP, TB_METHOD_BOXES};
     const char *label[3] = {"B (plain)", "C (maxmip)", "A (boxes)"};
     printf("| panel | method | steps/ray mean | max | frame ms |\n|---|---|---:|---:|---:|\n");
@@ -33,8 +31,8 @@ int main(int argc, char **argv)
         tb_render_params p = {.method = order[k], .tau = 16, .lod_factor = 4, .march_step = 1,
                               .sun = {0.408, 0.408, 0.816}};
         tb_frame_stats st;
-        double ms = bl_time(&r, &cam, &p, o.frames, &st);
-        bl_read(&r, NULL, NULL, steps);
+        double ms = bl_time(r, &cam, &p, o.frames, &st);
+        bl_read(r, NULL, NULL, steps);
         double sum = 0;
         uint32_t mx = 0;
         for (size_t i = 0; i < npix; i++) {
@@ -61,8 +59,6 @@ int main(int argc, char **argv)
     free(steps);
     free(panel);
     free(img);
-    tb_renderer_release(&r);
-    tb_cl_close(&cl);
-    tb_dem_free(&dem);
+    bl_finish(&b);
     return 0;
 }

@@ -60,13 +60,11 @@ static void measure(setting *s, const float *depth, const uint8_t *rgba, const f
 
 int main(int argc, char **argv)
 {
-    bl_opts o;
-    bl_parse(argc, argv, "pareto", &o);
-    tb_dem dem;
-    tb_cl cl;
-    tb_renderer r;
-    bl_setup(&o, &dem, &cl, &r);
-    tb_camera cam = bl_view(&o);
+    bl_bench b;
+    bl_start(argc, argv, "pareto", &b);
+    const bl_opts o = b.o;
+    tb_renderer *r = &b.r;
+    tb_camera cam = b.cam;
 
     setting set[96];
     int ns = 0;
@@ -109,14 +107,14 @@ int main(int argc, char **argv)
     tb_frame_stats st;
     for (int k = 0; k < o.rounds; k++) {
         for (int i = 0; i < ns; i++) {
-            if (k == 0) bl_time(&r, &cam, &set[i].p, 1, &st); /* warm-up: kernels compile on first use */
-            set[i].ms[k] = bl_time(&r, &cam, &set[i].p, o.frames, &st);
+            if (k == 0) bl_time(r, &cam, &set[i].p, 1, &st); /* warm-up: kernels compile on first use */
+            set[i].ms[k] = bl_time(r, &cam, &set[i].p, o.frames, &st);
             if (k > 0) continue;
             /* Errors are deterministic: measured once, in the first round. */
             if (i == 0) {
-                bl_read(&r, rc, rd, NULL);
+                bl_read(r, rc, rd, NULL);
             } else {
-                bl_read(&r, rgba, depth, NULL);
+                bl_read(r, rgba, depth, NULL);
                 measure(&set[i], depth, rgba, rd, rc, n, scratch);
             }
         }
@@ -137,8 +135,8 @@ int main(int argc, char **argv)
         perror(path);
         return 1;
     }
-    bl_header(csv, "pareto", &o, &cl);
-    bl_header(stdout, "pareto", &o, &cl);
+    bl_header(csv, "pareto", &o, &b.cl);
+    bl_header(stdout, "pareto", &o, &b.cl);
     fprintf(csv, "method,tau,lod_factor,no_lod,step,frame_ms,wrong_hitmiss,median_rel,p99_rel,bad,psnr_db,pareto\n");
     printf("| method | tau | lod | step | frame ms | wrong hit/miss | median rel | p99 rel | bad | PSNR dB | front |\n");
     printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|\n");
@@ -165,8 +163,6 @@ int main(int argc, char **argv)
     free(rc);
     free(rgba);
     free(scratch);
-    tb_renderer_release(&r);
-    tb_cl_close(&cl);
-    tb_dem_free(&dem);
+    bl_finish(&b);
     return 0;
 }

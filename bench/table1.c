@@ -20,13 +20,11 @@ static double steps_mean(tb_renderer *r, uint32_t *steps, size_t n)
 
 int main(int argc, char **argv)
 {
-    bl_opts o;
-    bl_parse(argc, argv, "table1", &o);
-    tb_dem dem;
-    tb_cl cl;
-    tb_renderer r;
-    bl_setup(&o, &dem, &cl, &r);
-    tb_camera cam = bl_view(&o);
+    bl_bench b;
+    bl_start(argc, argv, "table1", &b);
+    const bl_opts o = b.o;
+    tb_renderer *r = &b.r;
+    tb_camera cam = b.cam;
     size_t npix = (size_t)o.w * o.h;
     uint32_t *steps = malloc(npix * sizeof *steps);
     double *tb = calloc((size_t)o.rounds, sizeof *tb);
@@ -42,22 +40,22 @@ int main(int argc, char **argv)
     /* Untimed warm-up: the first frame of a method compiles its kernels. */
     for (int m = TB_METHOD_BOXES; m <= TB_METHOD_MAXMIP; m++) {
         p.method = (tb_method)m;
-        bl_time(&r, &cam, &p, 1, &st);
+        bl_time(r, &cam, &p, 1, &st);
     }
     for (int k = 0; k < o.rounds; k++) {
         p.method = TB_METHOD_PLAIN;
         p.tau = 16;
-        tb[k] = bl_time(&r, &cam, &p, o.frames, &st);
-        if (k == 0) sb = steps_mean(&r, steps, npix);
+        tb[k] = bl_time(r, &cam, &p, o.frames, &st);
+        if (k == 0) sb = steps_mean(r, steps, npix);
         for (int t = 0; t < NTAU; t++) {
             p.tau = 4 << t;
             p.method = TB_METHOD_BOXES;
-            ta[t * o.rounds + k] = bl_time(&r, &cam, &p, o.frames, &st);
+            ta[t * o.rounds + k] = bl_time(r, &cam, &p, o.frames, &st);
             boxes[t] = st.boxes;
-            if (k == 0) sa[t] = steps_mean(&r, steps, npix);
+            if (k == 0) sa[t] = steps_mean(r, steps, npix);
             p.method = TB_METHOD_MAXMIP;
-            tc[t * o.rounds + k] = bl_time(&r, &cam, &p, o.frames, &st);
-            if (k == 0) sc[t] = steps_mean(&r, steps, npix);
+            tc[t * o.rounds + k] = bl_time(r, &cam, &p, o.frames, &st);
+            if (k == 0) sc[t] = steps_mean(r, steps, npix);
         }
         fprintf(stderr, "table1: round %d of %d done\n", k + 1, o.rounds);
     }
@@ -68,8 +66,8 @@ int main(int argc, char **argv)
         perror(path);
         return 1;
     }
-    bl_header(stdout, "table1", &o, &cl);
-    bl_header(csv, "table1", &o, &cl);
+    bl_header(stdout, "table1", &o, &b.cl);
+    bl_header(csv, "table1", &o, &b.cl);
     double mb = bl_median(tb, o.rounds);
     fprintf(csv, "tau,boxes,a_ms,c_ms,b_ms,a_fps,c_fps,b_fps,a_over_b,a_over_c,a_steps,c_steps,b_steps\n");
     printf("| tau | boxes | A fps | C fps | B fps | A:B | A:C | steps/ray A | C | B |\n");
@@ -87,8 +85,6 @@ int main(int argc, char **argv)
     free(tb);
     free(ta);
     free(tc);
-    tb_renderer_release(&r);
-    tb_cl_close(&cl);
-    tb_dem_free(&dem);
+    bl_finish(&b);
     return 0;
 }

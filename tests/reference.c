@@ -580,6 +580,23 @@ static int patch_hit(const patch *p, double ta, double tb, double *thit)
     return 0;
 }
 
+/* Fills cell (a, b)'s corner heights, their range and the ray into p (its
+ * extent must be set); 0 for a void cell (a nodata corner). */
+static int patch_corners(const coarse *g, long long a, long long b, const double *o, const double *d, patch *p)
+{
+    p->z00 = coarse_sample(g, a, b);
+    p->z10 = coarse_sample(g, a + 1, b);
+    p->z01 = coarse_sample(g, a, b + 1);
+    p->z11 = coarse_sample(g, a + 1, b + 1);
+    if (isnan(p->z00) || isnan(p->z10) || isnan(p->z01) || isnan(p->z11))
+        return 0;
+    p->zlo = fmin(fmin(p->z00, p->z10), fmin(p->z01, p->z11));
+    p->zhi = fmax(fmax(p->z00, p->z10), fmax(p->z01, p->z11));
+    p->o = o;
+    p->d = d;
+    return 1;
+}
+
 /* The start cell along one axis: the cell holding coordinate x, and on a
  * boundary the one the ray moves into. */
 static long long start_cell(double x, double dir, long long s, long long n)
@@ -660,15 +677,7 @@ double ref_cast(const ref_terrain *t, const ref_mipmap *mm, const double o[3], c
             tout = tin; /* the start cell was chosen on a rounding-thin sliver */
 
         nsteps++;
-        p.z00 = coarse_sample(&g, a, b);
-        p.z10 = coarse_sample(&g, a + 1, b);
-        p.z01 = coarse_sample(&g, a, b + 1);
-        p.z11 = coarse_sample(&g, a + 1, b + 1);
-        if (!isnan(p.z00) && !isnan(p.z10) && !isnan(p.z01) && !isnan(p.z11)) {
-            p.zlo = fmin(fmin(p.z00, p.z10), fmin(p.z01, p.z11));
-            p.zhi = fmax(fmax(p.z00, p.z10), fmax(p.z01, p.z11));
-            p.o = o;
-            p.d = d;
+        if (patch_corners(&g, a, b, o, d, &p)) {
             if (patch_hit(&p, tin, tout, &hit))
                 break;
         }
@@ -752,15 +761,7 @@ double ref_cast_map(const ref_terrain *t, const ref_mipmap *mm, const double o[3
             p.v0 = (double)(cb * g.s);
             p.wu = (double)min_ll((ca + 1) * g.s, g.W - 1) - p.u0;
             p.wv = (double)min_ll((cb + 1) * g.s, g.H - 1) - p.v0;
-            p.z00 = coarse_sample(&g, ca, cb);
-            p.z10 = coarse_sample(&g, ca + 1, cb);
-            p.z01 = coarse_sample(&g, ca, cb + 1);
-            p.z11 = coarse_sample(&g, ca + 1, cb + 1);
-            if (!isnan(p.z00) && !isnan(p.z10) && !isnan(p.z01) && !isnan(p.z11)) {
-                p.zlo = fmin(fmin(p.z00, p.z10), fmin(p.z01, p.z11));
-                p.zhi = fmax(fmax(p.z00, p.z10), fmax(p.z01, p.z11));
-                p.o = o;
-                p.d = d;
+            if (patch_corners(&g, ca, cb, o, d, &p)) {
                 /* Where two regions of different levels meet, their surfaces
                  * need not: the ray passing from above one to below the other
                  * hits the wall that closes the crack, at the boundary. */
