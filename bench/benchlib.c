@@ -126,3 +126,16 @@ void bl_header(FILE *f, const char *name, const bl_opts *o, const tb_cl *cl)
             name, date, cl->device_name, cl->driver_version, cl->platform_name, o->dem, o->sx, o->sy, o->sz,
             o->view, o->w, o->h, o->rounds, o->frames);
 }
+
+FILE *bl_open_csv(const bl_bench *b, const char *name, char *path, size_t path_n)
+{
+    snprintf(path, path_n, "%s_%s.csv", b->o.out, b->o.view);
+    FILE *csv = fopen(path, "w");
+    if (!csv) {
+        perror(path);
+        exit(1);
+    }
+    bl_header(stdout, name, &b->o, &b->cl);
+    bl_header(csv, name, &b->o, &b->cl);
+    return csv;
+}

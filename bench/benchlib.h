@@ -52,4 +52,8 @@ void bl_read(tb_renderer *r, uint8_t *rgba, float *depth, uint32_t *steps);
 /* "date, device, driver" for the first lines of every report. */
 void bl_header(FILE *f, const char *name, const bl_opts *o, const tb_cl *cl);
 
+/* Opens <out>_<view>.csv for writing and puts the report header on it and
+ * on stdout; exits 1 if it cannot. */
+FILE *bl_open_csv(const bl_bench *b, const char *name, char *path, size_t path_n);
+
 #endif

@@ -129,14 +129,7 @@ int main(int argc, char **argv)
                 set[i].pareto = 0;
     }
     char path[1024];
-    snprintf(path, sizeof path, "%s_%s.csv", o.out, o.view);
-    FILE *csv = fopen(path, "w");
-    if (!csv) {
-        perror(path);
-        return 1;
-    }
-    bl_header(csv, "pareto", &o, &b.cl);
-    bl_header(stdout, "pareto", &o, &b.cl);
+    FILE *csv = bl_open_csv(&b, "pareto", path, sizeof path);
     fprintf(csv, "method,tau,lod_factor,no_lod,step,frame_ms,wrong_hitmiss,median_rel,p99_rel,bad,psnr_db,pareto\n");
     printf("| method | tau | lod | step | frame ms | wrong hit/miss | median rel | p99 rel | bad | PSNR dB | front |\n");
     printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|\n");

@@ -60,14 +60,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "table1: round %d of %d done\n", k + 1, o.rounds);
     }
     char path[1024];
-    snprintf(path, sizeof path, "%s_%s.csv", o.out, o.view);
-    FILE *csv = fopen(path, "w");
-    if (!csv) {
-        perror(path);
-        return 1;
-    }
-    bl_header(stdout, "table1", &o, &b.cl);
-    bl_header(csv, "table1", &o, &b.cl);
+    FILE *csv = bl_open_csv(&b, "table1", path, sizeof path);
     double mb = bl_median(tb, o.rounds);
     fprintf(csv, "tau,boxes,a_ms,c_ms,b_ms,a_fps,c_fps,b_fps,a_over_b,a_over_c,a_steps,c_steps,b_steps\n");
     printf("| tau | boxes | A fps | C fps | B fps | A:B | A:C | steps/ray A | C | B |\n");
