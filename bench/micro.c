@@ -347,10 +347,11 @@ static tb_status setup(micro *m, const opts *o, const tb_dem *dem, tb_error *err
     m->have_r = 1;
     if (m->r.mip.nlevels == 0 || m->r.mip.top == -INFINITY)
         return tb_fail(err, TB_EFORMAT, "tb-micro: the DEM has no surface (no non-void cell) to benchmark");
-    m->sp = (tb_split_params){.w = IMG_W, .h = IMG_H, .tau = TAU, .lod_factor = LOD_FACTOR};
-    tb_camera_pack(&m->cam, &view, sx, sy, &m->sp.cam, &m->sp.proj);
     m->rp = (tb_render_params){.tau = TAU, .lod_factor = LOD_FACTOR,
                                .sun = {0.4082482904638631, 0.4082482904638631, 0.8164965809277261}};
+    /* Every stage timed on its own reads this view; full frames upload the same. */
+    if ((s = tb_renderer_view(&m->r, &m->cam, m->rp.sun, err))) return s;
+    m->sp = (tb_split_params){.frame = m->r.frame, .w = IMG_W, .h = IMG_H, .tau = TAU, .lod_factor = LOD_FACTOR};
     s = tb_cl_build(&m->cl, "microbench", "", &m->prog, err);
     if (!s) s = tb_cl_kernel(m->prog, "mb_copy", "microbench", &m->k_copy, err);
     if (!s) s = tb_cl_kernel(m->prog, "mb_cell_test", "microbench", &m->k_cell, err);
@@ -597,11 +598,11 @@ static tb_status run_classify(micro *m, int k, double *dev, tb_error *err)
     cl_uint off_c = (cl_uint)mm->offset[kc];
     float zmin = m->r.terrain.zmin, area = (float)(p->lod_factor * p->tau * p->tau);
     size_t g = m->c_n;
-    tb_status s = tb_cl_args(m->r.split.k_classify, "split", err, 21, sizeof(cl_mem), &m->c_nodes, sizeof(cl_uint),
+    tb_status s = tb_cl_args(m->r.split.k_classify, "split", err, 20, sizeof(cl_mem), &m->c_nodes, sizeof(cl_uint),
                              &m->c_n, sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(cl_uint), &off_k, sizeof(int),
                              &mm->cw[k], sizeof(cl_uint), &off_c, sizeof(int), &mm->cw[kc], sizeof(int), &mm->ch[kc],
-                             sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin, sizeof(cl_float16), &p->cam,
-                             sizeof(cl_float16), &p->proj, sizeof(int), &p->w, sizeof(int), &p->h, sizeof(float),
+                             sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin, sizeof(cl_mem), &p->frame,
+                             sizeof(int), &p->w, sizeof(int), &p->h, sizeof(float),
                              &area, sizeof(int), &ltau, sizeof(int), &p->no_lod, sizeof(cl_mem), &m->c_counts,
                              sizeof(cl_mem), &m->c_flags);
     if (!s) s = tb_cl_run(&m->cl, m->r.split.k_classify, 1, &g, NULL, dev, "split", err);
@@ -721,8 +722,8 @@ static tb_status bench_split(micro *m, results *res, tb_error *err)
 
 static tb_status run_raster(micro *m, int arg, double *dev, tb_error *err)
 {
-    tb_status s = tb_raster_run(&m->cl, &m->r.raster, &m->r.scan, m->r.split.boxes, m->r.split.nboxes, &m->sp.cam,
-                                &m->sp.proj, IMG_W, IMG_H, dev, err);
+    tb_status s = tb_raster_run(&m->cl, &m->r.raster, &m->r.scan, m->r.split.boxes, m->r.split.nboxes, m->r.frame,
+                                IMG_W, IMG_H, dev, err);
     if (!s) s = tb_cl_finish(&m->cl, "raster", err);
     return s;
 }
@@ -773,7 +774,7 @@ static tb_status run_floor(micro *m, int arg, double *dev, tb_error *err)
     const tb_terrain *t = &m->r.terrain;
     int w = IMG_W, h = IMG_H;
     tb_status s = tb_cl_args(m->k_cell, "floor", err, 10, sizeof(cl_mem), &t->z, sizeof(int), &t->W, sizeof(int), &t->H,
-                             sizeof(cl_float16), &m->sp.cam, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem),
+                             sizeof(cl_mem), &m->r.frame, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem),
                              &m->near_t, sizeof(float), &t->zmin, sizeof(float), &t->zmax, sizeof(cl_mem),
                              &m->cell_out);
     size_t g[2] = {IMG_W, IMG_H};

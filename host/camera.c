@@ -2,6 +2,13 @@
 #include "camera.h"
 
 #include <math.h>
+#include <stddef.h>
+
+/* The layout of kernels/common.h's tb_frame (float16 aligned to 64 bytes,
+ * float4 to 16): the buffer is copied byte for byte. */
+_Static_assert(offsetof(tb_frame_consts, proj) == 64 && offsetof(tb_frame_consts, org) == 128 &&
+                   offsetof(tb_frame_consts, sun) == 176 && sizeof(tb_frame_consts) == 192,
+               "tb_frame_consts matches tb_frame");
 
 static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
@@ -71,13 +78,13 @@ void tb_camera_default(tb_camera *cam, double xmax, double ymax, double zmin, do
     cam->up[2] = 1;
 }
 
-void tb_camera_pack(const tb_camera *cam, const tb_view *view, double sx, double sy,
-                    cl_float16 *gcam, cl_float16 *proj)
+void tb_camera_pack(const tb_camera *cam, const tb_view *view, double sx, double sy, const double box_lo[3],
+                    const double box_hi[3], double zref, const double sun[3], tb_frame_consts *fc)
 {
-    const double g[3] = {sx, sy, 1.0};
-    cl_float *c = gcam->s, *p = proj->s;
+    const double g[3] = {sx, sy, 1.0}, eye[3] = {cam->eye[0], cam->eye[1], cam->eye[2] - zref};
+    cl_float *c = fc->cam.s, *p = fc->proj.s;
     for (int i = 0; i < 3; i++) {
-        c[i] = (cl_float)(cam->eye[i] / g[i]);
+        c[i] = (cl_float)(eye[i] / g[i]);
         c[4 + i] = (cl_float)view->f[i];
         c[8 + i] = (cl_float)view->r[i];
         c[12 + i] = (cl_float)view->u[i];
@@ -91,4 +98,34 @@ void tb_camera_pack(const tb_camera *cam, const tb_view *view, double sx, double
     c[15] = (cl_float)(1.0 / sy);
     p[11] = (cl_float)sx;
     p[15] = (cl_float)sy;
+
+    /* k: the nearest box corner's distance along f, less a margin of 1% of
+     * the box's diagonal so that starts stay outside the box after rounding;
+     * 0 (start at the eye) when the box reaches the eye plane or there is
+     * no terrain. Every point of the box lies beyond the plane, so no ray
+     * loses a hit by starting there. */
+    double k = 0;
+    if (box_lo[2] <= box_hi[2]) {
+        double dmin = INFINITY, diag2 = 0;
+        for (int q = 0; q < 8; q++) {
+            double dq = 0;
+            for (int i = 0; i < 3; i++) dq += (((q >> i) & 1 ? box_hi[i] : box_lo[i]) - cam->eye[i]) * view->f[i];
+            dmin = fmin(dmin, dq);
+        }
+        for (int i = 0; i < 3; i++) diag2 += (box_hi[i] - box_lo[i]) * (box_hi[i] - box_lo[i]);
+        k = fmax(0.0, dmin - 0.01 * sqrt(diag2) - 1e-6 * fabs(dmin));
+    }
+    /* Start of pixel (x, y) on the image plane: eye + k (f + x r + y u),
+     * linear in x and y, so the kernels add two small products to a small
+     * centre point in float32 and nothing large cancels. */
+    for (int i = 0; i < 3; i++) {
+        fc->org.s[i] = (cl_float)((eye[i] + k * view->f[i]) / g[i]);
+        fc->org_x.s[i] = (cl_float)(k * view->r[i] / g[i]);
+        fc->org_y.s[i] = (cl_float)(k * view->u[i] / g[i]);
+        fc->sun.s[i] = (cl_float)sun[i];
+    }
+    fc->org.s[3] = (cl_float)k;
+    fc->org_x.s[3] = (cl_float)(view->tany / cam->h);
+    fc->org_y.s[3] = 0;
+    fc->sun.s[3] = 0;
 }

@@ -27,9 +27,29 @@ tb_status tb_camera_view(const tb_camera *cam, tb_view *view, tb_error *err);
  * that the whole terrain fits the image (cam->fov, w and h must be set). */
 void tb_camera_default(tb_camera *cam, double xmax, double ymax, double zmin, double zmax);
 
-/* The kernels' cameras: cam in grid space (common.h), proj dualised to grid
- * space (split.cl). sx, sy: world units per texel. */
-void tb_camera_pack(const tb_camera *cam, const tb_view *view, double sx, double sy,
-                    cl_float16 *gcam, cl_float16 *proj);
+/* Everything a frame's kernels know of the view (kernels/common.h, tb_frame),
+ * in the device frame: grid space, z measured from the terrain's zref
+ * (terrain.h). It reaches the kernels as one small constant buffer, never as
+ * vector arguments by value (drivers and tools disagree on those: Oclgrind's
+ * uninitialised-value checker crashes on them).
+ *
+ * A pixel's ray starts on the plane n.f = k (the eye moved k along the view
+ * direction), not at the eye: with the plane just before the terrain box the
+ * start is a box-sized number, so float32 keeps its digits for where the ray
+ * meets the terrain however far the camera is (docs/PRECISION.md). */
+typedef struct tb_frame_consts {
+    cl_float16 cam;  /* common.h: eye, basis and scales */
+    cl_float16 proj; /* split.cl: the basis dualised to grid space */
+    cl_float4 org;   /* xyz: start of the ray through the image centre; w: k, world units */
+    cl_float4 org_x; /* xyz: the start's move per unit of image-plane x; w: tan(fov/2) / h, image-plane x or y per half pixel */
+    cl_float4 org_y; /* xyz: the same for y; w unused */
+    cl_float4 sun;   /* xyz: unit vector towards the sun (world) */
+} tb_frame_consts;
+
+/* Packs the view for a terrain whose box spans [0, xmax] x [0, ymax] x
+ * [zmin, zmax] in world units (zmin > zmax: no terrain), with the device
+ * frame's z origin at zref. sx, sy: world units per texel. */
+void tb_camera_pack(const tb_camera *cam, const tb_view *view, double sx, double sy, const double box_lo[3],
+                    const double box_hi[3], double zref, const double sun[3], tb_frame_consts *fc);
 
 #endif

@@ -19,7 +19,7 @@ tb_status tb_raster_init(tb_cl *cl, tb_raster *ra, tb_error *err)
 }
 
 tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, unsigned nboxes,
-                        const cl_float16 *cam, const cl_float16 *proj, int w, int h, double *ms, tb_error *err)
+                        cl_mem frame, int w, int h, double *ms, tb_error *err)
 {
     int tx = (w + TB_RASTER_TILE - 1) / TB_RASTER_TILE, ty = (h + TB_RASTER_TILE - 1) / TB_RASTER_TILE;
     size_t ntiles = (size_t)tx * ty, npix = (size_t)w * h;
@@ -34,8 +34,8 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
     TB_CL_TRY(clEnqueueFillBuffer(cl->queue, ra->tile_cursor, &zero, sizeof zero, 0, ntiles * sizeof(cl_uint), 0,
                                   NULL, NULL), STAGE, err);
     size_t nb = nboxes;
-    s = tb_cl_args(ra->k_count, STAGE, err, 9, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
-                   sizeof(cl_float16), cam, sizeof(cl_float16), proj, sizeof(int), &w, sizeof(int), &h,
+    s = tb_cl_args(ra->k_count, STAGE, err, 8, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
+                   sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h,
                    sizeof(int), &tx, sizeof(int), &ty, sizeof(cl_mem), &ra->tile_count);
     if (!s) s = tb_cl_run(cl, ra->k_count, 1, &nb, NULL, ms, STAGE, err);
     /* Counts become offsets in place; tile_count[ntiles] is then the total. */
@@ -46,12 +46,12 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
                                   0, NULL, NULL), STAGE, err);
     ra->binned = total;
     s = tb_cl_reserve(cl, &ra->tile_list, &ra->tile_list_cap, (size_t)total * sizeof(cl_uint), STAGE, err);
-    if (!s) s = tb_cl_args(ra->k_scatter, STAGE, err, 11, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
-                           sizeof(cl_float16), cam, sizeof(cl_float16), proj, sizeof(int), &w, sizeof(int), &h,
+    if (!s) s = tb_cl_args(ra->k_scatter, STAGE, err, 10, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
+                           sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h,
                            sizeof(int), &tx, sizeof(int), &ty, sizeof(cl_mem), &ra->tile_count,
                            sizeof(cl_mem), &ra->tile_cursor, sizeof(cl_mem), &ra->tile_list);
     if (!s) s = tb_cl_run(cl, ra->k_scatter, 1, &nb, NULL, ms, STAGE, err);
-    if (!s) s = tb_cl_args(ra->k_resolve, STAGE, err, 9, sizeof(cl_mem), &boxes, sizeof(cl_float16), cam,
+    if (!s) s = tb_cl_args(ra->k_resolve, STAGE, err, 9, sizeof(cl_mem), &boxes, sizeof(cl_mem), &frame,
                            sizeof(int), &w, sizeof(int), &h, sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count,
                            sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->entry_box,
                            sizeof(cl_mem), &ra->entry_t);

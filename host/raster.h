@@ -19,9 +19,11 @@ typedef struct tb_raster {
 tb_status tb_raster_init(tb_cl *cl, tb_raster *ra, tb_error *err);
 
 /* Bins nboxes boxes (float8 each, split.h) and resolves every pixel of a
- * w x h image into ra->entry_box and ra->entry_t. Adds device time to *ms. */
+ * w x h image into ra->entry_box and ra->entry_t (measured from the pixel's
+ * ray start, kernels/common.h). frame: the view (tb_renderer_view). Adds
+ * device time to *ms. */
 tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, unsigned nboxes,
-                        const cl_float16 *cam, const cl_float16 *proj, int w, int h, double *ms, tb_error *err);
+                        cl_mem frame, int w, int h, double *ms, tb_error *err);
 
 void tb_raster_release(tb_raster *ra);
 

@@ -28,8 +28,8 @@ static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, cl_kernel 
     return TB_OK;
 }
 
-tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, const cl_float16 *cam,
-                         int w, int h, const tb_raycast_inputs *in, const double sun[3], double *ms, tb_error *err)
+tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, cl_mem frame, int w, int h,
+                         const tb_raycast_inputs *in, double *ms, tb_error *err)
 {
     cl_kernel k;
     tb_status s0 = walk_kernel(cl, rc, walk, &k, err);
@@ -44,18 +44,17 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (!*bufs[i]) *bufs[i] = rc->dummy;
     if (a.map_w < 1) a.map_w = 1;
-    cl_float4 sun4 = {{(cl_float)sun[0], (cl_float)sun[1], (cl_float)sun[2], 0}};
     /* An all-void terrain has NaN bounds; no ray can hit it anyway. */
     float zmin = t->zmin == t->zmin ? t->zmin : 0, zmax = t->zmax == t->zmax ? t->zmax : 0;
     float sx = (float)t->sx, sy = (float)t->sy;
     int W = t->W, H = t->H;
     if (t->zmin != t->zmin) W = H = 0;
-    s = tb_cl_args(k, STAGE, err, 23, sizeof(cl_mem), &t->z, sizeof(int), &W, sizeof(int), &H,
-                   sizeof(cl_float16), cam, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem), &a.entry_box,
+    s = tb_cl_args(k, STAGE, err, 22, sizeof(cl_mem), &t->z, sizeof(int), &W, sizeof(int), &H,
+                   sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem), &a.entry_box,
                    sizeof(cl_mem), &a.entry_t, sizeof(cl_mem), &a.levelmap, sizeof(int), &a.map_w,
                    sizeof(int), &a.ltau, sizeof(cl_mem), &a.mip, sizeof(cl_mem), &a.levels, sizeof(int), &a.nlevels,
                    sizeof(float), &a.march_step, sizeof(float), &zmin, sizeof(float), &zmax,
-                   sizeof(cl_float4), &sun4, sizeof(float), &sx, sizeof(float), &sy, sizeof(cl_mem), &rc->colour,
+                   sizeof(float), &sx, sizeof(float), &sy, sizeof(cl_mem), &rc->colour,
                    sizeof(cl_mem), &rc->depth, sizeof(cl_mem), &rc->steps);
     size_t g[2] = {(size_t)w, (size_t)h};
     if (!s) s = tb_cl_run(cl, k, 2, g, NULL, ms, STAGE, err);

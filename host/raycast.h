@@ -30,10 +30,10 @@ typedef struct tb_raycast_inputs {
     float march_step;
 } tb_raycast_inputs;
 
-/* Casts every pixel with the given walk. sun: unit vector towards the sun
- * (world). Adds device time to *ms. */
-tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, const cl_float16 *cam,
-                         int w, int h, const tb_raycast_inputs *in, const double sun[3], double *ms, tb_error *err);
+/* Casts every pixel with the given walk; frame: the view and the sun
+ * (tb_renderer_view). Depths are from the eye. Adds device time to *ms. */
+tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, cl_mem frame, int w, int h,
+                         const tb_raycast_inputs *in, double *ms, tb_error *err);
 
 void tb_raycast_release(tb_raycast *rc);
 

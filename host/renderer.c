@@ -1,6 +1,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "renderer.h"
 
+#include <math.h>
 #include <string.h>
 #include <time.h>
 
@@ -42,23 +43,40 @@ tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double 
     if (!s) s = tb_split_init(cl, &r->split, err);
     if (!s) s = tb_raster_init(cl, &r->raster, err);
     if (!s) s = tb_raycast_init(cl, &r->raycast, err);
+    if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY, sizeof(tb_frame_consts), NULL, &r->frame, STAGE, err);
     if (s) tb_renderer_release(r);
     return s;
+}
+
+tb_status tb_renderer_view(tb_renderer *r, const tb_camera *cam, const double sun[3], tb_error *err)
+{
+    tb_view view;
+    tb_status s = tb_camera_view(cam, &view, err);
+    if (s) return s;
+    const tb_terrain *t = &r->terrain;
+    int empty = isnan(t->zmin);
+    double lo[3] = {0, 0, empty ? 1 : t->zmin + t->zref};
+    double hi[3] = {(t->W - 1) * t->sx, (t->H - 1) * t->sy, empty ? 0 : t->zmax + t->zref};
+    tb_frame_consts fc;
+    tb_camera_pack(cam, &view, t->sx, t->sy, lo, hi, t->zref, sun, &fc);
+    /* Blocking: fc lives on this stack. 192 bytes, once a frame. */
+    TB_CL_TRY(clEnqueueWriteBuffer(r->cl->queue, r->frame, CL_TRUE, 0, sizeof fc, &fc, 0, NULL, NULL), STAGE, err);
+    r->w = cam->w;
+    r->h = cam->h;
+    return TB_OK;
+fail:
+    return TB_ECL;
 }
 
 tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_render_params *p, tb_frame_stats *st,
                             tb_error *err)
 {
     memset(st, 0, sizeof *st);
-    tb_view view;
-    tb_status s = tb_camera_view(cam, &view, err);
-    if (s) return s;
-    tb_split_params sp = {.w = cam->w, .h = cam->h, .tau = p->tau, .lod_factor = p->lod_factor, .no_lod = p->no_lod};
-    tb_camera_pack(cam, &view, r->terrain.sx, r->terrain.sy, &sp.cam, &sp.proj);
-    r->w = cam->w;
-    r->h = cam->h;
-
     double t0 = now_ms();
+    tb_status s = tb_renderer_view(r, cam, p->sun, err);
+    if (s) return s;
+    tb_split_params sp = {.frame = r->frame, .w = cam->w, .h = cam->h, .tau = p->tau, .lod_factor = p->lod_factor,
+                          .no_lod = p->no_lod};
     int uses_split = p->method == TB_METHOD_BOXES || p->method == TB_METHOD_MAXMIP;
     tb_raycast_inputs in = {.mip = r->mip.buf, .levels = r->mip.levels, .nlevels = r->mip.nlevels,
                             .march_step = (float)p->march_step};
@@ -71,15 +89,15 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
         st->split_passes = r->split.passes;
     }
     if (!s && p->method == TB_METHOD_BOXES) {
-        s = tb_raster_run(r->cl, &r->raster, &r->scan, r->split.boxes, r->split.nboxes, &sp.cam, &sp.proj, cam->w,
-                          cam->h, &st->raster_ms, err);
+        s = tb_raster_run(r->cl, &r->raster, &r->scan, r->split.boxes, r->split.nboxes, r->frame, cam->w, cam->h,
+                          &st->raster_ms, err);
         in.entry_box = r->raster.entry_box;
         in.entry_t = r->raster.entry_t;
         st->binned = r->raster.binned;
     }
     /* The walks are numbered like the methods (raycast.h). */
-    if (!s) s = tb_raycast_run(r->cl, &r->raycast, (tb_walk)p->method, &r->terrain, &sp.cam, cam->w, cam->h, &in,
-                               p->sun, &st->raycast_ms, err);
+    if (!s) s = tb_raycast_run(r->cl, &r->raycast, (tb_walk)p->method, &r->terrain, r->frame, cam->w, cam->h, &in,
+                               &st->raycast_ms, err);
     tb_status fs = tb_cl_finish(r->cl, STAGE, s ? NULL : err);
     st->frame_ms = now_ms() - t0;
     return s ? s : fs;
@@ -103,6 +121,8 @@ fail:
 
 void tb_renderer_release(tb_renderer *r)
 {
+    if (r->frame) clReleaseMemObject(r->frame);
+    r->frame = NULL;
     tb_raycast_release(&r->raycast);
     tb_raster_release(&r->raster);
     tb_split_release(&r->split);

@@ -50,6 +50,7 @@ typedef struct tb_renderer {
     tb_split split;
     tb_raster raster;
     tb_raycast raycast;
+    cl_mem frame;         /* the view's tb_frame_consts, set by tb_renderer_view */
     double mipmap_ms;     /* device time of the mipmap build (once per DEM) */
     int w, h;             /* size of the last frame */
 } tb_renderer;
@@ -57,6 +58,10 @@ typedef struct tb_renderer {
 /* Uploads dem with scales sx, sy, sz, builds the mipmap and every program. */
 tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
                            tb_error *err);
+
+/* Validates cam, packs the view for this terrain (with the sun for shading)
+ * and uploads it for the next stages to run; tb_renderer_frame calls it. */
+tb_status tb_renderer_view(tb_renderer *r, const tb_camera *cam, const double sun[3], tb_error *err);
 
 /* Renders one frame into device memory. */
 tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_render_params *p, tb_frame_stats *st,

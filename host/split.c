@@ -61,11 +61,11 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
         /* A level-0 pass has no children; its child-level arguments are unused. */
         int kc = k > 0 ? k - 1 : 0;
         cl_uint off_c = (cl_uint)mm->offset[kc];
-        s = tb_cl_args(sp->k_classify, STAGE, err, 21, sizeof(cl_mem), &sp->nodes[cur], sizeof(cl_uint), &nn,
+        s = tb_cl_args(sp->k_classify, STAGE, err, 20, sizeof(cl_mem), &sp->nodes[cur], sizeof(cl_uint), &nn,
                        sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
                        sizeof(cl_uint), &off_c, sizeof(int), &mm->cw[kc], sizeof(int), &mm->ch[kc],
                        sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin,
-                       sizeof(cl_float16), &p->cam, sizeof(cl_float16), &p->proj, sizeof(int), &p->w,
+                       sizeof(cl_mem), &p->frame, sizeof(int), &p->w,
                        sizeof(int), &p->h, sizeof(float), &split_area, sizeof(int), &ltau, sizeof(int), &no_lod,
                        sizeof(cl_mem), &sp->counts, sizeof(cl_mem), &sp->flags);
         if (!s) s = tb_cl_run(cl, sp->k_classify, 1, &n, NULL, ms, STAGE, err);

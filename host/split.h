@@ -12,7 +12,7 @@
 
 /* What a frame's split needs to know besides the terrain. */
 typedef struct tb_split_params {
-    cl_float16 cam, proj;  /* tb_camera_pack */
+    cl_mem frame;          /* the view, tb_frame_consts (tb_renderer_view) */
     int w, h;              /* image size */
     int tau;               /* texels per box side, a power of two */
     double lod_factor;     /* split when bottom area >= lod_factor * tau^2 pixels */

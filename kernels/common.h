@@ -1,24 +1,51 @@
-/* Shared by the kernels: the packed camera and the ray of a pixel, the slab
- * test and the patch quadratic's root, all in grid space (docs/DESIGN.md).
- * Inlined into each kernel file at build time, so every .cl file compiles on
- * its own with -I kernels.
+/* Shared by the kernels: the frame's view and the ray of a pixel, the slab
+ * test and the patch quadratic's root, all in grid space (docs/DESIGN.md),
+ * with z measured from the terrain's zref (host/terrain.h). Inlined into each
+ * kernel file at build time, so every .cl file compiles on its own with
+ * -I kernels.
  *
- * The camera travels as one float16 (host/camera.c packs it):
- *   s012 eye in grid space   s3 tan(fov/2) * w/h
- *   s456 forward (world)     s7 tan(fov/2)
- *   s89a right (world)       sb 1/sx
- *   scde up (world)          sf 1/sy                                    */
+ * The view is one constant buffer per frame (host/camera.c packs it):
+ *   cam    s012 eye             s3 tan(fov/2) * w/h
+ *          s456 forward (world) s7 tan(fov/2)
+ *          s89a right (world)   sb 1/sx
+ *          scde up (world)      sf 1/sy
+ *   proj   the basis dualised to grid space (split.cl)
+ *   org    xyz start of the centre pixel's ray, w its distance k from the eye
+ *   org_x  xyz the start's move per unit of image-plane x, w tan(fov/2) / h
+ *   org_y  xyz the same for image-plane y
+ *   sun    xyz unit vector towards the sun (world)                       */
 #ifndef TB_KERNEL_COMMON_H
 #define TB_KERNEL_COMMON_H
 
-/* Grid-space direction of pixel (px, py); |d| = 1 in world space, so the ray
- * parameter t is world distance. Same formula as SCENE.md. */
-float3 tb_pixel_dir(float16 cam, int px, int py, int w, int h)
+typedef struct tb_frame {
+    float16 cam, proj;
+    float4 org, org_x, org_y, sun;
+} tb_frame;
+
+/* A pixel's ray: o + t d in grid space with |d| = 1 in world space, so t is
+ * world distance, measured from o; o lies t0 from the eye. */
+typedef struct tb_ray {
+    float3 o, d;
+    float t0;
+} tb_ray;
+
+/* The ray of pixel (px, py), SCENE.md's formula. The image-plane x, y are an
+ * exact integer times one scale (tan(fov/2) w/h / w = tan(fov/2) / h), and
+ * the start is a small centre point plus x and y times small vectors: no
+ * large number is ever formed and cancelled (host/camera.c). */
+tb_ray tb_pixel_ray(constant tb_frame *F, int px, int py, int w, int h)
 {
-    float x = (2.0f * ((float)px + 0.5f) / (float)w - 1.0f) * cam.s3;
-    float y = (1.0f - 2.0f * ((float)py + 0.5f) / (float)h) * cam.s7;
-    float3 d = normalize(cam.s456 + x * cam.s89a + y * cam.scde);
-    return (float3)(d.x * cam.sb, d.y * cam.sf, d.z);
+    float sc = F->org_x.w;
+    float x = (float)(2 * px + 1 - w) * sc, y = (float)(h - 2 * py - 1) * sc;
+    float16 cam = F->cam;
+    float3 v = cam.s456 + x * cam.s89a + y * cam.scde;
+    float n = length(v);
+    float3 d = v / n;
+    tb_ray r;
+    r.o = F->org.xyz + x * F->org_x.xyz + y * F->org_y.xyz;
+    r.d = (float3)(d.x * cam.sb, d.y * cam.sf, d.z);
+    r.t0 = F->org.w * n;
+    return r;
 }
 
 /* Reciprocal of a ray direction for tb_ray_box. A zero component becomes a

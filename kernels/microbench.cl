@@ -22,17 +22,18 @@ kernel void mb_copy(global const float4 *src, global float4 *dst, uint n)
  * Writes the hit t, +inf if the ray does not meet the patch in that cell. No
  * DDA, sign carry between cells, shading or step count: those are the ray
  * cast's own work, which is what the floor is the measure of. */
-kernel void mb_cell_test(global const float *z, int W, int H, float16 cam, int w, int h,
+kernel void mb_cell_test(global const float *z, int W, int H, constant tb_frame *frame, int w, int h,
                          global const float *near_t, float zmin, float zmax, global float *out)
 {
     int px = get_global_id(0), py = get_global_id(1);
     if (px >= w || py >= h) return;
     size_t pix = (size_t)py * w + px;
-    float3 o = cam.s012, d = tb_pixel_dir(cam, px, py, w, h), inv = tb_inv_dir(d);
+    tb_ray ray = tb_pixel_ray(frame, px, py, w, h);
+    float3 o = ray.o, d = ray.d, inv = tb_inv_dir(d);
     int cw0 = W - 1, ch0 = H - 1;
     float tb0, tb1;
     int in_box = tb_ray_box(o, inv, (float3)(0.0f, 0.0f, zmin), (float3)((float)cw0, (float)ch0, zmax), &tb0, &tb1);
-    float tn = near_t[pix];
+    float tn = near_t[pix] - ray.t0; /* a depth, from the eye */
     float3 p = o + (tn < INFINITY ? tn : in_box ? tb0 : 0.0f) * d;
     int a = clamp((int)floor(p.x), 0, cw0 - 1), c = clamp((int)floor(p.y), 0, ch0 - 1);
 
@@ -73,5 +74,5 @@ kernel void mb_cell_test(global const float *z, int W, int H, float16 cam, int w
     }
     if (root < 0.0f && fabs(fb) <= tol) root = L;
     int hole = isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11);
-    out[pix] = root >= 0.0f && !hole ? t_in + root : INFINITY;
+    out[pix] = root >= 0.0f && !hole ? ray.t0 + (t_in + root) : INFINITY;
 }

@@ -1,7 +1,7 @@
 /* The tiled box rasterizer: the paper's occlusion-culling pass. Boxes are
  * binned to TB_TILE x TB_TILE pixel tiles (count, host-driven device scan,
  * scatter); then every pixel finds, among its tile's boxes, the first one its
- * ray enters (a depth test on the slab entry). cam and proj as in split.cl. */
+ * ray enters (a depth test on the slab entry). The view as in common.h. */
 #include "common.h"
 
 #ifndef TB_TILE
@@ -11,9 +11,9 @@
 /* The tiles a box can cover: the bounds of its eight projected corners plus
  * a pixel of margin; every tile when a corner is at or behind the eye plane.
  * Returns 0 when no pixel ray can enter the box. */
-int tb_box_tiles(float8 box, float16 cam, float16 proj, int w, int h, int tiles_x, int tiles_y,
-                 int4 *rect)
+int tb_box_tiles(float8 box, constant tb_frame *frame, int w, int h, int tiles_x, int tiles_y, int4 *rect)
 {
+    float16 cam = frame->cam, proj = frame->proj;
     float xmin = INFINITY, xmax = -INFINITY, ymin = INFINITY, ymax = -INFINITY;
     int near = 0, ahead = 0;
     for (int c = 0; c < 8; c++) {
@@ -47,19 +47,19 @@ int tb_box_tiles(float8 box, float16 cam, float16 proj, int w, int h, int tiles_
     return 1;
 }
 
-kernel void raster_count(global const float8 *boxes, uint nb, float16 cam, float16 proj,
+kernel void raster_count(global const float8 *boxes, uint nb, constant tb_frame *frame,
                          int w, int h, int tiles_x, int tiles_y, global uint *tile_count)
 {
     uint b = get_global_id(0);
     if (b >= nb) return;
     int4 r;
-    if (!tb_box_tiles(boxes[b], cam, proj, w, h, tiles_x, tiles_y, &r)) return;
+    if (!tb_box_tiles(boxes[b], frame, w, h, tiles_x, tiles_y, &r)) return;
     for (int ty = r.y; ty <= r.w; ty++)
         for (int tx = r.x; tx <= r.z; tx++)
             atomic_inc(&tile_count[ty * tiles_x + tx]);
 }
 
-kernel void raster_scatter(global const float8 *boxes, uint nb, float16 cam, float16 proj,
+kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_frame *frame,
                            int w, int h, int tiles_x, int tiles_y,
                            global const uint *tile_offset, global uint *tile_cursor,
                            global uint *tile_list)
@@ -67,7 +67,7 @@ kernel void raster_scatter(global const float8 *boxes, uint nb, float16 cam, flo
     uint b = get_global_id(0);
     if (b >= nb) return;
     int4 r;
-    if (!tb_box_tiles(boxes[b], cam, proj, w, h, tiles_x, tiles_y, &r)) return;
+    if (!tb_box_tiles(boxes[b], frame, w, h, tiles_x, tiles_y, &r)) return;
     for (int ty = r.y; ty <= r.w; ty++)
         for (int tx = r.x; tx <= r.z; tx++) {
             int t = ty * tiles_x + tx;
@@ -76,14 +76,16 @@ kernel void raster_scatter(global const float8 *boxes, uint nb, float16 cam, flo
 }
 
 /* Per pixel: the first box entered (smallest entry t, ties to the smaller
- * index so the result does not depend on the scatter's atomic order), or -1. */
-kernel void raster_resolve(global const float8 *boxes, float16 cam, int w, int h, int tiles_x,
+ * index so the result does not depend on the scatter's atomic order), or -1.
+ * entry_t is measured from the pixel's ray start (tb_pixel_ray), not the eye. */
+kernel void raster_resolve(global const float8 *boxes, constant tb_frame *frame, int w, int h, int tiles_x,
                            global const uint *tile_offset, global const uint *tile_list,
                            global int *entry_box, global float *entry_t)
 {
     int px = get_global_id(0), py = get_global_id(1);
     if (px >= w || py >= h) return;
-    float3 o = cam.s012, inv = tb_inv_dir(tb_pixel_dir(cam, px, py, w, h));
+    tb_ray ray = tb_pixel_ray(frame, px, py, w, h);
+    float3 o = ray.o, inv = tb_inv_dir(ray.d);
     int t = (py / TB_TILE) * tiles_x + px / TB_TILE;
     uint begin = tile_offset[t], end = tile_offset[t + 1];
     float best_t = INFINITY;

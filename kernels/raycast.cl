@@ -308,17 +308,18 @@ int tb_walk_march(tb_grid g, float step, float3 o, float3 d, float t_start, floa
     return 0;
 }
 
-kernel void raycast(global const float *z, int W, int H, float16 cam, int w, int h,
+kernel void raycast(global const float *z, int W, int H, constant tb_frame *frame, int w, int h,
                     global const int *entry_box, global const float *entry_t,
                     global const int *levelmap, int map_w, int ltau,
                     global const float *mip, global const uint4 *levels, int nlev, float march_step,
-                    float zmin, float zmax, float4 sun, float sx, float sy,
+                    float zmin, float zmax, float sx, float sy,
                     global uchar4 *colour, global float *depth, global uint *steps)
 {
     int px = get_global_id(0), py = get_global_id(1);
     if (px >= w || py >= h) return;
     size_t pix = (size_t)py * w + px;
-    float3 o = cam.s012, d = tb_pixel_dir(cam, px, py, w, h);
+    tb_ray ray = tb_pixel_ray(frame, px, py, w, h);
+    float3 o = ray.o, d = ray.d;
     float3 dw = normalize((float3)(d.x * sx, d.y * sy, d.z)); /* world direction */
     tb_grid g = {z, W, W - 1, H - 1};
     int map_h = ((g.ch0 - 1) >> ltau) + 1;
@@ -359,7 +360,7 @@ kernel void raycast(global const float *z, int W, int H, float16 cam, int w, int
         float3 base = e < 0.4f ? mix(lowc, midc, e / 0.4f)
                     : e < 0.75f ? mix(midc, rock, (e - 0.4f) / 0.35f)
                     : mix(rock, snow, (e - 0.75f) / 0.25f);
-        float lambert = fmax(dot(n, sun.xyz), 0.0f);
+        float lambert = fmax(dot(n, frame->sun.xyz), 0.0f);
         rgb = base * (0.25f + 0.75f * lambert);
     } else {
         float k = clamp(dw.z, 0.0f, 1.0f);
@@ -367,6 +368,6 @@ kernel void raycast(global const float *z, int W, int H, float16 cam, int w, int
     }
     /* +0.5 and truncation: an explicit rounding mode (_rte) is slow on CPUs. */
     colour[pix] = convert_uchar4_sat((float4)(rgb * 255.0f + 0.5f, 255.0f));
-    depth[pix] = t_hit;
+    depth[pix] = ray.t0 + t_hit; /* from the eye; inf stays inf */
     steps[pix] = nsteps;
 }

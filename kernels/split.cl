@@ -3,7 +3,7 @@
  * a device prefix sum over its counts gives each output its slot;
  * split_scatter writes children to the next pass and leaves as boxes.
  *
- * cam is the packed grid-space camera of common.h. proj holds the camera
+ * The view is common.h's tb_frame. Its proj holds the camera
  * basis dualised to grid space, so that dot(P - E, proj.s012) equals the world
  * dot product with the forward vector for grid-space points P, E:
  *   s012 forward * (sx, sy, 1)   s3 tan(fov/2) * w/h
@@ -74,7 +74,7 @@ kernel void split_classify(global const int2 *nodes, uint n, int k,
                            global const float *mip, uint off_k, int cwk,
                            uint off_c, int cwc, int chc,
                            int cw0, int ch0, float zmin,
-                           float16 cam, float16 proj, int w, int h,
+                           constant tb_frame *frame, int w, int h,
                            float split_area, int ltau, int no_lod,
                            global uint *counts, global uchar *flags)
 {
@@ -85,6 +85,7 @@ kernel void split_classify(global const int2 *nodes, uint n, int k,
     float3 lo, hi;
     tb_node_box(k, nd.x, nd.y, cw0, ch0, zmin, zmax, &lo, &hi);
 
+    float16 cam = frame->cam, proj = frame->proj;
     uint flag = 0, nchild = 0;
     if (zmax != -INFINITY && !tb_outside_frustum(lo, hi, cam, proj)) {
         int split = k > ltau && (no_lod || tb_bottom_area(lo, hi, cam, proj, w, h) >= split_area);

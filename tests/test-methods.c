@@ -36,7 +36,7 @@ static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double 
         fprintf(stderr, "%s: %s\n", name, err.msg);
         exit(1);
     }
-    float *grid = tl_grid(dem, sz);
+    float *grid = tl_grid(dem, sz, 0);
     ref_terrain rt = {dem->width, dem->height, grid, sx, sy};
     ref_mipmap rm;
     CHECK(ref_mipmap_build(&rt, &rm) == 0);

@@ -1,11 +1,45 @@
 /* The device max mipmap equals the reference level by level, exactly, for
- * odd and even sizes, with and without voids. */
+ * odd and even sizes, with and without voids; and the heights are stored
+ * from the middle of their range. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "test.h"
 #include "testlib.h"
+
+static int cmp_f(const void *a, const void *b)
+{
+    float x = *(const float *)a, y = *(const float *)b;
+    return (x > y) - (x < y);
+}
+
+/* zref is the median of the non-nodata samples (the lower middle of an even
+ * count; above 2^20 samples, where the terrain takes the median of a strided
+ * subset, within 5% of the middle rank), and the device's bounds are the
+ * world ones less zref. */
+static void check_zref(const tb_dem *dem, double sz, const tb_terrain *t, const char *what)
+{
+    size_t n = (size_t)dem->width * dem->height, m = 0;
+    float *v = malloc(n * sizeof *v);
+    CHECK(v != NULL);
+    for (size_t i = 0; i < n; i++)
+        if (!isnan(dem->h[i])) v[m++] = dem->h[i];
+    if (m == 0) {
+        CHECK(t->zref == 0 && isnan(t->zmin) && isnan(t->zmax));
+    } else {
+        qsort(v, m, sizeof *v, cmp_f);
+        size_t below = 0;
+        while (below < m && v[below] * sz < t->zref) below++;
+        int exact = n <= (1u << 20);
+        if (exact ? t->zref != v[(m - 1) / 2] * sz : fabs((double)below / m - 0.5) > 0.05) {
+            fprintf(stderr, "%s: zref %.9g, median %.9g\n", what, t->zref, v[(m - 1) / 2] * sz);
+            exit(1);
+        }
+        CHECK(t->zmin == (float)(v[0] * sz - t->zref) && t->zmax == (float)(v[m - 1] * sz - t->zref));
+    }
+    free(v);
+}
 
 static void check_dem(tb_cl *cl, const tb_dem *dem, double sz, const char *what)
 {
@@ -17,7 +51,9 @@ static void check_dem(tb_cl *cl, const tb_dem *dem, double sz, const char *what)
         fprintf(stderr, "%s: %s\n", what, err.msg);
         exit(1);
     }
-    float *grid = tl_grid(dem, sz);
+    /* The device's heights are measured from t.zref; max commutes with that. */
+    float *grid = tl_grid(dem, sz, t.zref);
+    check_zref(dem, sz, &t, what);
     ref_terrain rt = {dem->width, dem->height, grid, 1, 1};
     ref_mipmap rm;
     int have = ref_mipmap_build(&rt, &rm) == 0;

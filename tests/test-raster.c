@@ -13,8 +13,8 @@ static void check_case(tb_renderer *r, const tb_camera *cam, int tau, double lod
     tb_split_params sp;
     tl_split(r, cam, tau, lodf, no_lod, &sp);
     double ms = 0;
-    if (tb_raster_run(r->cl, &r->raster, &r->scan, r->split.boxes, r->split.nboxes, &sp.cam, &sp.proj, cam->w,
-                      cam->h, &ms, &err) ||
+    if (tb_raster_run(r->cl, &r->raster, &r->scan, r->split.boxes, r->split.nboxes, sp.frame, cam->w, cam->h, &ms,
+                      &err) ||
         tb_cl_finish(r->cl, "raster", &err)) {
         fprintf(stderr, "%s: %s\n", what, err.msg);
         exit(1);
@@ -32,6 +32,8 @@ static void check_case(tb_renderer *r, const tb_camera *cam, int tau, double lod
     CHECK(clEnqueueReadBuffer(r->cl->queue, r->raster.entry_t, CL_TRUE, 0, (size_t)npix * sizeof *et, et, 0, NULL,
                               NULL) == CL_SUCCESS);
     ref_camera rc = tl_to_ref_camera(cam);
+    double zref = r->terrain.zref; /* boxes are in the device frame, heights from zref */
+    tb_frame_consts fc = tl_read_view(r);
     long covered = 0, bad = 0;
     for (int py = 0; py < cam->h; py++)
         for (int px = 0; px < cam->w; px++) {
@@ -39,30 +41,31 @@ static void check_case(tb_renderer *r, const tb_camera *cam, int tau, double lod
             ref_pixel_ray(&rc, r->terrain.sx, r->terrain.sy, px, py, o, d);
             double best = INFINITY;
             for (long b = 0; b < nb; b++) {
-                double lo[3] = {boxes[b][0], boxes[b][1], boxes[b][2]};
-                double hi[3] = {boxes[b][4], boxes[b][5], boxes[b][6]};
+                double lo[3] = {boxes[b][0], boxes[b][1], boxes[b][2] + zref};
+                double hi[3] = {boxes[b][4], boxes[b][5], boxes[b][6] + zref};
                 double tn, tf;
                 if (ref_ray_box(o, d, lo, hi, &tn, &tf) && tn < best) best = tn;
             }
             long p = (long)py * cam->w + px;
             int b = eb[p];
+            double et_eye = et[p] + tl_ray_start(&fc, cam, px, py);
             covered += isfinite(best) != 0;
             double tol = 1e-4 * fabs(best) + 1e-4;
             int ok;
             if (!isfinite(best)) {
                 ok = b == -1;
             } else {
-                ok = b >= 0 && b < nb && fabs(et[p] - best) <= tol;
+                ok = b >= 0 && b < nb && fabs(et_eye - best) <= tol;
                 if (ok) {
                     /* The chosen box must itself be entered at that distance. */
-                    double lo[3] = {boxes[b][0], boxes[b][1], boxes[b][2]};
-                    double hi[3] = {boxes[b][4], boxes[b][5], boxes[b][6]};
+                    double lo[3] = {boxes[b][0], boxes[b][1], boxes[b][2] + zref};
+                    double hi[3] = {boxes[b][4], boxes[b][5], boxes[b][6] + zref};
                     double tn, tf;
                     ok = ref_ray_box(o, d, lo, hi, &tn, &tf) && fabs(tn - best) <= tol;
                 }
             }
             if (!ok && bad++ < 5)
-                fprintf(stderr, "  pixel (%d,%d): device box %d t %.7g, reference t %.7g\n", px, py, b, et[p], best);
+                fprintf(stderr, "  pixel (%d,%d): device box %d t %.7g, reference t %.7g\n", px, py, b, et_eye, best);
         }
     printf("%-44s boxes %6ld covered %6ld/%ld mismatched %ld\n", what, nb, covered, npix, bad);
     /* Grazing rays along a box edge may round either way in float. */

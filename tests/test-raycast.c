@@ -53,11 +53,12 @@ static int check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, c
         for (long i = 0; i < (long)bw * bh; i++) CHECK_INT_EQ(dmap[i], map[i]);
         free(dmap);
     }
-    float *grid = tl_grid(dem, r->terrain.sz);
+    float *grid = tl_grid(dem, r->terrain.sz, 0);
     ref_terrain rt = {dem->width, dem->height, grid, r->terrain.sx, r->terrain.sy};
     ref_mipmap rm;
     CHECK(ref_mipmap_build(&rt, &rm) == 0);
     ref_camera rc = tl_to_ref_camera(cam);
+    tb_frame_consts fc = tl_read_view(r);
     double lo[3] = {0, 0, rm.zmin}, hi[3] = {dem->width - 1, dem->height - 1, rm.zmax};
     for (int py = 0; py < cam->h; py++)
         for (int px = 0; px < cam->w; px++) {
@@ -68,7 +69,8 @@ static int check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, c
             if (!ref_ray_box(o, d, lo, hi, &tn, &tf)) continue;
             if (boxes_method) {
                 if (eb[i] < 0) continue;
-                ref[i] = ref_cast_map(&rt, &rm, o, d, map, bw, bh, p->tau, fmax(et[i], tn), NULL);
+                ref[i] = ref_cast_map(&rt, &rm, o, d, map, bw, bh, p->tau,
+                                      fmax(et[i] + tl_ray_start(&fc, cam, px, py), tn), NULL);
             } else if (uses_map) {
                 ref[i] = ref_cast_map(&rt, &rm, o, d, map, bw, bh, p->tau, tn, NULL);
             } else {

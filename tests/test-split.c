@@ -40,7 +40,7 @@ static void check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, 
     leaf *D = malloc((size_t)(nd ? nd : 1) * sizeof *D);
     for (long i = 0; i < nd; i++) D[i] = (leaf){dl[i].s[0], dl[i].s[1], dl[i].s[2], dl[i].s[3], 0};
 
-    float *grid = tl_grid(dem, r->terrain.sz);
+    float *grid = tl_grid(dem, r->terrain.sz, 0);
     ref_terrain rt = {dem->width, dem->height, grid, r->terrain.sx, r->terrain.sy};
     ref_mipmap rm;
     CHECK(ref_mipmap_build(&rt, &rm) == 0);

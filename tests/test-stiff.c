@@ -11,11 +11,11 @@
  * range the shader can produce (NaN would saturate to 0, inf to 255) and
  * alpha 255; every ray strictly within its walk's loop bound (one that reaches
  * it was cut off). A case where float32 cannot meet that states a looser
- * bound in its own code, with the reason and the measured figures. The three
- * renderer bugs this suite found (KNOWN_* below: rays along a box face, the
- * maxmip walk at node corners, a too loose end-of-ray tolerance) are fixed;
- * their cases stay tagged, print "KNOWN FAILURE" if they regress, and then
- * fail the test like any other. At the end, a table of every case and method.
+ * bound in its own code, with the reason and the measured figures. The
+ * renderer bugs this suite found (rays along a box face, the maxmip walk at
+ * node corners, a too loose end-of-ray tolerance, far cameras and high
+ * offsets losing float32's digits) are fixed (docs/PRECISION.md); their cases
+ * say so where they stand. At the end, a table of every case and method.
  * TB_STIFF_DEBUG=1 prints the pixels whose rays reach the loop bound. */
 #define _DEFAULT_SOURCE
 #include <math.h>
@@ -29,9 +29,7 @@
 #include "testlib.h"
 
 static tb_cl g_cl;
-static int g_unexpected;  /* failures not marked as known */
-static int g_known;       /* known failures seen failing */
-static int g_known_fixed; /* known failures that passed */
+static int g_failed; /* cases with a method failing */
 
 /* ------------------------------------------------------------ result table */
 
@@ -77,7 +75,7 @@ static void scene_open(scene *s, const char *what, tb_dem *dem, double sx, doubl
         fprintf(stderr, "%s: %s\n", what, err.msg);
         exit(1);
     }
-    s->grid = tl_grid(&s->dem, sz);
+    s->grid = tl_grid(&s->dem, sz, 0);
     s->rt = (ref_terrain){s->dem.width, s->dem.height, s->grid, sx, sy};
     s->has_cells = ref_mipmap_build(&s->rt, &s->rm) == 0;
 }
@@ -146,42 +144,6 @@ typedef struct limits {
 
 static const limits STRICT = {1e-4, 0.001, 0.001};
 
-/* A known renderer bug: the methods it affects (bits 1 << tb_method) and
- * the diagnosis, printed with the failure. */
-typedef struct known {
-    unsigned methods;
-    const char *tag, *why;
-} known;
-
-#define BIT(m) (1u << (m))
-
-/* The known bugs, each confirmed by fixing it in a scratch copy of the
- * kernels (not here): the cases it affects then pass the strict check.
- *
- * face: a zero direction component makes tb_inv_dir give +-1e30, and a ray
- * lying in the slab face that sign points to (u = W-1, v = H-1 or z = zmax
- * for +0) gets (hi - o) * inv = 0, so t_exit = 0: the ray misses the terrain
- * box (and, in the rasterizer, every box it lies on the top of). */
-static const known KNOWN_FACE = {BIT(TB_METHOD_BOXES) | BIT(TB_METHOD_PLAIN) | BIT(TB_METHOD_MAXMIP), "face",
-                                 "tb_ray_box (kernels/common.h): a ray lying in a box face with a zero direction "
-                                 "component (u = W-1, v = H-1 or z = zmax for +0) gets t_exit = 0 and misses"};
-/* corner: not passed by a case; run_case recognises it by its signature,
- * maxmip rays cut off by the loop bound, where the case passes once those
- * rays are left out (any other failure of maxmip stays a FAIL). */
-static const known KNOWN_CORNER = {BIT(TB_METHOD_MAXMIP), "corner",
-                                   "tb_walk_maxmip (kernels/raycast.cl): a ray through (or within rounding of) a "
-                                   "node corner finds its next node from the rounded position of the other axis "
-                                   "and ping-pongs between the two nodes beside the corner until the loop bound"};
-/* tol: tb_cell_test counts |f| <= 4e-6 (|o.z| + |t d.z| + max |corner|) as
- * a hit in a ray's first cell and where it leaves the terrain box. With the
- * eye 2.6e6 up (a camera 1e7 away at 15 degrees) that is 21 units, some 30
- * times the float32 rounding of f there: rays entering or leaving the box
- * that close above the surface hit at the entry or exit. */
-static const known KNOWN_TOL = {BIT(TB_METHOD_BOXES) | BIT(TB_METHOD_PLAIN) | BIT(TB_METHOD_MAXMIP), "tol",
-                                "tb_cell_test (kernels/raycast.cl): the end-of-ray tolerance 4e-6 (|o.z| + |t d.z| "
-                                "+ max|corner|) grows with the eye's height to tens of units at far cameras: false "
-                                "hits at the terrain box's entry and exit"};
-
 enum { EXPECT_ANY = -1, EXPECT_ALL_MISS = 0, EXPECT_SOME_HIT = 1 };
 
 static const tb_method METHODS[3] = {TB_METHOD_BOXES, TB_METHOD_PLAIN, TB_METHOD_MAXMIP};
@@ -200,9 +162,8 @@ static unsigned step_bound(const scene *s, tb_method m)
  * reference. lim: the bounds (STRICT unless the case says why not); expect:
  * EXPECT_ALL_MISS also requires the reference and every method to miss
  * everywhere, EXPECT_SOME_HIT that the reference hits somewhere (so the case
- * tests something); kn: NULL, or the known bug this case shows in some
- * methods. Returns 1 when every method passed. */
-static int run_case(scene *s, const char *name, const tb_camera *cam, limits lim, int expect, const known *kn)
+ * tests something). Returns 1 when every method passed. */
+static int run_case(scene *s, const char *name, const tb_camera *cam, limits lim, int expect)
 {
     tb_error err = {0};
     long n = (long)cam->w * cam->h;
@@ -238,7 +199,7 @@ static int run_case(scene *s, const char *name, const tb_camera *cam, limits lim
     char line[1024];
     int len = snprintf(line, sizeof line, "%s: dem %dx%d, image %dx%d, ref hits %ld", name, s->dem.width,
                        s->dem.height, cam->w, cam->h, ref_hits);
-    int all_ok = 1, unexpected = 0, known_failed = 0, known_passed = 0, corner_seen = 0, known_failed_kn = 0;
+    int all_ok = 1;
     for (int mi = 0; mi < 3; mi++) {
         tb_render_params p = {.method = METHODS[mi], .tau = 16, .lod_factor = 4, .no_lod = 1, .march_step = 1,
                               .sun = {0.3, 0.4, 0.8660254}};
@@ -247,7 +208,7 @@ static int run_case(scene *s, const char *name, const tb_camera *cam, limits lim
                        tb_renderer_read(&s->r, rgba, depth, steps, &err) == TB_OK;
         long nan_depth = 0, bad_colour = 0, at_bound = 0;
         unsigned max_steps = 0, bound = step_bound(s, p.method);
-        tl_depth_cmp c = {0}, cx = {0};
+        tl_depth_cmp c = {0};
         if (frame_ok) {
             for (long i = 0; i < n; i++) {
                 const uint8_t *px = rgba + 4 * i;
@@ -268,30 +229,13 @@ static int run_case(scene *s, const char *name, const tb_camera *cam, limits lim
                 }
             }
             c = tl_compare_depth(clean, ref, n, lim.rel_tol);
-            if (at_bound) { /* the same without the rays cut off by the bound */
-                for (long i = 0; i < n; i++)
-                    if (steps[i] >= bound) clean[i] = (float)ref[i];
-                cx = tl_compare_depth(clean, ref, n, lim.rel_tol);
-            }
         } else {
             printf("%s [%s]: frame failed: %s\n", name, tb_method_name(p.method), err.msg);
         }
         double hm = n ? (double)c.hitmiss_diff / n : 0, bad = c.both_hit ? (double)c.rel_bad / c.both_hit : 0;
         int ok = frame_ok && hm <= lim.hm_frac && bad <= lim.bad_frac && nan_depth == 0 && bad_colour == 0 &&
                  at_bound == 0 && (expect != EXPECT_ALL_MISS || c.hits_a == 0);
-        int by_kn = kn && (kn->methods & BIT(p.method)), by_corner = 0;
-        if (!ok && frame_ok && at_bound && (KNOWN_CORNER.methods & BIT(p.method)) && nan_depth == 0 &&
-            bad_colour == 0 && (double)cx.hitmiss_diff / n <= lim.hm_frac &&
-            (cx.both_hit ? (double)cx.rel_bad / cx.both_hit : 0) <= lim.bad_frac &&
-            (expect != EXPECT_ALL_MISS || cx.hits_a == 0))
-            by_corner = corner_seen = 1;
-        if (!ok && by_kn && at_bound && (KNOWN_CORNER.methods & BIT(p.method))) by_corner = corner_seen = 1; /* too */
-        int is_known = by_kn || by_corner;
         all_ok &= ok;
-        unexpected |= !ok && !is_known;
-        known_failed |= !ok && is_known;
-        known_failed_kn |= !ok && by_kn;
-        known_passed |= ok && by_kn;
         if (len < (int)sizeof line)
             len += snprintf(line + len, sizeof line - len,
                             " | %s: hits %ld, hit/miss differ %ld (%.3f%%), rel>%.0e %ld, p99.9 %.2e, max %.2e, "
@@ -313,31 +257,10 @@ static int run_case(scene *s, const char *name, const tb_camera *cam, limits lim
         rw->steps = max_steps;
         rw->bound = bound;
         int looser = lim.rel_tol != STRICT.rel_tol || lim.bad_frac != STRICT.bad_frac || lim.hm_frac != STRICT.hm_frac;
-        if (ok)
-            snprintf(rw->status, sizeof rw->status, "%s%s", by_kn ? "ok (was known)" : "ok", looser ? " (looser)" : "");
-        else if (by_corner && by_kn)
-            snprintf(rw->status, sizeof rw->status, "KNOWN: corner, %s", kn->tag);
-        else if (is_known)
-            snprintf(rw->status, sizeof rw->status, "KNOWN: %s", by_corner ? KNOWN_CORNER.tag : kn->tag);
-        else
-            snprintf(rw->status, sizeof rw->status, "FAIL");
-        size_t sl = strlen(rw->status);
-        if (!ok && looser) snprintf(rw->status + sl, sizeof rw->status - sl, " (looser)");
+        snprintf(rw->status, sizeof rw->status, "%s%s", ok ? "ok" : "FAIL", looser ? " (looser)" : "");
     }
-    if (unexpected) {
-        printf("FAIL: %s\n", line);
-        g_unexpected++;
-    } else if (known_failed) {
-        printf("KNOWN FAILURE: %s (%s%s%s)\n", line, kn && known_failed_kn ? kn->why : "",
-               kn && known_failed_kn && corner_seen ? "; " : "", corner_seen ? KNOWN_CORNER.why : "");
-        g_known++;
-    } else {
-        printf("%s\n", line);
-    }
-    if (known_passed) {
-        printf("NOTE: %s: a method marked as a known failure (%s) passes\n", name, kn->why);
-        g_known_fixed++;
-    }
+    if (!all_ok) g_failed++;
+    printf("%s%s\n", all_ok ? "" : "FAIL: ", line);
     fflush(stdout);
     free(ref);
     free(depth);
@@ -351,7 +274,7 @@ static int run_case(scene *s, const char *name, const tb_camera *cam, limits lim
 
 /* Every case is a function named as the case; it renders one camera and
  * prints one line (run_case). A group opens the scene its cases share. */
-#define RUN(s, cam, lim, expect, kn) run_case((s), __func__, &(cam), (lim), (expect), (kn))
+#define RUN(s, cam, lim, expect) run_case((s), __func__, &(cam), (lim), (expect))
 
 static tb_camera vertical_cam(double x, double y, double z_from, double z_to, double fov, int w, int h)
 {
@@ -383,88 +306,90 @@ static double axis_top(const scene *s) { return s->dem.max + 20; }
 static void axis_x_on_grid_line_1col(scene *s)
 {
     tb_camera c = cam_at(-10, 20, axis_top(s), 40, 20, 10, 50, 1, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void axis_x_on_grid_line_odd(scene *s)
 {
     tb_camera c = cam_at(-10, 20, axis_top(s), 40, 20, 10, 50, 63, 35);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void axis_x_mid_cell_1col(scene *s)
 {
     tb_camera c = cam_at(-10, 20.5, axis_top(s), 40, 20.5, 10, 50, 1, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void axis_y_on_grid_line_1col(scene *s)
 {
     tb_camera c = cam_at(30, -10, axis_top(s), 30, 30, 10, 50, 1, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void axis_y_on_grid_line_odd(scene *s)
 {
     tb_camera c = cam_at(30, -10, axis_top(s), 30, 30, 10, 50, 63, 35);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void axis_y_mid_cell_1col(scene *s)
 {
     tb_camera c = cam_at(30.5, -10, axis_top(s), 30.5, 30, 10, 50, 1, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void axis_x_reverse_1col(scene *s)
 {
     tb_camera c = cam_at(80, 24, axis_top(s), 30, 24, 10, 50, 1, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void axis_y_reverse_1col(scene *s)
 {
     tb_camera c = cam_at(32, 70, axis_top(s), 32, 20, 10, 50, 1, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* The centre pixel's d = (1, 0, 0) exactly: zero y and z components. */
 static void axis_x_horizontal_odd(scene *s)
 {
     tb_camera c = cam_at(-10, 20, 25, 40, 20, 25, 30, 31, 31);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void axis_y_horizontal_odd(scene *s)
 {
     tb_camera c = cam_at(32, -10, 25, 32, 40, 25, 30, 31, 31);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* The rays lie in the terrain box's face u = 0 (v = 0): these work. */
 static void along_west_edge_1col(scene *s)
 {
     tb_camera c = cam_at(0, -10, axis_top(s), 0, 30, 10, 50, 1, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void along_south_edge_1col(scene *s)
 {
     tb_camera c = cam_at(-10, 0, axis_top(s), 40, 0, 10, 50, 1, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
-/* In the face u = W-1 (v = H-1), with d.x = +0 (d.y = +0): KNOWN_FACE, all miss. */
+/* In the face u = W-1 (v = H-1), with d.x = +0 (d.y = +0): every ray missed
+ * until tb_ray_box learnt that a zero component inside the slab constrains
+ * nothing (the face bug). */
 static void along_east_edge_1col(scene *s)
 {
     tb_camera c = cam_at(64, -10, axis_top(s), 64, 30, 10, 50, 1, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, &KNOWN_FACE);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void along_north_edge_1col(scene *s)
 {
     tb_camera c = cam_at(-10, 48, axis_top(s), 40, 48, 10, 50, 1, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, &KNOWN_FACE);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void group_axis_parallel(void)
@@ -499,56 +424,56 @@ static void group_axis_parallel(void)
 static void straight_down_corner(scene *s)
 {
     tb_camera c = vertical_cam(32, 24, s->dem.max + 30, 0, 60, 63, 35);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void straight_down_corner_1px(scene *s)
 {
     tb_camera c = vertical_cam(32, 24, s->dem.max + 30, 0, 60, 1, 1);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void straight_down_edge(scene *s)
 {
     tb_camera c = vertical_cam(32, 24.5, s->dem.max + 30, 0, 60, 63, 35);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void straight_down_edge_1px(scene *s)
 {
     tb_camera c = vertical_cam(32, 24.5, s->dem.max + 30, 0, 60, 1, 1);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void straight_down_centre(scene *s)
 {
     tb_camera c = vertical_cam(32.5, 24.5, s->dem.max + 30, 0, 60, 63, 35);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void straight_down_centre_1px(scene *s)
 {
     tb_camera c = vertical_cam(32.5, 24.5, s->dem.max + 30, 0, 60, 1, 1);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* From below the terrain (under zmin), looking up: hits from below. */
 static void straight_up_below_corner(scene *s)
 {
     tb_camera c = vertical_cam(32, 24, s->dem.min - 30, s->dem.max + 30, 60, 63, 35);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void straight_up_below_edge(scene *s)
 {
     tb_camera c = vertical_cam(32, 24.5, s->dem.min - 30, s->dem.max + 30, 60, 63, 35);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void straight_up_below_centre(scene *s)
 {
     tb_camera c = vertical_cam(32.5, 24.5, s->dem.min - 30, s->dem.max + 30, 60, 63, 35);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* Under the surface but inside the terrain box (above zmin). */
@@ -557,7 +482,7 @@ static void straight_up_under_surface_in_box(scene *s)
     double h = surf_h(s, 20.5, 30.25);
     CHECK(h - 2 > s->dem.min);
     tb_camera c = vertical_cam(20.5, 30.25, h - 2, s->dem.max + 30, 60, 63, 35);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* Straight down with the default up (0,0,1): parallel, an error. */
@@ -595,51 +520,51 @@ static void group_vertical(void)
 static void eye_on_cell_corner(scene *s)
 {
     tb_camera c = cam_at(10, 12, s->dem.max + 15, 60, 50, 0, 60, 97, 55);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* Its centre column runs diagonally through grid corners (d.x = d.y). */
 static void eye_on_cell_corner_back(scene *s)
 {
     tb_camera c = cam_at(80, 70, s->dem.max + 15, 20, 10, 0, 60, 97, 55);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void eye_on_cell_edge_u(scene *s)
 {
     tb_camera c = cam_at(10, 12.5, s->dem.max + 15, 60, 50, 0, 60, 97, 55);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void eye_on_cell_edge_v(scene *s)
 {
     tb_camera c = cam_at(10.5, 12, s->dem.max + 15, 60, 50, 0, 60, 97, 55);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* u = 32, v = 48: a corner of the tau boxes, on the terrain box's top face. */
 static void eye_on_box_corner_top_face(scene *s)
 {
-    tb_camera c = cam_at(32, 48, s->r.terrain.zmax, 70, 20, s->r.terrain.zmin, 70, 97, 55);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    tb_camera c = cam_at(32, 48, s->rm.zmax, 70, 20, s->rm.zmin, 70, 97, 55);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void eye_on_box_face_u16(scene *s)
 {
-    tb_camera c = cam_at(16, 40.3, s->dem.max + 15, 70, 20, s->r.terrain.zmin, 70, 97, 55);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    tb_camera c = cam_at(16, 40.3, s->dem.max + 15, 70, 20, s->rm.zmin, 70, 97, 55);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void eye_on_terrain_box_corner(scene *s)
 {
-    tb_camera c = cam_at(0, 0, s->r.terrain.zmax, 96, 80, s->r.terrain.zmin, 60, 97, 55);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    tb_camera c = cam_at(0, 0, s->rm.zmax, 96, 80, s->rm.zmin, 60, 97, 55);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void eye_on_terrain_box_bottom(scene *s)
 {
-    tb_camera c = cam_at(48, 40, s->r.terrain.zmin, 80, 70, s->r.terrain.zmax, 80, 97, 55);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    tb_camera c = cam_at(48, 40, s->rm.zmin, 80, 70, s->rm.zmax, 80, 97, 55);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* The centre column diagonal in (u, v) from a grid corner: through every
@@ -647,13 +572,13 @@ static void eye_on_terrain_box_bottom(scene *s)
 static void diagonal_through_corners(scene *s)
 {
     tb_camera c = cam_at(5, 5, s->dem.max + 15, 85, 85, 0, 40, 31, 31);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void diagonal_through_corners_neg(scene *s)
 {
     tb_camera c = cam_at(90, 75, s->dem.max + 15, 20, 5, 0, 40, 31, 31);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void group_edges_corners(void)
@@ -700,14 +625,14 @@ static double h_plane(int u, int v, int W, int H)
 static void grazing_ridge_across(scene *s)
 {
     tb_camera c = cam_at(64, -40, 50.001, 64, 100, 49.99, 20, 127, 71);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* Along the crest, descending onto it at 1 degree. */
 static void grazing_ridge_along(scene *s)
 {
     tb_camera c = cam_at(-30, 32, 52, 140, 32, 49, 10, 127, 71);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* The centre row horizontal at exactly the crest's height: every ray of it
@@ -722,21 +647,21 @@ static void grazing_ridge_along_at_crest(scene *s)
 {
     tb_camera c = cam_at(-30, 32, 50, 140, 32, 50, 10, 127, 71);
     limits tangent = {1e-4, 1.0, 0.001};
-    RUN(s, c, tangent, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, tangent, EXPECT_SOME_HIT);
 }
 
 static void grazing_plateau(scene *s)
 {
     tb_camera c = cam_at(-30, 30.3, 100.01, 200, 30.3, 100, 8, 127, 71);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* Eye at the plateau's height: the centre row (d.z = 0) lies in its plane,
- * the terrain box's top face: KNOWN_FACE, the row misses. */
+ * the terrain box's top face (the face bug: the row missed). */
 static void grazing_plateau_in_plane(scene *s)
 {
     tb_camera c = cam_at(-30, 30.3, 100, 200, 30.3, 100, 8, 127, 71);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, &KNOWN_FACE);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* On the plateau, off the grid: exactly on the surface (f = 0 exactly at the
@@ -744,21 +669,21 @@ static void grazing_plateau_in_plane(scene *s)
 static void camera_on_plateau_surface(scene *s)
 {
     tb_camera c = cam_at(60.3, 30.7, 100, 90, 40, 90, 60, 64, 36);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* 0.05 above a plane of heights 30 to 100, looking along it: the far hits
  * (t ~ 150) meet it at ~3e-4 rad. The kernel's f = ray z - patch height
- * carries a few ulp of |z| (2^-23 * 64 = 7.6e-6 each), and an error dz in f
- * moves the root by dz / sin(angle): 4 ulp / 3e-4 = 0.1, 7e-4 of t = 150.
- * That is float32's limit here, so 1e-3 (measured: p99.9 1.0e-4, max 1.9e-4,
- * 8 of 7183 hits above 1e-4, 0.11%; the same with a tighter tolerance). */
+ * carries a few ulp of |z|, and an error dz in f moves the root by
+ * dz / sin(angle). With absolute heights (ulp 7.6e-6 at 64) that was 7e-4 of
+ * t and the case needed a 1e-3 bound (p99.9 1.0e-4, 0.11% of hits above
+ * 1e-4); stored from their median (|z| <= 35) it meets the strict one
+ * (p99.9 4.0e-5, max 8.1e-5). */
 static void grazing_plane_low(scene *s)
 {
     double h = surf_h(s, 100, 100);
     tb_camera c = cam_at(100, 100, h + 0.05, 250, 180, h_plane(250, 180, 0, 0) + 0.05, 20, 160, 90);
-    limits grazing = {1e-3, 0.001, 0.001};
-    RUN(s, c, grazing, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void group_grazing(void)
@@ -824,7 +749,7 @@ static void spike_scene(scene *s, double sz)
 static void spike_side(scene *s, const char *name)
 {
     tb_camera c = cam_at(16 - 40, 16 - 50, 30, 16, 16, 10, 60, 160, 90);
-    run_case(s, name, &c, STRICT, EXPECT_SOME_HIT, NULL);
+    run_case(s, name, &c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* From the side at 90% of its height: the needle's tip, 0.2 texels wide. */
@@ -832,14 +757,14 @@ static void spike_tip(scene *s, const char *name)
 {
     double top = 65535 * s->sz;
     tb_camera c = cam_at(16 - 4, 16 - 5, 0.9 * top, 16, 16, 0.9 * top, 20, 160, 90);
-    run_case(s, name, &c, STRICT, EXPECT_SOME_HIT, NULL);
+    run_case(s, name, &c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* From above: the flanks seen steeply, the plain around. */
 static void spike_above(scene *s, const char *name)
 {
     tb_camera c = cam_at(14.3, 13.1, 100, 16, 16, 0, 40, 120, 90);
-    run_case(s, name, &c, STRICT, EXPECT_SOME_HIT, NULL);
+    run_case(s, name, &c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void spike_65535_sz1(scene *s) { spike_side(s, __func__); }
@@ -853,39 +778,39 @@ static void spike_65535_sz0_01_above(scene *s) { spike_above(s, __func__); }
 static void stairs_up(scene *s)
 {
     tb_camera c = cam_at(-20, 20.3, 60, 100, 20.3, 300, 60, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void stairs_side(scene *s)
 {
     tb_camera c = cam_at(50, -40, 500, 50, 20, 200, 70, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* Samples alternating 0 and 65535: every cell a saddle of the full range. */
 static void checkerboard_0_65535(scene *s)
 {
     tb_camera c = cam_at(-24, -34, 30000, 16, 16, 30000, 60, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void checkerboard_0_65535_above(scene *s)
 {
     tb_camera c = cam_at(16.2, 15.7, 65535 + 200, 16, 16, 0, 20, 120, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* A wall one sample thick (v = 20) and 1000 high on 0. */
 static void thin_tall_wall(scene *s)
 {
     tb_camera c = cam_at(31.7, -30, 10, 31.7, 20, 300, 60, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void thin_tall_wall_along(scene *s)
 {
     tb_camera c = cam_at(-5, 20, 900, 70, 20, 100, 40, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void group_cliffs(void)
@@ -934,61 +859,53 @@ static double h_flat(int u, int v, int W, int H)
 static void flat_oblique(scene *s)
 {
     tb_camera c = cam_at(-20, -30, 40, 32, 32, 7, 60, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void flat_straight_down(scene *s)
 {
     tb_camera c = vertical_cam(32.5, 32.5, 20, 0, 60, 63, 35);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void flat_grazing(scene *s)
 {
     tb_camera c = cam_at(-5, 30, 7.01, 80, 30, 7, 10, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
-/* The centre row in the plane, which is the terrain box's top face:
- * KNOWN_FACE, the row misses. */
+/* The centre row in the plane, which is the terrain box's top face (the
+ * face bug: the row missed). */
 static void flat_in_plane(scene *s)
 {
     tb_camera c = cam_at(-5, 30, 7, 80, 30, 7, 10, 161, 91);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, &KNOWN_FACE);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
-/* Heights -1000 to -900. Passes, but its worst pixel (0.24) is a tolerance
- * hit: |corner| ~ 1000 makes the end-of-ray tolerance 0.01 (5e-5 with the
- * tolerance fixed, in a scratch copy). */
+/* Heights -1000 to -900: stored from their median (host/terrain.c), they
+ * cost nothing (max rel 3.9e-6; 0.24 when stored absolute, with the old
+ * end-of-ray tolerance). */
 static void below_zero(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, 1, 1, 1, 30, 20, 0.5, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
-/* Heights 20000 to 20100, the camera close (depths ~80). The device holds
- * absolute heights in float32, ulp(20000) = 0.002, and f = ray z - patch
- * height cancels to a few of those: the root moves by ~0.005 / |f'|, 6e-5
- * of the depth head-on and more at grazing pixels (scratch copy with the
- * tolerance fixed: p99.9 3.2e-4 and 3.7e-4, under 1e-3 but not 1e-4). So
- * float32 allows 1e-3 here. (Storing z - (zmin + zmax) / 2 on the device,
- * and o.z likewise, would remove the offset's cost.) Against that bound it
- * is still a known failure: the end-of-ray tolerance is 4e-6 (|o.z| +
- * |t d.z| + |corner|) ~ 0.25 here, on a relief of 100 (p99.9 0.37). */
+/* Heights 20000 to 20100, the camera close (depths ~80). Stored absolute,
+ * ulp(20000) = 0.002 and f = ray z - patch height cancelled to a few of
+ * those: p99.9 3.2e-4 and 3.7e-4, so this case needed a 1e-3 bound. Stored
+ * from their median, as now, the heights keep the relief's digits: the
+ * strict check holds (p99.9 1.7e-6 and 3.9e-6). */
 static void high_offset_20000(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, 1, 1, 1, 30, 20, 0.5, 160, 90);
-    limits offset = {1e-3, 0.001, 0.001};
-    RUN(s, c, offset, EXPECT_SOME_HIT, &KNOWN_TOL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
-/* The same bound, for the same reason; it passes it today (7 of 13603 hits
- * above 1e-3, with the tolerance fixed too). */
 static void high_offset_20000_low(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, 1, 1, 1, 140, 4, 0.4, 160, 90);
-    limits offset = {1e-3, 0.001, 0.001};
-    RUN(s, c, offset, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* Raw amplitude 2, sz = 1000: slopes of thousands per texel. */
@@ -996,34 +913,34 @@ static void sz_1000(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, 1, 1, 1000, 30, 25, 0.5, 160, 90);
     c.fov = 60;
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* Raw amplitude 30, sz = 1e-4: relief of 0.01 over 129 texels. */
 static void sz_1em4(scene *s)
 {
     tb_camera c = cam_at(-10, -5, 3, 64, 48, 0, 40, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void sz_1em4_grazing(scene *s)
 {
     double h0 = surf_h(s, 5, 48.2);
     tb_camera c = cam_at(5, 48.2, h0 + 0.003, 128, 48.2, h0 - 0.007, 10, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* Texels of 50 by 0.5 world units. */
 static void anisotropic_sx50_sy0_5(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, s->sx, s->sy, 1, 35, 20, 0.6, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void anisotropic_sx50_sy0_5_low(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, s->sx, s->sy, 1, 95, 3, 0.3, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void group_flat_and_scale(void)
@@ -1080,47 +997,47 @@ static double h_cliff(int u, int v, int W, int H)
 static void voids_isolated(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, 1, 1, 1, 20, 30, 0.6, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void voids_isolated_low(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, 1, 1, 1, 200, 4, 0.4, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* Void rows v = 40, 41 and 70, void column u = 64. */
 static void void_rows(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, 1, 1, 1, 10, 25, 0.6, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* A column of rays (d.x = 0) along the void column: no surface there. */
 static void void_rows_along_void_column(scene *s)
 {
     tb_camera c = cam_at(64, -20, 60, 64, 60, 20, 60, 1, 90);
-    RUN(s, c, STRICT, EXPECT_ANY, NULL);
+    RUN(s, c, STRICT, EXPECT_ANY);
 }
 
 /* Along the void rows, between them (d.y = 0, v = 40.5). */
 static void void_rows_along_void_row(scene *s)
 {
     tb_camera c = cam_at(-20, 40.5, 60, 80, 40.5, 20, 60, 1, 90);
-    RUN(s, c, STRICT, EXPECT_ANY, NULL);
+    RUN(s, c, STRICT, EXPECT_ANY);
 }
 
 /* Voids on the top of a 300 cliff beside it, and at its foot. */
 static void void_next_to_cliff(scene *s)
 {
     tb_camera c = cam_at(-30, -20, 250, 40, 20, 50, 60, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void void_next_to_cliff_from_top(scene *s)
 {
     tb_camera c = cam_at(100, 20.5, 400, 20, 20.5, 0, 60, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* A 21x21 hole: rays go down through it, on under the surface around it
@@ -1128,31 +1045,31 @@ static void void_next_to_cliff_from_top(scene *s)
 static void void_hole_straight_down(scene *s)
 {
     tb_camera c = vertical_cam(60.3, 40.2, s->dem.max + 20, 0, 70, 63, 35);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void void_hole_oblique(scene *s)
 {
     tb_camera c = cam_at(40, 20, s->dem.max + 20, 64, 44, s->dem.min, 50, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void all_void(scene *s)
 {
     tb_camera c = cam_at(-10, -10, 30, 18, 14, 0, 60, 64, 36);
-    RUN(s, c, STRICT, EXPECT_ALL_MISS, NULL);
+    RUN(s, c, STRICT, EXPECT_ALL_MISS);
 }
 
 static void everest_orbit(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, s->sx, s->sy, 1, 15, 25, 0.8, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void everest_low(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, s->sx, s->sy, 1, 250, 3, 0.35, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void group_voids(void)
@@ -1225,7 +1142,7 @@ static void tiny_size(const char *name, int w, int h, int expect)
     scene s;
     size_scene(&s, w, h, 10, 50 + (unsigned)w * 7 + (unsigned)h);
     tb_camera c = cam_at(-1.5, -2.5, 30, 0.5 * (w - 1), 0.5 * (h - 1), 10, 40, 64, 36);
-    run_case(&s, name, &c, STRICT, expect, NULL);
+    run_case(&s, name, &c, STRICT, expect);
     scene_close(&s);
 }
 
@@ -1234,7 +1151,7 @@ static void orbit_size(const char *name, int w, int h, double amp, int iw, int i
     scene s;
     size_scene(&s, w, h, amp, 50 + (unsigned)w * 7 + (unsigned)h);
     tb_camera c = tl_camera_orbit(&s.dem, 1, 1, 1, 25, 30, 0.7, iw, ih);
-    run_case(&s, name, &c, STRICT, EXPECT_SOME_HIT, NULL);
+    run_case(&s, name, &c, STRICT, EXPECT_SOME_HIT);
     scene_close(&s);
 }
 
@@ -1248,26 +1165,26 @@ static void size_13x601(void) { orbit_size(__func__, 13, 601, 10, 160, 90); }
 static void size_1201sq(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, 1, 1, 1, 25, 30, 0.7, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void size_1201sq_low(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, 1, 1, 1, 200, 2, 0.3, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void size_4097sq(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, 1, 1, 1, 25, 30, 0.7, 16, 9);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* Long grazing rays over thousands of cells. */
 static void size_4097sq_low(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, 1, 1, 1, 70, 1, 0.2, 16, 9);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void group_sizes(void)
@@ -1296,14 +1213,14 @@ static void camera_below_surface(scene *s)
 {
     double h = surf_h(s, 64.3, 64.6);
     tb_camera c = cam_at(64.3, 64.6, h - 3, 100, 90, h - 3, 90, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void camera_below_surface_up(scene *s)
 {
     double h = surf_h(s, 64.3, 64.6);
     tb_camera c = cam_at(64.3, 64.6, h - 3, 100, 90, h + 10, 90, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* On a sample: the surface passes exactly through the eye, so every ray
@@ -1312,52 +1229,52 @@ static void camera_on_surface_sample(scene *s)
 {
     float hs = s->grid[(size_t)64 * s->dem.width + 64];
     tb_camera c = cam_at(64, 64, hs, 100, 90, hs - 10, 90, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* 1e-3 above the surface, off the grid. Every depth is proportional to that
  * height, which float32 holds to about an ulp of the eye's z and of the patch
- * height there (h ~ 45: ulp 3.8e-6, several of them in the patch
- * evaluation): relative error up to ~4 ulp / 1e-3 = 1.5e-2 on every pixel
- * alike (measured: 7.1e-3 on all, the same with a tighter tolerance). The
- * bound is computed from the ulp of h. */
+ * height there (h ~ 45, stored as h - zref: ulp 1.9e-6 to 3.8e-6, several
+ * of them in the patch evaluation): relative error up to ~4 ulp(h) / 1e-3 =
+ * 1.5e-2 on every pixel alike (measured: 7.1e-3 on all). The bound is
+ * computed from the ulp of h. */
 static void camera_1em3_above_surface(scene *s)
 {
     double h = surf_h(s, 40.37, 70.11);
     tb_camera c = cam_at(40.37, 70.11, h + 1e-3, 100, 90, h - 10, 90, 160, 90);
     limits near = {4 * (nextafterf((float)h, INFINITY) - (float)h) / 1e-3, 0.001, 0.001};
-    RUN(s, c, near, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, near, EXPECT_SOME_HIT);
 }
 
 static void camera_looking_away(scene *s)
 {
     tb_camera c = cam_at(64, 64, s->dem.max + 10, 64, 0, s->dem.max + 200, 60, 160, 90);
-    RUN(s, c, STRICT, EXPECT_ALL_MISS, NULL);
+    RUN(s, c, STRICT, EXPECT_ALL_MISS);
 }
 
 static void camera_outside_looking_away(scene *s)
 {
     tb_camera c = cam_at(-50, -50, 300, -100, -100, 400, 60, 160, 90);
-    RUN(s, c, STRICT, EXPECT_ALL_MISS, NULL);
+    RUN(s, c, STRICT, EXPECT_ALL_MISS);
 }
 
 static void fov_0_1(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, 1, 1, 1, 30, 30, 0.8, 160, 90);
     c.fov = 0.1;
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void fov_170_down(scene *s)
 {
     tb_camera c = vertical_cam(64, 64, s->dem.max + 5, 0, 170, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void fov_170_oblique(scene *s)
 {
     tb_camera c = cam_at(10, 10, s->dem.max + 5, 100, 100, 20, 170, 160, 90);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* up 1e-6 rad off the view direction (and off its opposite): a valid, if
@@ -1376,13 +1293,13 @@ static tb_camera up_off_cam(double angle, double sign)
 static void up_1em6_off_view(scene *s)
 {
     tb_camera c = up_off_cam(1e-6, 1);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void up_1em6_off_minus_view(scene *s)
 {
     tb_camera c = up_off_cam(1e-6, -1);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* Exactly parallel (the view vector itself, its opposite) and eye == at. */
@@ -1401,13 +1318,13 @@ static void up_parallel_ecamera(scene *s)
 static void image_1x1(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, 1, 1, 1, 30, 30, 0.5, 1, 1);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void image_7x3(scene *s)
 {
     tb_camera c = tl_camera_orbit(&s->dem, 1, 1, 1, 30, 30, 0.5, 7, 3);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void group_cameras(void)
@@ -1446,59 +1363,53 @@ static tb_camera far_camera(const scene *s, double dist)
                   2 * atan(0.5 * diag / dist) * 180 / M_PI, 160, 90);
 }
 
-/* 30 m texels (7.7 km, heights to about 900 m). The eye's float32 position
- * (ulp 0.25 m in z at 1e7) and the ray directions (ulp 6e-8 rad, 0.6 m at
- * the DEM at 1e7) leave the rays within a metre or so: 1e-4 of the depth is
- * 10 m at 1e5 and 1 km at 1e7, so float32 can meet the strict check here,
- * and does once the tolerance is fixed (in a scratch copy with
- * 4 FLT_EPSILON: max rel 9.7e-7 at 1e6, 7.6e-5 at 1e7, hit/miss 0.014%). */
+/* 30 m texels (7.7 km, heights to about 900 m). Rays starting at the eye
+ * carried its float32 position (ulp 1 m at 1e7) and their directions' ulp
+ * (6e-8 rad, 0.6 m at the DEM) into the terrain: max rel 7.6e-5 and 0.014%
+ * of hit/miss flips at 1e7. Rays now start on a plane just before the
+ * terrain box (host/camera.c), the eye's distance added back in the depth:
+ * max rel 2.2e-7 at 1e7, no flips. */
 static void far_1e5(scene *s)
 {
     tb_camera c = far_camera(s, 1e5);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
-/* Passes the strict check today with one pixel to spare: 1 of 1182 hits off
- * by 3.1e-4, a tolerance hit (9.7e-7 with the tolerance fixed). */
 static void far_1e6(scene *s)
 {
     tb_camera c = far_camera(s, 1e6);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, NULL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void far_1e7(scene *s)
 {
     tb_camera c = far_camera(s, 1e7);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, &KNOWN_TOL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 /* 1-unit texels (the DEM 257 units wide, relief about 35): the eye is 30
- * times farther in texels. Up to 1e6 float32 still meets the strict check
- * with the tolerance fixed (scratch copy: hit/miss <= 0.014%, max rel
- * 2.5e-4 on one pixel). */
+ * times farther in texels. */
 static void far_1e5_unit_texels(scene *s)
 {
     tb_camera c = far_camera(s, 1e5);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, &KNOWN_TOL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void far_1e6_unit_texels(scene *s)
 {
     tb_camera c = far_camera(s, 1e6);
-    RUN(s, c, STRICT, EXPECT_SOME_HIT, &KNOWN_TOL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
-/* At 1e7 texels the float32 eye has ulp 0.25 to 1 texel (x 3.3e6, y 9.1e6
- * texels away) and the directions move each ray by 0.6 texel at the DEM:
- * every ray is off by about a texel, so pixels at silhouettes flip hit/miss
- * (scratch copy with the tolerance fixed: 0.37% to 0.40%, depths within
- * 7.3e-6). That is float32's limit: hit/miss identical on >= 99% of pixels.
- * Against that bound it is still a known failure (tol: 2.5% to 4.3%). */
+/* At 1e7 texels a ray from the float32 eye was off by about a texel at the
+ * DEM (the eye's ulp 0.25 to 1 texel, the direction's 0.6 texel): 0.37% to
+ * 0.40% of the pixels flipped hit/miss at silhouettes and this case needed
+ * a 1% bound. Starting on the plane before the box, each ray is off by
+ * 1e-7 of the box instead: strict, no flips, max rel 1.1e-7. */
 static void far_1e7_unit_texels(scene *s)
 {
     tb_camera c = far_camera(s, 1e7);
-    limits far = {1e-4, 0.001, 0.01};
-    RUN(s, c, far, EXPECT_SOME_HIT, &KNOWN_TOL);
+    RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void group_far(void)
@@ -1553,10 +1464,8 @@ int main(void)
         printf("%-36s %-7s %7ld %12.4f %10.2e %10.2e %16s  %s\n", r->name, r->method, r->pixels, r->hm_pct, r->p999,
                r->rmax, sb, r->status);
     }
-    printf("\n%d case/method rows; %d unexpected failures, %d known failures, %d known failures now passing; %.1f s\n",
-           g_nrows, g_unexpected, g_known, g_known_fixed, now_s() - t0);
+    printf("\n%d case/method rows; %d cases failed; %.1f s\n", g_nrows, g_failed, now_s() - t0);
     tb_cl_close(&g_cl);
-    CHECK_INT_EQ(g_unexpected, 0);
-    CHECK_INT_EQ(g_known, 0); /* the known bugs are fixed: a regression fails */
+    CHECK_INT_EQ(g_failed, 0);
     return 0;
 }

@@ -60,7 +60,7 @@ int tl_dem_shared(tb_dem *dem, const char *rel)
     return 1;
 }
 
-float *tl_grid(const tb_dem *dem, double sz)
+float *tl_grid(const tb_dem *dem, double sz, double zref)
 {
     size_t n = (size_t)dem->width * dem->height;
     float *g = malloc(n * sizeof *g);
@@ -68,7 +68,7 @@ float *tl_grid(const tb_dem *dem, double sz)
     for (int r = 0; r < dem->height; r++)
         for (int c = 0; c < dem->width; c++) {
             float v = dem->h[(size_t)r * dem->width + c];
-            g[(size_t)(dem->height - 1 - r) * dem->width + c] = isnan(v) ? NAN : (float)(v * sz);
+            g[(size_t)(dem->height - 1 - r) * dem->width + c] = isnan(v) ? NAN : (float)(v * sz - zref);
         }
     return g;
 }
@@ -104,10 +104,10 @@ ref_camera tl_to_ref_camera(const tb_camera *c)
 void tl_split(tb_renderer *r, const tb_camera *cam, int tau, double lod_factor, int no_lod, tb_split_params *out)
 {
     tb_error err = {0};
-    tb_view view;
-    CHECK(tb_camera_view(cam, &view, &err) == TB_OK);
-    tb_split_params sp = {.w = cam->w, .h = cam->h, .tau = tau, .lod_factor = lod_factor, .no_lod = no_lod};
-    tb_camera_pack(cam, &view, r->terrain.sx, r->terrain.sy, &sp.cam, &sp.proj);
+    static const double sun[3] = {0, 0, 1};
+    CHECK(tb_renderer_view(r, cam, sun, &err) == TB_OK);
+    tb_split_params sp = {.frame = r->frame, .w = cam->w, .h = cam->h, .tau = tau, .lod_factor = lod_factor,
+                          .no_lod = no_lod};
     double ms = 0;
     if (tb_split_run(r->cl, &r->split, &r->scan, &r->terrain, &r->mip, &sp, &ms, &err) ||
         tb_cl_finish(r->cl, "split", &err)) {
@@ -115,6 +115,19 @@ void tl_split(tb_renderer *r, const tb_camera *cam, int tau, double lod_factor, 
         exit(1);
     }
     if (out) *out = sp;
+}
+
+tb_frame_consts tl_read_view(tb_renderer *r)
+{
+    tb_frame_consts fc;
+    CHECK(clEnqueueReadBuffer(r->cl->queue, r->frame, CL_TRUE, 0, sizeof fc, &fc, 0, NULL, NULL) == CL_SUCCESS);
+    return fc;
+}
+
+double tl_ray_start(const tb_frame_consts *fc, const tb_camera *cam, int px, int py)
+{
+    double sc = fc->org_x.s[3], x = (2.0 * px + 1 - cam->w) * sc, y = (cam->h - 2.0 * py - 1) * sc;
+    return fc->org.s[3] * sqrt(1 + x * x + y * y);
 }
 
 static int cmp_d(const void *a, const void *b)

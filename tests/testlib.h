@@ -19,8 +19,10 @@ void tl_dem_hills(tb_dem *dem, int w, int h, double amp, int void_every, unsigne
 /* Loads a file from the shared data folder; returns 0 (after a SKIP line) if absent. */
 int tl_dem_shared(tb_dem *dem, const char *rel);
 
-/* The reference's view of a DEM: heights * sz with rows flipped (row 0 south). */
-float *tl_grid(const tb_dem *dem, double sz);
+/* The reference's view of a DEM: heights * sz - zref (in double, rounded
+ * once, as the device stores them: zref 0 gives world heights) with rows
+ * flipped (row 0 south). */
+float *tl_grid(const tb_dem *dem, double sz, double zref);
 
 /* A camera looking at the middle of the DEM from direction (az, el) degrees
  * at distance dist_factor * the footprint's diagonal. */
@@ -32,6 +34,14 @@ ref_camera tl_to_ref_camera(const tb_camera *c);
 /* Runs the split of one frame on r's device (and waits for it); exits with
  * the error on failure. sp (may be NULL) receives the packed parameters. */
 void tl_split(tb_renderer *r, const tb_camera *cam, int tau, double lod_factor, int no_lod, tb_split_params *sp);
+
+/* The view r's last frame uploaded (tb_renderer_view), read back. */
+tb_frame_consts tl_read_view(tb_renderer *r);
+
+/* Distance from the eye to the start of pixel (px, py)'s ray in the kernels
+ * (kernels/common.h tb_pixel_ray) under view fc: entry distances on the
+ * device are measured from there. */
+double tl_ray_start(const tb_frame_consts *fc, const tb_camera *cam, int px, int py);
 
 /* Agreement of two depth maps (inf = miss). */
 typedef struct tl_depth_cmp {
