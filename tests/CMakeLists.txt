@@ -55,7 +55,10 @@ set_tests_properties(cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 add_executable(oclgrind-scene oclgrind-scene.c)
 target_link_libraries(oclgrind-scene PRIVATE tbtestlib)
 target_compile_definitions(oclgrind-scene PRIVATE TB_DEFAULT_DATA_DIR="${TB_DATA_DEFAULT}")
+add_executable(oclgrind-partial-write oclgrind/partial-write.c)
+target_link_libraries(oclgrind-partial-write PRIVATE OpenCL::OpenCL)
 add_test(NAME oclgrind COMMAND ${CMAKE_COMMAND} -E env SCENE=$<TARGET_FILE:oclgrind-scene>
+         PARTIAL_WRITE=$<TARGET_FILE:oclgrind-partial-write>
          bash ${CMAKE_CURRENT_SOURCE_DIR}/test-oclgrind.sh)
 set_tests_properties(oclgrind PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 

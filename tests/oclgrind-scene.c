@@ -2,15 +2,61 @@
  * to run under Oclgrind's memory, uninitialised-value and data-race checks:
  * a 41x33 DEM with voids and a cliff, two cameras (one inside the footprint),
  * 40x23 pixels, tau 4 so that the split has several levels. Prints one line
- * per frame; exits 1 on any error. */
+ * per frame; exits 1 on any error.
+ *
+ * `oclgrind-scene scalar` runs only the kernels whose buffers hold no vector
+ * types (the mipmap reduction and the prefix sum, three levels deep), for
+ * the uninitialised-value check where Oclgrind mishandles vectors
+ * (tests/oclgrind/vector-store.cl). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "test.h"
 #include "testlib.h"
 
-int main(void)
+/* The mipmap of the scene's DEM and a scan of 5000 host-written counts. */
+static int scalar_kernels(tb_cl *cl, const tb_dem *dem)
+{
+    tb_error err = {0};
+    tb_terrain t;
+    tb_mipmap mm;
+    tb_scan sc;
+    double ms = 0;
+    if (tb_terrain_upload(cl, dem, 1, 1, 1, &t, &err) || tb_mipmap_build(cl, &t, &mm, &ms, &err) ||
+        tb_scan_init(cl, &sc, &err)) {
+        fprintf(stderr, "%s\n", err.msg);
+        return 1;
+    }
+    enum { N = 5000 };
+    static cl_uint in[N], out[N + 1];
+    for (int i = 0; i < N; i++) out[i] = in[i] = (cl_uint)(i % 7);
+    cl_mem buf;
+    if (tb_cl_buffer(cl, CL_MEM_READ_WRITE, sizeof out, NULL, &buf, "scan", &err)) {
+        fprintf(stderr, "%s\n", err.msg);
+        return 1;
+    }
+    /* All N + 1 elements, the total's slot too, though the scan only reads N:
+     * Oclgrind loses kernel writes to bytes a host write left out
+     * (tests/oclgrind/partial-write.c). */
+    cl_int e = clEnqueueWriteBuffer(cl->queue, buf, CL_TRUE, 0, sizeof out, out, 0, NULL, NULL);
+    if (e || tb_scan_run(cl, &sc, buf, buf, N, N + 1, &ms, &err) ||
+        clEnqueueReadBuffer(cl->queue, buf, CL_TRUE, 0, sizeof out, out, 0, NULL, NULL)) {
+        fprintf(stderr, "scan: %s\n", e ? "write failed" : err.msg);
+        return 1;
+    }
+    cl_uint total = 0;
+    for (int i = 0; i < N; i++) total += in[i];
+    printf("mipmap levels %d top %g; scan total %u (want %u)\n", mm.nlevels, mm.top, out[N], total);
+    clReleaseMemObject(buf);
+    tb_scan_release(&sc);
+    tb_mipmap_release(&mm);
+    tb_terrain_release(&t);
+    return out[N] != total;
+}
+
+int main(int argc, char **argv)
 {
     tb_cl cl;
     tl_open_device(&cl);
@@ -19,6 +65,12 @@ int main(void)
     tl_dem_hills(&dem, 41, 33, 8, 17, 4);
     for (int r = 0; r < dem.height; r++) dem.h[(size_t)r * dem.width + 20] = 60; /* a cliff */
     tb_dem_update_stats(&dem);
+    if (argc > 1 && !strcmp(argv[1], "scalar")) {
+        int rc = scalar_kernels(&cl, &dem);
+        tb_dem_free(&dem);
+        tb_cl_close(&cl);
+        return rc;
+    }
     tb_renderer r;
     if (tb_renderer_init(&r, &cl, &dem, 1, 1, 1, &err)) {
         fprintf(stderr, "%s\n", err.msg);

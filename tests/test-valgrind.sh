@@ -10,7 +10,7 @@ if ! command -v valgrind >/dev/null; then
 fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-valgrind --error-exitcode=9 --leak-check=full --errors-for-leak-kinds=definite --show-leak-kinds=definite \
+valgrind --error-exitcode=9 --num-callers=50 --suppressions="$(dirname "$0")/valgrind-pocl.supp" --leak-check=full --errors-for-leak-kinds=definite --show-leak-kinds=definite \
     "$tb" render --size 32x18 -o "$tmp/a.png" --depth "$tmp/a.tif" --steps "$tmp/s.png" 2> "$tmp/vg.log"
 rc=$?
 grep -E "ERROR SUMMARY|definitely lost" "$tmp/vg.log"
