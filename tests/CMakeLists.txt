@@ -35,6 +35,7 @@ tb_test(raster REF)
 tb_test(raycast REF)
 tb_test(methods REF TIMEOUT 600)
 tb_test(stiff REF TIMEOUT 600)
+tb_test(lod REF TIMEOUT 600)
 
 # Portability: PoCL's two CPU drivers (and any other device found) agree.
 tb_test(portability REF)
