@@ -12,6 +12,11 @@ tb_status tb_split_init(tb_cl *cl, tb_split *sp, tb_error *err)
     if (!s) s = tb_cl_kernel(sp->prog, "split_classify", STAGE, &sp->k_classify, err);
     if (!s) s = tb_cl_kernel(sp->prog, "split_scatter", STAGE, &sp->k_scatter, err);
     if (!s) s = tb_cl_kernel(sp->prog, "split_levelmap", STAGE, &sp->k_levelmap, err);
+    /* The first pass reads the root from a buffer of its own, written once
+     * here: a frame enqueues no host write, and the passes' ping-pong
+     * buffers are written by kernels only. */
+    cl_int root[2] = {0, 0};
+    if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof root, root, &sp->root, STAGE, err);
     if (s) tb_split_release(sp);
     return s;
 }
@@ -44,12 +49,8 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
 
     float zmin = t->zmin, split_area = (float)(p->lod_factor * p->tau * p->tau);
     size_t n = 1;
-    int cur = 0;
-    cl_int root[2] = {0, 0};
-    s = tb_cl_reserve(cl, &sp->nodes[0], &sp->nodes_cap[0], sizeof root, STAGE, err);
-    if (s) return s;
-    TB_CL_TRY(clEnqueueWriteBuffer(cl->queue, sp->nodes[0], CL_FALSE, 0, sizeof root, root, 0, NULL, NULL),
-              STAGE, err);
+    cl_mem cur = sp->root;
+    int nxt = 0;
 
     size_t leaf_total = 0;
     for (int k = mm->nlevels - 1; k >= 0 && n > 0; k--) {
@@ -61,7 +62,7 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
         /* A level-0 pass has no children; its child-level arguments are unused. */
         int kc = k > 0 ? k - 1 : 0;
         cl_uint off_c = (cl_uint)mm->offset[kc];
-        s = tb_cl_args(sp->k_classify, STAGE, err, 20, sizeof(cl_mem), &sp->nodes[cur], sizeof(cl_uint), &nn,
+        s = tb_cl_args(sp->k_classify, STAGE, err, 20, sizeof(cl_mem), &cur, sizeof(cl_uint), &nn,
                        sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
                        sizeof(cl_uint), &off_c, sizeof(int), &mm->cw[kc], sizeof(int), &mm->ch[kc],
                        sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin,
@@ -80,7 +81,6 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
                                       &tot[1], 0, NULL, NULL), STAGE, err);
         size_t nchild = tot[0], nleaf = tot[1] - tot[0];
 
-        int nxt = 1 - cur;
         s = tb_cl_reserve(cl, &sp->nodes[nxt], &sp->nodes_cap[nxt], nchild * sizeof(cl_int2), STAGE, err);
         if (!s) s = tb_cl_grow(cl, &sp->leaves, &sp->leaves_cap, (leaf_total + nleaf) * sizeof(cl_int4),
                                leaf_total * sizeof(cl_int4), STAGE, err);
@@ -88,7 +88,7 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
                                leaf_total * sizeof(cl_float8), STAGE, err);
         if (s) return s;
         cl_uint base = (cl_uint)leaf_total;
-        s = tb_cl_args(sp->k_scatter, STAGE, err, 16, sizeof(cl_mem), &sp->nodes[cur], sizeof(cl_uint), &nn,
+        s = tb_cl_args(sp->k_scatter, STAGE, err, 16, sizeof(cl_mem), &cur, sizeof(cl_uint), &nn,
                        sizeof(int), &k, sizeof(cl_mem), &sp->flags, sizeof(cl_mem), &sp->counts,
                        sizeof(cl_mem), &mm->buf, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
                        sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin, sizeof(int), &ltau,
@@ -98,7 +98,8 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
         if (s) return s;
         leaf_total += nleaf;
         n = nchild;
-        cur = nxt;
+        cur = sp->nodes[nxt];
+        nxt = 1 - nxt;
     }
     sp->nboxes = (unsigned)leaf_total;
     size_t nl = leaf_total;
@@ -113,7 +114,7 @@ fail:
 
 void tb_split_release(tb_split *sp)
 {
-    cl_mem *bufs[] = {&sp->nodes[0], &sp->nodes[1], &sp->counts, &sp->flags, &sp->leaves, &sp->boxes, &sp->levelmap};
+    cl_mem *bufs[] = {&sp->root, &sp->nodes[0], &sp->nodes[1], &sp->counts, &sp->flags, &sp->leaves, &sp->boxes, &sp->levelmap};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);
     if (sp->k_classify) clReleaseKernel(sp->k_classify);

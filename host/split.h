@@ -22,7 +22,7 @@ typedef struct tb_split_params {
 typedef struct tb_split {
     cl_program prog;
     cl_kernel k_classify, k_scatter, k_levelmap;
-    cl_mem nodes[2], counts, flags;
+    cl_mem root, nodes[2], counts, flags; /* root: the node (0, 0), read by the first pass */
     size_t nodes_cap[2], counts_cap, flags_cap;
     cl_mem leaves, boxes;  /* int4 (k, i, j, m) and float8 (lo, m, hi, k) per box */
     size_t leaves_cap, boxes_cap;

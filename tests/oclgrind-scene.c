@@ -4,7 +4,8 @@
  * 40x23 pixels, tau 4 so that the split has several levels. Prints one line
  * per frame; exits 1 on any error.
  *
- * `oclgrind-scene scalar` runs only the kernels whose buffers hold no vector
+ * `oclgrind-scene METHOD` renders with that method only (boxes, plain,
+ * maxmip, march); `oclgrind-scene scalar` runs only the kernels whose buffers hold no vector
  * types (the mipmap reduction and the prefix sum, three levels deep), for
  * the uninitialised-value check where Oclgrind mishandles vectors
  * (tests/oclgrind/vector-store.cl). */
@@ -80,6 +81,7 @@ int main(int argc, char **argv)
                          {.eye = {12, 5, 25}, .at = {30, 28, 5}, .up = {0, 0, 1}, .fov = 70, .w = 40, .h = 23}};
     for (int c = 0; c < 2; c++)
         for (int m = 0; m < TB_METHOD_COUNT; m++) {
+            if (argc > 1 && strcmp(argv[1], tb_method_name((tb_method)m))) continue;
             tb_render_params p = {.method = (tb_method)m, .tau = 4, .lod_factor = 1, .march_step = 1,
                                   .sun = {0, 0, 1}};
             tb_frame_stats st;

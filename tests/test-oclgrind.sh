@@ -3,18 +3,19 @@
 # memory access): out-of-bounds and invalid accesses, data races, API misuse
 # and uninitialised values must all be zero. The scene is tests/oclgrind-scene.c.
 #
-# The uninitialised-value check: Oclgrind 21.10 (Debian 12) has two bugs in
-# that plugin, each shown by a probe in tests/oclgrind/:
-#   vector-store.cl   an int2 loaded from an initialised buffer and stored
-#                     back is reported as uninitialised (upstream issue 126);
+# The uninitialised-value check: Oclgrind 21.10 (Debian 12) has three bugs
+# in that plugin, each shown by a probe in tests/oclgrind/:
+#   float3-crash.cl   float3 arithmetic on a run-time value crashes it
+#                     (SIGSEGV in Uninitialized::instructionExecuted);
+#   vector-store.cl   a vector built from scalars and stored is reported as
+#                     uninitialised (upstream issue 126);
 #   partial-write.c   a kernel's write to bytes a host write left out of a
 #                     buffer is lost: the next kernel reads them as
 #                     uninitialised.
-# With either bug present (and the plugin also crashes, SIGSEGV in
-# Uninitialized::instructionExecuted, on the full scene), the check runs on
-# the kernels whose buffers hold no vector types, the mipmap and the prefix
-# sum (`oclgrind-scene scalar`), and the rest is said to be unchecked. Once
-# an Oclgrind passes both probes, the full scene runs with the check too.
+# With any of them present, the check runs on the kernels that use no vector
+# types, the mipmap and the prefix sum (`oclgrind-scene scalar`), and the
+# rest is said to be unchecked. Once an Oclgrind passes all three probes,
+# the full scene runs with the check too.
 set -u
 scene=${SCENE:?SCENE must name the oclgrind-scene binary}
 partial=${PARTIAL_WRITE:?PARTIAL_WRITE must name the oclgrind-partial-write binary}
@@ -50,21 +51,29 @@ run() {
 run "every kernel: memory, data races, API" --check-api --data-races -- "$scene"
 
 # probe SIM: the number of uninitialised-value reports on one kernel (the
-# .sim names its .cl relative to the working directory).
+# .sim names its .cl relative to the working directory); "crash" if
+# Oclgrind dies of a signal.
 probe() {
     local out
-    out=$(cd "$here/oclgrind" && oclgrind-kernel --uninitialized "$1" 2>&1) || {
-        echo "oclgrind-kernel failed on $1: $out" >&2; return 1; }
+    out=$(cd "$here/oclgrind" && oclgrind-kernel --uninitialized "$1" 2>&1)
+    local rc=$?
+    if [ "$rc" -gt 128 ]; then echo crash; return 0; fi
+    [ "$rc" -eq 0 ] || { echo "oclgrind-kernel failed on $1: $out" >&2; return 1; }
     grep -c Uninitialized <<< "$out" || true
 }
+f3=$(probe float3-crash.sim) || exit 1
 vec=$(probe vector-store.sim) || exit 1
 sca=$(probe scalar-store.sim) || exit 1
 probe_bugs=0
-if [ "$vec" -ne 0 ]; then
+if [ "$f3" != 0 ]; then
+    echo "NOTE: this Oclgrind's uninitialised-value check fails on float3 arithmetic ($f3; tests/oclgrind/float3-crash.cl)"
+    probe_bugs=1
+fi
+if [ "$vec" != 0 ]; then
     echo "NOTE: this Oclgrind reports initialised vector stores as uninitialised (tests/oclgrind/vector-store.cl)"
     probe_bugs=1
 fi
-if [ "$sca" -ne 0 ]; then
+if [ "$sca" != 0 ]; then
     echo "the scalar probe must be clean: Oclgrind's uninitialised-value check is broken here"
     fail=1
 fi

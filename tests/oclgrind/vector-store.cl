@@ -1,7 +1,7 @@
 /* Oclgrind 21.10's uninitialised-value plugin on vector types (upstream
- * jrprice/Oclgrind issue 126): an int2 loaded from an initialised buffer and
- * stored back element-wise is reported as uninitialised; the same through
- * scalars is not. tests/test-oclgrind.sh runs both to see whether the
+ * jrprice/Oclgrind issue 126): an int2 built from two scalars of an
+ * initialised buffer and stored is reported as uninitialised (so is every
+ * vector type built that way); the same through scalars is not. tests/test-oclgrind.sh runs both to see whether the
  * Oclgrind it finds has the bug. */
 kernel void vector_store(global const int2 *in, global int2 *out)
 {
