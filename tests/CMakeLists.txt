@@ -41,7 +41,7 @@ tb_test(lod REF TIMEOUT 600)
 tb_test(portability REF)
 set_tests_properties(portability PROPERTIES ENVIRONMENT "POCL_DEVICES=pthread basic")
 # The kernel tests once more on PoCL's `basic` driver (one thread per device).
-foreach(t mipmap split raster raycast methods)
+foreach(t mipmap split raster raycast methods stiff lod)
   add_test(NAME ${t}-basic COMMAND test-${t})
   set_tests_properties(${t}-basic PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
                        ENVIRONMENT "POCL_DEVICES=pthread basic;TERRABOX_DEVICE=basic")
