@@ -29,9 +29,9 @@ void tb_camera_default(tb_camera *cam, double xmax, double ymax, double zmin, do
 
 /* Everything a frame's kernels know of the view (kernels/common.h, tb_frame),
  * in the device frame: grid space, z measured from the terrain's zref
- * (terrain.h). It reaches the kernels as one small constant buffer, never as
- * vector arguments by value (drivers and tools disagree on those: Oclgrind's
- * uninitialised-value checker crashes on them).
+ * (terrain.h). It reaches the kernels as one small constant buffer rather
+ * than as vector arguments by value, which tools handle worst (Oclgrind 21.10
+ * crashes on a float4 argument) and which would take six arguments.
  *
  * A pixel's ray starts on the plane n.f = k (the eye moved k along the view
  * direction), not at the eye: with the plane just before the terrain box the

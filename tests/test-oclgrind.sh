@@ -5,8 +5,8 @@
 #
 # The uninitialised-value check: Oclgrind 21.10 (Debian 12) has three bugs
 # in that plugin, each shown by a probe in tests/oclgrind/:
-#   float3-crash.cl   float3 arithmetic on a run-time value crashes it
-#                     (SIGSEGV in Uninitialized::instructionExecuted);
+#   vector-crash.cl   adding two lanes of a vector crashes it (SIGSEGV in
+#                     Uninitialized::instructionExecuted);
 #   vector-store.cl   a vector built from scalars and stored is reported as
 #                     uninitialised (upstream issue 126);
 #   partial-write.c   a kernel's write to bytes a host write left out of a
@@ -61,12 +61,12 @@ probe() {
     [ "$rc" -eq 0 ] || { echo "oclgrind-kernel failed on $1: $out" >&2; return 1; }
     grep -c Uninitialized <<< "$out" || true
 }
-f3=$(probe float3-crash.sim) || exit 1
+f3=$(probe vector-crash.sim) || exit 1
 vec=$(probe vector-store.sim) || exit 1
 sca=$(probe scalar-store.sim) || exit 1
 probe_bugs=0
 if [ "$f3" != 0 ]; then
-    echo "NOTE: this Oclgrind's uninitialised-value check fails on float3 arithmetic ($f3; tests/oclgrind/float3-crash.cl)"
+    echo "NOTE: this Oclgrind's uninitialised-value check fails on vector arithmetic ($f3; tests/oclgrind/vector-crash.cl)"
     probe_bugs=1
 fi
 if [ "$vec" != 0 ]; then
