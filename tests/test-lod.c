@@ -191,15 +191,9 @@ static int g_failed;
 static void check_scene(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, const char *name)
 {
     tb_error err = {0};
-    tb_renderer r;
-    if (tb_renderer_init(&r, cl, dem, sx, sy, sz, &err)) {
-        fprintf(stderr, "%s: %s\n", name, err.msg);
-        exit(1);
-    }
-    float *grid = tl_grid(dem, sz, 0);
-    ref_terrain rt = {dem->width, dem->height, grid, sx, sy};
-    ref_mipmap rm;
-    CHECK(ref_mipmap_build(&rt, &rm) == 0);
+    tl_scene sc;
+    tl_scene_open(&sc, cl, dem, sx, sy, sz, name);
+    CHECK(sc.has_cells);
     /* Azimuth, elevation, distance (tl_camera_orbit): the whole DEM, a low
      * view towards the horizon (the coarsest levels far away), a grazing one. */
     static const struct { double az, el, dist; const char *what; } views[] = {
@@ -214,22 +208,22 @@ static void check_scene(tb_cl *cl, const tb_dem *dem, double sx, double sy, doub
             for (int px = 0; px < W; px++) {
                 double o[3], d[3];
                 ref_pixel_ray(&rc, sx, sy, px, py, o, d);
-                exact[py * W + px] = ref_cast(&rt, &rm, o, d, 0, 0.0, NULL);
+                exact[py * W + px] = ref_cast(&sc.rt, &sc.rm, o, d, 0, 0.0, NULL);
             }
         static const tb_method methods[2] = {TB_METHOD_BOXES, TB_METHOD_MAXMIP};
         for (int mi = 0; mi < 2; mi++) {
             tb_render_params p = {.method = methods[mi], .tau = 16, .lod_factor = 4, .sun = {0, 0, 1}};
             tb_frame_stats st;
-            if (tb_renderer_frame(&r, &cam, &p, &st, &err) || tb_renderer_read(&r, NULL, lod, NULL, &err)) {
+            if (tb_renderer_frame(&sc.r, &cam, &p, &st, &err) || tb_renderer_read(&sc.r, NULL, lod, NULL, &err)) {
                 fprintf(stderr, "%s: %s\n", name, err.msg);
                 exit(1);
             }
-            int *map = read_levelmap(&r);
-            lod_surface ls = {&rt, map, r.split.map_w, r.split.map_h, r.split.ltau};
-            lod_figures f = compare(lod, exact, &ls, &rm, &rc, sx, sy, W, H);
+            int *map = read_levelmap(&sc.r);
+            lod_surface ls = {&sc.rt, map, sc.r.split.map_w, sc.r.split.map_h, sc.r.split.ltau};
+            lod_figures f = compare(lod, exact, &ls, &sc.rm, &rc, sx, sy, W, H);
             free(map);
             if (getenv("TB_LOD_DUMP") && mi == 0) dump(name, views[v].what, lod, exact, W, H);
-            f.max_level = max_cast_level(&r);
+            f.max_level = max_cast_level(&sc.r);
             int ok = f.cracks == 0 && f.exact_hits > 0 && f.max_level > 0;
             printf("%-28s %-8s %-6s levels 0..%d  exact hits %5ld  LOD misses them %4ld (%.3f%%): silhouette %4ld "
                    "reach %2d px, coarse void %3ld, cracks %ld | LOD hits beyond %3ld (%.3f%%)%s\n",
@@ -239,9 +233,7 @@ static void check_scene(tb_cl *cl, const tb_dem *dem, double sx, double sy, doub
             g_failed += !ok;
         }
     }
-    ref_mipmap_free(&rm);
-    free(grid);
-    tb_renderer_release(&r);
+    tl_scene_close(&sc);
 }
 
 int main(void)

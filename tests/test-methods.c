@@ -30,33 +30,29 @@ static float *render_depth(tb_renderer *r, const tb_camera *cam, tb_method m)
 
 static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, const char *name)
 {
-    tb_error err = {0};
-    tb_renderer r;
-    if (tb_renderer_init(&r, cl, dem, sx, sy, sz, &err)) {
-        fprintf(stderr, "%s: %s\n", name, err.msg);
-        exit(1);
-    }
-    float *grid = tl_grid(dem, sz, 0);
-    ref_terrain rt = {dem->width, dem->height, grid, sx, sy};
-    ref_mipmap rm;
-    CHECK(ref_mipmap_build(&rt, &rm) == 0);
+    tl_scene sc;
+    tl_scene_open(&sc, cl, dem, sx, sy, sz, name);
+    CHECK(sc.has_cells);
+    tb_renderer *r = &sc.r;
+    const ref_terrain *rt = &sc.rt;
+    const ref_mipmap *rm = &sc.rm;
     int ok = 1;
     double views[][3] = {{0, 25, 0.9}, {30, 6, 0.45}, {200, 55, 0.5}};
     for (size_t v = 0; v < 3; v++) {
         tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, views[v][0], views[v][1], views[v][2], 200, 112);
-        float *a = render_depth(&r, &cam, TB_METHOD_BOXES), *b = render_depth(&r, &cam, TB_METHOD_PLAIN);
-        float *c = render_depth(&r, &cam, TB_METHOD_MAXMIP);
+        float *a = render_depth(r, &cam, TB_METHOD_BOXES), *b = render_depth(r, &cam, TB_METHOD_PLAIN);
+        float *c = render_depth(r, &cam, TB_METHOD_MAXMIP);
         long n = (long)cam.w * cam.h;
         double *bd = malloc((size_t)n * sizeof *bd), *ex = malloc((size_t)n * sizeof *ex);
         CHECK(bd && ex);
         ref_camera rc = tl_to_ref_camera(&cam);
-        double lo[3] = {0, 0, rm.zmin}, hi[3] = {dem->width - 1, dem->height - 1, rm.zmax};
+        double lo[3] = {0, 0, rm->zmin}, hi[3] = {dem->width - 1, dem->height - 1, rm->zmax};
         for (int py = 0; py < cam.h; py++)
             for (int px = 0; px < cam.w; px++) {
                 long i = (long)py * cam.w + px;
                 double o[3], d[3], tn, tf;
                 ref_pixel_ray(&rc, sx, sy, px, py, o, d);
-                ex[i] = ref_ray_box(o, d, lo, hi, &tn, &tf) ? ref_cast(&rt, &rm, o, d, 0, tn, NULL) : INFINITY;
+                ex[i] = ref_ray_box(o, d, lo, hi, &tn, &tf) ? ref_cast(rt, rm, o, d, 0, tn, NULL) : INFINITY;
                 bd[i] = b[i];
             }
         char what[160];
@@ -78,9 +74,7 @@ static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double 
         free(bd);
         free(ex);
     }
-    free(grid);
-    ref_mipmap_free(&rm);
-    tb_renderer_release(&r);
+    tl_scene_close(&sc);
     return ok;
 }
 

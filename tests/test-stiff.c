@@ -47,22 +47,17 @@ static int g_nrows;
 
 /* ------------------------------------------------------------------ scenes */
 
-/* One DEM on the device and in the reference's view. */
+/* One DEM on the device and in the reference's view (ts), with the DEM. */
 typedef struct scene {
     const char *what;
     tb_dem dem;
     double sx, sy, sz;
-    tb_renderer r;
-    float *grid;
-    ref_terrain rt;
-    ref_mipmap rm;
-    int has_cells; /* W >= 2 and H >= 2: the reference has a mipmap */
+    tl_scene ts;
 } scene;
 
 /* Takes dem over (it is freed by scene_close). */
 static void scene_open(scene *s, const char *what, tb_dem *dem, double sx, double sy, double sz)
 {
-    tb_error err = {0};
     memset(s, 0, sizeof *s);
     s->what = what;
     s->dem = *dem;
@@ -71,20 +66,12 @@ static void scene_open(scene *s, const char *what, tb_dem *dem, double sx, doubl
     s->sy = sy;
     s->sz = sz;
     tb_dem_update_stats(&s->dem);
-    if (tb_renderer_init(&s->r, &g_cl, &s->dem, sx, sy, sz, &err)) {
-        fprintf(stderr, "%s: %s\n", what, err.msg);
-        exit(1);
-    }
-    s->grid = tl_grid(&s->dem, sz, 0);
-    s->rt = (ref_terrain){s->dem.width, s->dem.height, s->grid, sx, sy};
-    s->has_cells = ref_mipmap_build(&s->rt, &s->rm) == 0;
+    tl_scene_open(&s->ts, &g_cl, &s->dem, sx, sy, sz, what);
 }
 
 static void scene_close(scene *s)
 {
-    tb_renderer_release(&s->r);
-    if (s->has_cells) ref_mipmap_free(&s->rm);
-    free(s->grid);
+    tl_scene_close(&s->ts);
     tb_dem_free(&s->dem);
 }
 
@@ -99,7 +86,7 @@ static double surf_h(const scene *s, double u, double v)
     if (a < 0) a = 0;
     if (c < 0) c = 0;
     double fs = u - a, fq = v - c;
-    const float *z = s->grid;
+    const float *z = s->ts.grid;
     double h00 = z[(size_t)c * W + a], h10 = z[(size_t)c * W + a + 1];
     double h01 = z[(size_t)(c + 1) * W + a], h11 = z[(size_t)(c + 1) * W + a + 1];
     return (1 - fq) * ((1 - fs) * h00 + fs * h10) + fq * ((1 - fs) * h01 + fs * h11);
@@ -154,7 +141,7 @@ static const tb_method METHODS[3] = {TB_METHOD_BOXES, TB_METHOD_PLAIN, TB_METHOD
 static unsigned step_bound(const scene *s, tb_method m)
 {
     long cw0 = s->dem.width - 1, ch0 = s->dem.height - 1;
-    if (m == TB_METHOD_MAXMIP) return (unsigned)((cw0 + ch0 + 4) * (s->r.mip.nlevels - 1 + 2));
+    if (m == TB_METHOD_MAXMIP) return (unsigned)((cw0 + ch0 + 4) * (s->ts.r.mip.nlevels - 1 + 2));
     return (unsigned)(2 * (cw0 + ch0) + 4);
 }
 
@@ -179,7 +166,7 @@ static int run_case(scene *s, const char *name, const tb_camera *cam, limits lim
         for (int px = 0; px < cam->w; px++) {
             long i = (long)py * cam->w + px;
             ref[i] = INFINITY;
-            if (!s->has_cells) continue;
+            if (!s->ts.has_cells) continue;
             /* From t = 0: ref_cast starts at its own terrain-box entry, whose
              * z slab it widens against rounding. (Passing the unwidened slab
              * entry, as test-methods.c does, loses hits where the box has no
@@ -187,7 +174,7 @@ static int run_case(scene *s, const char *name, const tb_camera *cam, limits lim
              * rounding beyond the plane.) */
             double o[3], d[3];
             ref_pixel_ray(&rc, s->sx, s->sy, px, py, o, d);
-            ref[i] = ref_cast(&s->rt, &s->rm, o, d, 0, 0.0, NULL);
+            ref[i] = ref_cast(&s->ts.rt, &s->ts.rm, o, d, 0, 0.0, NULL);
             ref_hits += isfinite(ref[i]) != 0;
         }
     if ((expect == EXPECT_ALL_MISS && ref_hits) || (expect == EXPECT_SOME_HIT && !ref_hits)) {
@@ -204,8 +191,8 @@ static int run_case(scene *s, const char *name, const tb_camera *cam, limits lim
         tb_render_params p = {.method = METHODS[mi], .tau = 16, .lod_factor = 4, .no_lod = 1, .march_step = 1,
                               .sun = {0.3, 0.4, 0.8660254}};
         tb_frame_stats st;
-        int frame_ok = tb_renderer_frame(&s->r, cam, &p, &st, &err) == TB_OK &&
-                       tb_renderer_read(&s->r, rgba, depth, steps, &err) == TB_OK;
+        int frame_ok = tb_renderer_frame(&s->ts.r, cam, &p, &st, &err) == TB_OK &&
+                       tb_renderer_read(&s->ts.r, rgba, depth, steps, &err) == TB_OK;
         long nan_depth = 0, bad_colour = 0, at_bound = 0;
         unsigned max_steps = 0, bound = step_bound(s, p.method);
         tl_depth_cmp c = {0};
@@ -290,7 +277,7 @@ static void expect_ecamera(scene *s, const char *name, const tb_camera *c)
     tb_frame_stats st;
     for (int mi = 0; mi < 3; mi++) {
         tb_render_params p = {.method = METHODS[mi], .tau = 16, .lod_factor = 4, .no_lod = 1, .sun = {0, 0, 1}};
-        CHECK_INT_EQ(tb_renderer_frame(&s->r, c, &p, &st, &err), TB_ECAMERA);
+        CHECK_INT_EQ(tb_renderer_frame(&s->ts.r, c, &p, &st, &err), TB_ECAMERA);
     }
     printf("%s: TB_ECAMERA on every method (%s)\n", name, err.msg);
 }
@@ -545,25 +532,25 @@ static void eye_on_cell_edge_v(scene *s)
 /* u = 32, v = 48: a corner of the tau boxes, on the terrain box's top face. */
 static void eye_on_box_corner_top_face(scene *s)
 {
-    tb_camera c = cam_at(32, 48, s->rm.zmax, 70, 20, s->rm.zmin, 70, 97, 55);
+    tb_camera c = cam_at(32, 48, s->ts.rm.zmax, 70, 20, s->ts.rm.zmin, 70, 97, 55);
     RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void eye_on_box_face_u16(scene *s)
 {
-    tb_camera c = cam_at(16, 40.3, s->dem.max + 15, 70, 20, s->rm.zmin, 70, 97, 55);
+    tb_camera c = cam_at(16, 40.3, s->dem.max + 15, 70, 20, s->ts.rm.zmin, 70, 97, 55);
     RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void eye_on_terrain_box_corner(scene *s)
 {
-    tb_camera c = cam_at(0, 0, s->rm.zmax, 96, 80, s->rm.zmin, 60, 97, 55);
+    tb_camera c = cam_at(0, 0, s->ts.rm.zmax, 96, 80, s->ts.rm.zmin, 60, 97, 55);
     RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
 static void eye_on_terrain_box_bottom(scene *s)
 {
-    tb_camera c = cam_at(48, 40, s->rm.zmin, 80, 70, s->rm.zmax, 80, 97, 55);
+    tb_camera c = cam_at(48, 40, s->ts.rm.zmin, 80, 70, s->ts.rm.zmax, 80, 97, 55);
     RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
@@ -1227,7 +1214,7 @@ static void camera_below_surface_up(scene *s)
  * hits at t = 0 (f = 0 there in float and in double). */
 static void camera_on_surface_sample(scene *s)
 {
-    float hs = s->grid[(size_t)64 * s->dem.width + 64];
+    float hs = s->ts.grid[(size_t)64 * s->dem.width + 64];
     tb_camera c = cam_at(64, 64, hs, 100, 90, hs - 10, 90, 160, 90);
     RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }

@@ -73,6 +73,27 @@ float *tl_grid(const tb_dem *dem, double sz, double zref)
     return g;
 }
 
+void tl_scene_open(tl_scene *s, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, const char *name)
+{
+    tb_error err = {0};
+    memset(s, 0, sizeof *s);
+    if (tb_renderer_init(&s->r, cl, dem, sx, sy, sz, &err)) {
+        fprintf(stderr, "%s: %s\n", name, err.msg);
+        exit(1);
+    }
+    s->grid = tl_grid(dem, sz, 0);
+    s->rt = (ref_terrain){dem->width, dem->height, s->grid, sx, sy};
+    s->has_cells = ref_mipmap_build(&s->rt, &s->rm) == 0;
+}
+
+void tl_scene_close(tl_scene *s)
+{
+    if (s->has_cells) ref_mipmap_free(&s->rm);
+    free(s->grid);
+    tb_renderer_release(&s->r);
+    memset(s, 0, sizeof *s);
+}
+
 tb_camera tl_camera_orbit(const tb_dem *dem, double sx, double sy, double sz, double az_deg, double el_deg,
                           double dist_factor, int w, int h)
 {

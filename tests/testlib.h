@@ -24,6 +24,21 @@ int tl_dem_shared(tb_dem *dem, const char *rel);
  * flipped (row 0 south). */
 float *tl_grid(const tb_dem *dem, double sz, double zref);
 
+/* One DEM on the device (a renderer) and in the reference's view of it (its
+ * world grid and max mipmap), for the tests that compare the two. */
+typedef struct tl_scene {
+    tb_renderer r;
+    float *grid;
+    ref_terrain rt;
+    ref_mipmap rm;
+    int has_cells; /* the reference has a mipmap: W, H >= 2 and a non-void cell */
+} tl_scene;
+
+/* Opens s for dem with scales sx, sy, sz; exits 1 with the error (prefixed by
+ * name) when the renderer cannot be set up. */
+void tl_scene_open(tl_scene *s, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, const char *name);
+void tl_scene_close(tl_scene *s);
+
 /* A camera looking at the middle of the DEM from direction (az, el) degrees
  * at distance dist_factor * the footprint's diagonal. */
 tb_camera tl_camera_orbit(const tb_dem *dem, double sx, double sy, double sz, double az_deg, double el_deg,
