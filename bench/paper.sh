@@ -19,11 +19,8 @@ frames=${FRAMES:-3}
 [ -x "$tb" ] || { echo "bench: $tb not built" >&2; exit 1; }
 [ -f "$dem" ] || { echo "bench: $dem not found (set TERRABOX_DATA)" >&2; exit 1; }
 
-scale="--sx 73.4 --sy 92.6 --sz 1"
-declare -A view
-view[low]="--eye 230000,8000,5000 --at 140000,200000,3000 --fov 60"
-view[ground]="--eye 180000,120000,2850 --at 130000,250000,2700 --fov 60"
-view[high]="--eye 150000,-120000,160000 --at 150000,190000,1500 --fov 50"
+# shellcheck source=bench/views.sh
+. "$here/views.sh"
 
 field() { grep -o "\"$2\": [^,}]*" <<<"$1" | head -1 | sed 's/.*: //; s/"//g'; }
 median() { sort -g | awk '{v[NR]=$1} END {print (NR%2 ? v[(NR+1)/2] : (v[NR/2]+v[NR/2+1])/2)}'; }

@@ -46,9 +46,10 @@ typedef struct tb_frame_consts {
     cl_float4 sun;   /* xyz: unit vector towards the sun (world) */
 } tb_frame_consts;
 
-/* Packs the view for a terrain whose box spans [0, xmax] x [0, ymax] x
- * [zmin, zmax] in world units (zmin > zmax: no terrain), with the device
- * frame's z origin at zref. sx, sy: world units per texel. */
+/* Packs the view for a terrain whose box spans [box_lo, box_hi] in world
+ * units (box_lo[2] > box_hi[2]: no terrain), with the device frame's z
+ * origin at zref. sx, sy: world units per texel; sun: unit vector towards
+ * the sun (world). */
 void tb_camera_pack(const tb_camera *cam, const tb_view *view, double sx, double sy, const double box_lo[3],
                     const double box_hi[3], double zref, const double sun[3], tb_frame_consts *fc);
 

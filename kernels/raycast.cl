@@ -134,6 +134,32 @@ __attribute__((always_inline)) int tb_map_level(global const int *levelmap, int 
     return m < 0 ? ltau : m;
 }
 
+/* The level-m cell (a, c) of a walk and how the ray leaves it: its extent,
+ * the next u and v boundaries (tu, tv; inf along a zero component), the exit
+ * t_out clipped to [t_in, t_end], whether that is the terrain box's exit
+ * (last), and the boundary crossed there (step_u: a u boundary, at crossed). */
+typedef struct tb_exit {
+    int u0, u1, v0, v1, last, step_u, crossed;
+    float tu, tv, t_out;
+} tb_exit;
+
+__attribute__((always_inline)) tb_exit tb_cell_exit(int m, int a, int c, int cw0, int ch0, float3 o, float3 d,
+                                                    float iu, float iv, float t_in, float t_end)
+{
+    tb_exit e;
+    e.u0 = a << m;
+    e.u1 = min((a + 1) << m, cw0);
+    e.v0 = c << m;
+    e.v1 = min((c + 1) << m, ch0);
+    e.tu = d.x == 0.0f ? INFINITY : ((float)(d.x > 0.0f ? e.u1 : e.u0) - o.x) * iu;
+    e.tv = d.y == 0.0f ? INFINITY : ((float)(d.y > 0.0f ? e.v1 : e.v0) - o.y) * iv;
+    e.t_out = fmax(fmin(fmin(e.tu, e.tv), t_end), t_in);
+    e.last = e.t_out >= t_end;
+    e.step_u = e.tu <= e.tv;
+    e.crossed = e.step_u ? (d.x > 0.0f ? e.u1 : e.u0) : (d.y > 0.0f ? e.v1 : e.v0);
+    return e;
+}
+
 /* Methods A and B: a 2D DDA from t_start to t_end over the cells of each
  * region's level (A: the level map; B: level 0 everywhere). */
 __attribute__((always_inline)) int tb_walk_dda(tb_grid g, global const int *levelmap, int map_w, int map_h, int ltau, float3 o, float3 d,
@@ -157,23 +183,18 @@ __attribute__((always_inline)) int tb_walk_dda(tb_grid g, global const int *leve
     uint max_steps = (uint)(2 * (cw0 + ch0) + 4);
     while (*nsteps < max_steps) {
         (*nsteps)++;
-        int u0 = a << m, u1 = min((a + 1) << m, cw0);
-        int v0 = c << m, v1 = min((c + 1) << m, ch0);
-        /* Exit of this cell: the next u or v boundary, or the terrain box. */
-        float tu = d.x == 0.0f ? INFINITY : ((float)(d.x > 0.0f ? u1 : u0) - o.x) * iu;
-        float tv = d.y == 0.0f ? INFINITY : ((float)(d.y > 0.0f ? v1 : v0) - o.y) * iv;
-        float t_out = fmax(fmin(fmin(tu, tv), t_end), t_in);
-        int last = t_out >= t_end;
-        if (tb_cell_test(g, m, a, c, skip, o, d, t_in, t_out, t_in == t_start, last, &cr, hit)) return 1;
-        if (last) break;
-        int step_u = tu <= tv;
+        tb_exit e = tb_cell_exit(m, a, c, cw0, ch0, o, d, iu, iv, t_in, t_end);
+        float t_out = e.t_out;
+        if (tb_cell_test(g, m, a, c, skip, o, d, t_in, t_out, t_in == t_start, e.last, &cr, hit)) return 1;
+        if (e.last) break;
+        int step_u = e.step_u;
         if (step_u) a += su; else c += sv;
         if (a < 0 || a >= na || c < 0 || c >= nb) break;
 #if TB_METHOD == TB_BOXES
         /* Only a boundary on a multiple of tau can lead into another block.
          * The block being entered comes from the exact boundary just crossed
          * on one axis and the ray's position on the other. */
-        int crossed = step_u ? (d.x > 0.0f ? u1 : u0) : (d.y > 0.0f ? v1 : v0);
+        int crossed = e.crossed;
         if (!(crossed & ((1 << ltau) - 1))) {
             float px = step_u ? (float)crossed : o.x + t_out * d.x;
             float py = step_u ? o.y + t_out * d.y : (float)crossed;
@@ -216,12 +237,9 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const float 
         k = max(k, mt);
         uint4 lv = levels[k];
         int i = tb_start_cell(px, d.x, k, (int)lv.y), j = tb_start_cell(py, d.y, k, (int)lv.z);
-        int u0 = i << k, u1 = min((i + 1) << k, cw0);
-        int v0 = j << k, v1 = min((j + 1) << k, ch0);
-        float tu = d.x == 0.0f ? INFINITY : ((float)(d.x > 0.0f ? u1 : u0) - o.x) * iu;
-        float tv = d.y == 0.0f ? INFINITY : ((float)(d.y > 0.0f ? v1 : v0) - o.y) * iv;
-        float t_out = fmax(fmin(fmin(tu, tv), t_end), t);
-        int last = t_out >= t_end;
+        tb_exit e = tb_cell_exit(k, i, j, cw0, ch0, o, d, iu, iv, t, t_end);
+        float t_out = e.t_out;
+        int last = e.last;
         if (k > mt) {
             float M = mip[lv.x + (uint)j * lv.y + (uint)i];
             float z_lo = fmin(o.z + t * d.z, o.z + t_out * d.z);
@@ -241,8 +259,8 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const float 
         if (last) break;
         /* Leave the node through the boundary it reaches first, placed
          * exactly so that the next node is found without rounding. */
-        int step_u = tu <= tv;
-        int crossed = step_u ? (d.x > 0.0f ? u1 : u0) : (d.y > 0.0f ? v1 : v0);
+        int step_u = e.step_u, crossed = e.crossed;
+        int u0 = e.u0, u1 = e.u1, v0 = e.v0, v1 = e.v1;
         if (step_u ? (d.x > 0.0f ? u1 >= cw0 : u0 <= 0) : (d.y > 0.0f ? v1 >= ch0 : v0 <= 0)) break;
         /* The other coordinate stays inside this node: rounded freely, it
          * could fall past the node's corner and send the walk back and forth

@@ -102,17 +102,17 @@ do_run() {
     local fails
     fails=$(grep -c FAILED "$sum")
     echo "$fails of ${#tests[@]} tests failed" | tee -a "$sum"
-    # The paper's setup (bench/paper.sh's views): medians of 5 frames each.
+    # The paper's setup (bench/views.sh): medians of 5 frames each.
     local dem="$pack/data/derived/sierra_4096.tif"
     if [ -f "$dem" ]; then
+        # shellcheck source=bench/views.sh
+        . bench/views.sh
         {
             echo "paper frames, sierra_4096 1600x900 tau 16, 5 frames each (frame_ms is the median):"
-            local low="--eye 230000,8000,5000 --at 140000,200000,3000 --fov 60"
-            local high="--eye 150000,-120000,160000 --at 150000,190000,1500 --fov 50"
-            for v in low high; do
+            for v in low ground high; do
                 for m in boxes plain maxmip; do
                     # shellcheck disable=SC2086
-                    echo "$v $m $("$pack/bin/terrabox" render "$dem" --sx 73.4 --sy 92.6 --sz 1 ${!v} \
+                    echo "$v $m $("$pack/bin/terrabox" render "$dem" $scale ${view[$v]} --size 1600x900 --tau 16 \
                         --method "$m" --frames 5 --stats 2>&1 | tail -1)"
                 done
             done
