@@ -68,15 +68,20 @@ add_test(NAME valgrind COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:te
          bash ${CMAKE_CURRENT_SOURCE_DIR}/test-valgrind.sh)
 set_tests_properties(valgrind PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
 
-# Fuzz findings kept as regression tests: each target of tests/fuzz/fuzz-load.c
-# replays its stored corpus (scripts/fuzz.sh does the fuzzing itself).
+# Fuzz regression tests: each target of tests/fuzz/fuzz-load.c replays its
+# stored findings and the seeds scripts/fuzz.sh fuzzes from (fuzz/seeds.list:
+# the project's own and the shared data's); it fails on zero inputs and skips
+# (77, after replaying the rest) where the shared data is missing.
 set(TB_FUZZ_TARGETS tiff hgt png path)
 foreach(i RANGE 1 4)
   math(EXPR idx "${i} - 1")
   list(GET TB_FUZZ_TARGETS ${idx} name)
   add_executable(replay-${name} fuzz/fuzz-load.c fuzz/replay.c)
   target_link_libraries(replay-${name} PRIVATE tbcore)
-  target_compile_definitions(replay-${name} PRIVATE TB_FUZZ_TARGET=${i})
-  add_test(NAME fuzz-${name} COMMAND replay-${name} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${name})
-  set_tests_properties(fuzz-${name} PROPERTIES TIMEOUT 300)
+  target_compile_definitions(replay-${name} PRIVATE TB_FUZZ_TARGET=${i}
+                             TB_DEFAULT_DATA_DIR="${TB_DATA_DEFAULT}")
+  add_test(NAME fuzz-${name} COMMAND replay-${name}
+           --seeds ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds.list ${CMAKE_SOURCE_DIR}
+           ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${name})
+  set_tests_properties(fuzz-${name} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 endforeach()

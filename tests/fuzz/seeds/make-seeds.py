@@ -1,0 +1,76 @@
+#!/usr/bin/env python3
+"""Writes the project's own small fuzz seeds (tests/fuzz/seeds/<target>/),
+so each target replays valid inputs of its format even without the shared
+data: grey PNGs (8-bit, 16-bit with a tRNS nodata, 1-bit, Adam7) and
+little-endian TIFFs of one uncompressed strip (uint16, int16, float32 with
+the GDAL nodata tag and a GeoTIFF pixel scale). Plain Python (zlib, struct);
+run once, the outputs are committed."""
+import os
+import struct
+import zlib
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def chunk(kind, data):
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+
+def png(name, w, h, depth, rows, trns=None, interlace=0):
+    ihdr = struct.pack(">IIBBBBB", w, h, depth, 0, 0, 0, interlace)
+    raw = b"".join(b"\0" + r for r in rows)
+    body = chunk(b"IHDR", ihdr) + (chunk(b"tRNS", struct.pack(">H", trns)) if trns is not None else b"")
+    with open(os.path.join(HERE, "png", name), "wb") as f:
+        f.write(b"\x89PNG\r\n\x1a\n" + body + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+
+
+def tiff(name, w, h, bps, fmt, samples, extra=()):
+    """One strip, uncompressed; extra: (tag, type, count, bytes) entries."""
+    data = b"".join(samples)
+    entries = [(256, 3, 1, struct.pack("<H", w)), (257, 3, 1, struct.pack("<H", h)),
+               (258, 3, 1, struct.pack("<H", bps)), (259, 3, 1, struct.pack("<H", 1)),
+               (262, 3, 1, struct.pack("<H", 1)), (273, 4, 1, None), (277, 3, 1, struct.pack("<H", 1)),
+               (278, 3, 1, struct.pack("<H", h)), (279, 4, 1, struct.pack("<I", len(data))),
+               (339, 3, 1, struct.pack("<H", fmt))] + list(extra)
+    entries.sort(key=lambda e: e[0])
+    ifd_at = 8
+    ifd_len = 2 + 12 * len(entries) + 4
+    blobs = b""
+    out = []
+    for tag, typ, count, val in entries:
+        if val is not None and len(val) > 4:  # stored after the IFD
+            out.append((tag, typ, count, None, ifd_at + ifd_len + len(blobs)))
+            blobs += val + (b"\0" if len(val) % 2 else b"")
+        else:
+            out.append((tag, typ, count, val, None))
+    data_at = ifd_at + ifd_len + len(blobs)
+    ifd = struct.pack("<H", len(out))
+    for tag, typ, count, val, off in out:
+        if tag == 273:
+            val = struct.pack("<I", data_at)
+        field = struct.pack("<I", off) if off is not None else val.ljust(4, b"\0")
+        ifd += struct.pack("<HHI", tag, typ, count) + field
+    ifd += struct.pack("<I", 0)
+    with open(os.path.join(HERE, "tiff", name), "wb") as f:
+        f.write(b"II*\0" + struct.pack("<I", ifd_at) + ifd + blobs + data)
+
+
+def main():
+    os.makedirs(os.path.join(HERE, "png"), exist_ok=True)
+    os.makedirs(os.path.join(HERE, "tiff"), exist_ok=True)
+    png("grey8-4x3.png", 4, 3, 8, [bytes([10 * r + c for c in range(4)]) for r in range(3)])
+    png("grey16-trns-3x3.png", 3, 3, 16,
+        [b"".join(struct.pack(">H", v) for v in row) for row in ([0, 1000, 65535], [7, 0, 300], [1, 2, 3])], trns=0)
+    png("grey1-8x2.png", 8, 2, 1, [b"\xa5", b"\x3c"])
+    png("grey8-adam7-9x9.png", 9, 9, 8, [bytes([(r * c) % 256 for c in range(9)]) for r in range(9)], interlace=1)
+    tiff("uint16-3x2.tif", 3, 2, 16, 1, [struct.pack("<H", v) for v in (0, 100, 200, 300, 65535, 7)])
+    tiff("int16-2x2.tif", 2, 2, 16, 2, [struct.pack("<h", v) for v in (-32768, -5, 0, 1200)])
+    nodata = b"-9999\0"
+    scale = struct.pack("<3d", 30.0, 30.0, 0.0)
+    tiff("float32-nodata-3x3.tif", 3, 3, 32, 3,
+         [struct.pack("<f", v) for v in (1.5, -9999, 3, 4, 5.25, 6, 7, 8, float("nan"))],
+         extra=[(42113, 2, len(nodata), nodata), (33550, 12, 3, scale)])
+
+
+if __name__ == "__main__":
+    main()
