@@ -1136,6 +1136,435 @@ static void test_split(void)
     printf("ok split\n");
 }
 
+/* ------------------------- the LOD: level map and cast A against brute force */
+
+/* A small DEM for the LOD checks, with its samples' range. */
+typedef struct lod_dem {
+    int W, H;
+    float *z;
+    ref_terrain t;
+    ref_mipmap mm;
+    double zmin;
+    int L, cw[16];      /* top level; nodes per row of each level */
+    float *top[16];     /* per level, every node's max by brute_node_max */
+} lod_dem;
+
+/* The camera basis of SCENE.md, written out again here (not the reference's). */
+typedef struct lod_cam {
+    double e[3], f[3], r[3], u[3], tx, ty;
+    int w, h;
+} lod_cam;
+
+static void lod_cam_make(const ref_camera *c, lod_cam *b)
+{
+    double n = 0;
+    for (int a = 0; a < 3; a++) {
+        b->e[a] = c->eye[a];
+        b->f[a] = c->at[a] - c->eye[a];
+        n += b->f[a] * b->f[a];
+    }
+    for (int a = 0; a < 3; a++)
+        b->f[a] /= sqrt(n);
+    b->r[0] = b->f[1] * c->up[2] - b->f[2] * c->up[1];
+    b->r[1] = b->f[2] * c->up[0] - b->f[0] * c->up[2];
+    b->r[2] = b->f[0] * c->up[1] - b->f[1] * c->up[0];
+    n = sqrt(b->r[0] * b->r[0] + b->r[1] * b->r[1] + b->r[2] * b->r[2]);
+    for (int a = 0; a < 3; a++)
+        b->r[a] /= n;
+    b->u[0] = b->r[1] * b->f[2] - b->r[2] * b->f[1];
+    b->u[1] = b->r[2] * b->f[0] - b->r[0] * b->f[2];
+    b->u[2] = b->r[0] * b->f[1] - b->r[1] * b->f[0];
+    b->ty = tan(c->fov_deg * 3.14159265358979323846 / 360);
+    b->tx = b->ty * c->w / c->h;
+    b->w = c->w;
+    b->h = c->h;
+}
+
+static double dot(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+/* The cast level of block (bi, bj) by DESIGN.md's split rule, applied top
+ * down to the nodes that hold the block (a node of level >= log2 tau holds
+ * whole blocks): -1 where a node on the way does not exist or is culled.
+ * *margin: the relative distance of the closest decision from flipping. */
+static int direct_level(const lod_dem *s, const lod_cam *c, int tau, double lod, int no_lod, int bi, int bj,
+                        double *margin)
+{
+    int cw0 = s->W - 1, ch0 = s->H - 1, ltau = 0;
+    while ((1 << ltau) < tau)
+        ltau++;
+    *margin = INFINITY;
+    for (int k = s->L;; k--) {
+        int i = (bi * tau) >> k, j = (bj * tau) >> k;
+        float top = s->top[k][j * s->cw[k] + i];
+        if (top == -INFINITY)
+            return -1; /* every sample nodata: no node */
+        double u0 = (double)i * (1 << k), v0 = (double)j * (1 << k);
+        double u1 = fmin(u0 + (1 << k), cw0), v1 = fmin(v0 + (1 << k), ch0);
+        /* Frustum: inward side-plane normals r + tx f, -r + tx f, u + ty f,
+         * -u + ty f; culled when all 8 corners are strictly outside one. */
+        double pn[4][3];
+        for (int a = 0; a < 3; a++) {
+            pn[0][a] = c->r[a] + c->tx * c->f[a];
+            pn[1][a] = -c->r[a] + c->tx * c->f[a];
+            pn[2][a] = c->u[a] + c->ty * c->f[a];
+            pn[3][a] = -c->u[a] + c->ty * c->f[a];
+        }
+        for (int pl = 0; pl < 4; pl++) {
+            double best = -INFINITY;
+            for (int q = 0; q < 8; q++) {
+                double p[3] = {((q & 1) ? u1 : u0) * s->t.sx - c->e[0], ((q & 2) ? v1 : v0) * s->t.sy - c->e[1],
+                               ((q & 4) ? top : s->zmin) - c->e[2]};
+                double sd = dot(p, pn[pl]) / sqrt(dot(p, p) * dot(pn[pl], pn[pl]));
+                best = fmax(best, sd);
+            }
+            *margin = fmin(*margin, fabs(best));
+            if (best < 0)
+                return -1;
+        }
+        int split = 0;
+        if (k > ltau && no_lod) {
+            split = 1;
+        } else if (k > ltau) {
+            /* Pixel area of the bottom face, shoelace over the 4 corners. */
+            const double cu[4] = {u0, u1, u1, u0}, cv[4] = {v0, v0, v1, v1};
+            double px[4], py[4], area = 0;
+            int behind = 0;
+            for (int q = 0; q < 4; q++) {
+                double p[3] = {cu[q] * s->t.sx - c->e[0], cv[q] * s->t.sy - c->e[1], s->zmin - c->e[2]};
+                double pf = dot(p, c->f), len = sqrt(dot(p, p));
+                *margin = fmin(*margin, fabs(pf / len - 1e-6));
+                if (pf <= 1e-6 * len) {
+                    behind = 1;
+                    continue;
+                }
+                px[q] = (dot(p, c->r) / (pf * c->tx) + 1) * c->w / 2;
+                py[q] = (1 - dot(p, c->u) / (pf * c->ty)) * c->h / 2;
+            }
+            if (behind) {
+                area = INFINITY;
+            } else {
+                for (int q = 0; q < 4; q++)
+                    area += px[q] * py[(q + 1) % 4] - px[(q + 1) % 4] * py[q];
+                area = fabs(area) / 2;
+                *margin = fmin(*margin, fabs(area - lod * tau * tau) / (lod * tau * tau));
+            }
+            split = area >= lod * tau * tau;
+        }
+        if (!split)
+            return k > ltau ? k - ltau : 0;
+    }
+}
+
+/* Method A's surface over level-0 cell (a, b): the level-m cell holding it
+ * (m from the block's level), its corners point-sampled at multiples of 2^m
+ * clamped to the last sample, its extent clamped to W-1, H-1. 0 if there is
+ * none there (block -1, or a nodata corner). */
+static int lod_patch(const lod_dem *s, const int *lv, int bw, int tau, long long a, long long b, double ext[4],
+                     double cz[4])
+{
+    int m = lv[(b / tau) * bw + a / tau];
+    if (m < 0)
+        return 0;
+    long long st = 1LL << m, W = s->W, H = s->H;
+    long long ua = (a / st) * st, va = (b / st) * st;
+    long long ub = ua + st < W - 1 ? ua + st : W - 1, vb = va + st < H - 1 ? va + st : H - 1;
+    ext[0] = (double)ua, ext[1] = (double)ub, ext[2] = (double)va, ext[3] = (double)vb;
+    cz[0] = s->z[va * W + ua], cz[1] = s->z[va * W + ub], cz[2] = s->z[vb * W + ua], cz[3] = s->z[vb * W + ub];
+    return !(isnan(cz[0]) || isnan(cz[1]) || isnan(cz[2]) || isnan(cz[3]));
+}
+
+static double patch_height(const double ext[4], const double cz[4], double u, double v)
+{
+    double sl = (u - ext[0]) / (ext[1] - ext[0]), ql = (v - ext[2]) / (ext[3] - ext[2]);
+    return (1 - ql) * ((1 - sl) * cz[0] + sl * cz[1]) + ql * ((1 - sl) * cz[2] + sl * cz[3]);
+}
+
+/* The first hit t >= t_start of method A's surface, by brute force: every
+ * level-0 cell's stretch of the ray against the patch over it (plain
+ * quadratic in long double), and every interior cell edge between two cells
+ * with a surface, where the ray passing between the two heights hits the
+ * wall. Independent of the reference's walk. */
+static bf_result brute_cast_lod(const lod_dem *s, const int *lv, int bw, int tau, const double o[3],
+                                const double d[3], double t_start, int *wall)
+{
+    bf_result res = {INFINITY, 0};
+    long long W = s->W, H = s->H;
+    *wall = 0;
+    for (long long b = 0; b < H - 1; b++)
+        for (long long a = 0; a < W - 1; a++) {
+            double lo[2] = {(double)a, (double)b}, hi[2] = {(double)a + 1, (double)b + 1};
+            double tl = t_start, th = INFINITY;
+            int miss = 0;
+            for (int k = 0; k < 2; k++) {
+                if (d[k] == 0) {
+                    miss |= o[k] < lo[k] || o[k] > hi[k];
+                    continue;
+                }
+                double ta = (lo[k] - o[k]) / d[k], tb = (hi[k] - o[k]) / d[k];
+                tl = fmax(tl, fmin(ta, tb));
+                th = fmin(th, fmax(ta, tb));
+            }
+            double ext[4], cz[4]; /* th = INFINITY: a vertical ray, which these tests never cast */
+            if (miss || tl > th || th == INFINITY || !lod_patch(s, lv, bw, tau, a, b, ext, cz))
+                continue;
+            long double wu = ext[1] - ext[0], wv = ext[3] - ext[2];
+            long double s0 = (o[0] - ext[0]) / wu, s1 = d[0] / wu, q0 = (o[1] - ext[2]) / wv, q1 = d[1] / wv;
+            long double ea = cz[1] - cz[0], eb = cz[2] - cz[0], ec = (long double)cz[0] - cz[1] - cz[2] + cz[3];
+            long double A = -ec * s1 * q1;
+            long double B = d[2] - ea * s1 - eb * q1 - ec * (s0 * q1 + s1 * q0);
+            long double C = o[2] - cz[0] - ea * s0 - eb * q0 - ec * s0 * q0;
+            long double r[2];
+            int nr = 0;
+            long double scale = fabsl(B) + fabsl(A) * (fabsl(tl) + fabsl(th)) + 1e-300L;
+            if (fabsl(A) * (th - tl + fabsl(tl)) < 1e-13L * scale) {
+                if (B != 0)
+                    r[nr++] = -C / B;
+            } else {
+                long double D = B * B - 4 * A * C;
+                if (fabsl(D) < 1e-10L * (B * B + fabsl(4 * A * C)))
+                    res.ambiguous = 1;
+                if (D >= 0) {
+                    r[nr++] = (-B - sqrtl(D)) / (2 * A);
+                    r[nr++] = (-B + sqrtl(D)) / (2 * A);
+                }
+            }
+            double tol = 1e-10 * (1 + fabs(th));
+            for (int k = 0; k < nr; k++) {
+                double x = (double)r[k];
+                if (x >= tl - tol && x <= th + tol) {
+                    if (fabs(x - tl) < tol || fabs(x - th) < tol)
+                        res.ambiguous = 1; /* on the cell's rim: a neighbour decides */
+                    if (x < res.t)
+                        res.t = fmax(x, tl), *wall = 0;
+                }
+            }
+        }
+    /* Walls: edge u = e (axis 0) or v = e (axis 1), between cells e-1 and e. */
+    for (int ax = 0; ax < 2; ax++) {
+        if (d[ax] == 0)
+            continue;
+        long long n = ax ? H : W, no = ax ? W : H;
+        for (long long e = 1; e < n - 1; e++) {
+            double te = (e - o[ax]) / d[ax];
+            double other = o[1 - ax] + te * d[1 - ax], ze = o[2] + te * d[2];
+            if (!(te > t_start) || other < 0 || other > no - 1)
+                continue;
+            long long c = (long long)floor(other);
+            if (c == no - 1)
+                c--;
+            double e1[4], z1[4], e2[4], z2[4];
+            long long a1 = ax ? c : e - 1, b1 = ax ? e - 1 : c, a2 = ax ? c : e, b2 = ax ? e : c;
+            if (!lod_patch(s, lv, bw, tau, a1, b1, e1, z1) || !lod_patch(s, lv, bw, tau, a2, b2, e2, z2))
+                continue;
+            double u = ax ? other : (double)e, v = ax ? (double)e : other;
+            double f1 = ze - patch_height(e1, z1, u, v), f2 = ze - patch_height(e2, z2, u, v);
+            double sc = 1e-9 * (fabs(ze) + 1);
+            if (fabs(f1) < sc || fabs(f2) < sc || fabs(other - c) < 1e-9 || fabs(other - c - 1) < 1e-9) {
+                if ((f1 < 0) != (f2 < 0))
+                    res.ambiguous = 1; /* at a corner, or the ray grazing a wall's rim */
+                continue;
+            }
+            if ((f1 < 0) != (f2 < 0) && te < res.t)
+                res.t = te, *wall = 1;
+        }
+    }
+    return res;
+}
+
+static void lod_dem_make(lod_dem *s, int W, int H, double sx, double sy)
+{
+    s->W = W;
+    s->H = H;
+    s->z = dem_alloc(W, H);
+    s->zmin = INFINITY;
+    for (int v = 0; v < H; v++)
+        for (int u = 0; u < W; u++) {
+            double h = 8 * sin(u / 5.0) * cos(v / 4.0) + 3 * sin((u + 2 * v) / 2.3) + 0.05 * u * v / 10;
+            if ((u >= 30 && u <= 34 && v >= 10 && v <= 13) || rng_uniform(0, 1) < 0.01)
+                h = NAN;
+            s->z[v * W + u] = (float)h;
+            if (!isnan(h))
+                s->zmin = fmin(s->zmin, s->z[v * W + u]);
+        }
+    s->t = (ref_terrain){W, H, s->z, sx, sy};
+    CHECK_INT_EQ(ref_mipmap_build(&s->t, &s->mm), 0);
+    /* Level k has ceil(CW0 / 2^k) x ceil(CH0 / 2^k) nodes; L is the first
+     * level with one. */
+    for (int k = 0;; k++) {
+        CHECK(k < 16);
+        long long st = 1LL << k, cw = (W - 1 + st - 1) / st, ch = (H - 1 + st - 1) / st;
+        s->cw[k] = (int)cw;
+        s->top[k] = malloc((size_t)(cw * ch) * sizeof(float));
+        CHECK(s->top[k] != NULL);
+        for (int j = 0; j < ch; j++)
+            for (int i = 0; i < cw; i++)
+                s->top[k][j * cw + i] = brute_node_max(&s->t, k, i, j);
+        if (cw == 1 && ch == 1) {
+            s->L = k;
+            break;
+        }
+    }
+}
+
+static void test_cast_lod(void)
+{
+    rng_state = 909;
+    worst = 0;
+    /* Sizes whose cell counts are not multiples of tau or of the coarse
+     * steps, so the narrow edge cells and edge blocks are exercised. */
+    const int dims[][2] = {{61, 46}, {38, 53}};
+    const double scales[][2] = {{2, 3}, {1.5, 1}};
+    long tested = 0, skipped = 0, hits = 0, walls = 0, blocks = 0, fragile = 0;
+    int levels_seen = 0; /* bit m set: some block was cast on level m */
+    clock_t c0 = clock();
+    for (int di = 0; di < 2; di++) {
+        lod_dem s;
+        lod_dem_make(&s, dims[di][0], dims[di][1], scales[di][0], scales[di][1]);
+        double X = (s.W - 1) * s.t.sx, Y = (s.H - 1) * s.t.sy;
+        /* Low oblique from the south, high from the south-west, from inside
+         * the terrain looking across it, and almost straight down. */
+        const ref_camera cams[] = {
+            {{0.5 * X, -0.3 * Y, 25}, {0.5 * X, 0.8 * Y, 0}, {0, 0, 1}, 55, 64, 48},
+            {{-0.4 * X, -0.5 * Y, 60}, {0.6 * X, 0.7 * Y, 0}, {0, 0, 1}, 40, 48, 48},
+            {{0.3 * X, 0.2 * Y, 12}, {0.9 * X, 0.9 * Y, 2}, {0, 0, 1}, 70, 60, 40},
+            {{0.45 * X, 0.5 * Y, 90}, {0.5 * X, 0.52 * Y, 0}, {0, 1, 0}, 60, 40, 40},
+        };
+        const int taus[] = {1, 2, 4, 8};
+        const double lods[] = {0.5, 2, 6};
+        for (size_t ci = 0; ci < sizeof cams / sizeof cams[0]; ci++)
+            for (int ti = 0; ti < 4; ti++) {
+                int tau = taus[(ti + (int)ci) % 4];
+                double lod = lods[(ti + di) % 3];
+                int no_lod = ti == 3 && ci == 0;
+                lod_cam c;
+                lod_cam_make(&cams[ci], &c);
+                ref_leaf *lv;
+                long n = ref_split(&s.t, &s.mm, &cams[ci], tau, lod, no_lod, &lv);
+                CHECK_GE(n, 1);
+                int bw, bh;
+                int *map = ref_level_map(lv, n, s.W, s.H, tau, &bw, &bh);
+                CHECK(map != NULL);
+                CHECK_INT_EQ(bw, (s.W - 1 + tau - 1) / tau);
+                CHECK_INT_EQ(bh, (s.H - 1 + tau - 1) / tau);
+                /* Every block against the split rule applied directly. */
+                int *mine = malloc((size_t)bw * bh * sizeof *mine);
+                CHECK(mine != NULL);
+                for (int bj = 0; bj < bh; bj++)
+                    for (int bi = 0; bi < bw; bi++) {
+                        double margin;
+                        int want = direct_level(&s, &c, tau, lod, no_lod, bi, bj, &margin);
+                        int got = map[bj * bw + bi];
+                        if (want != got) {
+                            if (margin < 1e-9) { /* a decision on its threshold */
+                                fragile++;
+                                want = got;
+                            } else {
+                                fprintf(stderr, "level map %dx%d cam %zu tau %d lod %g%s: block (%d, %d) "
+                                        "is %d, the split rule gives %d (margin %.3g)\n", s.W, s.H, ci, tau,
+                                        lod, no_lod ? " no-lod" : "", bi, bj, got, want, margin);
+                                exit(1);
+                            }
+                        }
+                        mine[bj * bw + bi] = want;
+                        if (want >= 0)
+                            levels_seen |= 1 << want;
+                        blocks++;
+                    }
+                /* Half the pixels' rays (a checkerboard, for time), from the
+                 * eye or from a point along the ray. */
+                for (int py = 0; py < cams[ci].h; py++)
+                    for (int px = (py + ti) % 2; px < cams[ci].w; px += 2) {
+                        double o[3], d[3];
+                        ref_pixel_ray(&cams[ci], s.t.sx, s.t.sy, px, py, o, d);
+                        double t_start = (px + py) % 5 == 0 ? rng_uniform(0, 0.6 * hypot(X, Y)) : 0;
+                        int wall;
+                        bf_result want = brute_cast_lod(&s, mine, bw, tau, o, d, t_start, &wall);
+                        double got = ref_cast_map(&s.t, &s.mm, o, d, map, bw, bh, tau, t_start, NULL);
+                        int same = want.t == INFINITY ? got == INFINITY : rel_err(got, want.t) <= 1e-9;
+                        if (!same && want.ambiguous) {
+                            skipped++;
+                            continue;
+                        }
+                        if (!same) {
+                            fprintf(stderr, "cast-lod %dx%d cam %zu tau %d lod %g pixel (%d, %d) t_start %.17g: "
+                                    "%.17g vs brute force %.17g%s\n", s.W, s.H, ci, tau, lod, px, py, t_start,
+                                    got, want.t, wall ? " (a wall)" : "");
+                            exit(1);
+                        }
+                        tested++;
+                        hits += got != INFINITY;
+                        walls += got != INFINITY && wall;
+                    }
+                /* Rays aimed at the walls: at a point between the two
+                 * surfaces on an edge where blocks of two levels meet, from
+                 * a random eye above (the pixel rays meet few walls). */
+                long long *edges = malloc(2 * (size_t)s.W * s.H * sizeof *edges), ne = 0;
+                CHECK(edges != NULL);
+                for (int ax = 0; ax < 2; ax++) /* edge = (axis, e, c) coded as one number */
+                    for (long long e = tau; e < (ax ? s.H : s.W) - 1; e += tau)
+                        for (long long c = 0; c < (ax ? s.W : s.H) - 1; c++) {
+                            long long a1 = ax ? c : e - 1, b1 = ax ? e - 1 : c, a2 = ax ? c : e, b2 = ax ? e : c;
+                            double e1[4], z1[4];
+                            if (mine[(b1 / tau) * bw + a1 / tau] != mine[(b2 / tau) * bw + a2 / tau] &&
+                                lod_patch(&s, mine, bw, tau, a1, b1, e1, z1) &&
+                                lod_patch(&s, mine, bw, tau, a2, b2, e1, z1))
+                                edges[ne++] = (ax * 100000LL + e) * 100000LL + c;
+                        }
+                for (int r = 0; r < 400 && ne > 0; r++) {
+                    long long code = edges[rng_next() % (uint64_t)ne];
+                    int ax = (int)(code / 10000000000LL);
+                    long long e = code / 100000 % 100000, c = code % 100000;
+                    double other = c + rng_uniform(0.01, 0.99);
+                    long long a1 = ax ? c : e - 1, b1 = ax ? e - 1 : c, a2 = ax ? c : e, b2 = ax ? e : c;
+                    double e1[4], z1[4], e2[4], z2[4];
+                    lod_patch(&s, mine, bw, tau, a1, b1, e1, z1);
+                    lod_patch(&s, mine, bw, tau, a2, b2, e2, z2);
+                    double tg[3] = {ax ? other : (double)e, ax ? (double)e : other, 0};
+                    double h1 = patch_height(e1, z1, tg[0], tg[1]), h2 = patch_height(e2, z2, tg[0], tg[1]);
+                    tg[2] = h1 + rng_uniform(0.05, 0.95) * (h2 - h1);
+                    double o[3] = {tg[0] + rng_uniform(-8, 8), tg[1] + rng_uniform(-8, 8), tg[2] + rng_uniform(0, 6)};
+                    double d[3] = {tg[0] - o[0], tg[1] - o[1], tg[2] - o[2]};
+                    int wall;
+                    bf_result want = brute_cast_lod(&s, mine, bw, tau, o, d, 0, &wall);
+                    double got = ref_cast_map(&s.t, &s.mm, o, d, map, bw, bh, tau, 0, NULL);
+                    int same = want.t == INFINITY ? got == INFINITY : rel_err(got, want.t) <= 1e-9;
+                    if (!same && want.ambiguous) {
+                        skipped++;
+                        continue;
+                    }
+                    if (!same) {
+                        fprintf(stderr, "cast-lod %dx%d cam %zu tau %d lod %g wall ray %d o=(%.17g %.17g %.17g) "
+                                "d=(%.17g %.17g %.17g): %.17g vs brute force %.17g%s\n", s.W, s.H, ci, tau, lod,
+                                r, o[0], o[1], o[2], d[0], d[1], d[2], got, want.t, wall ? " (a wall)" : "");
+                        exit(1);
+                    }
+                    tested++;
+                    hits += got != INFINITY;
+                    walls += got != INFINITY && wall;
+                }
+                free(edges);
+                free(mine);
+                free(map);
+                free(lv);
+            }
+        ref_mipmap_free(&s.mm);
+        free(s.z);
+        for (int k = 0; k <= s.L; k++)
+            free(s.top[k]);
+    }
+    CHECK_LE(skipped, tested / 100);
+    CHECK_LE(fragile, blocks / 1000);
+    CHECK_GE(hits, tested / 3);
+    CHECK_GE(walls, 1000);               /* the cracks' walls were exercised */
+    CHECK_INT_EQ(levels_seen & 0xF, 0xF); /* levels 0..3 all occurred */
+    printf("ok cast-lod (%ld blocks' levels vs the split rule, %ld on a threshold; %ld rays vs brute force, "
+           "%ld hits, %ld on walls, %ld fragile skipped; worst %.1e; %.1f s)\n", blocks, fragile, tested, hits,
+           walls, skipped, worst, (double)(clock() - c0) / CLOCKS_PER_SEC);
+}
+
 /* ------------------------------------------- a realistic size, and its speed */
 
 /* Every pixel of a 200 x 150 image over a 1025^2 DEM: the hit must lie on
@@ -1205,6 +1634,7 @@ int main(void)
     test_cast_brute();
     test_cast_steps();
     test_split();
+    test_cast_lod();
     test_cast_scale();
     printf("all reference tests passed\n");
     return 0;
