@@ -40,10 +40,10 @@ def stiff(lines):
 def lod(lines):
     pat = re.compile(r"^(.+?)\s+(oblique|low|grazing)\s+(boxes|maxmip)\s+levels 0\.\.(\d+)\s+exact hits\s+(\d+)\s+"
                      r"LOD misses them\s+(\d+) \(([\d.]+)%\): silhouette\s+(\d+) reach\s+(\d+) px, coarse void\s+(\d+), "
-                     r"cracks (\d+) \| LOD hits beyond\s+(\d+) \(([\d.]+)%\)")
+                     r"under LOD surface (\d+), cracks (\d+) \| LOD hits beyond\s+(\d+) \(([\d.]+)%\)")
     print("| scene | view | method | levels | exact hits | LOD misses them (%) | moved silhouette | reach px "
-          "| coarse void | cracks | LOD hits beyond (%) |")
-    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "| coarse void | under LOD surface | cracks | LOD hits beyond (%) |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     found = [m.groups() for m in (pat.match(line.strip()) for line in lines) if m]
     i = 0
     while i < len(found):
@@ -54,7 +54,7 @@ def lod(lines):
             i += 1
         i += 1
         print(f"| {g[0]} | {g[1]} | {g[2]} | 0..{g[3]} | {g[4]} | {g[5]} ({g[6]}) | {g[7]} | {g[8]} | {g[9]} "
-              f"| {g[10]} | {g[11]} ({g[12]}) |")
+              f"| {g[10]} | {g[11]} | {g[12]} ({g[13]}) |")
 
 
 if __name__ == "__main__":

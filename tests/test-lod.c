@@ -1,22 +1,32 @@
-/* The default LOD opens no cracks (issue 4). Each scene is rendered with the
- * paper's LOD (tau 16, lod factor 4) by A (boxes) and C (maxmip) on the
- * device, and exactly by the double-precision reference (ref_cast, level 0).
- * A pixel the exact render hits and the LOD render misses is one of
+/* The default LOD opens no cracks and loses no more than it must (issues 4
+ * and 9). Each scene is rendered with the paper's LOD (tau 16, lod factor 4)
+ * by A (boxes) and C (maxmip) on the device, and exactly by the
+ * double-precision reference (ref_cast, level 0). The LOD surface the device
+ * should cast is the reference's: its own split of the view (ref_split) and
+ * DESIGN.md's coarse surfaces. A pixel the exact render hits and the LOD
+ * render misses is one of
  *   - a moved silhouette: the LOD's coarser surface lowered a ridge or an
  *     edge, so the sky behind it reaches further; such a pixel is joined to
  *     a pixel the exact render misses too by a 4-connected path of LOD
  *     misses;
- *   - a coarse void: the ray passes over a cell of the LOD surface that is
- *     void (a coarse cell with a nodata corner is void, docs/DESIGN.md, so
- *     one void sample opens a hole 2^m texels wide at level m) and may fall
- *     through it;
+ *   - a coarse void: not so joined, and its ray passes through a void cell
+ *     of the LOD surface (a coarse cell with a nodata corner, docs/DESIGN.md,
+ *     so one void sample opens a hole 2^m texels wide at level m) before it
+ *     is ever under the surface, and may fall through it. A block no leaf of
+ *     the reference covers is not void, and the device's own level map is
+ *     not consulted: a hole from a dropped leaf is never excused;
  *   - a crack: neither; a ray slipped through the LOD surface (between boxes
  *     or regions of different levels), with terrain all around it.
- * Cracks must be 0. The others are counted, moved silhouettes with how far
- * (in path steps) they reach into the exact render's terrain, and so are the
- * pixels the LOD hits where the exact render misses (silhouettes moved
- * outwards, void samples the coarse grid skips). Figures go to
- * docs/PRECISION.md. TB_LOD_DUMP=1 writes a picture of each view. */
+ * Separately, "under LOD surface" counts lost pixels of any class whose ray
+ * goes under the (non-void) LOD surface away from a void and from the DEM's
+ * edge: the surface or a wall between levels should have stopped it (a lost
+ * ring along a silhouette is joined to the sky, but its rays hit the LOD
+ * surface). Cracks and under must be 0; moved silhouettes (count and reach),
+ * coarse voids and the pixels the LOD hits where the exact render misses
+ * (silhouettes moved outwards, void samples the coarse grid skips) must stay
+ * within the bounds of the table below, per scene and view. Figures go to
+ * docs/PRECISION.md. TB_LOD_DUMP=1 writes a picture of each view,
+ * TB_LOD_DEBUG=1 prints every lost pixel. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -25,7 +35,7 @@
 #include "testlib.h"
 
 typedef struct lod_figures {
-    long pixels, exact_hits, lost, voids, cracks, gained;
+    long pixels, exact_hits, lost, sil, voids, under, cracks, gained;
     int reach;      /* largest path length from a moved silhouette pixel to the true sky */
     int max_level;  /* the coarsest level a box was cast on */
 } lod_figures;
@@ -59,48 +69,82 @@ static void sky_distance(const float *lod, const double *exact, int w, int h, in
     free(queue);
 }
 
-/* The frame's LOD surface: the level map (split.h) over the world grid. */
+/* The frame's LOD surface as the reference defines it: the level map of the
+ * reference's own split (ref_split, ref_level_map) over the world grid. The
+ * device's level map is not used: a leaf the device's split dropped must show
+ * up as a hole in the picture, not move the surface the picture is judged by. */
 typedef struct lod_surface {
     const ref_terrain *t;
     const int *map;
     int map_w, map_h, ltau;
 } lod_surface;
 
-/* 1 when the LOD surface is void over grid point (u, v): the level-m cell
- * holding it has a nodata corner (m from the level map; -1, no leaf, counts
- * as void too: nothing there can be hit). */
-static int lod_void_at(const lod_surface *s, double u, double v)
+/* The LOD surface over grid point (u, v): returns 1 where it is void (the
+ * level-m cell holding the point has a nodata corner, DESIGN.md "Coarse
+ * surfaces"), else 0 and its height in *z. A block no leaf covers (-1) is NOT
+ * void: the reference drops only nodes outside the frustum, which no ray of
+ * the image enters, and nodes whose samples are all nodata, void at every
+ * level; it is judged at level 0. */
+static int lod_surface_at(const lod_surface *s, double u, double v, double *z)
 {
-    int cw0 = s->t->W - 1, ch0 = s->t->H - 1;
-    int i = (int)fmin(fmax(floor(u), 0), cw0 - 1), j = (int)fmin(fmax(floor(v), 0), ch0 - 1);
-    int bi = i >> s->ltau, bj = j >> s->ltau;
-    if (bi >= s->map_w || bj >= s->map_h) return 1;
-    int m = s->map[bj * s->map_w + bi];
-    if (m < 0) return 1;
-    int a = i >> m, b = j >> m;
-    for (int c = 0; c < 4; c++) {
-        int x = ((a + (c & 1)) << m), y = ((b + (c >> 1)) << m);
-        x = x < s->t->W - 1 ? x : s->t->W - 1;
-        y = y < s->t->H - 1 ? y : s->t->H - 1;
-        if (isnan(s->t->z[(size_t)y * s->t->W + x])) return 1;
-    }
+    const ref_terrain *t = s->t;
+    int cw0 = t->W - 1, ch0 = t->H - 1;
+    u = fmin(fmax(u, 0), cw0);
+    v = fmin(fmax(v, 0), ch0);
+    int i = (int)fmin(floor(u), cw0 - 1), j = (int)fmin(floor(v), ch0 - 1);
+    int m = s->map[(j >> s->ltau) * s->map_w + (i >> s->ltau)];
+    if (m < 0) m = 0;
+    int u0 = (i >> m) << m, v0 = (j >> m) << m;
+    int u1 = u0 + (1 << m) < cw0 ? u0 + (1 << m) : cw0, v1 = v0 + (1 << m) < ch0 ? v0 + (1 << m) : ch0;
+    double z00 = t->z[(size_t)v0 * t->W + u0], z10 = t->z[(size_t)v0 * t->W + u1];
+    double z01 = t->z[(size_t)v1 * t->W + u0], z11 = t->z[(size_t)v1 * t->W + u1];
+    if (isnan(z00) || isnan(z10) || isnan(z01) || isnan(z11)) return 1;
+    double a = (u - u0) / (u1 - u0), b = (v - v0) / (v1 - v0);
+    *z = (1 - b) * ((1 - a) * z00 + a * z10) + b * ((1 - a) * z01 + a * z11);
     return 0;
 }
 
-/* 1 when the ray o + t d passes over a void cell of the LOD surface inside
- * the terrain box (sampled every 1/4 texel: the void cells are whole
- * level-m cells, at least one texel wide). */
-static int ray_meets_lod_void(const lod_surface *s, const ref_mipmap *rm, const double o[3], const double d[3])
+/* Where a ray the LOD render misses went, walked through the terrain box in
+ * steps of 1/4 texel (a coarse cell is at least one texel wide):
+ *   WALK_UNDER: it passes under the non-void LOD surface, not straight out
+ *     of a void cell: the surface (or a wall between levels) should have
+ *     stopped it, so the LOD render lost a pixel its own surface hits;
+ *   WALK_VOID: it passes through a void cell of the LOD surface, and so may
+ *     fall through the hole (straight out of a void under the surface, or
+ *     over voids only and out of the box);
+ *   WALK_ABOVE: it stays above the LOD surface everywhere: the LOD surface is
+ *     lower here than the exact one (a moved silhouette).
+ * "Under" means by more than 1e-4 of the terrain's relief (plus 1e-6 of its
+ * height): far above the float32 rounding of a device hit, far below what a
+ * lost pixel away from the silhouette means (a pixel's footprint). */
+enum { WALK_ABOVE, WALK_VOID, WALK_UNDER };
+static int lod_walk(const lod_surface *s, const ref_mipmap *rm, const double o[3], const double d[3])
 {
     double lo[3] = {0, 0, rm->zmin}, hi[3] = {s->t->W - 1, s->t->H - 1, rm->zmax}, t0, t1;
-    if (!ref_ray_box(o, d, lo, hi, &t0, &t1)) return 0;
-    double dt = 0.25 / fmax(hypot(d[0], d[1]), 1e-12);
-    for (double t = t0; t <= t1; t += dt)
-        if (lod_void_at(s, o[0] + t * d[0], o[1] + t * d[1])) return 1;
-    return lod_void_at(s, o[0] + t1 * d[0], o[1] + t1 * d[1]);
+    if (!ref_ray_box(o, d, lo, hi, &t0, &t1)) return WALK_ABOVE;
+    double tol = 1e-4 * (rm->zmax - rm->zmin) + 1e-6 * fmax(fabs(rm->zmax), fabs(rm->zmin));
+    double dt = fmin(0.25 / fmax(hypot(d[0], d[1]), 1e-300), (t1 - t0) / 256);
+    int seen_void = 0, prev_void = 0;
+    for (long k = 0;; k++) {
+        double t = fmin(t0 + k * dt, t1), z;
+        if (lod_surface_at(s, o[0] + t * d[0], o[1] + t * d[1], &z)) {
+            seen_void = prev_void = 1;
+        } else {
+            /* At the box entry, under the LOD surface or within tol of it:
+             * the ray came in through the DEM's side, which has no wall (the
+             * LOD edge stands higher than the exact one), or it grazes the
+             * edge; nothing sure to hit, as for any moved silhouette. */
+            if (k == 0 && o[2] + t * d[2] < z + tol) return WALK_ABOVE;
+            if (o[2] + t * d[2] < z - tol) return prev_void ? WALK_VOID : WALK_UNDER;
+            prev_void = 0;
+        }
+        if (t >= t1 || dt <= 0) break;
+    }
+    return seen_void ? WALK_VOID : WALK_ABOVE;
 }
 
-/* The exact render's rays come from rc (sx, sy per texel). */
+/* Classifies the lost pixels (see the top). The exact render's rays come
+ * from rc (sx, sy per texel). */
 static lod_figures compare(const float *lod, const double *exact, const lod_surface *s, const ref_mipmap *rm,
                            const ref_camera *rc, double sx, double sy, int w, int h)
 {
@@ -112,23 +156,23 @@ static lod_figures compare(const float *lod, const double *exact, const lod_surf
         int eh = isfinite(exact[i]) != 0, lh = isfinite(lod[i]) != 0;
         f.exact_hits += eh;
         f.gained += lh && !eh;
-        if (eh && !lh) {
-            f.lost++;
-            if (dist[i] >= 0) {
-                if (dist[i] > f.reach) f.reach = dist[i];
-            } else {
-                double o[3], d[3];
-                ref_pixel_ray(rc, sx, sy, (int)(i % w), (int)(i / w), o, d);
-                if (ray_meets_lod_void(s, rm, o, d)) {
-                    f.voids++;
-                } else {
-                    f.cracks++;
-                    if (getenv("TB_LOD_DEBUG"))
-                        printf("  crack at pixel (%ld, %ld): exact hit at u %.2f v %.2f, depth %g\n", i % w, i / w,
-                               o[0] + exact[i] * d[0], o[1] + exact[i] * d[1], exact[i]);
-                }
-            }
+        if (!eh || lh) continue;
+        f.lost++;
+        double o[3], d[3];
+        ref_pixel_ray(rc, sx, sy, (int)(i % w), (int)(i / w), o, d);
+        int walk = lod_walk(s, rm, o, d);
+        f.under += walk == WALK_UNDER;
+        if (dist[i] >= 0) {
+            f.sil++;
+            if (dist[i] > f.reach) f.reach = dist[i];
+        } else if (walk == WALK_VOID) {
+            f.voids++;
+        } else {
+            f.cracks++;
         }
+        if (getenv("TB_LOD_DEBUG"))
+            printf("  lost pixel (%ld, %ld) walk %d dist %d: exact hit at u %.2f v %.2f, depth %g\n", i % w, i / w,
+                   walk, dist[i], o[0] + exact[i] * d[0], o[1] + exact[i] * d[1], exact[i]);
     }
     free(dist);
     return f;
@@ -160,17 +204,6 @@ static void dump(const char *name, const char *view, const float *lod, const dou
     free(dist);
 }
 
-static int *read_levelmap(tb_renderer *r)
-{
-    size_t n = (size_t)r->split.map_w * r->split.map_h;
-    int *map = malloc(n * sizeof *map + 1);
-    CHECK(map != NULL);
-    if (n)
-        CHECK(clEnqueueReadBuffer(r->cl->queue, r->split.levelmap, CL_TRUE, 0, n * sizeof *map, map, 0, NULL, NULL) ==
-              CL_SUCCESS);
-    return map;
-}
-
 static int max_cast_level(tb_renderer *r)
 {
     long nb = r->split.nboxes;
@@ -184,6 +217,87 @@ static int max_cast_level(tb_renderer *r)
         if (leaves[i].s[3] > m) m = leaves[i].s[3];
     free(leaves);
     return m;
+}
+
+/* What each scene and view may lose, from the table measured in
+ * docs/PRECISION.md ("LOD: no cracks", PoCL pthread; A and C agree on every
+ * figure, so one row serves both). The test allows
+ *   counts (moved silhouette, coarse void, LOD hits beyond): measured x 1.5
+ *     + 8 pixels;
+ *   reach: measured + 2 pixels;
+ * and asks the exact render (the reference, host double: the same on every
+ * device) to hit within 0.5% of the recorded count, so that the bounds are
+ * applied to the scene they were measured on.
+ * Why that margin: every one of these pixels sits where a float comparison
+ * decides (a ray grazing a ridge or a coarse cell's edge), so another OpenCL
+ * implementation's rounding (PoCL basic, Intel's CPU runtime) can flip a
+ * few of them, and each flip can extend a path to the sky by a pixel at
+ * either end (+2 reach); x 1.5 + 8 covers that with room (PoCL basic gave
+ * the same figures as pthread) and still fails a renderer that loses a ring
+ * along its silhouettes: a skyline is a few hundred pixels long, so a ring
+ * two pixels deep takes 390 to 1040 more pixels and broke the bound of all
+ * 36 renders when planted (PRECISION.md). A thinner ring, or rays let through
+ * the LOD surface, are caught whatever the bounds: cracks and "under LOD
+ * surface" must be 0. */
+typedef struct lod_bound {
+    const char *scene, *view;
+    long exact_hits, sil;
+    int reach;
+    long voids, gained;
+} lod_bound;
+
+static const lod_bound bounds[] = {
+    {"procedural 1025^2", "oblique", 10279, 13, 1, 0, 12},
+    {"procedural 1025^2", "low", 10528, 93, 1, 0, 13},
+    {"procedural 1025^2", "grazing", 20398, 74, 1, 0, 0},
+    {"procedural 2049x1537", "oblique", 9168, 21, 1, 0, 6},
+    {"procedural 2049x1537", "low", 8275, 125, 2, 0, 14},
+    {"procedural 2049x1537", "grazing", 19243, 136, 2, 0, 0},
+    {"procedural 1025^2, voids", "oblique", 10036, 116, 4, 313, 391},
+    {"procedural 1025^2, voids", "low", 12266, 220, 7, 305, 464},
+    {"procedural 1025^2, voids", "grazing", 18238, 265, 5, 156, 441},
+    {"puget_sound/ps_height_1k.png", "oblique", 10405, 7, 1, 0, 7},
+    {"puget_sound/ps_height_1k.png", "low", 11467, 31, 1, 0, 12},
+    {"puget_sound/ps_height_1k.png", "grazing", 18680, 51, 1, 0, 1},
+    {"osgearth/mt_everest_90m.tif", "oblique", 10761, 577, 8, 83, 252},
+    {"osgearth/mt_everest_90m.tif", "low", 15753, 682, 12, 96, 203},
+    {"osgearth/mt_everest_90m.tif", "grazing", 15683, 411, 6, 17, 26},
+    {"derived/sierra_4096.tif", "oblique", 10856, 5, 1, 0, 3},
+    {"derived/sierra_4096.tif", "low", 13543, 14, 1, 0, 10},
+    {"derived/sierra_4096.tif", "grazing", 18913, 6, 1, 0, 1},
+};
+
+static long count_bound(long measured) { return measured + (measured + 1) / 2 + 8; }
+
+/* Checks f against the row for (scene, view); prints one line per figure out
+ * of bounds and returns the number of them. */
+static int check_bounds(const char *scene, const char *view, const lod_figures *f)
+{
+    const lod_bound *b = NULL;
+    for (size_t i = 0; i < sizeof bounds / sizeof bounds[0]; i++)
+        if (!strcmp(bounds[i].scene, scene) && !strcmp(bounds[i].view, view)) b = &bounds[i];
+    if (!b) {
+        printf("  FAIL %s %s: no bounds in the table\n", scene, view);
+        return 1;
+    }
+    int bad = 0;
+    if (labs(f->exact_hits - b->exact_hits) * 200 > b->exact_hits) {
+        printf("  FAIL %s %s: exact hits %ld, the bounds were measured at %ld\n", scene, view, f->exact_hits,
+               b->exact_hits);
+        bad++;
+    }
+    const struct { const char *what; long got, measured, bound; } c[] = {
+        {"moved silhouette", f->sil, b->sil, count_bound(b->sil)},
+        {"reach px", f->reach, b->reach, b->reach + 2},
+        {"coarse void", f->voids, b->voids, count_bound(b->voids)},
+        {"LOD hits beyond", f->gained, b->gained, count_bound(b->gained)}};
+    for (size_t i = 0; i < sizeof c / sizeof c[0]; i++)
+        if (c[i].got > c[i].bound) {
+            printf("  FAIL %s %s: %s %ld > bound %ld (measured %ld)\n", scene, view, c[i].what, c[i].got, c[i].bound,
+                   c[i].measured);
+            bad++;
+        }
+    return bad;
 }
 
 static int g_failed;
@@ -210,6 +324,14 @@ static void check_scene(tb_cl *cl, const tb_dem *dem, double sx, double sy, doub
                 ref_pixel_ray(&rc, sx, sy, px, py, o, d);
                 exact[py * W + px] = ref_cast(&sc.rt, &sc.rm, o, d, 0, 0.0, NULL);
             }
+        /* The reference's split of this view: the LOD surface A and C must cast. */
+        ref_leaf *leaves = NULL;
+        long nleaves = ref_split(&sc.rt, &sc.rm, &rc, 16, 4, 0, &leaves);
+        CHECK(nleaves > 0);
+        lod_surface ls = {&sc.rt, NULL, 0, 0, 4};
+        ls.map = ref_level_map(leaves, nleaves, sc.rt.W, sc.rt.H, 16, &ls.map_w, &ls.map_h);
+        CHECK(ls.map != NULL);
+        free(leaves);
         static const tb_method methods[2] = {TB_METHOD_BOXES, TB_METHOD_MAXMIP};
         for (int mi = 0; mi < 2; mi++) {
             tb_render_params p = {.method = methods[mi], .tau = 16, .lod_factor = 4, .sun = {0, 0, 1}};
@@ -218,20 +340,18 @@ static void check_scene(tb_cl *cl, const tb_dem *dem, double sx, double sy, doub
                 fprintf(stderr, "%s: %s\n", name, err.msg);
                 exit(1);
             }
-            int *map = read_levelmap(&sc.r);
-            lod_surface ls = {&sc.rt, map, sc.r.split.map_w, sc.r.split.map_h, sc.r.split.ltau};
             lod_figures f = compare(lod, exact, &ls, &sc.rm, &rc, sx, sy, W, H);
-            free(map);
             if (getenv("TB_LOD_DUMP") && mi == 0) dump(name, views[v].what, lod, exact, W, H);
             f.max_level = max_cast_level(&sc.r);
-            int ok = f.cracks == 0 && f.exact_hits > 0 && f.max_level > 0;
+            int ok = f.cracks == 0 && f.under == 0 && f.exact_hits > 0 && f.max_level > 0;
             printf("%-28s %-8s %-6s levels 0..%d  exact hits %5ld  LOD misses them %4ld (%.3f%%): silhouette %4ld "
-                   "reach %2d px, coarse void %3ld, cracks %ld | LOD hits beyond %3ld (%.3f%%)%s\n",
+                   "reach %2d px, coarse void %3ld, under LOD surface %ld, cracks %ld | LOD hits beyond %3ld (%.3f%%)%s\n",
                    name, views[v].what, tb_method_name(p.method), f.max_level, f.exact_hits, f.lost,
-                   100.0 * f.lost / f.pixels, f.lost - f.voids - f.cracks, f.reach, f.voids, f.cracks, f.gained,
+                   100.0 * f.lost / f.pixels, f.sil, f.reach, f.voids, f.under, f.cracks, f.gained,
                    100.0 * f.gained / f.pixels, ok ? "" : "  FAIL");
-            g_failed += !ok;
+            g_failed += !ok + check_bounds(name, views[v].what, &f);
         }
+        free((void *)ls.map);
     }
     tl_scene_close(&sc);
 }
