@@ -132,13 +132,22 @@ tb_status tb_cl_open(tb_cl *cl, const char *sel, tb_error *err)
                                sel, dl.n);
             pick = (int)v;
         } else {
+            /* Platform names first: PoCL names a CPU device after the CPU
+             * ("pthread-...-Intel(R) Xeon(R) ..."), so "Intel" must find the
+             * platform "Intel(R) OpenCL" before PoCL's device on an Intel CPU. */
+            for (int i = 0; i < dl.n && pick < 0; i++) {
+                char name[256] = "";
+                clGetPlatformInfo(dl.platform[i], CL_PLATFORM_NAME, sizeof name, name, NULL);
+                if (strstr(name, sel)) pick = i;
+            }
             for (int i = 0; i < dl.n && pick < 0; i++) {
                 char name[256] = "";
                 clGetDeviceInfo(dl.device[i], CL_DEVICE_NAME, sizeof name, name, NULL);
                 if (strstr(name, sel)) pick = i;
             }
             if (pick < 0)
-                return tb_fail(err, TB_EUSAGE, "--device %s: no device name contains it (see `terrabox devices`)", sel);
+                return tb_fail(err, TB_EUSAGE,
+                               "--device %s: no platform or device name contains it (see `terrabox devices`)", sel);
         }
     }
     cl->platform = dl.platform[pick];
@@ -376,4 +385,19 @@ tb_status tb_cl_run(tb_cl *cl, cl_kernel k, int dims, const size_t *global, cons
         cl->npending++;
     }
     return TB_OK;
+}
+
+/* LeakSanitizer defaults for the sanitizer builds (unused otherwise; the
+ * environment's LSAN_OPTIONS still overrides). The OpenCL runtime dlopens
+ * PoCL, whose compiler (libclang-cpp, libLLVM) has dynamic TLS that glibc
+ * mallocs on a thread's first access. GCC 12's LSan guesses each block's
+ * extent with a glibc 2.19 heuristic: a block at page offset 16, which
+ * ASan's allocator hands out for one malloc(8) in 128, is read as having a
+ * 16-byte header, and the bogus range crashes the leak check at exit
+ * (google/sanitizers#1322). Without the tracking, LSan still scans those
+ * blocks: everything the dynamic linker allocates is in its root set. */
+const char *__lsan_default_options(void);
+const char *__lsan_default_options(void)
+{
+    return "intercept_tls_get_addr=0";
 }

@@ -50,10 +50,12 @@ void tb_cli_render_help(FILE *out)
           "                       (default: from the file's georeferencing, else 1)\n"
           "\n"
           "Device:\n"
-          "  --device N|NAME|all  index or name substring from `terrabox devices`; all: the\n"
-          "                       frame on every device, each depth map compared with the\n"
-          "                       first device's (exit 1 if any disagrees); outputs are the\n"
-          "                       first device's\n"
+          "  --device N|NAME|all  index from `terrabox devices`, or a substring of a platform\n"
+          "                       name (first) or a device name (`--device Intel` picks\n"
+          "                       Intel's OpenCL runtime, `--device basic` PoCL's basic\n"
+          "                       driver); all: the frame on every device, each depth map\n"
+          "                       compared with the first device's (exit 1 if any\n"
+          "                       disagrees); outputs are the first device's\n"
           "\n"
           "Exit status: 0 success, 1 failure, 2 usage error.\n",
           out);

@@ -37,14 +37,37 @@ tb_test(methods REF TIMEOUT 600)
 tb_test(stiff REF TIMEOUT 600)
 tb_test(lod REF TIMEOUT 600)
 
-# Portability: PoCL's two CPU drivers (and any other device found) agree.
+# Intel's OpenCL runtime for CPUs (scripts/intel-opencl.sh, installed by
+# scripts/install-deps.sh): a second implementation with its own compiler.
+# Its ICD directory lists PoCL too; only the tests that use Intel's runtime
+# get it, so that the others (Valgrind's above all) load PoCL alone.
+if(DEFINED ENV{XDG_CACHE_HOME} AND NOT "$ENV{XDG_CACHE_HOME}" STREQUAL "")
+  set(TB_VENDORS_DEFAULT "$ENV{XDG_CACHE_HOME}/terrabox/opencl-vendors")
+else()
+  set(TB_VENDORS_DEFAULT "$ENV{HOME}/.cache/terrabox/opencl-vendors")
+endif()
+set(TERRABOX_OPENCL_VENDORS "${TB_VENDORS_DEFAULT}" CACHE PATH
+    "ICD directory naming PoCL and Intel's OpenCL runtime (scripts/intel-opencl.sh vendors)")
+if(NOT EXISTS "${TERRABOX_OPENCL_VENDORS}")
+  message(WARNING "${TERRABOX_OPENCL_VENDORS} not found: the *-intel and portability tests will fail "
+                  "until scripts/install-deps.sh installs Intel's OpenCL runtime")
+endif()
+set(TB_INTEL_ENV "OCL_ICD_VENDORS=${TERRABOX_OPENCL_VENDORS}")
+
+# Portability: every implementation and driver renders the same depth maps:
+# PoCL pthread, PoCL basic and Intel's runtime, each of which must be there.
 tb_test(portability REF)
-set_tests_properties(portability PROPERTIES ENVIRONMENT "POCL_DEVICES=pthread basic")
-# The kernel tests once more on PoCL's `basic` driver (one thread per device).
+set_tests_properties(portability PROPERTIES ENVIRONMENT
+                     "POCL_DEVICES=pthread basic;${TB_INTEL_ENV};TB_REQUIRE_DEVICES=basic,Intel")
+# The kernel tests once more on PoCL's `basic` driver (one thread per device)
+# and on Intel's runtime.
 foreach(t mipmap split raster raycast methods stiff lod)
   add_test(NAME ${t}-basic COMMAND test-${t})
   set_tests_properties(${t}-basic PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
                        ENVIRONMENT "POCL_DEVICES=pthread basic;TERRABOX_DEVICE=basic")
+  add_test(NAME ${t}-intel COMMAND test-${t})
+  set_tests_properties(${t}-intel PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
+                       ENVIRONMENT "${TB_INTEL_ENV};TERRABOX_DEVICE=Intel")
 endforeach()
 
 # The command line: exit statuses, messages, no partial output.

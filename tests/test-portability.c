@@ -3,8 +3,9 @@
  * and each device's depth maps must match the first device's: the same
  * hit/miss on >= 99.9% of pixels and relative depth differences <= 1e-4 on
  * >= 99.9% of pixels both hit. Prints the device pairs compared. ctest runs it
- * with POCL_DEVICES="pthread basic", so PoCL's two CPU drivers are compared
- * at least. */
+ * with POCL_DEVICES="pthread basic" and Intel's OpenCL runtime beside PoCL,
+ * and requires both (TB_REQUIRE_DEVICES), so two compilers are compared. */
+#define _DEFAULT_SOURCE
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -32,7 +33,7 @@ static void render_all(int dev, tb_dem *dems, float (*depth)[NMODES][PW * PH], c
         fprintf(stderr, "device %d: %s\n", dev, err.msg);
         exit(1);
     }
-    snprintf(name, name_n, "%s", cl.device_name);
+    snprintf(name, name_n, "%s on %s", cl.device_name, cl.platform_name);
     for (int s = 0; s < NSCENES; s++) {
         tb_renderer r;
         if (tb_renderer_init(&r, &cl, &dems[s], 1, 1, 1, &err)) {
@@ -55,6 +56,35 @@ static void render_all(int dev, tb_dem *dems, float (*depth)[NMODES][PW * PH], c
     tb_cl_close(&cl);
 }
 
+/* Every name in $TB_REQUIRE_DEVICES (comma-separated platform or device name
+ * substrings, as --device takes them) must be among the devices: a missing
+ * implementation fails the test instead of shrinking it. Returns 77 where the
+ * only one missing is Intel's runtime on a CPU it refuses, else 0 or 1. */
+static int check_required(void)
+{
+    const char *req = getenv("TB_REQUIRE_DEVICES");
+    char list[256];
+    snprintf(list, sizeof list, "%s", req ? req : "");
+    int missing = 0, refused = 0;
+    for (char *save, *name = strtok_r(list, ",", &save); name; name = strtok_r(NULL, ",", &save)) {
+        tb_cl cl;
+        tb_error err = {0};
+        if (tb_cl_open(&cl, name, &err) == TB_OK) {
+            tb_cl_close(&cl);
+            continue;
+        }
+        char why[512];
+        if (strstr(name, "Intel") && tl_intel_refuses_cpu(why, sizeof why)) {
+            printf("SKIP: %s\n", why);
+            refused = 1;
+        } else {
+            fprintf(stderr, "required device \"%s\" missing: %s\n", name, err.msg);
+            missing = 1;
+        }
+    }
+    return missing ? 1 : refused ? TB_SKIP_CODE : 0;
+}
+
 int main(void)
 {
     int n = tb_cl_device_count();
@@ -63,6 +93,8 @@ int main(void)
         fprintf(stderr, "no OpenCL device\n");
         return 1;
     }
+    int req = check_required();
+    if (req == 1) return 1;
     tb_dem dems[NSCENES];
     tl_dem_hills(&dems[0], 257, 193, 30, 0, 7);
     tl_dem_hills(&dems[1], 301, 211, 20, 13, 8); /* with voids */
@@ -70,7 +102,7 @@ int main(void)
     size_t bytes = sizeof(float[NSCENES][NMODES][PW * PH]);
     float(*ref)[NMODES][PW * PH] = malloc(bytes), (*other)[NMODES][PW * PH] = malloc(bytes);
     CHECK(ref && other);
-    char ref_name[256], name[256];
+    char ref_name[600], name[600];
     render_all(0, dems, ref, ref_name, sizeof ref_name);
     int ok = 1;
     for (int dev = 1; dev < n; dev++) {
@@ -94,5 +126,5 @@ int main(void)
     free(other);
     for (int s = 0; s < NSCENES; s++) tb_dem_free(&dems[s]);
     CHECK(ok);
-    return n > 1 ? 0 : TB_SKIP_CODE;
+    return n > 1 ? req : TB_SKIP_CODE;
 }

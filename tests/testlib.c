@@ -8,14 +8,48 @@
 
 #include "test.h"
 
+int tl_intel_refuses_cpu(char *why, size_t n)
+{
+    /* Intel's CPU runtime is built for x86-64 with SSE4.2 and finds no
+     * device on a CPU without it; every other absence is an install fault. */
+    FILE *f = fopen("/proc/cpuinfo", "r");
+    if (!f) return 0;
+    char line[4096], model[256] = "this CPU";
+    int sse42 = 0, x86 = 0;
+    while (fgets(line, sizeof line, f)) {
+        if (!strncmp(line, "model name", 10) && strchr(line, ':')) {
+            snprintf(model, sizeof model, "%s", strchr(line, ':') + 2);
+            model[strcspn(model, "\n")] = 0;
+        }
+        if (!strncmp(line, "flags", 5)) {
+            x86 = 1;
+            if (strstr(line, " sse4_2")) sse42 = 1;
+        }
+    }
+    fclose(f);
+    if (!x86 || sse42) return 0;
+    snprintf(why, n, "Intel(R) OpenCL needs an x86-64 CPU with SSE4.2, and %s has none", model);
+    return 1;
+}
+
 void tl_open_device(tb_cl *cl)
 {
     tb_error err = {0};
-    if (tb_cl_open(cl, getenv("TERRABOX_DEVICE"), &err)) {
+    const char *sel = getenv("TERRABOX_DEVICE");
+    if (tb_cl_open(cl, sel, &err)) {
+        char why[512];
+        if (sel && strstr(sel, "Intel") && tl_intel_refuses_cpu(why, sizeof why)) {
+            printf("SKIP: %s\n", why);
+            exit(TB_SKIP_CODE);
+        }
         fprintf(stderr, "no OpenCL device: %s\n", err.msg);
+        if (sel && strstr(sel, "Intel"))
+            fprintf(stderr, "Intel's OpenCL runtime: scripts/install-deps.sh installs it, and the tests find it "
+                            "through OCL_ICD_VENDORS (now %s)\n",
+                    getenv("OCL_ICD_VENDORS") ? getenv("OCL_ICD_VENDORS") : "unset");
         exit(1);
     }
-    printf("device: %s (%s)\n", cl->device_name, cl->driver_version);
+    printf("device: %s (%s) on %s\n", cl->device_name, cl->driver_version, cl->platform_name);
 }
 
 static double hash01(unsigned x)

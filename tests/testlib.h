@@ -7,9 +7,14 @@
 #include "reference.h"
 #include "renderer.h"
 
-/* Opens the device named by $TERRABOX_DEVICE (default: the first); exits 1
- * with the error when there is none (the suite needs an OpenCL device). */
+/* Opens the device named by $TERRABOX_DEVICE (default: the first) and prints
+ * which it is; exits 1 with the error when there is none (the suite needs its
+ * devices), or 77 with the reason where Intel's runtime refuses the CPU. */
 void tl_open_device(tb_cl *cl);
+
+/* 1 (with the reason in why) when Intel's OpenCL CPU runtime cannot run on
+ * this machine's CPU: the one case in which its tests may skip. */
+int tl_intel_refuses_cpu(char *why, size_t n);
 
 /* Synthetic DEMs (raw values, row 0 north, sx = sy = sz = 1 unless set):
  * rolling hills with ridges; every `void_every`-th sample in a sparse pattern
