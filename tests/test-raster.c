@@ -1,5 +1,10 @@
 /* The tiled rasterizer's first box per pixel equals a brute-force loop of
- * the reference slab test over every box of the frame, in double. */
+ * the reference slab test over every box of the frame, in double: every
+ * pixel's box is entered at the device's entry distance and no box is
+ * entered before it, and every pixel whose ray enters a box gets one (so the
+ * covered pixels are the brute force's, > 0 where the view shows terrain).
+ * Only a ray within float32's reach of a box's silhouette (tl_entry_slack)
+ * may be decided either way. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -7,7 +12,45 @@
 #include "test.h"
 #include "testlib.h"
 
-static void check_case(tb_renderer *r, const tb_camera *cam, int tau, double lodf, int no_lod, const char *what)
+/* What the frame's boxes are, in the reference's frame: grid space, world z
+ * (the device's boxes are in the device frame, heights from zref). */
+typedef struct box_set {
+    long n;
+    double (*lo)[3], (*hi)[3];
+} box_set;
+
+static box_set read_boxes(tb_renderer *r)
+{
+    box_set bs = {r->split.nboxes, NULL, NULL};
+    size_t n = (size_t)(bs.n ? bs.n : 1);
+    float (*raw)[8] = malloc(n * sizeof *raw); /* float8 each; malloc does not align cl_float8 */
+    bs.lo = malloc(n * sizeof *bs.lo);
+    bs.hi = malloc(n * sizeof *bs.hi);
+    CHECK(raw && bs.lo && bs.hi);
+    if (bs.n)
+        CHECK(clEnqueueReadBuffer(r->cl->queue, r->split.boxes, CL_TRUE, 0, (size_t)bs.n * sizeof *raw, raw, 0, NULL,
+                                  NULL) == CL_SUCCESS);
+    double zref = r->terrain.zref;
+    for (long b = 0; b < bs.n; b++)
+        for (int a = 0; a < 3; a++) {
+            bs.lo[b][a] = raw[b][a] + (a == 2 ? zref : 0);
+            bs.hi[b][a] = raw[b][4 + a] + (a == 2 ? zref : 0);
+        }
+    free(raw);
+    return bs;
+}
+
+static void read_entries(tb_renderer *r, long npix, cl_int *eb, cl_float *et)
+{
+    CHECK(clEnqueueReadBuffer(r->cl->queue, r->raster.entry_box, CL_TRUE, 0, (size_t)npix * sizeof *eb, eb, 0, NULL,
+                              NULL) == CL_SUCCESS);
+    CHECK(clEnqueueReadBuffer(r->cl->queue, r->raster.entry_t, CL_TRUE, 0, (size_t)npix * sizeof *et, et, 0, NULL,
+                              NULL) == CL_SUCCESS);
+}
+
+/* expect_cover: the view shows terrain, so some pixel must get a box. */
+static void check_case(tb_renderer *r, const tb_camera *cam, int tau, double lodf, int no_lod, int expect_cover,
+                       const char *what)
 {
     tb_error err = {0};
     tb_split_params sp;
@@ -19,58 +62,57 @@ static void check_case(tb_renderer *r, const tb_camera *cam, int tau, double lod
         fprintf(stderr, "%s: %s\n", what, err.msg);
         exit(1);
     }
-    long nb = r->split.nboxes, npix = (long)cam->w * cam->h;
-    float (*boxes)[8] = malloc((size_t)(nb ? nb : 1) * sizeof *boxes); /* float8 each; malloc does not align cl_float8 */
+    long npix = (long)cam->w * cam->h;
+    box_set bs = read_boxes(r);
     cl_int *eb = malloc((size_t)npix * sizeof *eb);
     cl_float *et = malloc((size_t)npix * sizeof *et);
-    CHECK(boxes && eb && et);
-    if (nb)
-        CHECK(clEnqueueReadBuffer(r->cl->queue, r->split.boxes, CL_TRUE, 0, (size_t)nb * sizeof *boxes, boxes, 0,
-                                  NULL, NULL) == CL_SUCCESS);
-    CHECK(clEnqueueReadBuffer(r->cl->queue, r->raster.entry_box, CL_TRUE, 0, (size_t)npix * sizeof *eb, eb, 0, NULL,
-                              NULL) == CL_SUCCESS);
-    CHECK(clEnqueueReadBuffer(r->cl->queue, r->raster.entry_t, CL_TRUE, 0, (size_t)npix * sizeof *et, et, 0, NULL,
-                              NULL) == CL_SUCCESS);
+    CHECK(eb && et);
+    read_entries(r, npix, eb, et);
     ref_camera rc = tl_to_ref_camera(cam);
-    double zref = r->terrain.zref; /* boxes are in the device frame, heights from zref */
     tb_frame_consts fc = tl_read_view(r);
-    long covered = 0, bad = 0;
+    double zref = r->terrain.zref;
+    const double tlo[3] = {0, 0, r->terrain.zmin + zref};
+    const double thi[3] = {r->terrain.W - 1, r->terrain.H - 1, r->terrain.zmax + zref};
+    tl_entry_slack slack = tl_entry_slack_for(&rc, r->terrain.sx, r->terrain.sy, tlo, thi);
+    /* covered: pixels the device gave a box; brute: those whose ray enters a
+     * box in the exact double test; grazing: those within delta of a box's
+     * silhouette, where float32 may decide either way. */
+    long covered = 0, brute = 0, grazing = 0, bad = 0;
     for (int py = 0; py < cam->h; py++)
         for (int px = 0; px < cam->w; px++) {
             double o[3], d[3];
             ref_pixel_ray(&rc, r->terrain.sx, r->terrain.sy, px, py, o, d);
-            double best = INFINITY;
-            for (long b = 0; b < nb; b++) {
-                double lo[3] = {boxes[b][0], boxes[b][1], boxes[b][2] + zref};
-                double hi[3] = {boxes[b][4], boxes[b][5], boxes[b][6] + zref};
-                double tn, tf;
-                if (ref_ray_box(o, d, lo, hi, &tn, &tf) && tn < best) best = tn;
-            }
+            tl_first_entry e = tl_first_entry_find(o, d, (const double (*)[3])bs.lo, (const double (*)[3])bs.hi, bs.n,
+                                                   &slack);
             long p = (long)py * cam->w + px;
             int b = eb[p];
-            double et_eye = et[p] + tl_ray_start(&fc, cam, px, py);
-            covered += isfinite(best) != 0;
-            double tol = 1e-4 * fabs(best) + 1e-4;
-            int ok;
-            if (!isfinite(best)) {
-                ok = b == -1;
-            } else {
-                ok = b >= 0 && b < nb && fabs(et_eye - best) <= tol;
-                if (ok) {
-                    /* The chosen box must itself be entered at that distance. */
-                    double lo[3] = {boxes[b][0], boxes[b][1], boxes[b][2] + zref};
-                    double hi[3] = {boxes[b][4], boxes[b][5], boxes[b][6] + zref};
-                    double tn, tf;
-                    ok = ref_ray_box(o, d, lo, hi, &tn, &tf) && fabs(tn - best) <= tol;
-                }
-            }
-            if (!ok && bad++ < 5)
-                fprintf(stderr, "  pixel (%d,%d): device box %d t %.7g, reference t %.7g\n", px, py, b, et_eye, best);
+            covered += b >= 0;
+            brute += isfinite(e.t) != 0;
+            grazing += isfinite(e.t_grown) && isinf(e.t_shrunk);
+            double t = et[p] + tl_ray_start(&fc, cam, px, py);
+            tl_entry_verdict v = b < -1 || b >= bs.n ? TL_ENTRY_WRONG
+                                 : tl_entry_judge(&e, o, d, b >= 0 ? bs.lo[b] : NULL, b >= 0 ? bs.hi[b] : NULL, t,
+                                                  &slack);
+            if (v != TL_ENTRY_OK && bad++ < 5)
+                fprintf(stderr, "  pixel (%d,%d): device box %d t %.9g, brute force t %.9g (grown %.9g shrunk %.9g): %s\n",
+                        px, py, b, t, e.t, e.t_grown, e.t_shrunk, tl_entry_verdict_name(v));
         }
-    printf("%-44s boxes %6ld covered %6ld/%ld mismatched %ld\n", what, nb, covered, npix, bad);
-    /* Grazing rays along a box edge may round either way in float. */
-    CHECK_LE(bad, npix / 1000);
-    free(boxes);
+    printf("%-30s tau %2d %-6s boxes %5ld covered %5ld brute force %5ld (grazing %ld) of %ld, wrong %ld\n", what, tau,
+           no_lod ? "no-lod" : "", bs.n, covered, brute, grazing, npix, bad);
+    /* Every pixel's box and entry within float32 of the brute force: no lost,
+     * spurious, wrong or late entry anywhere. */
+    CHECK_INT_EQ(bad, 0);
+    /* So the coverage equals the brute force's but for grazing pixels. */
+    CHECK_LE(labs(covered - brute), grazing);
+    if (expect_cover) {
+        CHECK(brute > 0);
+        CHECK(covered > 0);
+    } else {
+        CHECK_INT_EQ(brute, 0);
+        CHECK_INT_EQ(covered, 0);
+    }
+    free(bs.lo);
+    free(bs.hi);
     free(eb);
     free(et);
 }
@@ -90,13 +132,17 @@ int main(void)
         {0, 25, 0.9, 7, 3, "7x3 image"}, {0, 25, 0.9, 1, 1, "1x1 image"}};
     for (size_t v = 0; v < sizeof views / sizeof views[0]; v++) {
         tb_camera cam = tl_camera_orbit(&dem, 1, 1, 1, views[v].az, views[v].el, views[v].dist, views[v].w, views[v].h);
-        check_case(&r, &cam, 16, 4, 0, views[v].what);
-        check_case(&r, &cam, 8, 2, 0, views[v].what);
-        check_case(&r, &cam, 16, 4, 1, views[v].what);
+        check_case(&r, &cam, 16, 4, 0, 1, views[v].what);
+        check_case(&r, &cam, 8, 2, 0, 1, views[v].what);
+        check_case(&r, &cam, 16, 4, 1, 1, views[v].what);
     }
     /* Straight down with an axis-aligned basis: zero direction components. */
     tb_camera down = {.eye = {350, 216, 500}, .at = {350, 216, 0}, .up = {0, 1, 0}, .fov = 60, .w = 160, .h = 160};
-    check_case(&r, &down, 16, 4, 0, "straight down, axis-aligned");
+    check_case(&r, &down, 16, 4, 0, 1, "straight down, axis-aligned");
+    /* Looking away from the terrain: no box, no pixel covered. */
+    tb_camera away = tl_camera_orbit(&dem, 1, 1, 1, 0, 25, 0.9, 320, 180);
+    for (int i = 0; i < 3; i++) away.at[i] = 2 * away.eye[i] - away.at[i];
+    check_case(&r, &away, 16, 4, 0, 0, "looking away");
     tb_renderer_release(&r);
     tb_dem_free(&dem);
     tb_cl_close(&cl);

@@ -1,14 +1,150 @@
 /* The ray-cast kernel's depth against the double-precision reference cast
- * from the same start (for method A the pixel's first box, each region at the
- * level of its leaf; for B the terrain box at level 0): relative error <= 1e-4
- * on >= 99.9% of hit pixels, identical hit/miss on >= 99.9%. Method A's level
- * map must equal the one the reference builds from the same leaves. */
+ * from the terrain box's entry (for methods A and C each region at the level
+ * of its leaf, for B every cell at level 0): relative error <= 1e-4 on
+ * >= 99.9% of hit pixels, identical hit/miss on >= 99.9%. The reference never
+ * starts at the device rasterizer's entry, so a pixel the raster drops or
+ * enters late shows as a miss or a wrong depth. Method A's level map must
+ * equal the one the reference builds from the same leaves, and its first box
+ * per pixel (which box, and the entry distance) the one a brute-force search
+ * finds over the reference's own split. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "test.h"
 #include "testlib.h"
+
+/* Leaves sorted by node, to find a device leaf among the reference's. */
+typedef struct node_key {
+    int k, i, j;
+    long idx;
+} node_key;
+
+static int cmp_key(const void *a, const void *b)
+{
+    const node_key *x = a, *y = b;
+    if (x->k != y->k) return x->k - y->k;
+    if (x->j != y->j) return x->j - y->j;
+    return x->i - y->i;
+}
+
+/* The reference's leaves for the frame (its own split of its own mipmap),
+ * their boxes, and for each device leaf the reference leaf of the same node
+ * (-1: none). The leaves in one set only (test-split accepts those only at
+ * a decision within 1e-4 of a threshold) go to diff_lo, diff_hi. */
+typedef struct ref_boxes {
+    long n, ndiff;
+    double (*lo)[3], (*hi)[3], (*diff_lo)[3], (*diff_hi)[3];
+    long *dev2ref;
+} ref_boxes;
+
+static void node_box_checked(const ref_mipmap *rm, int k, int i, int j, double lo[3], double hi[3])
+{
+    CHECK(k >= 0 && k < rm->nlevels && i >= 0 && i < rm->cw[k] && j >= 0 && j < rm->ch[k]);
+    ref_node_box(rm, k, i, j, lo, hi);
+}
+
+static ref_boxes ref_boxes_make(const ref_terrain *rt, const ref_mipmap *rm, const ref_camera *rc,
+                                const tb_render_params *p, const cl_int4 *dev, long nd)
+{
+    ref_leaf *rl = NULL;
+    long nr = ref_split(rt, rm, rc, p->tau, p->lod_factor, p->no_lod, &rl);
+    CHECK(nr >= 0);
+    ref_boxes B = {nr, 0, NULL, NULL, NULL, NULL, NULL};
+    size_t cap = (size_t)(nr + nd + 1);
+    B.lo = malloc(cap * sizeof *B.lo);
+    B.hi = malloc(cap * sizeof *B.hi);
+    B.diff_lo = malloc(cap * sizeof *B.diff_lo);
+    B.diff_hi = malloc(cap * sizeof *B.diff_hi);
+    B.dev2ref = malloc((size_t)(nd + 1) * sizeof *B.dev2ref);
+    node_key *keys = malloc(cap * sizeof *keys);
+    char *matched = calloc(cap, 1);
+    CHECK(B.lo && B.hi && B.diff_lo && B.diff_hi && B.dev2ref && keys && matched);
+    for (long l = 0; l < nr; l++) {
+        ref_node_box(rm, rl[l].k, rl[l].i, rl[l].j, B.lo[l], B.hi[l]);
+        keys[l] = (node_key){rl[l].k, rl[l].i, rl[l].j, l};
+    }
+    qsort(keys, (size_t)nr, sizeof *keys, cmp_key);
+    for (long l = 0; l < nd; l++) {
+        node_key q = {dev[l].s[0], dev[l].s[1], dev[l].s[2], -1};
+        const node_key *hit = bsearch(&q, keys, (size_t)nr, sizeof *keys, cmp_key);
+        B.dev2ref[l] = hit ? hit->idx : -1;
+        if (hit) {
+            matched[hit->idx] = 1;
+        } else {
+            node_box_checked(rm, q.k, q.i, q.j, B.diff_lo[B.ndiff], B.diff_hi[B.ndiff]);
+            B.ndiff++;
+        }
+    }
+    for (long l = 0; l < nr; l++)
+        if (!matched[l]) {
+            memcpy(B.diff_lo[B.ndiff], B.lo[l], sizeof B.lo[l]);
+            memcpy(B.diff_hi[B.ndiff], B.hi[l], sizeof B.hi[l]);
+            B.ndiff++;
+        }
+    free(keys);
+    free(matched);
+    free(rl);
+    return B;
+}
+
+static void ref_boxes_free(ref_boxes *B)
+{
+    free(B->lo);
+    free(B->hi);
+    free(B->diff_lo);
+    free(B->diff_hi);
+    free(B->dev2ref);
+}
+
+/* Method A's first box per pixel (eb, et: the device's, et from the ray's
+ * start) against a brute-force search over the reference's leaves, within
+ * float32 (tl_entry_slack). A pixel whose ray comes within that slack of a
+ * leaf the two splits do not share is not judged; there may be at most 0.1%
+ * of them. Returns 1 on pass. */
+static int check_first_boxes(tb_renderer *r, const ref_terrain *rt, const ref_mipmap *rm, const tb_camera *cam,
+                             const tb_render_params *p, const cl_int4 *leaves, long nd, const cl_int *eb,
+                             const cl_float *et, const char *what)
+{
+    ref_camera rc = tl_to_ref_camera(cam);
+    tb_frame_consts fc = tl_read_view(r);
+    ref_boxes B = ref_boxes_make(rt, rm, &rc, p, leaves, nd);
+    const double tlo[3] = {0, 0, rm->zmin}, thi[3] = {rt->W - 1, rt->H - 1, rm->zmax};
+    tl_entry_slack slack = tl_entry_slack_for(&rc, rt->sx, rt->sy, tlo, thi);
+    long npix = (long)cam->w * cam->h, covered = 0, bad = 0, unjudged = 0;
+    for (int py = 0; py < cam->h; py++)
+        for (int px = 0; px < cam->w; px++) {
+            long i = (long)py * cam->w + px;
+            double o[3], d[3];
+            ref_pixel_ray(&rc, rt->sx, rt->sy, px, py, o, d);
+            tl_first_entry e =
+                tl_first_entry_find(o, d, (const double (*)[3])B.lo, (const double (*)[3])B.hi, B.n, &slack);
+            long b = eb[i], rb = b >= 0 && b < nd ? B.dev2ref[b] : -1;
+            double t = et[i] + tl_ray_start(&fc, cam, px, py);
+            covered += b >= 0;
+            tl_entry_verdict v = b < -1 || b >= nd || (b >= 0 && rb < 0)
+                                     ? TL_ENTRY_WRONG
+                                     : tl_entry_judge(&e, o, d, rb >= 0 ? B.lo[rb] : NULL, rb >= 0 ? B.hi[rb] : NULL,
+                                                      t, &slack);
+            if (v == TL_ENTRY_OK) continue;
+            if (B.ndiff) {
+                tl_first_entry de = tl_first_entry_find(o, d, (const double (*)[3])B.diff_lo,
+                                                        (const double (*)[3])B.diff_hi, B.ndiff, &slack);
+                if (isfinite(de.t_grown)) {
+                    unjudged++;
+                    continue;
+                }
+            }
+            if (bad++ < 5)
+                fprintf(stderr, "  pixel (%d,%d): device box %ld t %.9g, reference first box t %.9g "
+                        "(grown %.9g shrunk %.9g): %s\n", px, py, b, t, e.t, e.t_grown, e.t_shrunk,
+                        tl_entry_verdict_name(v));
+        }
+    printf("%-44s first box: reference leaves %ld, not shared %ld; covered %ld, wrong %ld, not judged %ld\n", what,
+           B.n, B.ndiff, covered, bad, unjudged);
+    ref_boxes_free(&B);
+    return bad == 0 && unjudged <= npix / 1000;
+}
 
 static int check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, const tb_render_params *p,
                       const char *what)
@@ -58,7 +194,10 @@ static int check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, c
     ref_mipmap rm;
     CHECK(ref_mipmap_build(&rt, &rm) == 0);
     ref_camera rc = tl_to_ref_camera(cam);
-    tb_frame_consts fc = tl_read_view(r);
+    char line[160];
+    snprintf(line, sizeof line, "%s [%s%s]", what, tb_method_name(p->method), p->no_lod ? " no-lod" : "");
+    int ok = 1;
+    if (boxes_method) ok &= check_first_boxes(r, &rt, &rm, cam, p, leaves, nb, eb, et, line);
     double lo[3] = {0, 0, rm.zmin}, hi[3] = {dem->width - 1, dem->height - 1, rm.zmax};
     for (int py = 0; py < cam->h; py++)
         for (int px = 0; px < cam->w; px++) {
@@ -67,11 +206,9 @@ static int check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, c
             ref_pixel_ray(&rc, r->terrain.sx, r->terrain.sy, px, py, o, d);
             ref[i] = INFINITY;
             if (!ref_ray_box(o, d, lo, hi, &tn, &tf)) continue;
-            if (boxes_method) {
-                if (eb[i] < 0) continue;
-                ref[i] = ref_cast_map(&rt, &rm, o, d, map, bw, bh, p->tau,
-                                      fmax(et[i] + tl_ray_start(&fc, cam, px, py), tn), NULL);
-            } else if (uses_map) {
+            /* A's surface holds nothing outside its boxes, so casting it from
+             * the terrain box finds what the first box's entry should. */
+            if (uses_map) {
                 ref[i] = ref_cast_map(&rt, &rm, o, d, map, bw, bh, p->tau, tn, NULL);
             } else {
                 ref[i] = ref_cast(&rt, &rm, o, d, 0, tn, NULL);
@@ -91,9 +228,7 @@ static int check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, c
             }
     }
     tl_depth_cmp c = tl_compare_depth(depth, ref, npix, 1e-4);
-    char line[160];
-    snprintf(line, sizeof line, "%s [%s%s]", what, tb_method_name(p->method), p->no_lod ? " no-lod" : "");
-    int ok = tl_depth_ok(line, &c, 1e-4);
+    ok &= tl_depth_ok(line, &c, 1e-4);
     free(depth);
     free(eb);
     free(et);

@@ -1,6 +1,7 @@
 #define _DEFAULT_SOURCE
 #include "testlib.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -228,4 +229,80 @@ int tl_depth_ok(const char *what, const tl_depth_cmp *c, double rel_tol)
            c->pixels, c->hits_a, c->hits_b, c->hitmiss_diff, 100 * hm, rel_tol, c->rel_bad, 100 * bad, c->rel_p999,
            c->rel_max);
     return hm <= 0.001 && bad <= 0.001;
+}
+
+tl_entry_slack tl_entry_slack_for(const ref_camera *cam, double sx, double sy, const double lo[3],
+                                  const double hi[3])
+{
+    const double eye[3] = {cam->eye[0] / sx, cam->eye[1] / sy, cam->eye[2]}, scale[3] = {sx, sy, 1};
+    /* far: world distance from the eye to the farthest terrain corner. */
+    double far = 0;
+    for (int c = 0; c < 8; c++) {
+        double dx = ((c & 1) ? hi[0] : lo[0]) * sx - cam->eye[0];
+        double dy = ((c & 2) ? hi[1] : lo[1]) * sy - cam->eye[1];
+        double dz = ((c & 4) ? hi[2] : lo[2]) - cam->eye[2];
+        far = fmax(far, sqrt(dx * dx + dy * dy + dz * dz));
+    }
+    tl_entry_slack s;
+    for (int a = 0; a < 3; a++) {
+        /* Coordinates along axis a, and the direction's rounding (relative to
+         * its world length 1) carried over the distance travelled. */
+        double mag = fmax(fmax(fabs(lo[a]), fabs(hi[a])), fabs(eye[a]));
+        s.delta[a] = 32 * FLT_EPSILON * (mag + far / scale[a]);
+    }
+    s.t_tol = 32 * FLT_EPSILON * far;
+    return s;
+}
+
+/* Box [lo, hi] grown by sign * delta on every side (sign -1 shrinks). */
+static void slack_box(const double lo[3], const double hi[3], const double delta[3], double sign, double glo[3],
+                      double ghi[3])
+{
+    for (int a = 0; a < 3; a++) {
+        glo[a] = lo[a] - sign * delta[a];
+        ghi[a] = hi[a] + sign * delta[a];
+    }
+}
+
+tl_first_entry tl_first_entry_find(const double o[3], const double d[3], const double (*lo)[3],
+                                   const double (*hi)[3], long n, const tl_entry_slack *s)
+{
+    tl_first_entry e = {INFINITY, INFINITY, INFINITY};
+    for (long b = 0; b < n; b++) {
+        double glo[3], ghi[3], tn, tf;
+        slack_box(lo[b], hi[b], s->delta, 1, glo, ghi);
+        /* A ray that misses the grown box misses the box and the shrunk box. */
+        if (!ref_ray_box(o, d, glo, ghi, &tn, &tf)) continue;
+        e.t_grown = fmin(e.t_grown, tn);
+        if (ref_ray_box(o, d, lo[b], hi[b], &tn, &tf)) e.t = fmin(e.t, tn);
+        slack_box(lo[b], hi[b], s->delta, -1, glo, ghi);
+        if (ref_ray_box(o, d, glo, ghi, &tn, &tf)) e.t_shrunk = fmin(e.t_shrunk, tn);
+    }
+    return e;
+}
+
+tl_entry_verdict tl_entry_judge(const tl_first_entry *e, const double o[3], const double d[3], const double *blo,
+                                const double *bhi, double t, const tl_entry_slack *s)
+{
+    if (!blo) return isinf(e->t_shrunk) ? TL_ENTRY_OK : TL_ENTRY_LOST;
+    if (isinf(e->t_grown)) return TL_ENTRY_SPURIOUS;
+    /* The device's box must be entered at t: between its grown box's entry
+     * and its shrunk box's (its grown box's exit when the shrunk one is
+     * missed: the ray grazes it). */
+    double glo[3], ghi[3], tn, tf, earliest, latest;
+    slack_box(blo, bhi, s->delta, 1, glo, ghi);
+    if (!ref_ray_box(o, d, glo, ghi, &earliest, &tf)) return TL_ENTRY_WRONG;
+    slack_box(blo, bhi, s->delta, -1, glo, ghi);
+    latest = ref_ray_box(o, d, glo, ghi, &tn, NULL) ? tn : tf;
+    if (t < earliest - s->t_tol || t > latest + s->t_tol) return TL_ENTRY_WRONG;
+    /* And no box may be entered, beyond rounding, before it. */
+    if (t > e->t_shrunk + s->t_tol) return TL_ENTRY_LATE;
+    return TL_ENTRY_OK;
+}
+
+const char *tl_entry_verdict_name(tl_entry_verdict v)
+{
+    static const char *names[] = {"ok", "lost (no box, but one is entered)", "spurious (a box, but none is near)",
+                                  "wrong (its box is not entered there)", "late (another box is entered first)"};
+    return names[v];
 }

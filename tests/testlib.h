@@ -78,4 +78,51 @@ tl_depth_cmp tl_compare_depth(const float *a, const double *b, long n, double re
  * Returns 1 on pass. */
 int tl_depth_ok(const char *what, const tl_depth_cmp *c, double rel_tol);
 
+/* First-box entries (DESIGN.md "First box per pixel") judged against a
+ * double-precision brute force. The device decides in float32, so its ray
+ * may sit up to delta[a] texels (grid axis a) off the exact one, and its
+ * entry distance may be off by t_tol beyond that. tl_entry_slack bounds
+ * both for a camera and a terrain box [lo, hi] (grid space, world z): the
+ * kernels form the ray start, the direction and the slab's t in float, each
+ * rounding contributing a few FLT_EPSILON of the coordinates involved (the
+ * terrain box, the eye) or of the distance travelled (up to the farthest
+ * terrain corner, which also bounds every entry); 32 FLT_EPSILON of their
+ * sum covers that several times over and is still far below a pixel's
+ * footprint. A ray missing a box by more than delta is a miss on every
+ * float32 device; one entering it by more than delta is a hit. */
+typedef struct tl_entry_slack {
+    double delta[3]; /* per grid axis (u, v in texels, z in world units) */
+    double t_tol;    /* on an entry distance, world units */
+} tl_entry_slack;
+
+tl_entry_slack tl_entry_slack_for(const ref_camera *cam, double sx, double sy, const double lo[3],
+                                  const double hi[3]);
+
+/* The brute-force first entry (from the eye, the reference ray o, d) over n
+ * boxes lo[b], hi[b]: exact, over the boxes grown by delta (the earliest any
+ * float device may see) and shrunk by delta (the latest it may see; inf when
+ * no shrunk box is entered). */
+typedef struct tl_first_entry {
+    double t, t_grown, t_shrunk;
+} tl_first_entry;
+
+tl_first_entry tl_first_entry_find(const double o[3], const double d[3], const double (*lo)[3],
+                                   const double (*hi)[3], long n, const tl_entry_slack *s);
+
+/* The verdict on a device's answer for one pixel: box [blo, bhi] (NULL: the
+ * device gave the pixel no box) entered at t (from the eye). */
+typedef enum tl_entry_verdict {
+    TL_ENTRY_OK,
+    TL_ENTRY_LOST,     /* no box, but a box is entered by more than delta */
+    TL_ENTRY_SPURIOUS, /* a box, but the ray passes every box by more than delta */
+    TL_ENTRY_WRONG,    /* the device's box is not entered at the device's t */
+    TL_ENTRY_LATE      /* another box is entered before the device's t */
+} tl_entry_verdict;
+
+tl_entry_verdict tl_entry_judge(const tl_first_entry *e, const double o[3], const double d[3], const double *blo,
+                                const double *bhi, double t, const tl_entry_slack *s);
+
+/* Name of a verdict, for messages. */
+const char *tl_entry_verdict_name(tl_entry_verdict v);
+
 #endif
