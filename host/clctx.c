@@ -206,6 +206,8 @@ tb_status tb_cl_buffer(tb_cl *cl, cl_mem_flags flags, size_t bytes, void *host, 
 
 void tb_cl_close(tb_cl *cl)
 {
+    for (int i = 0; i < cl->nbuilt; i++) clReleaseProgram(cl->built[i].prog);
+    cl->nbuilt = 0;
     for (int i = 0; i < cl->npending; i++) clReleaseEvent(cl->pending[i].ev);
     cl->npending = 0;
     if (cl->queue) clReleaseCommandQueue(cl->queue);
@@ -220,13 +222,22 @@ tb_status tb_cl_build(tb_cl *cl, const char *name, const char *options, cl_progr
     *prog = NULL;
     if (!src) return tb_fail(err, TB_ECL, "%s: no embedded kernel source of that name", name);
     /* Kernels are written for OpenCL C 1.2 and nothing newer. */
-    char opts[1024];
+    char opts[1024], key[sizeof cl->built[0].key];
     snprintf(opts, sizeof opts, "-cl-std=CL1.2 %s", options ? options : "");
-    cl_int e;
-    *prog = clCreateProgramWithSource(cl->context, 1, &src, NULL, &e);
-    if (e != CL_SUCCESS)
-        return tb_fail(err, TB_ECL, "%s: clCreateProgramWithSource failed: %s", name, tb_cl_error_name(e));
-    e = tb_cl_fault(cl, TB_FAULT_BUILD);
+    int keyed = snprintf(key, sizeof key, "%s %s", name, opts) < (int)sizeof key;
+    /* The fault hook sees every build request, cached or not, so that
+     * TERRABOX_FAULT=build:N counts the same whatever was built before. */
+    cl_int e = tb_cl_fault(cl, TB_FAULT_BUILD);
+    for (int i = 0; keyed && e == CL_SUCCESS && i < cl->nbuilt; i++)
+        if (!strcmp(cl->built[i].key, key)) {
+            clRetainProgram(cl->built[i].prog);
+            *prog = cl->built[i].prog;
+            return TB_OK;
+        }
+    cl_int ce;
+    *prog = clCreateProgramWithSource(cl->context, 1, &src, NULL, &ce);
+    if (ce != CL_SUCCESS)
+        return tb_fail(err, TB_ECL, "%s: clCreateProgramWithSource failed: %s", name, tb_cl_error_name(ce));
     if (e == CL_SUCCESS) e = clBuildProgram(*prog, 1, &cl->device, opts, NULL, NULL);
     if (e != CL_SUCCESS) {
         size_t n = 0;
@@ -243,6 +254,11 @@ tb_status tb_cl_build(tb_cl *cl, const char *name, const char *options, cl_progr
         clReleaseProgram(*prog);
         *prog = NULL;
         return TB_ECL;
+    }
+    if (keyed && cl->nbuilt < TB_CL_MAX_PROGRAMS) {
+        memcpy(cl->built[cl->nbuilt].key, key, sizeof key);
+        cl->built[cl->nbuilt++].prog = *prog;
+        clRetainProgram(*prog);
     }
     return TB_OK;
 }

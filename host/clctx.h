@@ -16,6 +16,8 @@
 /* Calls the fault-injection hook can make fail (tests; see tb_cl_open). */
 typedef enum { TB_FAULT_NONE = 0, TB_FAULT_ALLOC, TB_FAULT_ENQUEUE, TB_FAULT_BUILD, TB_FAULT_FINISH } tb_fault;
 
+#define TB_CL_MAX_PROGRAMS 32
+
 typedef struct tb_cl {
     cl_platform_id platform;
     cl_device_id device;
@@ -30,6 +32,11 @@ typedef struct tb_cl {
      * (read from profiling events when the queue drains, not per launch). */
     struct { cl_event ev; double *ms; } pending[256];
     int npending;
+    /* Programs built on this context, by kernel file and options: every
+     * renderer opened on it reuses them, since a compile costs far more than
+     * a frame on some implementations (seconds on Intel's CPU runtime). */
+    struct { char key[96]; cl_program prog; } built[TB_CL_MAX_PROGRAMS];
+    int nbuilt;
     /* Fault injection: the fault_at-th call of kind fault fails (0: never). */
     tb_fault fault;
     long fault_at, fault_calls;
@@ -60,8 +67,10 @@ int tb_cl_device_count(void);
 /* Prints every platform and device with the figures that matter to terrabox. */
 tb_status tb_cl_list(FILE *out, tb_error *err);
 
-/* Builds the embedded kernel file `name` with options; on failure err holds
- * the options used and the build log. */
+/* Builds the embedded kernel file `name` with options, or returns the
+ * program already built with them on this context; the caller owns one
+ * reference (clReleaseProgram). On failure err holds the options used and the
+ * build log. */
 tb_status tb_cl_build(tb_cl *cl, const char *name, const char *options, cl_program *prog, tb_error *err);
 
 /* Creates kernel `name` of prog; err names the stage. */
