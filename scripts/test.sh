@@ -2,17 +2,32 @@
 # Builds terrabox and runs the whole test suite (ctest) twice: the Release
 # build, then an AddressSanitizer + UndefinedBehaviorSanitizer build of the
 # same suite (host-side memory errors and undefined behaviour; the kernels
-# are checked by the Oclgrind test). Installs the Debian packages first when
-# any is missing, so it works on a fresh clone.
+# are checked by the Oclgrind test). Installs what is missing first (Debian
+# packages, Intel's OpenCL runtime), so it works on a fresh clone.
+#
+# Each pass must run whole: scripts/ctest-audit.py prints which devices its
+# tests ran on and fails the pass when any test skipped (TERRABOX_ALLOW_SKIPS=1
+# accepts skips, for a machine without ../shared/data; CI never sets it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/install-deps.sh
+
+run_pass() { # build-dir name ctest-args...
+  local dir=$1 name=$2
+  shift 2
+  local rc=0
+  (cd "$dir" && ctest --output-on-failure -j2 --test-output-size-passed 4000000 --test-output-size-failed 4000000 \
+                --output-junit ctest-report.xml "$@") || rc=$?
+  python3 scripts/ctest-audit.py "$name" "$dir/ctest-report.xml" || rc=1
+  return $rc
+}
+
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j2
-(cd build && ctest --output-on-failure -j2)
+run_pass build release
 # Oclgrind and Valgrind run the program under their own runtimes, which
 # ASan's cannot share: those two run in the Release pass only.
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug \
       -DCMAKE_C_FLAGS="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" >/dev/null
 cmake --build build-asan -j2
-(cd build-asan && ctest --output-on-failure -j2 -E '^(oclgrind|valgrind)$')
+run_pass build-asan asan -E '^(oclgrind|valgrind)$'

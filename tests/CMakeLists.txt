@@ -108,3 +108,11 @@ foreach(i RANGE 1 4)
            ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${name})
   set_tests_properties(fuzz-${name} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 endforeach()
+
+# Sanitizer builds: LeakSanitizer's suppressions, one allocation site outside
+# terrabox each (tests/lsan.supp says why each is there).
+if(CMAKE_C_FLAGS MATCHES "sanitize=address")
+  get_property(tb_all_tests DIRECTORY PROPERTY TESTS)
+  set_property(TEST ${tb_all_tests} APPEND PROPERTY ENVIRONMENT
+               "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
+endif()
