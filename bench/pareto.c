@@ -20,6 +20,7 @@ typedef struct setting {
     double *ms;              /* per round */
     double frame_ms, wrong, med_rel, p99_rel, bad, psnr;
     int pareto;
+    int is_ref;              /* B itself: its errors are zero by definition, not measured */
 } setting;
 
 static int cmp_d(const void *a, const void *b)
@@ -67,11 +68,15 @@ int main(int argc, char **argv)
     tb_camera cam = b.cam;
 
     setting set[96];
+    memset(set, 0, sizeof set); /* every field defined, whichever the loop below fills */
     int ns = 0;
     const tb_render_params base = {.tau = 16, .lod_factor = 4, .march_step = 1, .sun = {0.408, 0.408, 0.816}};
     tb_render_params p = base;
     p.method = TB_METHOD_PLAIN;
-    set[ns++].p = p; /* the reference itself, first */
+    /* The reference itself, first: the image the others are compared with,
+     * so its errors are exactly zero (PSNR infinite) by definition. */
+    set[ns] = (setting){.p = p, .is_ref = 1, .psnr = INFINITY};
+    ns++;
     const tb_method lodded[2] = {TB_METHOD_BOXES, TB_METHOD_MAXMIP};
     for (int m = 0; m < 2; m++) {
         p = base;
@@ -130,7 +135,9 @@ int main(int argc, char **argv)
     }
     char path[1024];
     FILE *csv = bl_open_csv(&b, "pareto", path, sizeof path);
+    fprintf(csv, "# plain is the reference: its error columns are 0 (psnr inf) by definition, not measured\n");
     fprintf(csv, "method,tau,lod_factor,no_lod,step,frame_ms,wrong_hitmiss,median_rel,p99_rel,bad,psnr_db,pareto\n");
+    printf("B plain is the reference: its errors are 0 by definition (not measured), shown as \"ref\".\n");
     printf("| method | tau | lod | step | frame ms | wrong hit/miss | median rel | p99 rel | bad | PSNR dB | front |\n");
     printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|\n");
     for (int i = 0; i < ns; i++) {
@@ -144,6 +151,11 @@ int main(int argc, char **argv)
         if (lodded) snprintf(lod, sizeof lod, "%s", q->no_lod ? "off" : "");
         if (lodded && !q->no_lod) snprintf(lod, sizeof lod, "%g", q->lod_factor);
         if (q->method == TB_METHOD_MARCH) snprintf(step, sizeof step, "%g", q->march_step);
+        if (set[i].is_ref) {
+            printf("| %s | %s | %s | %s | %.1f | ref | ref | ref | ref | ref | %s |\n", tb_method_name(q->method), tau,
+                   lod, step, set[i].frame_ms, set[i].pareto ? "yes" : "");
+            continue;
+        }
         printf("| %s | %s | %s | %s | %.1f | %.4f%% | %.2e | %.2e | %.4f%% | %.1f | %s |\n", tb_method_name(q->method),
                tau, lod, step, set[i].frame_ms, 100 * set[i].wrong, set[i].med_rel, set[i].p99_rel, 100 * set[i].bad,
                set[i].psnr, set[i].pareto ? "yes" : "");
