@@ -410,8 +410,9 @@ tb_status tb_cl_run(tb_cl *cl, cl_kernel k, int dims, const size_t *global, cons
  * extent with a glibc 2.19 heuristic: a block at page offset 16, which
  * ASan's allocator hands out for one malloc(8) in 128, is read as having a
  * 16-byte header, and the bogus range crashes the leak check at exit
- * (google/sanitizers#1322). Without the tracking, LSan still scans those
- * blocks: everything the dynamic linker allocates is in its root set. */
+ * (google/sanitizers#1322; clang 14 and 15 too). Without the tracking,
+ * LSan still scans those blocks: everything the dynamic linker allocates is
+ * in its root set (probe: tests/lsan/dtls-page-offset.c). */
 const char *__lsan_default_options(void);
 const char *__lsan_default_options(void)
 {
