@@ -10,8 +10,19 @@ if ! command -v valgrind >/dev/null; then
 fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
+args=(render --size 32x18 -o "$tmp/a.png" --depth "$tmp/a.tif" --steps "$tmp/s.png")
+# PoCL compiles for the CPU it sees, and Valgrind (no AVX-512) shows it
+# another one on CPUs that have AVX-512: then every kernel is compiled under
+# Valgrind, LLVM at memcheck's speed, which on a cold cache ran past this
+# test's 900 s. So both runs below use PoCL's SSE2 kernel library, which every
+# x86-64 CPU and Valgrind run: the first, natively, fills PoCL's kernel cache,
+# the second finds its kernels there and Valgrind checks the host alone.
+case $(uname -m) in
+    x86_64) export POCL_KERNELLIB_NAME=sse2 ;;
+esac
+"$tb" "${args[@]}" >/dev/null || { echo "the render fails without Valgrind"; exit 1; }
 valgrind --error-exitcode=9 --num-callers=50 --suppressions="$(dirname "$0")/valgrind-pocl.supp" --leak-check=full --errors-for-leak-kinds=definite --show-leak-kinds=definite \
-    "$tb" render --size 32x18 -o "$tmp/a.png" --depth "$tmp/a.tif" --steps "$tmp/s.png" 2> "$tmp/vg.log"
+    "$tb" "${args[@]}" 2> "$tmp/vg.log"
 rc=$?
 grep -E "ERROR SUMMARY|definitely lost" "$tmp/vg.log"
 [ "$rc" -eq 0 ] || { tail -40 "$tmp/vg.log"; exit 1; }
