@@ -660,6 +660,51 @@ typedef struct bf_result {
     int ambiguous; /* a near-tangent or edge-of-cell root made the answer fragile */
 } bf_result;
 
+/* The ray o + t d against the bilinear patch over [u0, u0 + wu] x [v0, v0 + wv]
+ * with corner heights z (u0v0, u1v0, u0v1, u1v1), on its stretch [tl, th]
+ * over the patch: the plain quadratic in long double. Lowers res->t to the
+ * first root there and returns 1 when it did; marks res ambiguous where a
+ * root is double or on the cell's rim. */
+static int brute_patch(bf_result *res, const double z[4], double u0, double wu, double v0, double wv,
+                       const double o[3], const double d[3], double tl, double th)
+{
+    long double s0 = (o[0] - u0) / wu, s1 = d[0] / wu, q0 = (o[1] - v0) / wv, q1 = d[1] / wv;
+    long double ea = z[1] - z[0], eb = z[2] - z[0], ec = (long double)z[0] - z[1] - z[2] + z[3];
+    long double A = -ec * s1 * q1;
+    long double B = d[2] - ea * s1 - eb * q1 - ec * (s0 * q1 + s1 * q0);
+    long double C = o[2] - z[0] - ea * s0 - eb * q0 - ec * s0 * q0;
+    long double r[2];
+    int nr = 0, lowered = 0;
+    long double scale = fabsl(B) + fabsl(A) * (fabsl(tl) + fabsl(th)) + 1e-300L;
+    if (fabsl(A) * (th - tl + fabsl(tl)) < 1e-13L * scale) {
+        if (B != 0)
+            r[nr++] = -C / B;
+        else if (C == 0)
+            r[nr++] = tl;
+    } else {
+        long double D = B * B - 4 * A * C;
+        if (fabsl(D) < 1e-10L * (B * B + fabsl(4 * A * C)))
+            res->ambiguous = 1;
+        if (D >= 0) {
+            r[nr++] = (-B - sqrtl(D)) / (2 * A);
+            r[nr++] = (-B + sqrtl(D)) / (2 * A);
+        }
+    }
+    double tol = 1e-10 * (1 + fabs(th));
+    for (int k = 0; k < nr; k++) {
+        double x = (double)r[k];
+        if (x >= tl - tol && x <= th + tol) {
+            if (fabs(x - tl) < tol || fabs(x - th) < tol)
+                res->ambiguous = 1; /* on the cell's rim: a neighbour decides */
+            if (x < res->t) {
+                res->t = fmax(x, tl);
+                lowered = 1;
+            }
+        }
+    }
+    return lowered;
+}
+
 /* Every non-void cell of level m, each solved on its own with the plain
  * quadratic formula in long double. */
 static bf_result brute_cast(const ref_terrain *t, const ref_mipmap *mm, const double o[3],
@@ -695,39 +740,8 @@ static bf_result brute_cast(const ref_terrain *t, const ref_mipmap *mm, const do
             }
             if (miss || tl > th)
                 continue;
-            long double wu = u1 - u0, wv = v1 - v0;
-            long double s0 = (o[0] - u0) / wu, s1 = d[0] / wu, q0 = (o[1] - v0) / wv, q1 = d[1] / wv;
-            long double ea = z10 - z00, eb = z01 - z00, ec = (long double)z00 - z10 - z01 + z11;
-            long double A = -ec * s1 * q1;
-            long double B = d[2] - ea * s1 - eb * q1 - ec * (s0 * q1 + s1 * q0);
-            long double C = o[2] - z00 - ea * s0 - eb * q0 - ec * s0 * q0;
-            long double r[2];
-            int nr = 0;
-            long double scale = fabsl(B) + fabsl(A) * (fabsl(tl) + fabsl(th)) + 1e-300L;
-            if (fabsl(A) * (th - tl + fabsl(tl)) < 1e-13L * scale) {
-                if (B != 0)
-                    r[nr++] = -C / B;
-                else if (C == 0)
-                    r[nr++] = tl;
-            } else {
-                long double D = B * B - 4 * A * C;
-                if (fabsl(D) < 1e-10L * (B * B + fabsl(4 * A * C)))
-                    res.ambiguous = 1;
-                if (D >= 0) {
-                    r[nr++] = (-B - sqrtl(D)) / (2 * A);
-                    r[nr++] = (-B + sqrtl(D)) / (2 * A);
-                }
-            }
-            double tol = 1e-10 * (1 + fabs(th));
-            for (int k = 0; k < nr; k++) {
-                double x = (double)r[k];
-                if (x >= tl - tol && x <= th + tol) {
-                    if (fabs(x - tl) < tol || fabs(x - th) < tol)
-                        res.ambiguous = 1; /* on the cell's rim: a neighbour decides */
-                    if (x < res.t)
-                        res.t = fmax(x, tl);
-                }
-            }
+            const double z[4] = {z00, z10, z01, z11};
+            brute_patch(&res, z, u0, u1 - u0, v0, v1 - v0, o, d, tl, th);
         }
     return res;
 }
@@ -1310,37 +1324,8 @@ static bf_result brute_cast_lod(const lod_dem *s, const int *lv, int bw, int tau
             double ext[4], cz[4]; /* th = INFINITY: a vertical ray, which these tests never cast */
             if (miss || tl > th || th == INFINITY || !lod_patch(s, lv, bw, tau, a, b, ext, cz))
                 continue;
-            long double wu = ext[1] - ext[0], wv = ext[3] - ext[2];
-            long double s0 = (o[0] - ext[0]) / wu, s1 = d[0] / wu, q0 = (o[1] - ext[2]) / wv, q1 = d[1] / wv;
-            long double ea = cz[1] - cz[0], eb = cz[2] - cz[0], ec = (long double)cz[0] - cz[1] - cz[2] + cz[3];
-            long double A = -ec * s1 * q1;
-            long double B = d[2] - ea * s1 - eb * q1 - ec * (s0 * q1 + s1 * q0);
-            long double C = o[2] - cz[0] - ea * s0 - eb * q0 - ec * s0 * q0;
-            long double r[2];
-            int nr = 0;
-            long double scale = fabsl(B) + fabsl(A) * (fabsl(tl) + fabsl(th)) + 1e-300L;
-            if (fabsl(A) * (th - tl + fabsl(tl)) < 1e-13L * scale) {
-                if (B != 0)
-                    r[nr++] = -C / B;
-            } else {
-                long double D = B * B - 4 * A * C;
-                if (fabsl(D) < 1e-10L * (B * B + fabsl(4 * A * C)))
-                    res.ambiguous = 1;
-                if (D >= 0) {
-                    r[nr++] = (-B - sqrtl(D)) / (2 * A);
-                    r[nr++] = (-B + sqrtl(D)) / (2 * A);
-                }
-            }
-            double tol = 1e-10 * (1 + fabs(th));
-            for (int k = 0; k < nr; k++) {
-                double x = (double)r[k];
-                if (x >= tl - tol && x <= th + tol) {
-                    if (fabs(x - tl) < tol || fabs(x - th) < tol)
-                        res.ambiguous = 1; /* on the cell's rim: a neighbour decides */
-                    if (x < res.t)
-                        res.t = fmax(x, tl), *wall = 0;
-                }
-            }
+            if (brute_patch(&res, cz, ext[0], ext[1] - ext[0], ext[2], ext[3] - ext[2], o, d, tl, th))
+                *wall = 0;
         }
     /* Walls: edge u = e (axis 0) or v = e (axis 1), between cells e-1 and e. */
     for (int ax = 0; ax < 2; ax++) {
