@@ -24,10 +24,12 @@ run_pass() { # build-dir name ctest-args...
 
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j2
-run_pass build release
+status=0
+run_pass build release || status=1
 # Oclgrind and Valgrind run the program under their own runtimes, which
 # ASan's cannot share: those two run in the Release pass only.
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug \
       -DCMAKE_C_FLAGS="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" >/dev/null
 cmake --build build-asan -j2
-run_pass build-asan asan -E '^(oclgrind|valgrind)$'
+run_pass build-asan asan -E '^(oclgrind|valgrind)$' || status=1
+exit $status

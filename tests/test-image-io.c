@@ -233,8 +233,16 @@ static void test_write_failures(void)
         CHECK_INT_EQ(tb_check_writable(path, &err), TB_EIO);
         chmod(sub, 0755);
         rmdir(sub);
+    } else if (exists("/proc/self/status")) {
+        /* Permission bits do not stop root, but procfs refuses new files
+         * to everyone: the same failure, a directory that cannot take one. */
+        snprintf(path, sizeof path, "/proc/self/terrabox-out.tif");
+        expect_write_failure(path, NULL, 0);
+        CHECK(!exists(path));
+        CHECK_INT_EQ(tb_check_writable(path, &err), TB_EIO);
+        CHECK(strstr(err.msg, path) == err.msg);
     } else {
-        printf("SKIP: read-only directory check (running as root)\n");
+        printf("SKIP: read-only directory check (running as root, and no /proc)\n");
     }
 
     /* Bad arguments are refused before any file is made. */
