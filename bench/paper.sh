@@ -7,7 +7,8 @@
 # Each round renders A then B in turn (FRAMES frames each, median taken by
 # terrabox); the table reports the median over ROUNDS rounds and the A:B ratio
 # of the medians, both measured in this one run.
-#   usage: bench/paper.sh [BUILD_DIR]    (env: ROUNDS=5 FRAMES=3 TERRABOX_DATA=...)
+#   usage: bench/paper.sh [BUILD_DIR]    (env: ROUNDS=5 FRAMES=3 TERRABOX_DATA=...
+#                                          DEVICE=N|NAME, as --device takes it)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 build=${1:-$here/../build}
@@ -16,6 +17,8 @@ data=${TERRABOX_DATA:-$here/../../shared/data}
 dem=$data/derived/sierra_4096.tif
 rounds=${ROUNDS:-5}
 frames=${FRAMES:-3}
+device=()
+[ -n "${DEVICE:-}" ] && device=(--device "$DEVICE")
 [ -x "$tb" ] || { echo "bench: $tb not built" >&2; exit 1; }
 [ -f "$dem" ] || { echo "bench: $dem not found (set TERRABOX_DATA)" >&2; exit 1; }
 
@@ -25,7 +28,10 @@ frames=${FRAMES:-3}
 field() { grep -o "\"$2\": [^,}]*" <<<"$1" | head -1 | sed 's/.*: //; s/"//g'; }
 median() { sort -g | awk '{v[NR]=$1} END {print (NR%2 ? v[(NR+1)/2] : (v[NR/2]+v[NR/2+1])/2)}'; }
 
-echo "# $(date -u +%Y-%m-%d) $(uname -n), $($tb devices | head -1)"
+# The device the renders use, from a small render's stats.
+probe=$($tb render --size 64x36 --frames 1 --stats "${device[@]}" -o /tmp/tb_bench_probe.png)
+rm -f /tmp/tb_bench_probe.png
+echo "# $(date -u +%Y-%m-%d) $(uname -n), device $(field "$probe" device), driver $(field "$probe" driver)"
 echo "# rounds $rounds x frames $frames; command: $tb render $dem $scale --size 1600x900 --tau 16 <view> --frames $frames --stats --method boxes|plain"
 printf '%-6s %-6s %10s %9s %9s %9s %7s %10s %9s\n' view method frame_ms split_ms raster_ms cast_ms boxes steps_mean steps_max
 for v in low ground high; do
@@ -33,7 +39,7 @@ for v in low ground high; do
     for r in $(seq "$rounds"); do
         for m in boxes plain; do
             $tb render "$dem" $scale --size 1600x900 --tau 16 ${view[$v]} --frames "$frames" --stats --method $m \
-                >> "/tmp/tb_bench_${v}_${m}"
+                "${device[@]}" >> "/tmp/tb_bench_${v}_${m}"
         done
     done
     for m in boxes plain; do

@@ -27,9 +27,12 @@ cmake --build build -j2
 status=0
 run_pass build release || status=1
 # Oclgrind and Valgrind run the program under their own runtimes, which
-# ASan's cannot share: those two run in the Release pass only.
+# ASan's cannot share: those two run in the Release pass only. -O1, as
+# AddressSanitizer's documentation advises: at -O0 the tests' brute-force
+# references made this pass take 659 s of ctest instead of 345 s (2 cores,
+# 2026-12-16), for the same checks.
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug \
-      -DCMAKE_C_FLAGS="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" >/dev/null
+      -DCMAKE_C_FLAGS="-O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" >/dev/null
 cmake --build build-asan -j2
 run_pass build-asan asan -E '^(oclgrind|valgrind)$' || status=1
 exit $status
