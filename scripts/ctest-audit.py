@@ -54,7 +54,7 @@ def main():
     keys = list(devices)
     if not any(k.startswith("pthread") for k in keys):
         missing.append("PoCL pthread")
-    if not any(k.startswith("cpu") or "basic" in k for k in keys if "Portable" in k and not k.startswith("pthread")):
+    if not any(k.startswith("basic") for k in keys):
         missing.append("PoCL basic")
     if not any("Intel(R) OpenCL" in k for k in keys) and not allowed:
         missing.append("Intel(R) OpenCL")

@@ -92,15 +92,9 @@ static int lod_surface_at(const lod_surface *s, double u, double v, double *z)
     u = fmin(fmax(u, 0), cw0);
     v = fmin(fmax(v, 0), ch0);
     int i = (int)fmin(floor(u), cw0 - 1), j = (int)fmin(floor(v), ch0 - 1);
-    int m = s->map[(j >> s->ltau) * s->map_w + (i >> s->ltau)];
-    if (m < 0) m = 0;
-    int u0 = (i >> m) << m, v0 = (j >> m) << m;
-    int u1 = u0 + (1 << m) < cw0 ? u0 + (1 << m) : cw0, v1 = v0 + (1 << m) < ch0 ? v0 + (1 << m) : ch0;
-    double z00 = t->z[(size_t)v0 * t->W + u0], z10 = t->z[(size_t)v0 * t->W + u1];
-    double z01 = t->z[(size_t)v1 * t->W + u0], z11 = t->z[(size_t)v1 * t->W + u1];
-    if (isnan(z00) || isnan(z10) || isnan(z01) || isnan(z11)) return 1;
-    double a = (u - u0) / (u1 - u0), b = (v - v0) / (v1 - v0);
-    *z = (1 - b) * ((1 - a) * z00 + a * z10) + b * ((1 - a) * z01 + a * z11);
+    double ext[4], cz[4];
+    if (!tl_lod_patch(t, s->map, s->map_w, 1 << s->ltau, 0, i, j, ext, cz)) return 1;
+    *z = tl_patch_height(ext, cz, u, v);
     return 0;
 }
 

@@ -4,6 +4,7 @@
  * Fixed seeds; every check prints its values on failure (test.h). */
 #include "reference.h"
 #include "test.h"
+#include "testlib.h"
 
 #include <stdint.h>
 #include <string.h>
@@ -1272,28 +1273,12 @@ static int direct_level(const lod_dem *s, const lod_cam *c, int tau, double lod,
     }
 }
 
-/* Method A's surface over level-0 cell (a, b): the level-m cell holding it
- * (m from the block's level), its corners point-sampled at multiples of 2^m
- * clamped to the last sample, its extent clamped to W-1, H-1. 0 if there is
- * none there (block -1, or a nodata corner). */
+/* Method A's surface over level-0 cell (a, b) (testlib); none in a block
+ * that no leaf covers. */
 static int lod_patch(const lod_dem *s, const int *lv, int bw, int tau, long long a, long long b, double ext[4],
                      double cz[4])
 {
-    int m = lv[(b / tau) * bw + a / tau];
-    if (m < 0)
-        return 0;
-    long long st = 1LL << m, W = s->W, H = s->H;
-    long long ua = (a / st) * st, va = (b / st) * st;
-    long long ub = ua + st < W - 1 ? ua + st : W - 1, vb = va + st < H - 1 ? va + st : H - 1;
-    ext[0] = (double)ua, ext[1] = (double)ub, ext[2] = (double)va, ext[3] = (double)vb;
-    cz[0] = s->z[va * W + ua], cz[1] = s->z[va * W + ub], cz[2] = s->z[vb * W + ua], cz[3] = s->z[vb * W + ub];
-    return !(isnan(cz[0]) || isnan(cz[1]) || isnan(cz[2]) || isnan(cz[3]));
-}
-
-static double patch_height(const double ext[4], const double cz[4], double u, double v)
-{
-    double sl = (u - ext[0]) / (ext[1] - ext[0]), ql = (v - ext[2]) / (ext[3] - ext[2]);
-    return (1 - ql) * ((1 - sl) * cz[0] + sl * cz[1]) + ql * ((1 - sl) * cz[2] + sl * cz[3]);
+    return tl_lod_patch(&s->t, lv, bw, tau, -1, (long)a, (long)b, ext, cz);
 }
 
 /* The first hit t >= t_start of method A's surface, by brute force: every
@@ -1345,7 +1330,7 @@ static bf_result brute_cast_lod(const lod_dem *s, const int *lv, int bw, int tau
             if (!lod_patch(s, lv, bw, tau, a1, b1, e1, z1) || !lod_patch(s, lv, bw, tau, a2, b2, e2, z2))
                 continue;
             double u = ax ? other : (double)e, v = ax ? (double)e : other;
-            double f1 = ze - patch_height(e1, z1, u, v), f2 = ze - patch_height(e2, z2, u, v);
+            double f1 = ze - tl_patch_height(e1, z1, u, v), f2 = ze - tl_patch_height(e2, z2, u, v);
             double sc = 1e-9 * (fabs(ze) + 1);
             if (fabs(f1) < sc || fabs(f2) < sc || fabs(other - c) < 1e-9 || fabs(other - c - 1) < 1e-9) {
                 if ((f1 < 0) != (f2 < 0))
@@ -1508,7 +1493,7 @@ static void test_cast_lod(void)
                     lod_patch(&s, mine, bw, tau, a1, b1, e1, z1);
                     lod_patch(&s, mine, bw, tau, a2, b2, e2, z2);
                     double tg[3] = {ax ? other : (double)e, ax ? (double)e : other, 0};
-                    double h1 = patch_height(e1, z1, tg[0], tg[1]), h2 = patch_height(e2, z2, tg[0], tg[1]);
+                    double h1 = tl_patch_height(e1, z1, tg[0], tg[1]), h2 = tl_patch_height(e2, z2, tg[0], tg[1]);
                     tg[2] = h1 + rng_uniform(0.05, 0.95) * (h2 - h1);
                     double o[3] = {tg[0] + rng_uniform(-8, 8), tg[1] + rng_uniform(-8, 8), tg[2] + rng_uniform(0, 6)};
                     double d[3] = {tg[0] - o[0], tg[1] - o[1], tg[2] - o[2]};

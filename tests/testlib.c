@@ -306,3 +306,23 @@ const char *tl_entry_verdict_name(tl_entry_verdict v)
                                   "wrong (its box is not entered there)", "late (another box is entered first)"};
     return names[v];
 }
+
+int tl_lod_patch(const ref_terrain *t, const int *lv, int bw, int tau, int unleafed, long a, long b, double ext[4],
+                 double cz[4])
+{
+    int m = lv[(b / tau) * bw + a / tau];
+    if (m < 0) m = unleafed;
+    if (m < 0) return 0;
+    long st = 1L << m, W = t->W, H = t->H;
+    long ua = (a / st) * st, va = (b / st) * st;
+    long ub = ua + st < W - 1 ? ua + st : W - 1, vb = va + st < H - 1 ? va + st : H - 1;
+    ext[0] = (double)ua, ext[1] = (double)ub, ext[2] = (double)va, ext[3] = (double)vb;
+    cz[0] = t->z[va * W + ua], cz[1] = t->z[va * W + ub], cz[2] = t->z[vb * W + ua], cz[3] = t->z[vb * W + ub];
+    return !(isnan(cz[0]) || isnan(cz[1]) || isnan(cz[2]) || isnan(cz[3]));
+}
+
+double tl_patch_height(const double ext[4], const double cz[4], double u, double v)
+{
+    double sl = (u - ext[0]) / (ext[1] - ext[0]), ql = (v - ext[2]) / (ext[3] - ext[2]);
+    return (1 - ql) * ((1 - sl) * cz[0] + sl * cz[1]) + ql * ((1 - sl) * cz[2] + sl * cz[3]);
+}

@@ -125,4 +125,17 @@ tl_entry_verdict tl_entry_judge(const tl_first_entry *e, const double o[3], cons
 /* Name of a verdict, for messages. */
 const char *tl_entry_verdict_name(tl_entry_verdict v);
 
+/* Method A's LOD surface over level-0 cell (a, b) (DESIGN.md "Coarse
+ * surfaces"): the level-m cell holding it, m from the level map lv (bw blocks
+ * of tau cells per row), its corners point-sampled at multiples of 2^m
+ * clamped to the last sample, its extent ext = {u0, u1, v0, v1} clamped to
+ * W-1, H-1, its corner heights cz = {u0v0, u1v0, u0v1, u1v1}. A block of -1
+ * (no leaf) is taken at level `unleafed`, or has no surface when that is < 0.
+ * Returns 0 where there is no surface (also: a nodata corner). */
+int tl_lod_patch(const ref_terrain *t, const int *lv, int bw, int tau, int unleafed, long a, long b, double ext[4],
+                 double cz[4]);
+
+/* The bilinear height of patch (ext, cz) at grid point (u, v). */
+double tl_patch_height(const double ext[4], const double cz[4], double u, double v);
+
 #endif
