@@ -42,13 +42,26 @@ if(GIT_FOUND)
   endif()
 endif()
 
+# bench/views.txt, the paper's views, compiled in for views.c to parse
+# (bench/views.sh reads the same file); regenerated when it changes.
+set(TB_VIEWS_C ${CMAKE_CURRENT_BINARY_DIR}/views_embedded.c)
+add_custom_command(
+  OUTPUT ${TB_VIEWS_C}
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/views.txt -DOUT=${TB_VIEWS_C} -DSYMBOL=bl_views_text
+          -P ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/views.txt ${CMAKE_SOURCE_DIR}/cmake/embed_text.cmake
+  COMMENT "Embedding bench/views.txt")
+add_library(tbviews STATIC views.c ${TB_VIEWS_C})
+target_include_directories(tbviews PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tbviews PUBLIC tbcore)
+
 add_executable(tb-micro micro.c)
-target_link_libraries(tb-micro PRIVATE tbcore)
+target_link_libraries(tb-micro PRIVATE tbviews)
 target_compile_definitions(tb-micro PRIVATE TB_COMMIT_CONFIGURED="${TB_COMMIT_CONFIGURED}"
                            TB_DEFAULT_DATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data")
 
 add_library(tbbench STATIC benchlib.c)
-target_link_libraries(tbbench PUBLIC tbcore)
+target_link_libraries(tbbench PUBLIC tbviews)
 target_compile_definitions(tbbench PRIVATE TB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 foreach(b table1 fig8 pareto)
   add_executable(tb-${b} ${b}.c)

@@ -19,15 +19,20 @@ void bl_parse(int argc, char **argv, const char *name, bl_opts *o)
     const char *data = getenv("TERRABOX_DATA");
     snprintf(dem, sizeof dem, "%s/derived/sierra_4096.tif", data && *data ? data : TB_SOURCE_DIR "/../shared/data");
     snprintf(out, sizeof out, "%s/bench/%s", TB_SOURCE_DIR, name);
-    *o = (bl_opts){.dem = dem, .sx = 73.4, .sy = 92.6, .sz = 1, .view = "low", .w = 1600, .h = 900,
-                   .rounds = 3, .frames = 3, .out = out};
+    *o = (bl_opts){.dem = dem, .view = "low", .w = 1600, .h = 900, .rounds = 3, .frames = 3, .out = out};
+    tb_error err = {0};
+    if (bl_views_scale(&o->sx, &o->sy, &o->sz, &err)) die(&err);
+    double sx = o->sx, sy = o->sy, sz = o->sz;
+    char names[256];
+    bl_view_names("|", names, sizeof names);
     static const struct option opts[] = {{"dem", 1, 0, 'd'},    {"sx", 1, 0, 'x'},    {"sy", 1, 0, 'y'},
                                          {"sz", 1, 0, 'z'},     {"view", 1, 0, 'v'},  {"size", 1, 0, 's'},
                                          {"rounds", 1, 0, 'r'}, {"frames", 1, 0, 'f'}, {"out", 1, 0, 'o'},
                                          {"device", 1, 0, 'D'}, {"help", 0, 0, 'h'},  {0, 0, 0, 0}};
-    int c;
+    int c, help = 0;
     while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
         switch (c) {
+        case 'h': help = 1; goto usage;
         case 'd': o->dem = optarg; break;
         case 'x': o->sx = atof(optarg); break;
         case 'y': o->sy = atof(optarg); break;
@@ -44,16 +49,21 @@ void bl_parse(int argc, char **argv, const char *name, bl_opts *o)
         }
     }
     if (o->rounds < 1 || o->frames < 1 || !(o->sx > 0 && o->sy > 0 && o->sz > 0) || optind != argc) goto usage;
-    if (strcmp(o->view, "low") && strcmp(o->view, "ground") && strcmp(o->view, "high")) goto usage;
+    tb_camera cam;
+    if (bl_view_named(o->view, &cam, &err)) {
+        fprintf(stderr, "%s: %s\n", name, err.msg);
+        goto usage;
+    }
     return;
 usage:
-    fprintf(stderr,
-            "usage: %s [--dem FILE --sx S --sy S --sz S] [--view low|ground|high] [--size WxH]\n"
+    fprintf(help ? stdout : stderr,
+            "usage: %s [--dem FILE --sx S --sy S --sz S] [--view %s] [--size WxH]\n"
             "       [--rounds R] [--frames F] [--out PREFIX] [--device N|NAME]\n"
             "Defaults: the paper DEM (derived/sierra_4096.tif in $TERRABOX_DATA or ../shared/data),\n"
-            "its scales 73.4, 92.6, 1, view low, 1600x900, 3 rounds of 3 frames, out bench/%s.\n",
-            argv[0], name);
-    exit(2);
+            "its scales %g, %g, %g, view low, 1600x900, 3 rounds of 3 frames, out bench/%s.\n"
+            "The views and scales are bench/views.txt's (compiled in).\n",
+            argv[0], names, sx, sy, sz, name);
+    exit(help ? 0 : 2);
 }
 
 void bl_start(int argc, char **argv, const char *name, bl_bench *b)
@@ -75,15 +85,9 @@ void bl_finish(bl_bench *b)
 
 tb_camera bl_view(const bl_opts *o)
 {
-    /* The views of bench/paper.sh, in the paper DEM's world metres. */
-    tb_camera c = {.up = {0, 0, 1}, .w = o->w, .h = o->h};
-    if (!strcmp(o->view, "ground")) {
-        c = (tb_camera){{180000, 120000, 2850}, {130000, 250000, 2700}, {0, 0, 1}, 60, o->w, o->h};
-    } else if (!strcmp(o->view, "high")) {
-        c = (tb_camera){{150000, -120000, 160000}, {150000, 190000, 1500}, {0, 0, 1}, 50, o->w, o->h};
-    } else {
-        c = (tb_camera){{230000, 8000, 5000}, {140000, 200000, 3000}, {0, 0, 1}, 60, o->w, o->h};
-    }
+    tb_camera c = {.w = o->w, .h = o->h};
+    tb_error err = {0};
+    if (bl_view_named(o->view, &c, &err)) die(&err);
     return c;
 }
 

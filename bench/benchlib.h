@@ -9,11 +9,12 @@
 #include "camera.h"
 #include "dem.h"
 #include "renderer.h"
+#include "views.h"
 
 typedef struct bl_opts {
     const char *dem;        /* default: derived/sierra_4096.tif in the data folder */
-    double sx, sy, sz;      /* default: the paper DEM's 73.4, 92.6, 1 */
-    const char *view;       /* low | ground | high (bench/paper.sh) */
+    double sx, sy, sz;      /* default: the paper DEM's, bench/views.txt's scale line */
+    const char *view;       /* a view of bench/views.txt (default low) */
     int w, h;               /* default 1600x900 */
     int rounds, frames;     /* default 3 rounds of 3 frames */
     const char *out;        /* output prefix (CSV, PNG), default "bench/<name>" */
@@ -37,7 +38,8 @@ typedef struct bl_bench {
 void bl_start(int argc, char **argv, const char *name, bl_bench *b);
 void bl_finish(bl_bench *b);
 
-/* The named view of the paper DEM at the options' size. */
+/* The named view of the paper DEM (bench/views.txt) at the options' size;
+ * exits 2 if there is no such view. */
 tb_camera bl_view(const bl_opts *o);
 
 /* Renders `frames` frames and returns the median frame time (wall, ms);

@@ -24,6 +24,7 @@
 #include <unistd.h>
 
 #include "renderer.h"
+#include "views.h"
 
 #define MAX_RUNS 99
 #define IMG_W 1600
@@ -115,7 +116,12 @@ typedef tb_status (*run_fn)(micro *m, int arg, double *dev_ms, tb_error *err);
 
 static void usage(FILE *out)
 {
-    fputs("usage: tb-micro [--dem FILE | --paper] [--sx S --sy S --sz S] [--view low|orbit]\n"
+    char names[256];
+    double sx = 0, sy = 0, sz = 0;
+    bl_views_scale(&sx, &sy, &sz, NULL);
+    bl_view_names("|", names, sizeof names);
+    fprintf(out,
+          "usage: tb-micro [--dem FILE | --paper] [--sx S --sy S --sz S] [--view V]\n"
           "                [--runs N] [--json OUT.json] [--device N|NAME]\n"
           "\n"
           "Kernel microbenchmarks at 1600x900, tau 16: the mipmap reduction against a\n"
@@ -127,19 +133,20 @@ static void usage(FILE *out)
           "\n"
           "  --dem FILE        DEM (default: the procedural terrain, 2049x2049, 30 m)\n"
           "  --paper           the paper's DEM: DATA/derived/sierra_4096.tif with\n"
-          "                    --sx 73.4 --sy 92.6 --sz 1 and the low view\n"
+          "                    --sx %g --sy %g --sz %g and the low view\n"
           "                    (DATA: $TERRABOX_DATA, else ../shared/data of the source)\n"
           "  --sx --sy --sz S  world units per column, per row, per raw height unit\n"
           "                    (default: from the file's georeferencing, else 1)\n"
-          "  --view low|orbit  low: bench/paper.sh's low view (world coordinates of the\n"
-          "                    paper DEM); orbit: from the DEM's extent (default unless --paper)\n"
+          "  --view V          %s: bench/views.txt's views (compiled in), in\n"
+          "                    world coordinates of the paper DEM; orbit: from the DEM's\n"
+          "                    extent (default: low with --paper, else orbit)\n"
           "  --runs N          timed runs per benchmark, 1..99 (default 7)\n"
           "  --json FILE       also write every figure as JSON (bench/compare A B)\n"
           "  --device N|NAME   OpenCL device, as `terrabox devices` lists them\n"
           "\n"
           "Environment: TB_COMMIT overrides the commit recorded at configure time.\n"
           "Exit status: 0 success, 1 failure (a failed check included), 2 usage error.\n",
-          out);
+          sx, sy, sz, names);
 }
 
 static tb_status parse_pos(const char *opt, const char *s, double *v, tb_error *err)
@@ -163,11 +170,13 @@ static tb_status parse_opt(int c, const char *arg, opts *o, tb_error *err)
     case O_SX: o->has_sx = 1; return parse_pos("--sx", arg, &o->sx, err);
     case O_SY: o->has_sy = 1; return parse_pos("--sy", arg, &o->sy, err);
     case O_SZ: o->has_sz = 1; return parse_pos("--sz", arg, &o->sz, err);
-    case O_VIEW:
-        if (strcmp(arg, "low") && strcmp(arg, "orbit"))
-            return tb_fail(err, TB_EUSAGE, "--view: '%s' is not low or orbit", arg);
+    case O_VIEW: {
+        tb_camera cam;
+        tb_status s = strcmp(arg, "orbit") ? bl_view_named(arg, &cam, err) : TB_OK;
+        if (s) return s;
         o->view = arg;
         return TB_OK;
+    }
     case O_RUNS:
         o->runs = (int)strtol(arg, &end, 10);
         if (end == arg || *end || o->runs < 1 || o->runs > MAX_RUNS)
@@ -277,20 +286,16 @@ static void orbit_view(tb_camera *c, double xmax, double ymax, double zmin, doub
                      .at = {cx, cy, zmin + 0.7 * relief}, .up = {0, 0, 1}, .fov = FOV, .w = IMG_W, .h = IMG_H};
 }
 
-/* bench/paper.sh's low view of sierra_4096 (world metres). */
-static void low_view(tb_camera *c)
-{
-    *c = (tb_camera){.eye = {230000, 8000, 5000}, .at = {140000, 200000, 3000}, .up = {0, 0, 1}, .fov = FOV,
-                     .w = IMG_W, .h = IMG_H};
-}
-
 static tb_status load_dem(opts *o, tb_dem *dem, char *path, size_t len, tb_error *err)
 {
     if (o->paper) {
         if (!o->dem) snprintf(path, len, "%s/derived/sierra_4096.tif", data_dir());
-        if (!o->has_sx) o->sx = 73.4, o->has_sx = 1;
-        if (!o->has_sy) o->sy = 92.6, o->has_sy = 1;
-        if (!o->has_sz) o->sz = 1, o->has_sz = 1;
+        double sx, sy, sz;
+        tb_status s = bl_views_scale(&sx, &sy, &sz, err);
+        if (s) return s;
+        if (!o->has_sx) o->sx = sx, o->has_sx = 1;
+        if (!o->has_sy) o->sy = sy, o->has_sy = 1;
+        if (!o->has_sz) o->sz = sz, o->has_sz = 1;
     }
     if (o->dem) snprintf(path, len, "%s", o->dem);
     if (o->dem || o->paper) return tb_dem_load(path, dem, err);
@@ -335,11 +340,14 @@ static tb_status setup(micro *m, const opts *o, const tb_dem *dem, tb_error *err
     if (!(sx > 0) || !(sy > 0) || !(sz > 0)) sx = sy = sz = 1;
     m->runs = o->runs;
     m->view = o->view;
-    if (!strcmp(o->view, "low")) low_view(&m->cam);
+    tb_status s = TB_OK;
+    m->cam = (tb_camera){.w = IMG_W, .h = IMG_H};
+    /* A named view: bench/views.txt's camera of the paper DEM (world metres). */
+    if (strcmp(o->view, "orbit")) s = bl_view_named(o->view, &m->cam, err);
     else orbit_view(&m->cam, (dem->width - 1) * sx, (dem->height - 1) * sy, isnan(dem->min) ? 0 : dem->min * sz,
                     isnan(dem->max) ? 0 : dem->max * sz);
     tb_view view;
-    tb_status s = tb_camera_view(&m->cam, &view, err);
+    if (!s) s = tb_camera_view(&m->cam, &view, err);
     if (!s) s = tb_cl_open(&m->cl, o->device, err);
     if (s) return s;
     m->have_cl = 1;

@@ -1,9 +1,21 @@
-# The paper's setup on derived/sierra_4096.tif: its scales and the three
-# cameras of bench/paper.sh, sourced by it and by scripts/device-suite.sh so
-# that every run of "the paper's frames" renders the same ones.
+# The paper's setup on derived/sierra_4096.tif, read from bench/views.txt
+# (the one list of its views, which the C benchmarks embed too): `scale`, its
+# --sx --sy --sz options, and `view[NAME]`, each camera's --eye --at --fov
+# options. Sourced by bench/paper.sh and scripts/device-suite.sh, so that
+# every run of "the paper's frames" renders the same ones.
 # shellcheck shell=bash disable=SC2034
-scale="--sx 73.4 --sy 92.6 --sz 1"
+scale=""
 declare -A view
-view[low]="--eye 230000,8000,5000 --at 140000,200000,3000 --fov 60"
-view[ground]="--eye 180000,120000,2850 --at 130000,250000,2700 --fov 60"
-view[high]="--eye 150000,-120000,160000 --at 150000,190000,1500 --fov 50"
+# The file sits beside this one whoever sources it and from wherever.
+while read -r tb_name tb_opts; do
+    case $tb_name in
+        "" | "#"*) ;;
+        scale) scale=$tb_opts ;;
+        *) view[$tb_name]=$tb_opts ;;
+    esac
+done < "$(dirname "${BASH_SOURCE[0]}")/views.txt"
+unset tb_name tb_opts
+if [ -z "$scale" ] || [ "${#view[@]}" -eq 0 ]; then
+    echo "bench/views.sh: no scale line or no view in $(dirname "${BASH_SOURCE[0]}")/views.txt" >&2
+    return 1
+fi
