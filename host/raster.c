@@ -55,7 +55,8 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
                            sizeof(int), &w, sizeof(int), &h, sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count,
                            sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->entry_box,
                            sizeof(cl_mem), &ra->entry_t);
-    size_t g[2] = {(size_t)w, (size_t)h}, want[2] = {TB_RASTER_TILE, TB_RASTER_TILE};
+    /* raster_resolve: a work-item per 16 pixels of a row; a group per tile. */
+    size_t g[2] = {(size_t)(w + 15) / 16, (size_t)h}, want[2] = {TB_RASTER_TILE / 16, TB_RASTER_TILE};
     if (!s) s = tb_cl_run(cl, ra->k_resolve, 2, g, want, ms, STAGE, err);
     return s;
 fail:

@@ -39,12 +39,43 @@ tb_ray tb_pixel_ray(constant tb_frame *F, int px, int py, int w, int h)
     float x = (float)(2 * px + 1 - w) * sc, y = (float)(h - 2 * py - 1) * sc;
     float16 cam = F->cam;
     float3 v = cam.s456 + x * cam.s89a + y * cam.scde;
-    float n = length(v);
+    /* Written out, not length(): tb_pixel_rays16 forms the same sum lane by
+     * lane, so that both get bit-identical rays (the rasterizer's entry t is
+     * where the ray cast starts). */
+    float n = sqrt(v.x * v.x + v.y * v.y + v.z * v.z);
     float3 d = v / n;
     tb_ray r;
     r.o = F->org.xyz + x * F->org_x.xyz + y * F->org_y.xyz;
     r.d = (float3)(d.x * cam.sb, d.y * cam.sf, d.z);
     r.t0 = F->org.w * n;
+    return r;
+}
+
+/* Sixteen pixel rays, (px0 + i, py) for lane i, one float16 per component:
+ * tb_pixel_ray's operations in the same order, lane by lane. */
+typedef struct tb_rays16 {
+    float16 ox, oy, oz, dx, dy, dz;
+} tb_rays16;
+
+tb_rays16 tb_pixel_rays16(constant tb_frame *F, int px0, int py, int w, int h)
+{
+    const int16 lane = (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    float sc = F->org_x.w;
+    float16 x = convert_float16(2 * (px0 + lane) + 1 - w) * sc;
+    float y = (float)(h - 2 * py - 1) * sc;
+    float16 cam = F->cam;
+    float16 vx = cam.s4 + x * cam.s8 + y * cam.sc;
+    float16 vy = cam.s5 + x * cam.s9 + y * cam.sd;
+    float16 vz = cam.s6 + x * cam.sa + y * cam.se;
+    float16 n = sqrt(vx * vx + vy * vy + vz * vz);
+    float4 org = F->org, ox = F->org_x, oy = F->org_y;
+    tb_rays16 r;
+    r.ox = org.x + x * ox.x + y * oy.x;
+    r.oy = org.y + x * ox.y + y * oy.y;
+    r.oz = org.z + x * ox.z + y * oy.z;
+    r.dx = vx / n * cam.sb;
+    r.dy = vy / n * cam.sf;
+    r.dz = vz / n;
     return r;
 }
 

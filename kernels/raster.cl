@@ -75,30 +75,70 @@ kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_fram
         }
 }
 
+/* One axis of tb_ray_box for sixteen rays against one slab [lo, hi]: the
+ * same operations as tb_ray_box's, lane by lane, so entries agree bit for bit
+ * with the ray cast's own (scalar) rays. */
+void tb_slab16(float16 o, float16 inv, float lo, float hi, float16 *a, float16 *b)
+{
+    float16 t0 = (lo - o) * inv, t1 = (hi - o) * inv;
+    int16 along = fabs(inv) >= (float16)(1e30f) && o >= lo && o <= hi;
+    *a = select(fmin(t0, t1), (float16)(-INFINITY), along);
+    *b = select(fmax(t0, t1), (float16)(INFINITY), along);
+}
+
+float16 tb_inv_dir16(float16 d)
+{
+    return 1.0f / select(d, copysign((float16)(1e-30f), d), d == (float16)(0.0f));
+}
+
 /* Per pixel: the first box entered (smallest entry t, ties to the smaller
  * index so the result does not depend on the scatter's atomic order), or -1.
- * entry_t is measured from the pixel's ray start (tb_pixel_ray), not the eye. */
+ * entry_t is measured from the pixel's ray start (tb_pixel_ray), not the eye.
+ * A work-item takes sixteen neighbouring pixels of one row as float16 lanes:
+ * they share the tile's box list, so every lane tests every box and no lane
+ * ever diverges. PoCL does not vectorize a loop over the list across
+ * work-items (its trip count is not known to be uniform); lanes make the
+ * SIMD explicit, 16 slab tests per instruction on AVX-512. */
+#if TB_TILE % 16
+#error "TB_TILE must be a multiple of the sixteen lanes of raster_resolve"
+#endif
 kernel void raster_resolve(global const float8 *boxes, constant tb_frame *frame, int w, int h, int tiles_x,
                            global const uint *tile_offset, global const uint *tile_list,
                            global int *entry_box, global float *entry_t)
 {
-    int px = get_global_id(0), py = get_global_id(1);
-    if (px >= w || py >= h) return;
-    tb_ray ray = tb_pixel_ray(frame, px, py, w, h);
-    float3 o = ray.o, inv = tb_inv_dir(ray.d);
-    int t = (py / TB_TILE) * tiles_x + px / TB_TILE;
+    int px0 = 16 * (int)get_global_id(0), py = get_global_id(1);
+    if (px0 >= w || py >= h) return;
+    tb_rays16 r = tb_pixel_rays16(frame, px0, py, w, h);
+    float16 ix = tb_inv_dir16(r.dx), iy = tb_inv_dir16(r.dy), iz = tb_inv_dir16(r.dz);
+    int t = (py / TB_TILE) * tiles_x + px0 / TB_TILE;
     uint begin = tile_offset[t], end = tile_offset[t + 1];
-    float best_t = INFINITY;
-    int best = -1;
+    float16 best_t = (float16)(INFINITY);
+    int16 best = (int16)(-1);
     for (uint e = begin; e < end; e++) {
         int b = (int)tile_list[e];
         float8 bx = boxes[b];
-        float tn, tf;
-        if (tb_ray_box(o, inv, bx.s012, bx.s456, &tn, &tf) && (tn < best_t || (tn == best_t && b < best))) {
-            best_t = tn;
-            best = b;
+        float16 ax, bx_, ay, by, az, bz;
+        tb_slab16(r.ox, ix, bx.s0, bx.s4, &ax, &bx_);
+        tb_slab16(r.oy, iy, bx.s1, bx.s5, &ay, &by);
+        tb_slab16(r.oz, iz, bx.s2, bx.s6, &az, &bz);
+        float16 tn = fmax(fmax(ax, ay), fmax(az, 0.0f));
+        float16 tf = fmin(fmin(bx_, by), bz);
+        int16 take = tn <= tf && (tn < best_t || (tn == best_t && b < best));
+        best_t = select(best_t, tn, take);
+        best = select(best, (int16)(b), take);
+    }
+    size_t at = (size_t)py * w + px0;
+    if (px0 + 16 <= w) {
+        vstore16(best, 0, entry_box + at);
+        vstore16(best_t, 0, entry_t + at);
+    } else {
+        int bb[16];
+        float bt[16];
+        vstore16(best, 0, bb);
+        vstore16(best_t, 0, bt);
+        for (int i = 0; i < w - px0; i++) {
+            entry_box[at + i] = bb[i];
+            entry_t[at + i] = bt[i];
         }
     }
-    entry_box[py * w + px] = best;
-    entry_t[py * w + px] = best_t;
 }
