@@ -67,3 +67,17 @@ foreach(b table1 fig8 pareto)
   add_executable(tb-${b} ${b}.c)
   target_link_libraries(tb-${b} PRIVATE tbbench)
 endforeach()
+
+# tb-embree (embree.c): Embree 3 on the same terrain and rays, a CPU peer to
+# compare with. Only where Embree 3 is installed (Debian: libembree-dev, in
+# scripts/install-bench-deps.sh), so terrabox and its tests never need it.
+find_package(embree 3 QUIET)
+find_package(Threads)
+if(embree_FOUND AND Threads_FOUND)
+  add_executable(tb-embree embree.c)
+  target_link_libraries(tb-embree PRIVATE tbbench embree Threads::Threads)
+  target_compile_definitions(tb-embree PRIVATE TB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  message(STATUS "Embree ${embree_VERSION} found: building bench/tb-embree")
+else()
+  message(STATUS "Embree 3 not found: bench/tb-embree is not built (scripts/install-bench-deps.sh installs libembree-dev)")
+endif()
