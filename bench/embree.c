@@ -573,22 +573,26 @@ static int cmp_d(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-static tb_status compare_ref(const char *path, const float *depth, int w, int h, eb_errors *e, tb_error *err)
+/* The reference depth map, read before any work so that a wrong --ref
+ * fails fast. */
+static tb_status read_ref(const char *path, int w, int h, float **ref, tb_error *err)
 {
     int rw, rh;
-    float *ref = NULL;
-    tb_status s = tb_read_tiff_float(path, &rw, &rh, &ref, err);
-    if (s) return s;
+    tb_error e = {0};
+    if (tb_read_tiff_float(path, &rw, &rh, ref, &e)) return tb_fail(err, e.status, "--ref: %s", e.msg);
     if (rw != w || rh != h) {
-        free(ref);
+        free(*ref);
+        *ref = NULL;
         return tb_fail(err, TB_EUSAGE, "--ref %s: %dx%d, but the image is %dx%d (--size)", path, rw, rh, w, h);
     }
+    return TB_OK;
+}
+
+static tb_status compare_ref(const float *ref, const float *depth, int w, int h, eb_errors *e, tb_error *err)
+{
     size_t n = (size_t)w * h, wrong = 0, both = 0, bad = 0;
     double *rel = malloc(n * sizeof *rel);
-    if (!rel) {
-        free(ref);
-        return tb_fail(err, TB_ENOMEM, "tb-embree: cannot allocate the error buffer");
-    }
+    if (!rel) return tb_fail(err, TB_ENOMEM, "tb-embree: cannot allocate the error buffer");
     for (size_t i = 0; i < n; i++) {
         int ha = isfinite(depth[i]), hb = isfinite(ref[i]);
         if (ha != hb) {
@@ -605,7 +609,6 @@ static tb_status compare_ref(const char *path, const float *depth, int w, int h,
                      .med_rel = both ? rel[both / 2] : 0, .p99_rel = both ? rel[(size_t)(0.99 * (both - 1))] : 0,
                      .max_rel = both ? rel[both - 1] : 0};
     free(rel);
-    free(ref);
     return TB_OK;
 }
 
@@ -664,7 +667,7 @@ static int fail(const tb_error *err)
 }
 
 /* Device, build and frames: everything after the terrain is ready. */
-static tb_status run(const eb_opts *o, const tb_dem *dem, const eb_terrain *t, tb_error *err)
+static tb_status run(const eb_opts *o, const tb_dem *dem, const eb_terrain *t, const float *ref, tb_error *err)
 {
     eb_mem mem = {0};
     eb_result r = {0};
@@ -693,7 +696,7 @@ static tb_status run(const eb_opts *o, const tb_dem *dem, const eb_terrain *t, t
     size_t n = (size_t)o->cam.w * o->cam.h, hits = 0;
     for (size_t i = 0; !s && i < n; i++) hits += isfinite(depth[i]);
     r.hit_fraction = (double)hits / n;
-    if (!s && o->ref) s = compare_ref(o->ref, depth, o->cam.w, o->cam.h, &r.e, err), r.have_ref = 1;
+    if (!s && ref) s = compare_ref(ref, depth, o->cam.w, o->cam.h, &r.e, err), r.have_ref = 1;
     if (!s && o->depth) s = tb_write_tiff_float(o->depth, o->cam.w, o->cam.h, depth, err);
     if (!s) {
         char ver[32];
@@ -719,7 +722,9 @@ int main(int argc, char **argv)
     }
     tb_dem dem = {0};
     eb_terrain t = {0};
-    tb_status s = tb_dem_load(o.dem, &dem, &err);
+    float *ref = NULL;
+    tb_status s = o.ref ? read_ref(o.ref, o.cam.w, o.cam.h, &ref, &err) : TB_OK;
+    if (!s) s = tb_dem_load(o.dem, &dem, &err);
     if (!s) {
         /* Explicit scales, else the file's (SCENE.md), as terrabox render takes them. */
         if (!o.has_sx) o.sx = dem.sx;
@@ -727,7 +732,8 @@ int main(int argc, char **argv)
         if (!o.has_sz) o.sz = dem.sz;
         s = terrain_build(&dem, o.sx, o.sy, o.sz, &t, &err);
     }
-    if (!s) s = run(&o, &dem, &t, &err);
+    if (!s) s = run(&o, &dem, &t, ref, &err);
+    free(ref);
     terrain_free(&t);
     tb_dem_free(&dem);
     return s ? fail(&err) : 0;
