@@ -16,7 +16,7 @@ find_package(PNG REQUIRED)
 
 # Kernels stay plain .cl files; at build time each is turned into a C array
 # (its #include "x.h" lines inlined) so the binary runs from anywhere.
-set(TB_KERNELS mipmap split scan raster raycast microbench)
+set(TB_KERNELS mipmap split scan raster raycast shade microbench)
 set(TB_KERNEL_HEADERS ${CMAKE_SOURCE_DIR}/kernels/common.h)
 set(TB_KERNEL_C ${CMAKE_BINARY_DIR}/kernels_embedded.c)
 set(TB_KERNEL_FILES "")
@@ -39,7 +39,7 @@ add_library(tbcore STATIC
   host/camera.c host/terrain.c
   host/path.c host/flight.c
   host/clctx.c
-  host/scan.c host/mipmap.c host/split.c host/raster.c host/raycast.c
+  host/scan.c host/mipmap.c host/split.c host/raster.c host/raycast.c host/shade.c
   host/renderer.c host/crossdev.c
   ${TB_KERNEL_C})
 target_include_directories(tbcore PUBLIC ${CMAKE_SOURCE_DIR}/host)

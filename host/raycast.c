@@ -13,15 +13,21 @@ tb_status tb_raycast_init(tb_cl *cl, tb_raycast *rc, tb_error *err)
     return s;
 }
 
+/* A and B walk TB_RAYCAST_LANES rays per work-item (kernels/raycast.cl). */
+static int tb_walk_lanes(tb_walk walk)
+{
+    return walk == TB_WALK_BOXES || walk == TB_WALK_PLAIN;
+}
+
 /* Each walk is its own program variant, built the first time a frame needs
  * it: a render with one method compiles one. */
 static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, cl_kernel *k, tb_error *err)
 {
     if (!rc->k[walk]) {
         char opts[32];
-        snprintf(opts, sizeof opts, "-DTB_METHOD=%d", (int)walk);
+        snprintf(opts, sizeof opts, "-DTB_METHOD=%d -DTB_LANES=%d", (int)walk, TB_RAYCAST_LANES);
         tb_status s = tb_cl_build(cl, "raycast", opts, &rc->prog[walk], err);
-        if (!s) s = tb_cl_kernel(rc->prog[walk], "raycast", STAGE, &rc->k[walk], err);
+        if (!s) s = tb_cl_kernel(rc->prog[walk], tb_walk_lanes(walk) ? "raycast_lanes" : "raycast", STAGE, &rc->k[walk], err);
         if (s) return s;
     }
     *k = rc->k[walk];
@@ -35,7 +41,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     tb_status s0 = walk_kernel(cl, rc, walk, &k, err);
     if (s0) return s0;
     size_t npix = (size_t)w * h;
-    tb_status s = tb_cl_reserve(cl, &rc->colour, &rc->colour_cap, npix * 4, STAGE, err);
+    tb_status s = tb_cl_reserve(cl, &rc->surf, &rc->surf_cap, npix * sizeof(cl_float4), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &rc->depth, &rc->depth_cap, npix * sizeof(cl_float), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &rc->steps, &rc->steps_cap, npix * sizeof(cl_uint), STAGE, err);
     if (s) return s;
@@ -46,17 +52,17 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     if (a.map_w < 1) a.map_w = 1;
     /* An all-void terrain has NaN bounds; no ray can hit it anyway. */
     float zmin = t->zmin == t->zmin ? t->zmin : 0, zmax = t->zmax == t->zmax ? t->zmax : 0;
-    float sx = (float)t->sx, sy = (float)t->sy;
     int W = t->W, H = t->H;
     if (t->zmin != t->zmin) W = H = 0;
-    s = tb_cl_args(k, STAGE, err, 22, sizeof(cl_mem), &t->z, sizeof(int), &W, sizeof(int), &H,
+    s = tb_cl_args(k, STAGE, err, 20, sizeof(cl_mem), &t->z, sizeof(int), &W, sizeof(int), &H,
                    sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem), &a.entry_box,
                    sizeof(cl_mem), &a.entry_t, sizeof(cl_mem), &a.levelmap, sizeof(int), &a.map_w,
                    sizeof(int), &a.ltau, sizeof(cl_mem), &a.mip, sizeof(cl_mem), &a.levels, sizeof(int), &a.nlevels,
                    sizeof(float), &a.march_step, sizeof(float), &zmin, sizeof(float), &zmax,
-                   sizeof(float), &sx, sizeof(float), &sy, sizeof(cl_mem), &rc->colour,
+                   sizeof(cl_mem), &rc->surf,
                    sizeof(cl_mem), &rc->depth, sizeof(cl_mem), &rc->steps);
-    size_t g[2] = {(size_t)w, (size_t)h};
+    int lanes = tb_walk_lanes(walk) ? TB_RAYCAST_LANES : 1;
+    size_t g[2] = {(size_t)(w + lanes - 1) / lanes, (size_t)h};
     if (!s) s = tb_cl_run(cl, k, 2, g, NULL, ms, STAGE, err);
     return s;
 }
@@ -67,7 +73,7 @@ void tb_raycast_release(tb_raycast *rc)
         if (rc->k[i]) clReleaseKernel(rc->k[i]);
         if (rc->prog[i]) clReleaseProgram(rc->prog[i]);
     }
-    cl_mem *bufs[] = {&rc->colour, &rc->depth, &rc->steps, &rc->dummy};
+    cl_mem *bufs[] = {&rc->surf, &rc->depth, &rc->steps, &rc->dummy};
     for (size_t i = 0; i < 4; i++)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);
     memset(rc, 0, sizeof *rc);

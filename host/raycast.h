@@ -1,4 +1,5 @@
-/* The ray-cast stage (kernels/raycast.cl): colour, depth and steps per pixel. */
+/* The ray-cast stage (kernels/raycast.cl): per pixel, the hit's depth, the
+ * surface there (for the shade stage, shade.h) and the steps taken. */
 #ifndef TB_RAYCAST_H
 #define TB_RAYCAST_H
 
@@ -8,11 +9,15 @@
 /* The walks of kernels/raycast.cl (its TB_METHOD values). */
 typedef enum { TB_WALK_BOXES = 0, TB_WALK_PLAIN = 1, TB_WALK_MAXMIP = 2, TB_WALK_MARCH = 3, TB_WALK_COUNT } tb_walk;
 
+/* Rays per work-item of the lane walks (A and B), in float vectors: 8 fill
+ * an AVX2 register, and 16 ran no faster on AVX-512 (bench/RESULTS.md). */
+#define TB_RAYCAST_LANES 8
+
 typedef struct tb_raycast {
     cl_program prog[TB_WALK_COUNT];  /* built on first use, with -DTB_METHOD */
     cl_kernel k[TB_WALK_COUNT];
-    cl_mem colour, depth, steps, dummy;
-    size_t colour_cap, depth_cap, steps_cap, dummy_cap;
+    cl_mem surf, depth, steps, dummy; /* surf: float4 (height above zref, gradient per grid unit) */
+    size_t surf_cap, depth_cap, steps_cap, dummy_cap;
 } tb_raycast;
 
 tb_status tb_raycast_init(tb_cl *cl, tb_raycast *rc, tb_error *err);
@@ -30,8 +35,8 @@ typedef struct tb_raycast_inputs {
     float march_step;
 } tb_raycast_inputs;
 
-/* Casts every pixel with the given walk; frame: the view and the sun
- * (tb_renderer_view). Depths are from the eye. Adds device time to *ms. */
+/* Casts every pixel with the given walk; frame: the view (tb_renderer_view).
+ * Depths are from the eye, inf on a miss. Adds device time to *ms. */
 tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, cl_mem frame, int w, int h,
                          const tb_raycast_inputs *in, double *ms, tb_error *err);
 

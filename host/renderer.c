@@ -43,6 +43,7 @@ tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double 
     if (!s) s = tb_split_init(cl, &r->split, err);
     if (!s) s = tb_raster_init(cl, &r->raster, err);
     if (!s) s = tb_raycast_init(cl, &r->raycast, err);
+    if (!s) s = tb_shade_init(cl, &r->shade, err);
     if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY, sizeof(tb_frame_consts), NULL, &r->frame, STAGE, err);
     if (s) tb_renderer_release(r);
     return s;
@@ -98,6 +99,8 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
     /* The walks are numbered like the methods (raycast.h). */
     if (!s) s = tb_raycast_run(r->cl, &r->raycast, (tb_walk)p->method, &r->terrain, r->frame, cam->w, cam->h, &in,
                                &st->raycast_ms, err);
+    if (!s) s = tb_shade_run(r->cl, &r->shade, &r->terrain, r->frame, cam->w, cam->h, r->raycast.depth, r->raycast.surf,
+                             &st->shade_ms, err);
     tb_status fs = tb_cl_finish(r->cl, STAGE, s ? NULL : err);
     st->frame_ms = now_ms() - t0;
     return s ? s : fs;
@@ -107,7 +110,7 @@ tb_status tb_renderer_read(tb_renderer *r, uint8_t *rgba, float *depth, uint32_t
 {
     size_t npix = (size_t)r->w * r->h;
     cl_command_queue q = r->cl->queue;
-    if (rgba) TB_CL_TRY(clEnqueueReadBuffer(q, r->raycast.colour, CL_TRUE, 0, npix * 4, rgba, 0, NULL, NULL), STAGE, err);
+    if (rgba) TB_CL_TRY(clEnqueueReadBuffer(q, r->shade.colour, CL_TRUE, 0, npix * 4, rgba, 0, NULL, NULL), STAGE, err);
     if (depth)
         TB_CL_TRY(clEnqueueReadBuffer(q, r->raycast.depth, CL_TRUE, 0, npix * sizeof(float), depth, 0, NULL, NULL),
                   STAGE, err);
@@ -123,6 +126,7 @@ void tb_renderer_release(tb_renderer *r)
 {
     if (r->frame) clReleaseMemObject(r->frame);
     r->frame = NULL;
+    tb_shade_release(&r->shade);
     tb_raycast_release(&r->raycast);
     tb_raster_release(&r->raster);
     tb_split_release(&r->split);

@@ -13,6 +13,7 @@
 #include "raster.h"
 #include "raycast.h"
 #include "scan.h"
+#include "shade.h"
 #include "split.h"
 #include "terrain.h"
 
@@ -37,7 +38,7 @@ typedef struct tb_render_params {
 /* Timings of one frame: wall time from the first enqueue to the finished
  * image in device memory, and device time of each stage's kernels. */
 typedef struct tb_frame_stats {
-    double frame_ms, split_ms, raster_ms, raycast_ms;
+    double frame_ms, split_ms, raster_ms, raycast_ms, shade_ms;
     unsigned boxes, binned;
     int split_passes;
 } tb_frame_stats;
@@ -50,6 +51,7 @@ typedef struct tb_renderer {
     tb_split split;
     tb_raster raster;
     tb_raycast raycast;
+    tb_shade shade;
     cl_mem frame;         /* the view's tb_frame_consts, set by tb_renderer_view */
     double mipmap_ms;     /* device time of the mipmap build (once per DEM) */
     int w, h;             /* size of the last frame */

@@ -51,33 +51,69 @@ tb_ray tb_pixel_ray(constant tb_frame *F, int px, int py, int w, int h)
     return r;
 }
 
-/* Sixteen pixel rays, (px0 + i, py) for lane i, one float16 per component:
- * tb_pixel_ray's operations in the same order, lane by lane. */
-typedef struct tb_rays16 {
-    float16 ox, oy, oz, dx, dy, dz;
-} tb_rays16;
+/* N pixel rays at once, (px0 + i, py) in lane i, one floatN per component
+ * (TB_LANE_RAYS(8) and (16) below): tb_pixel_ray's operations in the same
+ * order, lane by lane, so that every stage gets bit-identical rays. The
+ * rasterizer's entry t is where the ray cast starts. */
+constant int tb_lane_ids[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
 
-tb_rays16 tb_pixel_rays16(constant tb_frame *F, int px0, int py, int w, int h)
-{
-    const int16 lane = (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-    float sc = F->org_x.w;
-    float16 x = convert_float16(2 * (px0 + lane) + 1 - w) * sc;
-    float y = (float)(h - 2 * py - 1) * sc;
-    float16 cam = F->cam;
-    float16 vx = cam.s4 + x * cam.s8 + y * cam.sc;
-    float16 vy = cam.s5 + x * cam.s9 + y * cam.sd;
-    float16 vz = cam.s6 + x * cam.sa + y * cam.se;
-    float16 n = sqrt(vx * vx + vy * vy + vz * vz);
-    float4 org = F->org, ox = F->org_x, oy = F->org_y;
-    tb_rays16 r;
-    r.ox = org.x + x * ox.x + y * oy.x;
-    r.oy = org.y + x * ox.y + y * oy.y;
-    r.oz = org.z + x * ox.z + y * oy.z;
-    r.dx = vx / n * cam.sb;
-    r.dy = vy / n * cam.sf;
-    r.dz = vz / n;
-    return r;
-}
+#define TB_LANE_RAYS(N)                                                                        \
+    typedef struct tb_rays##N {                                                                \
+        float##N ox, oy, oz, dx, dy, dz, t0;                                                   \
+    } tb_rays##N;                                                                              \
+                                                                                               \
+    tb_rays##N tb_pixel_rays##N(constant tb_frame *F, int px0, int py, int w, int h)           \
+    {                                                                                          \
+        float sc = F->org_x.w;                                                                 \
+        float##N x = convert_float##N(2 * (px0 + vload##N(0, tb_lane_ids)) + 1 - w) * sc;      \
+        float y = (float)(h - 2 * py - 1) * sc;                                                \
+        float16 cam = F->cam;                                                                  \
+        float##N vx = cam.s4 + x * cam.s8 + y * cam.sc;                                        \
+        float##N vy = cam.s5 + x * cam.s9 + y * cam.sd;                                        \
+        float##N vz = cam.s6 + x * cam.sa + y * cam.se;                                        \
+        float##N n = sqrt(vx * vx + vy * vy + vz * vz);                                        \
+        float4 org = F->org, ox = F->org_x, oy = F->org_y;                                     \
+        tb_rays##N r;                                                                          \
+        r.ox = org.x + x * ox.x + y * oy.x;                                                    \
+        r.oy = org.y + x * ox.y + y * oy.y;                                                    \
+        r.oz = org.z + x * ox.z + y * oy.z;                                                    \
+        r.dx = vx / n * cam.sb;                                                                \
+        r.dy = vy / n * cam.sf;                                                                \
+        r.dz = vz / n;                                                                         \
+        r.t0 = org.w * n;                                                                      \
+        return r;                                                                              \
+    }                                                                                          \
+                                                                                               \
+    /* tb_inv_dir and one axis of tb_ray_box, lane by lane. */                                 \
+    float##N tb_inv_dir##N(float##N d)                                                         \
+    {                                                                                          \
+        return 1.0f / select(d, copysign((float##N)(1e-30f), d), d == (float##N)(0.0f));       \
+    }                                                                                          \
+                                                                                               \
+    void tb_slab##N(float##N o, float##N inv, float lo, float hi, float##N *a, float##N *b)    \
+    {                                                                                          \
+        float##N t0 = (lo - o) * inv, t1 = (hi - o) * inv;                                     \
+        int##N along = fabs(inv) >= (float##N)(1e30f) && o >= lo && o <= hi;                  \
+        *a = select(fmin(t0, t1), (float##N)(-INFINITY), along);                               \
+        *b = select(fmax(t0, t1), (float##N)(INFINITY), along);                                \
+    }                                                                                          \
+                                                                                               \
+    /* tb_ray_box for N rays against one box: the entry in *tn, the exit in                    \
+     * *tf, and a lane mask of the rays that meet it. */                                       \
+    int##N tb_ray_box##N(tb_rays##N r, float##N ix, float##N iy, float##N iz, float3 lo,        \
+                         float3 hi, float##N *tn, float##N *tf)                                \
+    {                                                                                          \
+        float##N ax, bx, ay, by, az, bz;                                                       \
+        tb_slab##N(r.ox, ix, lo.x, hi.x, &ax, &bx);                                            \
+        tb_slab##N(r.oy, iy, lo.y, hi.y, &ay, &by);                                            \
+        tb_slab##N(r.oz, iz, lo.z, hi.z, &az, &bz);                                            \
+        *tn = fmax(fmax(ax, ay), fmax(az, 0.0f));                                              \
+        *tf = fmin(fmin(bx, by), bz);                                                          \
+        return *tn <= *tf;                                                                     \
+    }
+
+TB_LANE_RAYS(8)
+TB_LANE_RAYS(16)
 
 /* Reciprocal of a ray direction for tb_ray_box. A zero component becomes a
  * huge finite value of the same sign instead of inf, so that (lo - o) * inv is

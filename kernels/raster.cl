@@ -75,22 +75,6 @@ kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_fram
         }
 }
 
-/* One axis of tb_ray_box for sixteen rays against one slab [lo, hi]: the
- * same operations as tb_ray_box's, lane by lane, so entries agree bit for bit
- * with the ray cast's own (scalar) rays. */
-void tb_slab16(float16 o, float16 inv, float lo, float hi, float16 *a, float16 *b)
-{
-    float16 t0 = (lo - o) * inv, t1 = (hi - o) * inv;
-    int16 along = fabs(inv) >= (float16)(1e30f) && o >= lo && o <= hi;
-    *a = select(fmin(t0, t1), (float16)(-INFINITY), along);
-    *b = select(fmax(t0, t1), (float16)(INFINITY), along);
-}
-
-float16 tb_inv_dir16(float16 d)
-{
-    return 1.0f / select(d, copysign((float16)(1e-30f), d), d == (float16)(0.0f));
-}
-
 /* Per pixel: the first box entered (smallest entry t, ties to the smaller
  * index so the result does not depend on the scatter's atomic order), or -1.
  * entry_t is measured from the pixel's ray start (tb_pixel_ray), not the eye.
@@ -117,13 +101,9 @@ kernel void raster_resolve(global const float8 *boxes, constant tb_frame *frame,
     for (uint e = begin; e < end; e++) {
         int b = (int)tile_list[e];
         float8 bx = boxes[b];
-        float16 ax, bx_, ay, by, az, bz;
-        tb_slab16(r.ox, ix, bx.s0, bx.s4, &ax, &bx_);
-        tb_slab16(r.oy, iy, bx.s1, bx.s5, &ay, &by);
-        tb_slab16(r.oz, iz, bx.s2, bx.s6, &az, &bz);
-        float16 tn = fmax(fmax(ax, ay), fmax(az, 0.0f));
-        float16 tf = fmin(fmin(bx_, by), bz);
-        int16 take = tn <= tf && (tn < best_t || (tn == best_t && b < best));
+        float16 tn, tf;
+        int16 take = tb_ray_box16(r, ix, iy, iz, bx.s012, bx.s456, &tn, &tf) &&
+                     (tn < best_t || (tn == best_t && b < best));
         best_t = select(best_t, tn, take);
         best = select(best, (int16)(b), take);
     }

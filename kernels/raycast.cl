@@ -160,61 +160,6 @@ __attribute__((always_inline)) tb_exit tb_cell_exit(int m, int a, int c, int cw0
     return e;
 }
 
-/* Methods A and B: a 2D DDA from t_start to t_end over the cells of each
- * region's level (A: the level map; B: level 0 everywhere). */
-__attribute__((always_inline)) int tb_walk_dda(tb_grid g, global const int *levelmap, int map_w, int map_h, int ltau, float3 o, float3 d,
-                float t_start, float t_end, uint *nsteps, tb_hit *hit)
-{
-    int cw0 = g.cw0, ch0 = g.ch0;
-    float3 p = o + t_start * d;
-    int su = d.x > 0.0f ? 1 : -1, sv = d.y > 0.0f ? 1 : -1;
-    float iu = 1.0f / d.x, iv = 1.0f / d.y;
-#if TB_METHOD == TB_BOXES
-    int skip, m = tb_map_level(levelmap, map_w, map_h, ltau, p.x, p.y, d, &skip);
-#else
-    int skip = 0, m = 0;
-#endif
-    int na = ((cw0 - 1) >> m) + 1, nb = ((ch0 - 1) >> m) + 1;
-    int a = tb_start_cell(p.x, d.x, m, na), c = tb_start_cell(p.y, d.y, m, nb);
-    float t_in = t_start;
-    tb_carry cr = {0.0f, 0};
-    /* Each step enters a new cell, at least as large as a level-0 cell, or
-     * re-levels in place once: a bound no correct walk reaches. */
-    uint max_steps = (uint)(2 * (cw0 + ch0) + 4);
-    while (*nsteps < max_steps) {
-        (*nsteps)++;
-        tb_exit e = tb_cell_exit(m, a, c, cw0, ch0, o, d, iu, iv, t_in, t_end);
-        float t_out = e.t_out;
-        if (tb_cell_test(g, m, a, c, skip, o, d, t_in, t_out, t_in == t_start, e.last, &cr, hit)) return 1;
-        if (e.last) break;
-        int step_u = e.step_u;
-        if (step_u) a += su; else c += sv;
-        if (a < 0 || a >= na || c < 0 || c >= nb) break;
-#if TB_METHOD == TB_BOXES
-        /* Only a boundary on a multiple of tau can lead into another block.
-         * The block being entered comes from the exact boundary just crossed
-         * on one axis and the ray's position on the other. */
-        int crossed = e.crossed;
-        if (!(crossed & ((1 << ltau) - 1))) {
-            float px = step_u ? (float)crossed : o.x + t_out * d.x;
-            float py = step_u ? o.y + t_out * d.y : (float)crossed;
-            int skip_n, mn = tb_map_level(levelmap, map_w, map_h, ltau, px, py, d, &skip_n);
-            if (mn != m || skip_n != skip) {
-                /* A region of another level: find the cell of that level. */
-                m = mn;
-                skip = skip_n;
-                na = ((cw0 - 1) >> m) + 1;
-                nb = ((ch0 - 1) >> m) + 1;
-                a = tb_start_cell(px, d.x, m, na);
-                c = tb_start_cell(py, d.y, m, nb);
-            }
-        }
-#endif
-        t_in = t_out;
-    }
-    return 0;
-}
-
 /* Method C: the maximum mipmap walked per ray. At each point the ray is in
  * a node of level k: if the ray stays above the node's max height it skips
  * the node (and goes up a level when it leaves the parent too), otherwise it
@@ -274,6 +219,231 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const float 
     return 0;
 }
 
+#if TB_METHOD == TB_BOXES || TB_METHOD == TB_PLAIN
+/* Methods A and B: a 2D DDA over the cells of each region's level (A: the
+ * level map; B: level 0 everywhere), TB_LANES neighbouring pixels of a row
+ * per work-item, one ray per lane. PoCL runs a per-ray loop scalar (POCL.md:
+ * LLVM vectorizes innermost loops only), so the lanes are explicit: every
+ * value below is a vector of the lanes' values, branches are select() masks
+ * and the loop runs while any lane walks. Each lane does exactly what
+ * tb_cell_test and tb_cell_exit do for one ray, the same operations in the
+ * same order, so the image is the scalar walk's bit for bit. */
+#ifndef TB_LANES
+#define TB_LANES 8
+#endif
+#define TB_CAT_(a, b) a##b
+#define TB_CAT(a, b) TB_CAT_(a, b)
+#define lfloat TB_CAT(float, TB_LANES)
+#define lint TB_CAT(int, TB_LANES)
+#define lto_float TB_CAT(convert_float, TB_LANES)
+#define lto_int TB_CAT(convert_int, TB_LANES)
+#define lto_uint TB_CAT(convert_uint, TB_LANES)
+#define lload TB_CAT(vload, TB_LANES)
+#define lstore TB_CAT(vstore, TB_LANES)
+#define lrays TB_CAT(tb_rays, TB_LANES)
+#define lpixel_rays TB_CAT(tb_pixel_rays, TB_LANES)
+#define linv_dir TB_CAT(tb_inv_dir, TB_LANES)
+#define lray_box TB_CAT(tb_ray_box, TB_LANES)
+
+/* Sample (u, v) of each lane; a lane outside `live` reads sample 0. */
+__attribute__((always_inline)) lfloat tb_gather_z(global const float *z, int W, lint u, lint v, lint live)
+{
+    int uu[TB_LANES], vv[TB_LANES];
+    float out[TB_LANES];
+    lstore(select((lint)(0), u, live), 0, uu);
+    lstore(select((lint)(0), v, live), 0, vv);
+    for (int i = 0; i < TB_LANES; i++) out[i] = z[(size_t)vv[i] * W + uu[i]];
+    return lload(0, out);
+}
+
+/* tb_start_cell, lane by lane. */
+__attribute__((always_inline)) lint tb_start_cell_l(lfloat x, lfloat dir, lint m, lint n)
+{
+    lfloat cs = lto_float((lint)(1) << m);
+    lint c = lto_int(floor(x / cs));
+    c = select(c, c - 1, dir < 0.0f && lto_float(c) * cs == x);
+    return clamp(c, (lint)(0), n - 1);
+}
+
+#if TB_METHOD == TB_BOXES
+/* tb_map_level, lane by lane. */
+__attribute__((always_inline)) lint tb_map_level_l(global const int *levelmap, int map_w, int map_h, int ltau,
+                                                 lfloat px, lfloat py, lfloat dx, lfloat dy, lint *skip)
+{
+    lint cy = tb_start_cell_l(py, dy, (lint)(ltau), (lint)(map_h));
+    lint cx = tb_start_cell_l(px, dx, (lint)(ltau), (lint)(map_w));
+    int at[TB_LANES], lv[TB_LANES];
+    lstore(cy * map_w + cx, 0, at);
+    for (int i = 0; i < TB_LANES; i++) lv[i] = levelmap[at[i]];
+    lint m = lload(0, lv);
+    *skip = m < 0;
+    return select(m, (lint)(ltau), m < 0);
+}
+#endif
+
+/* tb_first_root, lane by lane. */
+__attribute__((always_inline)) lfloat tb_first_root_l(lfloat A, lfloat B, lfloat C, lfloat tmax, lfloat fa, lfloat fb)
+{
+    lfloat disc = fmax(B * B - 4.0f * A * C, 0.0f);
+    lfloat qq = -0.5f * (B + copysign(sqrt(disc), B));
+    lfloat r1 = select((lfloat)(INFINITY), C / qq, qq != 0.0f);
+    lfloat r2 = select((lfloat)(INFINITY), qq / A, A != 0.0f);
+    lfloat tol = 1e-5f * tmax;
+    lfloat best = select((lfloat)(INFINITY), r1, r1 >= -tol && r1 <= tmax + tol);
+    best = select(best, fmin(best, r2), r2 >= -tol && r2 <= tmax + tol);
+    best = select(best, fa / (fa - fb) * tmax, best == INFINITY);
+    return clamp(best, 0.0f, tmax);
+}
+
+kernel void raycast_lanes(global const float *z, int W, int H, constant tb_frame *frame, int w, int h,
+                          global const int *entry_box, global const float *entry_t,
+                          global const int *levelmap, int map_w, int ltau,
+                          global const float *mip, global const uint4 *levels, int nlev, float march_step,
+                          float zmin, float zmax, global float4 *surf, global float *depth, global uint *steps)
+{
+    int px0 = TB_LANES * (int)get_global_id(0), py = get_global_id(1);
+    if (px0 >= w || py >= h) return;
+    size_t pix0 = (size_t)py * w + px0;
+    int nlive = min(w - px0, TB_LANES);
+    lint valid = lload(0, tb_lane_ids) < nlive;
+    lrays r = lpixel_rays(frame, px0, py, w, h);
+    lfloat ox = r.ox, oy = r.oy, oz = r.oz, dx = r.dx, dy = r.dy, dz = r.dz;
+    int cw0 = W - 1, ch0 = H - 1;
+    int map_h = ((ch0 - 1) >> ltau) + 1;
+
+    lfloat tb0, tb1;
+    lint walking = valid && lray_box(r, linv_dir(dx), linv_dir(dy), linv_dir(dz), (float3)(0.0f, 0.0f, zmin),
+                                     (float3)((float)cw0, (float)ch0, zmax), &tb0, &tb1);
+    if (!(cw0 > 0 && ch0 > 0)) walking = (lint)(0);
+#if TB_METHOD == TB_BOXES
+    int eb[TB_LANES];
+    float et[TB_LANES];
+    for (int i = 0; i < TB_LANES; i++) {
+        eb[i] = i < nlive ? entry_box[pix0 + i] : -1;
+        et[i] = i < nlive ? entry_t[pix0 + i] : 0.0f;
+    }
+    walking = walking && lload(0, eb) >= 0;
+    lfloat t_start = select((lfloat)(0.0f), fmax(lload(0, et), tb0), walking);
+#else
+    lfloat t_start = tb0;
+#endif
+    lfloat t_end = tb1;
+
+    /* The walk's start: the cell holding o + t_start d, at its region's level. */
+    lint su = select((lint)(-1), (lint)(1), dx > 0.0f), sv = select((lint)(-1), (lint)(1), dy > 0.0f);
+    lfloat iu = 1.0f / dx, iv = 1.0f / dy;
+    lfloat sx0 = ox + t_start * dx, sy0 = oy + t_start * dy;
+#if TB_METHOD == TB_BOXES
+    lint skip, m = tb_map_level_l(levelmap, map_w, map_h, ltau, sx0, sy0, dx, dy, &skip);
+#else
+    lint skip = (lint)(0), m = (lint)(0);
+#endif
+    lint na = (((lint)(cw0 - 1)) >> m) + 1, nb = (((lint)(ch0 - 1)) >> m) + 1;
+    lint a = tb_start_cell_l(sx0, dx, m, na), c = tb_start_cell_l(sy0, dy, m, nb);
+    lfloat t_in = t_start;
+    lfloat f_prev = (lfloat)(0.0f); /* the carry of tb_cell_test */
+    lint have_prev = (lint)(0);
+    lint nsteps = (lint)(0), found = (lint)(0);
+    lfloat hit_t = (lfloat)(INFINITY), hit_hs = (lfloat)(0.0f), hit_hq = (lfloat)(0.0f);
+    /* As tb_cell_exit's bound: each step enters a new cell or re-levels. */
+    int max_steps = 2 * (cw0 + ch0) + 4;
+    for (int it = 0; it < max_steps && any(walking); it++) {
+        nsteps -= walking; /* a true mask is -1 */
+        /* tb_cell_exit */
+        lint u0 = a << m, u1 = min((a + 1) << m, (lint)(cw0));
+        lint v0 = c << m, v1 = min((c + 1) << m, (lint)(ch0));
+        lfloat tu = select((lto_float(select(u0, u1, dx > 0.0f)) - ox) * iu, (lfloat)(INFINITY), dx == 0.0f);
+        lfloat tv = select((lto_float(select(v0, v1, dy > 0.0f)) - oy) * iv, (lfloat)(INFINITY), dy == 0.0f);
+        lfloat t_out = fmax(fmin(fmin(tu, tv), t_end), t_in);
+        lint last = t_out >= t_end;
+        lint step_u = tu <= tv;
+        lint crossed = select(select(v0, v1, dy > 0.0f), select(u0, u1, dx > 0.0f), step_u);
+
+        /* tb_cell_test: a hole breaks the carry; the min/max cull; the patch. */
+        lfloat h00 = tb_gather_z(z, W, u0, v0, walking), h10 = tb_gather_z(z, W, u1, v0, walking);
+        lfloat h01 = tb_gather_z(z, W, u0, v1, walking), h11 = tb_gather_z(z, W, u1, v1, walking);
+        lint hole = skip || isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11);
+        have_prev = select(have_prev, (lint)(0), walking && hole);
+        lfloat hmax = fmax(fmax(h00, h10), fmax(h01, h11)), hmin = fmin(fmin(h00, h10), fmin(h01, h11));
+        lfloat z_in = oz + t_in * dz, z_out = oz + t_out * dz;
+        lfloat tol = 4.0f * FLT_EPSILON * (fabs(oz) + fabs(t_in * dz) + fmax(fabs(hmax), fabs(hmin)));
+        lint clear = (fmin(z_in, z_out) - hmax > tol && !(have_prev && f_prev < 0.0f)) ||
+                     (hmin - fmax(z_in, z_out) > tol && !(have_prev && f_prev >= 0.0f));
+        lint culled = walking && !hole && clear;
+        f_prev = select(f_prev, z_out - select(hmin, hmax, z_out > hmax), culled);
+        have_prev = select(have_prev, (lint)(1), culled);
+        lint test = walking && !hole && !clear;
+        lint hit = (lint)(0);
+        if (any(test)) { /* most steps are culled: the patch is the rare path */
+            lfloat wu = lto_float(u1 - u0), wv = lto_float(v1 - v0);
+            lfloat qx = ox + t_in * dx, qy = oy + t_in * dy, qz = oz + t_in * dz;
+            lfloat s0 = (qx - lto_float(u0)) / wu, q0 = (qy - lto_float(v0)) / wv;
+            lfloat ds = dx / wu, dq = dy / wv;
+            lfloat bb = h10 - h00, cc = h01 - h00, ee = h00 - h10 - h01 + h11;
+            lfloat C = qz - (h00 + bb * s0 + cc * q0 + ee * s0 * q0);
+            lfloat B = dz - (bb * ds + cc * dq + ee * (s0 * dq + q0 * ds));
+            lfloat A = -ee * ds * dq;
+            lfloat L = t_out - t_in;
+            lfloat fb = C + L * (B + L * A);
+            lint first = t_in == t_start;
+            lint at_entry = C == 0.0f || (first && fabs(C) <= tol) || (have_prev && (f_prev < 0.0f) != (C < 0.0f));
+            lint crosses = !at_entry && ((C < 0.0f) != (fb < 0.0f) || fb == 0.0f);
+            lfloat tvx = -B / (2.0f * A);
+            lfloat fv = C + tvx * (B + tvx * A);
+            lint dips = !at_entry && !crosses && (B < 0.0f) != (B + 2.0f * A * L < 0.0f) &&
+                        ((fv < 0.0f) != (C < 0.0f) || fv == 0.0f);
+            lfloat rt = tb_first_root_l(A, B, C, select(tvx, L, crosses), C, select(fv, fb, crosses));
+            lfloat root = select(select((lfloat)(-1.0f), rt, crosses || dips), (lfloat)(0.0f), at_entry);
+            root = select(root, L, root < 0.0f && last && fabs(fb) <= tol);
+            hit = test && root >= 0.0f;
+            lint miss = test && root < 0.0f;
+            f_prev = select(f_prev, fb, miss);
+            have_prev = select(have_prev, (lint)(1), miss);
+            hit_t = select(hit_t, t_in + root, hit);
+            hit_hs = select(hit_hs, (bb + ee * (q0 + root * dq)) / wu, hit);
+            hit_hq = select(hit_hq, (cc + ee * (s0 + root * ds)) / wv, hit);
+            found = found || hit;
+        }
+        walking = walking && !hit && !last;
+        a = select(a, a + su, walking && step_u);
+        c = select(c, c + sv, walking && !step_u);
+        walking = walking && a >= 0 && a < na && c >= 0 && c < nb;
+#if TB_METHOD == TB_BOXES
+        /* Only a boundary on a multiple of tau can lead into another block;
+         * the block being entered comes from the exact boundary just crossed
+         * on one axis and the ray's position on the other. */
+        lint rebin = walking && (crossed & ((1 << ltau) - 1)) == 0;
+        if (any(rebin)) {
+            lfloat bx = select(ox + t_out * dx, lto_float(crossed), step_u);
+            lfloat by = select(lto_float(crossed), oy + t_out * dy, step_u);
+            lint skip_n, mn = tb_map_level_l(levelmap, map_w, map_h, ltau, bx, by, dx, dy, &skip_n);
+            lint relevel = rebin && (mn != m || skip_n != skip);
+            m = select(m, mn, relevel);
+            skip = select(skip, skip_n, relevel);
+            na = select(na, (((lint)(cw0 - 1)) >> m) + 1, relevel);
+            nb = select(nb, (((lint)(ch0 - 1)) >> m) + 1, relevel);
+            a = select(a, tb_start_cell_l(bx, dx, m, na), relevel);
+            c = select(c, tb_start_cell_l(by, dy, m, nb), relevel);
+        }
+#endif
+        t_in = t_out;
+    }
+    lfloat t_hit = select((lfloat)(INFINITY), hit_t, found);
+    float zh[TB_LANES], hs[TB_LANES], hq[TB_LANES], dep[TB_LANES];
+    uint ns[TB_LANES];
+    lstore(oz + t_hit * dz, 0, zh);
+    lstore(hit_hs, 0, hs);
+    lstore(hit_hq, 0, hq);
+    lstore(r.t0 + t_hit, 0, dep); /* from the eye; inf stays inf */
+    lstore(lto_uint(nsteps), 0, ns);
+    for (int i = 0; i < nlive; i++) {
+        surf[pix0 + i] = (float4)(zh[i], hs[i], hq[i], 0.0f);
+        depth[pix0 + i] = dep[i];
+        steps[pix0 + i] = ns[i];
+    }
+}
+#endif
+
 /* Height of the exact surface at (u, v) inside the footprint, NaN over a
  * void cell; the gradient (per grid unit) in *hs, *hq. */
 float tb_height_at(tb_grid g, float u, float v, float *hs, float *hq)
@@ -326,19 +496,21 @@ int tb_walk_march(tb_grid g, float step, float3 o, float3 d, float t_start, floa
     return 0;
 }
 
+#if TB_METHOD == TB_MAXMIP || TB_METHOD == TB_MARCH
+/* C and march: one ray per work-item. Writes the hit's distance from the eye
+ * (inf on a miss), the surface there for the shade stage (height above zref,
+ * gradient per grid unit) and the steps taken. */
 kernel void raycast(global const float *z, int W, int H, constant tb_frame *frame, int w, int h,
                     global const int *entry_box, global const float *entry_t,
                     global const int *levelmap, int map_w, int ltau,
                     global const float *mip, global const uint4 *levels, int nlev, float march_step,
-                    float zmin, float zmax, float sx, float sy,
-                    global uchar4 *colour, global float *depth, global uint *steps)
+                    float zmin, float zmax, global float4 *surf, global float *depth, global uint *steps)
 {
     int px = get_global_id(0), py = get_global_id(1);
     if (px >= w || py >= h) return;
     size_t pix = (size_t)py * w + px;
     tb_ray ray = tb_pixel_ray(frame, px, py, w, h);
     float3 o = ray.o, d = ray.d;
-    float3 dw = normalize((float3)(d.x * sx, d.y * sy, d.z)); /* world direction */
     tb_grid g = {z, W, W - 1, H - 1};
     int map_h = ((g.ch0 - 1) >> ltau) + 1;
 
@@ -348,44 +520,17 @@ kernel void raycast(global const float *z, int W, int H, constant tb_frame *fram
     int have_box = g.cw0 > 0 && g.ch0 > 0 &&
                    tb_ray_box(o, tb_inv_dir(d), (float3)(0.0f, 0.0f, zmin),
                               (float3)((float)g.cw0, (float)g.ch0, zmax), &tb0, &tb1);
-#if TB_METHOD == TB_BOXES
-    int b = entry_box[pix];
-    have_box = have_box && b >= 0;
-    float t_start = have_box ? fmax(entry_t[pix], tb0) : 0.0f;
-#else
-    float t_start = tb0;
-#endif
     int found = 0;
     if (have_box) {
 #if TB_METHOD == TB_MAXMIP
-        found = tb_walk_maxmip(g, mip, levels, nlev, levelmap, map_w, map_h, ltau, o, d, t_start, tb1, &nsteps, &hit);
-#elif TB_METHOD == TB_MARCH
-        found = tb_walk_march(g, march_step, o, d, t_start, tb1, &nsteps, &hit);
+        found = tb_walk_maxmip(g, mip, levels, nlev, levelmap, map_w, map_h, ltau, o, d, tb0, tb1, &nsteps, &hit);
 #else
-        found = tb_walk_dda(g, levelmap, map_w, map_h, ltau, o, d, t_start, tb1, &nsteps, &hit);
+        found = tb_walk_march(g, march_step, o, d, tb0, tb1, &nsteps, &hit);
 #endif
     }
-    float t_hit = found ? hit.t : INFINITY, hs = hit.hs, hq = hit.hq;
-
-    float3 rgb;
-    if (t_hit < INFINITY) {
-        float3 n = normalize((float3)(-hs / sx, -hq / sy, 1.0f));
-        if (dot(n, dw) > 0.0f) n = -n; /* two-sided: light the side we see */
-        float zh = o.z + t_hit * d.z;
-        float e = zmax > zmin ? clamp((zh - zmin) / (zmax - zmin), 0.0f, 1.0f) : 0.5f;
-        float3 lowc = (float3)(0.23f, 0.38f, 0.17f), midc = (float3)(0.48f, 0.42f, 0.28f);
-        float3 rock = (float3)(0.55f, 0.53f, 0.50f), snow = (float3)(0.95f, 0.95f, 0.97f);
-        float3 base = e < 0.4f ? mix(lowc, midc, e / 0.4f)
-                    : e < 0.75f ? mix(midc, rock, (e - 0.4f) / 0.35f)
-                    : mix(rock, snow, (e - 0.75f) / 0.25f);
-        float lambert = fmax(dot(n, frame->sun.xyz), 0.0f);
-        rgb = base * (0.25f + 0.75f * lambert);
-    } else {
-        float k = clamp(dw.z, 0.0f, 1.0f);
-        rgb = mix((float3)(0.78f, 0.86f, 0.94f), (float3)(0.36f, 0.55f, 0.84f), k);
-    }
-    /* +0.5 and truncation: an explicit rounding mode (_rte) is slow on CPUs. */
-    colour[pix] = convert_uchar4_sat((float4)(rgb * 255.0f + 0.5f, 255.0f));
+    float t_hit = found ? hit.t : INFINITY;
+    surf[pix] = (float4)(o.z + t_hit * d.z, hit.hs, hit.hq, 0.0f);
     depth[pix] = ray.t0 + t_hit; /* from the eye; inf stays inf */
     steps[pix] = nsteps;
 }
+#endif
