@@ -75,8 +75,8 @@ tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *si
         if (fo->stats)
             fprintf(fo->stats,
                     "{\"frame\": %d, \"frame_ms\": %.3f, \"split_ms\": %.3f, \"raster_ms\": %.3f, "
-                    "\"raycast_ms\": %.3f, \"boxes\": %u, \"eye\": [%.3f, %.3f, %.3f], \"at\": [%.3f, %.3f, %.3f]}\n",
-                    f, st.frame_ms, st.split_ms, st.raster_ms, st.raycast_ms, st.boxes, cam.eye[0], cam.eye[1],
+                    "\"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"boxes\": %u, \"eye\": [%.3f, %.3f, %.3f], \"at\": [%.3f, %.3f, %.3f]}\n",
+                    f, st.frame_ms, st.split_ms, st.raster_ms, st.raycast_ms, st.shade_ms, st.boxes, cam.eye[0], cam.eye[1],
                     cam.eye[2], cam.at[0], cam.at[1], cam.at[2]);
         progress(fo->progress, f + 1, n, st.frame_ms);
     }

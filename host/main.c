@@ -149,7 +149,7 @@ static int cmd_render(int argc, char **argv)
     }
 
     size_t npix = (size_t)o.cam.w * o.cam.h;
-    ms = calloc((size_t)o.frames * 4, sizeof *ms);
+    ms = calloc((size_t)o.frames * 5, sizeof *ms);
     rgba = malloc(npix * 4);
     depth = malloc(npix * sizeof *depth);
     steps = malloc(npix * sizeof *steps);
@@ -165,6 +165,7 @@ static int cmd_render(int argc, char **argv)
         ms[o.frames + f] = st.split_ms;
         ms[2 * o.frames + f] = st.raster_ms;
         ms[3 * o.frames + f] = st.raycast_ms;
+        ms[4 * o.frames + f] = st.shade_ms;
     }
     if (s || (s = tb_renderer_read(&r, rgba, depth, steps, &err))) goto done;
 
@@ -198,11 +199,12 @@ static int cmd_render(int argc, char **argv)
         printf(", \"dem_size\": \"%dx%d\", \"method\": \"%s\", \"tau\": %d, \"lod_factor\": %g, \"no_lod\": %s, "
                "\"march_step\": %g, \"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
                "\"hit_fraction\": %.6f, \"steps_mean\": %.3f, \"steps_max\": %u, \"frame_ms\": %.3f, "
-               "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"mipmap_ms\": %.3f}\n",
+               "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"mipmap_ms\": %.3f}\n",
                dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
                o.params.no_lod ? "true" : "false", o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.binned, st.split_passes,
                (double)hits / npix, sum / npix, smax, median(ms, o.frames), median(ms + o.frames, o.frames),
-               median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames), r.mipmap_ms);
+               median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames),
+               median(ms + 4 * o.frames, o.frames), r.mipmap_ms);
     }
 done:
     if (s) rc = fail(&err);
