@@ -41,7 +41,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     tb_status s0 = walk_kernel(cl, rc, walk, &k, err);
     if (s0) return s0;
     size_t npix = (size_t)w * h;
-    tb_status s = tb_cl_reserve(cl, &rc->surf, &rc->surf_cap, npix * sizeof(cl_float4), STAGE, err);
+    tb_status s = tb_cl_reserve(cl, &rc->surf, &rc->surf_cap, 3 * npix * sizeof(cl_float), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &rc->depth, &rc->depth_cap, npix * sizeof(cl_float), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &rc->steps, &rc->steps_cap, npix * sizeof(cl_uint), STAGE, err);
     if (s) return s;

@@ -9,14 +9,16 @@
 /* The walks of kernels/raycast.cl (its TB_METHOD values). */
 typedef enum { TB_WALK_BOXES = 0, TB_WALK_PLAIN = 1, TB_WALK_MAXMIP = 2, TB_WALK_MARCH = 3, TB_WALK_COUNT } tb_walk;
 
-/* Rays per work-item of the lane walks (A and B), in float vectors: 8 fill
- * an AVX2 register, and 16 ran no faster on AVX-512 (bench/RESULTS.md). */
-#define TB_RAYCAST_LANES 8
+/* Rays per work-item of the lane walks (A and B), in float vectors: 16 ran
+ * about 10% faster than 8 on AVX-512 with PoCL (bench/RESULTS.md). */
+#define TB_RAYCAST_LANES 16
 
 typedef struct tb_raycast {
     cl_program prog[TB_WALK_COUNT];  /* built on first use, with -DTB_METHOD */
     cl_kernel k[TB_WALK_COUNT];
-    cl_mem surf, depth, steps, dummy; /* surf: float4 (height above zref, gradient per grid unit) */
+    /* surf: three planes of w x h floats, the hit's height above zref and the
+     * surface gradient per grid unit in u and in v (the shade stage's input). */
+    cl_mem surf, depth, steps, dummy;
     size_t surf_cap, depth_cap, steps_cap, dummy_cap;
 } tb_raycast;
 

@@ -24,7 +24,7 @@ tb_status tb_shade_run(tb_cl *cl, tb_shade *sh, const tb_terrain *t, cl_mem fram
     s = tb_cl_args(sh->k, STAGE, err, 10, sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h,
                    sizeof(float), &zmin, sizeof(float), &zmax, sizeof(float), &sx, sizeof(float), &sy,
                    sizeof(cl_mem), &depth, sizeof(cl_mem), &surf, sizeof(cl_mem), &sh->colour);
-    size_t g[2] = {(size_t)w, (size_t)h}, want[2] = {16, 4};
+    size_t g[2] = {(size_t)(w + 15) / 16, (size_t)h}, want[2] = {8, 8}; /* 16 pixels per work-item */
     if (!s) s = tb_cl_run(cl, sh->k, 2, g, want, ms, STAGE, err);
     return s;
 }

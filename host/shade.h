@@ -15,8 +15,9 @@ typedef struct tb_shade {
 
 tb_status tb_shade_init(tb_cl *cl, tb_shade *sh, tb_error *err);
 
-/* Colours a w x h frame from depth (float, inf on a miss) and surf (float4:
- * the hit's height above zref and the gradient per grid unit, raycast.h);
+/* Colours a w x h frame from depth (float, inf on a miss) and surf (three
+ * planes of floats: the hit's height above zref and the gradient per grid
+ * unit, raycast.h);
  * frame: the view and the sun. Adds device time to *ms. */
 tb_status tb_shade_run(tb_cl *cl, tb_shade *sh, const tb_terrain *t, cl_mem frame, int w, int h, cl_mem depth,
                        cl_mem surf, double *ms, tb_error *err);

@@ -245,15 +245,19 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const float 
 #define linv_dir TB_CAT(tb_inv_dir, TB_LANES)
 #define lray_box TB_CAT(tb_ray_box, TB_LANES)
 
-/* Sample (u, v) of each lane; a lane outside `live` reads sample 0. */
+/* Sample (u, v) of each lane; a lane outside `live` reads sample 0. Built
+ * from components, which LLVM turns into a gather instruction where the
+ * target has one; through a private array it went by the stack, 1.5x slower. */
 __attribute__((always_inline)) lfloat tb_gather_z(global const float *z, int W, lint u, lint v, lint live)
 {
-    int uu[TB_LANES], vv[TB_LANES];
-    float out[TB_LANES];
-    lstore(select((lint)(0), u, live), 0, uu);
-    lstore(select((lint)(0), v, live), 0, vv);
-    for (int i = 0; i < TB_LANES; i++) out[i] = z[(size_t)vv[i] * W + uu[i]];
-    return lload(0, out);
+    TB_CAT(long, TB_LANES) i = TB_CAT(convert_long, TB_LANES)(select((lint)(0), v, live)) * W +
+                               TB_CAT(convert_long, TB_LANES)(select((lint)(0), u, live));
+#if TB_LANES == 8
+    return (float8)(z[i.s0], z[i.s1], z[i.s2], z[i.s3], z[i.s4], z[i.s5], z[i.s6], z[i.s7]);
+#else
+    return (float16)(z[i.s0], z[i.s1], z[i.s2], z[i.s3], z[i.s4], z[i.s5], z[i.s6], z[i.s7],
+                     z[i.s8], z[i.s9], z[i.sa], z[i.sb], z[i.sc], z[i.sd], z[i.se], z[i.sf]);
+#endif
 }
 
 /* tb_start_cell, lane by lane. */
@@ -272,10 +276,16 @@ __attribute__((always_inline)) lint tb_map_level_l(global const int *levelmap, i
 {
     lint cy = tb_start_cell_l(py, dy, (lint)(ltau), (lint)(map_h));
     lint cx = tb_start_cell_l(px, dx, (lint)(ltau), (lint)(map_w));
-    int at[TB_LANES], lv[TB_LANES];
-    lstore(cy * map_w + cx, 0, at);
-    for (int i = 0; i < TB_LANES; i++) lv[i] = levelmap[at[i]];
-    lint m = lload(0, lv);
+    lint at = cy * map_w + cx;
+#if TB_LANES == 8
+    lint m = (int8)(levelmap[at.s0], levelmap[at.s1], levelmap[at.s2], levelmap[at.s3], levelmap[at.s4],
+                    levelmap[at.s5], levelmap[at.s6], levelmap[at.s7]);
+#else
+    lint m = (int16)(levelmap[at.s0], levelmap[at.s1], levelmap[at.s2], levelmap[at.s3], levelmap[at.s4],
+                     levelmap[at.s5], levelmap[at.s6], levelmap[at.s7], levelmap[at.s8], levelmap[at.s9],
+                     levelmap[at.sa], levelmap[at.sb], levelmap[at.sc], levelmap[at.sd], levelmap[at.se],
+                     levelmap[at.sf]);
+#endif
     *skip = m < 0;
     return select(m, (lint)(ltau), m < 0);
 }
@@ -299,7 +309,7 @@ kernel void raycast_lanes(global const float *z, int W, int H, constant tb_frame
                           global const int *entry_box, global const float *entry_t,
                           global const int *levelmap, int map_w, int ltau,
                           global const float *mip, global const uint4 *levels, int nlev, float march_step,
-                          float zmin, float zmax, global float4 *surf, global float *depth, global uint *steps)
+                          float zmin, float zmax, global float *surf, global float *depth, global uint *steps)
 {
     int px0 = TB_LANES * (int)get_global_id(0), py = get_global_id(1);
     if (px0 >= w || py >= h) return;
@@ -316,14 +326,23 @@ kernel void raycast_lanes(global const float *z, int W, int H, constant tb_frame
                                      (float3)((float)cw0, (float)ch0, zmax), &tb0, &tb1);
     if (!(cw0 > 0 && ch0 > 0)) walking = (lint)(0);
 #if TB_METHOD == TB_BOXES
-    int eb[TB_LANES];
-    float et[TB_LANES];
-    for (int i = 0; i < TB_LANES; i++) {
-        eb[i] = i < nlive ? entry_box[pix0 + i] : -1;
-        et[i] = i < nlive ? entry_t[pix0 + i] : 0.0f;
+    lint eb;
+    lfloat et;
+    if (nlive == TB_LANES) {
+        eb = lload(0, entry_box + pix0);
+        et = lload(0, entry_t + pix0);
+    } else { /* the row's last, partial group */
+        int b[TB_LANES];
+        float t[TB_LANES];
+        for (int i = 0; i < TB_LANES; i++) {
+            b[i] = i < nlive ? entry_box[pix0 + i] : -1;
+            t[i] = i < nlive ? entry_t[pix0 + i] : 0.0f;
+        }
+        eb = lload(0, b);
+        et = lload(0, t);
     }
-    walking = walking && lload(0, eb) >= 0;
-    lfloat t_start = select((lfloat)(0.0f), fmax(lload(0, et), tb0), walking);
+    walking = walking && eb >= 0;
+    lfloat t_start = select((lfloat)(0.0f), fmax(et, tb0), walking);
 #else
     lfloat t_start = tb0;
 #endif
@@ -429,17 +448,30 @@ kernel void raycast_lanes(global const float *z, int W, int H, constant tb_frame
         t_in = t_out;
     }
     lfloat t_hit = select((lfloat)(INFINITY), hit_t, found);
-    float zh[TB_LANES], hs[TB_LANES], hq[TB_LANES], dep[TB_LANES];
-    uint ns[TB_LANES];
-    lstore(oz + t_hit * dz, 0, zh);
-    lstore(hit_hs, 0, hs);
-    lstore(hit_hq, 0, hq);
-    lstore(r.t0 + t_hit, 0, dep); /* from the eye; inf stays inf */
-    lstore(lto_uint(nsteps), 0, ns);
-    for (int i = 0; i < nlive; i++) {
-        surf[pix0 + i] = (float4)(zh[i], hs[i], hq[i], 0.0f);
-        depth[pix0 + i] = dep[i];
-        steps[pix0 + i] = ns[i];
+    size_t npix = (size_t)w * h;
+    lfloat zh = oz + t_hit * dz, dep = r.t0 + t_hit; /* from the eye; inf stays inf */
+    TB_CAT(uint, TB_LANES) ns = lto_uint(nsteps);
+    if (nlive == TB_LANES) {
+        lstore(zh, 0, surf + pix0);
+        lstore(hit_hs, 0, surf + npix + pix0);
+        lstore(hit_hq, 0, surf + 2 * npix + pix0);
+        lstore(dep, 0, depth + pix0);
+        lstore(ns, 0, steps + pix0);
+    } else {
+        float b[4][TB_LANES];
+        uint n[TB_LANES];
+        lstore(zh, 0, b[0]);
+        lstore(hit_hs, 0, b[1]);
+        lstore(hit_hq, 0, b[2]);
+        lstore(dep, 0, b[3]);
+        lstore(ns, 0, n);
+        for (int i = 0; i < nlive; i++) {
+            surf[pix0 + i] = b[0][i];
+            surf[npix + pix0 + i] = b[1][i];
+            surf[2 * npix + pix0 + i] = b[2][i];
+            depth[pix0 + i] = b[3][i];
+            steps[pix0 + i] = n[i];
+        }
     }
 }
 #endif
@@ -504,7 +536,7 @@ kernel void raycast(global const float *z, int W, int H, constant tb_frame *fram
                     global const int *entry_box, global const float *entry_t,
                     global const int *levelmap, int map_w, int ltau,
                     global const float *mip, global const uint4 *levels, int nlev, float march_step,
-                    float zmin, float zmax, global float4 *surf, global float *depth, global uint *steps)
+                    float zmin, float zmax, global float *surf, global float *depth, global uint *steps)
 {
     int px = get_global_id(0), py = get_global_id(1);
     if (px >= w || py >= h) return;
@@ -529,7 +561,10 @@ kernel void raycast(global const float *z, int W, int H, constant tb_frame *fram
 #endif
     }
     float t_hit = found ? hit.t : INFINITY;
-    surf[pix] = (float4)(o.z + t_hit * d.z, hit.hs, hit.hq, 0.0f);
+    size_t npix = (size_t)w * h;
+    surf[pix] = o.z + t_hit * d.z;
+    surf[npix + pix] = hit.hs;
+    surf[2 * npix + pix] = hit.hq;
     depth[pix] = ray.t0 + t_hit; /* from the eye; inf stays inf */
     steps[pix] = nsteps;
 }

@@ -1,36 +1,75 @@
 /* The shade stage: every pixel's colour from what the ray cast found there
  * (its depth, the hit's height and the surface gradient): an elevation ramp
- * lit by the sun, two-sided, and a sky gradient where the ray missed. A
- * straight-line kernel, so that PoCL's work-item loops vectorize it; the ray
- * casts stay free of everything but the walk. The view as in common.h. */
+ * lit by the sun, two-sided, and a sky gradient where the ray missed. Sixteen
+ * pixels of a row per work-item in float16 lanes, branch-free: PoCL left the
+ * one-pixel form (normalize(), a branch on the hit) scalar, at 40 ms a frame
+ * of 1600x900, more than a high view's whole ray cast. The view as in
+ * common.h; surf as raycast.h describes it. */
 #include "common.h"
 
-kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax, float sx, float sy,
-                  global const float *depth, global const float4 *surf, global uchar4 *colour)
+/* The elevation ramp: green lowland, brown, rock, snow; e in [0, 1]. */
+float16 tb_ramp(float16 e, float lo, float mid, float rock, float snow)
 {
-    int px = get_global_id(0), py = get_global_id(1);
-    if (px >= w || py >= h) return;
-    size_t pix = (size_t)py * w + px;
-    tb_ray ray = tb_pixel_ray(frame, px, py, w, h);
-    float3 d = ray.d;
-    float3 dw = normalize((float3)(d.x * sx, d.y * sy, d.z)); /* world direction */
-    float4 s = surf[pix]; /* height above zref, gradient per grid unit */
-    float3 rgb;
-    if (depth[pix] < INFINITY) {
-        float3 n = normalize((float3)(-s.y / sx, -s.z / sy, 1.0f));
-        if (dot(n, dw) > 0.0f) n = -n; /* two-sided: light the side we see */
-        float e = zmax > zmin ? clamp((s.x - zmin) / (zmax - zmin), 0.0f, 1.0f) : 0.5f;
-        float3 lowc = (float3)(0.23f, 0.38f, 0.17f), midc = (float3)(0.48f, 0.42f, 0.28f);
-        float3 rock = (float3)(0.55f, 0.53f, 0.50f), snow = (float3)(0.95f, 0.95f, 0.97f);
-        float3 base = e < 0.4f ? mix(lowc, midc, e / 0.4f)
-                    : e < 0.75f ? mix(midc, rock, (e - 0.4f) / 0.35f)
-                    : mix(rock, snow, (e - 0.75f) / 0.25f);
-        float lambert = fmax(dot(n, frame->sun.xyz), 0.0f);
-        rgb = base * (0.25f + 0.75f * lambert);
-    } else {
-        float k = clamp(dw.z, 0.0f, 1.0f);
-        rgb = mix((float3)(0.78f, 0.86f, 0.94f), (float3)(0.36f, 0.55f, 0.84f), k);
+    float16 a = mix((float16)(lo), (float16)(mid), e / 0.4f);
+    float16 b = mix((float16)(mid), (float16)(rock), (e - 0.4f) / 0.35f);
+    float16 c = mix((float16)(rock), (float16)(snow), (e - 0.75f) / 0.25f);
+    return select(select(c, b, e < 0.75f), a, e < 0.4f);
+}
+
+kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax, float sx, float sy,
+                  global const float *depth, global const float *surf, global uchar *colour)
+{
+    int px0 = 16 * (int)get_global_id(0), py = get_global_id(1);
+    if (px0 >= w || py >= h) return;
+    size_t npix = (size_t)w * h, at = (size_t)py * w + px0;
+    int nlive = min(w - px0, 16);
+    float16 dep, zh, hs, hq;
+    if (nlive == 16) {
+        dep = vload16(0, depth + at);
+        zh = vload16(0, surf + at);
+        hs = vload16(0, surf + npix + at);
+        hq = vload16(0, surf + 2 * npix + at);
+    } else { /* the row's last, partial group */
+        float b[4][16];
+        for (int i = 0; i < 16; i++) {
+            int live = i < nlive;
+            b[0][i] = live ? depth[at + i] : INFINITY;
+            b[1][i] = live ? surf[at + i] : 0.0f;
+            b[2][i] = live ? surf[npix + at + i] : 0.0f;
+            b[3][i] = live ? surf[2 * npix + at + i] : 0.0f;
+        }
+        dep = vload16(0, b[0]);
+        zh = vload16(0, b[1]);
+        hs = vload16(0, b[2]);
+        hq = vload16(0, b[3]);
     }
+    int16 hit = dep < INFINITY;
+    tb_rays16 r = tb_pixel_rays16(frame, px0, py, w, h);
+    /* World direction of the ray and the surface normal. */
+    float16 wx = r.dx * sx, wy = r.dy * sy, wz = r.dz;
+    float16 il = rsqrt(wx * wx + wy * wy + wz * wz);
+    wx *= il;
+    wy *= il;
+    wz *= il;
+    float16 nx = -hs / sx, ny = -hq / sy;
+    float16 inl = rsqrt(nx * nx + ny * ny + 1.0f);
+    nx *= inl;
+    ny *= inl;
+    float16 nz = inl;
+    /* Two-sided: light the side we see. */
+    float16 flip = select((float16)(1.0f), (float16)(-1.0f), nx * wx + ny * wy + nz * wz > 0.0f);
+    float4 sun = frame->sun;
+    float16 lambert = fmax(flip * (nx * sun.x + ny * sun.y + nz * sun.z), 0.0f);
+    float16 e = zmax > zmin ? clamp((zh - zmin) / (zmax - zmin), 0.0f, 1.0f) : (float16)(0.5f);
+    float16 lit = 0.25f + 0.75f * lambert;
+    float16 k = clamp(wz, 0.0f, 1.0f);
+    float16 R = select(mix((float16)(0.78f), (float16)(0.36f), k), tb_ramp(e, 0.23f, 0.48f, 0.55f, 0.95f) * lit, hit);
+    float16 G = select(mix((float16)(0.86f), (float16)(0.55f), k), tb_ramp(e, 0.38f, 0.42f, 0.53f, 0.95f) * lit, hit);
+    float16 B = select(mix((float16)(0.94f), (float16)(0.84f), k), tb_ramp(e, 0.17f, 0.28f, 0.50f, 0.97f) * lit, hit);
     /* +0.5 and truncation: an explicit rounding mode (_rte) is slow on CPUs. */
-    colour[pix] = convert_uchar4_sat((float4)(rgb * 255.0f + 0.5f, 255.0f));
+    uchar cr[16], cg[16], cb[16];
+    vstore16(convert_uchar16_sat(R * 255.0f + 0.5f), 0, cr);
+    vstore16(convert_uchar16_sat(G * 255.0f + 0.5f), 0, cg);
+    vstore16(convert_uchar16_sat(B * 255.0f + 0.5f), 0, cb);
+    for (int i = 0; i < nlive; i++) vstore4((uchar4)(cr[i], cg[i], cb[i], 255), at + i, colour);
 }
