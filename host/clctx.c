@@ -42,8 +42,19 @@ typedef struct device_list {
     int n;
 } device_list;
 
+/* PoCL's default work-group method (loopvec) tries to vectorize each
+ * work-group's loop over work-items; terrabox's heavy kernels carry their
+ * lanes themselves (float16 rays), and the plain loops method compiles them
+ * 15% to 20% faster (bench/RESULTS.md, 2026-12-16). Set before PoCL builds
+ * anything; a value the user chose is kept. Other implementations ignore it. */
+static void prefer_pocl_loops(void)
+{
+    setenv("POCL_WORK_GROUP_METHOD", "loops", 0);
+}
+
 static tb_status list_devices(device_list *dl, tb_error *err)
 {
+    prefer_pocl_loops();
     cl_platform_id plats[16];
     cl_uint np = 0;
     dl->n = 0;

@@ -63,7 +63,8 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
                    sizeof(cl_mem), &rc->depth, sizeof(cl_mem), &rc->steps);
     int lanes = tb_walk_lanes(walk) ? TB_RAYCAST_LANES : 1;
     size_t g[2] = {(size_t)(w + lanes - 1) / lanes, (size_t)h};
-    if (!s) s = tb_cl_run(cl, k, 2, g, NULL, ms, STAGE, err);
+    size_t want[2] = {1, 16};
+    if (!s) s = tb_cl_run(cl, k, 2, g, lanes > 1 ? want : NULL, ms, STAGE, err);
     return s;
 }
 

@@ -349,7 +349,6 @@ kernel void raycast_lanes(global const float *z, int W, int H, constant tb_frame
     lfloat t_end = tb1;
 
     /* The walk's start: the cell holding o + t_start d, at its region's level. */
-    lint su = select((lint)(-1), (lint)(1), dx > 0.0f), sv = select((lint)(-1), (lint)(1), dy > 0.0f);
     lfloat iu = 1.0f / dx, iv = 1.0f / dy;
     lfloat sx0 = ox + t_start * dx, sy0 = oy + t_start * dy;
 #if TB_METHOD == TB_BOXES
@@ -357,12 +356,15 @@ kernel void raycast_lanes(global const float *z, int W, int H, constant tb_frame
 #else
     lint skip = (lint)(0), m = (lint)(0);
 #endif
-    lint na = (((lint)(cw0 - 1)) >> m) + 1, nb = (((lint)(ch0 - 1)) >> m) + 1;
-    lint a = tb_start_cell_l(sx0, dx, m, na), c = tb_start_cell_l(sy0, dy, m, nb);
+    /* Cells per row and column of level m: recomputed where needed, since
+     * every vector kept across the loop competes for the 32 registers. */
+#define TB_NA(m) ((((lint)(cw0 - 1)) >> (m)) + 1)
+#define TB_NB(m) ((((lint)(ch0 - 1)) >> (m)) + 1)
+    lint a = tb_start_cell_l(sx0, dx, m, TB_NA(m)), c = tb_start_cell_l(sy0, dy, m, TB_NB(m));
     lfloat t_in = t_start;
     lfloat f_prev = (lfloat)(0.0f); /* the carry of tb_cell_test */
     lint have_prev = (lint)(0);
-    lint nsteps = (lint)(0), found = (lint)(0);
+    lint nsteps = (lint)(0);
     lfloat hit_t = (lfloat)(INFINITY), hit_hs = (lfloat)(0.0f), hit_hq = (lfloat)(0.0f);
     /* As tb_cell_exit's bound: each step enters a new cell or re-levels. */
     int max_steps = 2 * (cw0 + ch0) + 4;
@@ -421,12 +423,11 @@ kernel void raycast_lanes(global const float *z, int W, int H, constant tb_frame
             hit_t = select(hit_t, t_in + root, hit);
             hit_hs = select(hit_hs, (bb + ee * (q0 + root * dq)) / wu, hit);
             hit_hq = select(hit_hq, (cc + ee * (s0 + root * ds)) / wv, hit);
-            found = found || hit;
         }
         walking = walking && !hit && !last;
-        a = select(a, a + su, walking && step_u);
-        c = select(c, c + sv, walking && !step_u);
-        walking = walking && a >= 0 && a < na && c >= 0 && c < nb;
+        a = select(a, a + select((lint)(-1), (lint)(1), dx > 0.0f), walking && step_u);
+        c = select(c, c + select((lint)(-1), (lint)(1), dy > 0.0f), walking && !step_u);
+        walking = walking && a >= 0 && a < TB_NA(m) && c >= 0 && c < TB_NB(m);
 #if TB_METHOD == TB_BOXES
         /* Only a boundary on a multiple of tau can lead into another block;
          * the block being entered comes from the exact boundary just crossed
@@ -439,15 +440,15 @@ kernel void raycast_lanes(global const float *z, int W, int H, constant tb_frame
             lint relevel = rebin && (mn != m || skip_n != skip);
             m = select(m, mn, relevel);
             skip = select(skip, skip_n, relevel);
-            na = select(na, (((lint)(cw0 - 1)) >> m) + 1, relevel);
-            nb = select(nb, (((lint)(ch0 - 1)) >> m) + 1, relevel);
-            a = select(a, tb_start_cell_l(bx, dx, m, na), relevel);
-            c = select(c, tb_start_cell_l(by, dy, m, nb), relevel);
+            a = select(a, tb_start_cell_l(bx, dx, m, TB_NA(m)), relevel);
+            c = select(c, tb_start_cell_l(by, dy, m, TB_NB(m)), relevel);
         }
 #endif
         t_in = t_out;
     }
-    lfloat t_hit = select((lfloat)(INFINITY), hit_t, found);
+    lfloat t_hit = hit_t; /* inf where no lane hit */
+#undef TB_NA
+#undef TB_NB
     size_t npix = (size_t)w * h;
     lfloat zh = oz + t_hit * dz, dep = r.t0 + t_hit; /* from the eye; inf stays inf */
     TB_CAT(uint, TB_LANES) ns = lto_uint(nsteps);
