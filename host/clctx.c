@@ -283,15 +283,18 @@ tb_status tb_cl_kernel(cl_program prog, const char *name, const char *stage, cl_
     return TB_OK;
 }
 
-tb_status tb_cl_reserve(tb_cl *cl, cl_mem *buf, size_t *cap, size_t bytes, const char *stage, tb_error *err)
+/* A first allocation is exact (per-pixel buffers and the mipmap keep their
+ * size); a buffer that has to grow (`again`) grows by half again, so that a
+ * slowly growing list (boxes, tile lists) does not reallocate every frame. */
+static tb_status reserve(tb_cl *cl, cl_mem *buf, size_t *cap, size_t bytes, int again, const char *stage,
+                         tb_error *err)
 {
     if (bytes == 0) bytes = 16; /* keep a valid buffer to bind even when empty */
     if (*buf && *cap >= bytes) return TB_OK;
     if (bytes > cl->max_alloc)
         return tb_fail(err, TB_ELIMIT, "%s: needs a buffer of %zu bytes, the device's max allocation is %llu bytes",
                        stage, bytes, (unsigned long long)cl->max_alloc);
-    /* Grow by half again so a slowly growing frame does not reallocate every time. */
-    size_t want = bytes + bytes / 2;
+    size_t want = again ? bytes + bytes / 2 : bytes;
     if (want > cl->max_alloc || want < bytes) want = bytes;
     if (*buf) clReleaseMemObject(*buf);
     *buf = NULL;
@@ -302,6 +305,11 @@ tb_status tb_cl_reserve(tb_cl *cl, cl_mem *buf, size_t *cap, size_t bytes, const
     return TB_OK;
 }
 
+tb_status tb_cl_reserve(tb_cl *cl, cl_mem *buf, size_t *cap, size_t bytes, const char *stage, tb_error *err)
+{
+    return reserve(cl, buf, cap, bytes, *buf != NULL, stage, err);
+}
+
 tb_status tb_cl_grow(tb_cl *cl, cl_mem *buf, size_t *cap, size_t bytes, size_t keep, const char *stage,
                      tb_error *err)
 {
@@ -310,7 +318,7 @@ tb_status tb_cl_grow(tb_cl *cl, cl_mem *buf, size_t *cap, size_t bytes, size_t k
     size_t old_cap = *cap;
     *buf = NULL;
     *cap = 0;
-    tb_status s = tb_cl_reserve(cl, buf, cap, bytes, stage, err);
+    tb_status s = reserve(cl, buf, cap, bytes, old != NULL, stage, err);
     if (!s && old && keep > 0) {
         cl_int e = clEnqueueCopyBuffer(cl->queue, old, *buf, 0, 0, keep < old_cap ? keep : old_cap, 0, NULL, NULL);
         if (e != CL_SUCCESS) s = tb_fail(err, TB_ECL, "%s: clEnqueueCopyBuffer failed: %s", stage, tb_cl_error_name(e));

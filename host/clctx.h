@@ -84,7 +84,8 @@ cl_int tb_cl_fault(tb_cl *cl, tb_fault kind);
 tb_status tb_cl_buffer(tb_cl *cl, cl_mem_flags flags, size_t bytes, void *host, cl_mem *buf, const char *stage,
                        tb_error *err);
 
-/* Grow-only device buffer: (re)allocates *buf when *cap < bytes. */
+/* Grow-only device buffer: (re)allocates *buf when *cap < bytes, exactly the
+ * first time and with half again as much room after that. */
 tb_status tb_cl_reserve(tb_cl *cl, cl_mem *buf, size_t *cap, size_t bytes, const char *stage, tb_error *err);
 
 /* Like tb_cl_reserve, but a reallocation keeps the first `keep` bytes. */

@@ -190,6 +190,8 @@ static int cmd_render(int argc, char **argv)
             if (steps[i] > smax) smax = steps[i];
             hits += isfinite(depth[i]) != 0;
         }
+        size_t dem_bytes, frame_bytes;
+        tb_renderer_device_bytes(&r, &dem_bytes, &frame_bytes);
         printf("{\"device\": ");
         json_string(stdout, cl.device_name);
         printf(", \"driver\": ");
@@ -199,12 +201,13 @@ static int cmd_render(int argc, char **argv)
         printf(", \"dem_size\": \"%dx%d\", \"method\": \"%s\", \"tau\": %d, \"lod_factor\": %g, \"no_lod\": %s, "
                "\"march_step\": %g, \"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
                "\"hit_fraction\": %.6f, \"steps_mean\": %.3f, \"steps_max\": %u, \"frame_ms\": %.3f, "
-               "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"mipmap_ms\": %.3f}\n",
+               "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"mipmap_ms\": %.3f, "
+               "\"dem_mib\": %.1f, \"frame_mib\": %.1f}\n",
                dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
                o.params.no_lod ? "true" : "false", o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.binned, st.split_passes,
                (double)hits / npix, sum / npix, smax, median(ms, o.frames), median(ms + o.frames, o.frames),
                median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames),
-               median(ms + 4 * o.frames, o.frames), r.mipmap_ms);
+               median(ms + 4 * o.frames, o.frames), r.mipmap_ms, dem_bytes / 1048576.0, frame_bytes / 1048576.0);
     }
 done:
     if (s) rc = fail(&err);

@@ -122,6 +122,28 @@ fail:
     return TB_ECL;
 }
 
+static size_t mem_size(cl_mem m)
+{
+    size_t n = 0;
+    if (m) clGetMemObjectInfo(m, CL_MEM_SIZE, sizeof n, &n, NULL);
+    return n;
+}
+
+void tb_renderer_device_bytes(const tb_renderer *r, size_t *per_dem, size_t *per_frame)
+{
+    *per_dem = mem_size(r->terrain.z) + mem_size(r->mip.buf) + mem_size(r->mip.levels);
+    const tb_split *sp = &r->split;
+    const tb_raster *ra = &r->raster;
+    const tb_raycast *rc = &r->raycast;
+    cl_mem frame[] = {r->frame, sp->root, sp->nodes[0], sp->nodes[1], sp->counts, sp->flags, sp->leaves, sp->boxes,
+                      sp->levelmap, ra->tile_count, ra->tile_cursor, ra->tile_list, ra->entry_box, ra->entry_t,
+                      rc->surf, rc->depth, rc->steps, rc->dummy, r->shade.colour};
+    size_t n = 0;
+    for (size_t i = 0; i < sizeof frame / sizeof frame[0]; i++) n += mem_size(frame[i]);
+    for (int i = 0; i < TB_SCAN_DEPTH; i++) n += mem_size(r->scan.sums[i]);
+    *per_frame = n;
+}
+
 void tb_renderer_release(tb_renderer *r)
 {
     if (r->frame) clReleaseMemObject(r->frame);

@@ -73,6 +73,10 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
  * to host memory; any pointer may be NULL. */
 tb_status tb_renderer_read(tb_renderer *r, uint8_t *rgba, float *depth, uint32_t *steps, tb_error *err);
 
+/* Device memory held: for the DEM (heights, max mipmap) and for frames of
+ * the sizes rendered so far (boxes, tile lists, per-pixel buffers). */
+void tb_renderer_device_bytes(const tb_renderer *r, size_t *per_dem, size_t *per_frame);
+
 void tb_renderer_release(tb_renderer *r);
 
 #endif
