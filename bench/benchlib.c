@@ -2,6 +2,7 @@
 #include "benchlib.h"
 
 #include <getopt.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -101,6 +102,30 @@ double bl_median(double *v, int n)
 {
     qsort(v, (size_t)n, sizeof *v, cmp_d);
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+int bl_depth_errors(const float *depth, const float *ref, size_t n, bl_errors *e)
+{
+    double *rel = malloc((n ? n : 1) * sizeof *rel);
+    if (!rel) return -1;
+    size_t wrong = 0, both = 0, bad = 0;
+    for (size_t i = 0; i < n; i++) {
+        int ha = isfinite(depth[i]), hb = isfinite(ref[i]);
+        if (ha != hb) {
+            wrong++;
+            bad++;
+        } else if (ha) {
+            double r = fabs((double)depth[i] - ref[i]) / ref[i];
+            rel[both++] = r;
+            bad += r > 1e-3;
+        }
+    }
+    qsort(rel, both, sizeof *rel, cmp_d);
+    *e = (bl_errors){.wrong = n ? (double)wrong / n : 0, .bad = n ? (double)bad / n : 0,
+                     .med_rel = both ? rel[both / 2] : 0, .p99_rel = both ? rel[(size_t)(0.99 * (both - 1))] : 0,
+                     .max_rel = both ? rel[both - 1] : 0};
+    free(rel);
+    return 0;
 }
 
 double bl_time(tb_renderer *r, const tb_camera *cam, const tb_render_params *p, int frames, tb_frame_stats *last)

@@ -48,6 +48,18 @@ double bl_time(tb_renderer *r, const tb_camera *cam, const tb_render_params *p, 
 
 double bl_median(double *v, int n);
 
+/* Error of a depth map against a reference (both distance from the eye, inf
+ * on a miss): the fraction of pixels with the wrong hit/miss; the median,
+ * 99th percentile and max relative depth error over pixels both hit; and
+ * `bad`, the fraction with the wrong hit/miss or a relative error above
+ * 1e-3, which ranks settings (pareto.c) and peers (embree.c, depthcmp.c). */
+typedef struct bl_errors {
+    double wrong, med_rel, p99_rel, max_rel, bad;
+} bl_errors;
+
+/* Returns 0, or -1 when out of memory. */
+int bl_depth_errors(const float *depth, const float *ref, size_t n, bl_errors *e);
+
 /* Reads the last frame back (any pointer may be NULL); exits on error. */
 void bl_read(tb_renderer *r, uint8_t *rgba, float *depth, uint32_t *steps);
 

@@ -86,16 +86,10 @@ typedef struct eb_job {
     float *depth;             /* w*h, row 0 at the top: distance from the eye, +inf on a miss */
 } eb_job;
 
-/* Error of a depth map against terrabox's exact one (bench/pareto.c's
- * definitions). */
-typedef struct eb_errors {
-    double wrong, med_rel, p99_rel, max_rel, bad;
-} eb_errors;
-
 typedef struct eb_result {
     double build_ms, frame_ms, peak_mib, resident_mib, hit_fraction;
     int have_ref;
-    eb_errors e;
+    bl_errors e; /* against --ref */
 } eb_result;
 
 static double now_ms(void)
@@ -567,12 +561,6 @@ static tb_status frames_time(eb_job *job, const eb_opts *o, double *median_ms, t
 
 /* ---- error against terrabox's exact depth ---------------------------- */
 
-static int cmp_d(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 /* The reference depth map, read before any work so that a wrong --ref
  * fails fast. */
 static tb_status read_ref(const char *path, int w, int h, float **ref, tb_error *err)
@@ -588,27 +576,10 @@ static tb_status read_ref(const char *path, int w, int h, float **ref, tb_error 
     return TB_OK;
 }
 
-static tb_status compare_ref(const float *ref, const float *depth, int w, int h, eb_errors *e, tb_error *err)
+static tb_status compare_ref(const float *ref, const float *depth, int w, int h, bl_errors *e, tb_error *err)
 {
-    size_t n = (size_t)w * h, wrong = 0, both = 0, bad = 0;
-    double *rel = malloc(n * sizeof *rel);
-    if (!rel) return tb_fail(err, TB_ENOMEM, "tb-embree: cannot allocate the error buffer");
-    for (size_t i = 0; i < n; i++) {
-        int ha = isfinite(depth[i]), hb = isfinite(ref[i]);
-        if (ha != hb) {
-            wrong++;
-            bad++;
-        } else if (ha) {
-            double r = fabs((double)depth[i] - ref[i]) / ref[i];
-            rel[both++] = r;
-            bad += r > 1e-3;
-        }
-    }
-    qsort(rel, both, sizeof *rel, cmp_d);
-    *e = (eb_errors){.wrong = (double)wrong / n, .bad = (double)bad / n,
-                     .med_rel = both ? rel[both / 2] : 0, .p99_rel = both ? rel[(size_t)(0.99 * (both - 1))] : 0,
-                     .max_rel = both ? rel[both - 1] : 0};
-    free(rel);
+    if (bl_depth_errors(depth, ref, (size_t)w * h, e))
+        return tb_fail(err, TB_ENOMEM, "tb-embree: cannot allocate the error buffer");
     return TB_OK;
 }
 

@@ -23,38 +23,25 @@ typedef struct setting {
     int is_ref;              /* B itself: its errors are zero by definition, not measured */
 } setting;
 
-static int cmp_d(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 /* Errors of (depth, rgba) against the reference (rd, rc). */
 static void measure(setting *s, const float *depth, const uint8_t *rgba, const float *rd, const uint8_t *rc,
-                    size_t n, double *scratch)
+                    size_t n)
 {
-    size_t wrong = 0, both = 0, bad = 0;
+    bl_errors e;
+    if (bl_depth_errors(depth, rd, n, &e)) {
+        fprintf(stderr, "pareto: out of memory\n");
+        exit(1);
+    }
+    s->wrong = e.wrong;
+    s->bad = e.bad;
+    s->med_rel = e.med_rel;
+    s->p99_rel = e.p99_rel;
     double se = 0;
-    for (size_t i = 0; i < n; i++) {
-        int ha = isfinite(depth[i]), hb = isfinite(rd[i]);
-        if (ha != hb) {
-            wrong++;
-            bad++;
-        } else if (ha) {
-            double e = fabs(depth[i] - rd[i]) / rd[i];
-            scratch[both++] = e;
-            bad += e > 1e-3;
-        }
+    for (size_t i = 0; i < n; i++)
         for (int c = 0; c < 3; c++) {
             double d = (double)rgba[4 * i + c] - rc[4 * i + c];
             se += d * d;
         }
-    }
-    qsort(scratch, both, sizeof *scratch, cmp_d);
-    s->wrong = (double)wrong / n;
-    s->bad = (double)bad / n;
-    s->med_rel = both ? scratch[both / 2] : 0;
-    s->p99_rel = both ? scratch[(size_t)(0.99 * (both - 1))] : 0;
     double mse = se / (3.0 * n);
     s->psnr = mse > 0 ? 10 * log10(255.0 * 255.0 / mse) : INFINITY;
 }
@@ -100,8 +87,7 @@ int main(int argc, char **argv)
     size_t n = (size_t)o.w * o.h;
     float *rd = malloc(n * sizeof *rd), *depth = malloc(n * sizeof *depth);
     uint8_t *rc = malloc(n * 4), *rgba = malloc(n * 4);
-    double *scratch = malloc(n * sizeof *scratch);
-    if (!rd || !depth || !rc || !rgba || !scratch) {
+    if (!rd || !depth || !rc || !rgba) {
         fprintf(stderr, "pareto: out of memory\n");
         return 1;
     }
@@ -120,7 +106,7 @@ int main(int argc, char **argv)
                 bl_read(r, rc, rd, NULL);
             } else {
                 bl_read(r, rgba, depth, NULL);
-                measure(&set[i], depth, rgba, rd, rc, n, scratch);
+                measure(&set[i], depth, rgba, rd, rc, n);
             }
         }
         fprintf(stderr, "pareto: round %d of %d done\n", k + 1, o.rounds);
@@ -167,7 +153,6 @@ int main(int argc, char **argv)
     free(depth);
     free(rc);
     free(rgba);
-    free(scratch);
     bl_finish(&b);
     return 0;
 }

@@ -3,8 +3,11 @@
 Pareto front joined by a line. Needs matplotlib (Debian: python3-matplotlib;
 bench only, not needed to build or test terrabox).
 
-usage: bench/plot_pareto.py bench/pareto_low.csv [out.png]"""
+usage: bench/plot_pareto.py bench/pareto_low.csv [out.png [embree.json]]
+embree.json: tb-embree --json --ref EXACT.tif of the same view, drawn as its
+own point (its error against the exact surface: it intersects triangles)."""
 import csv
+import json
 import sys
 
 import matplotlib
@@ -30,6 +33,11 @@ def main():
         pts = [r for r in rows if r["method"] == method]
         ax.scatter([float(r["frame_ms"]) for r in pts], [max(float(r["bad"]), FLOOR) for r in pts],
                    marker=marker, color=colour, label=label, s=36, alpha=0.8)
+    if len(sys.argv) > 3:
+        with open(sys.argv[3]) as f:
+            e = json.load(f)
+        ax.scatter([e["frame_ms"]], [max(e["bad"], FLOOR)], marker="D", color="tab:purple", s=48,
+                   label="Embree %s, %s (triangles)" % (e["embree"], e["mode"]))
     front = sorted((r for r in rows if r["pareto"] == "1"), key=lambda r: float(r["frame_ms"]))
     ax.plot([float(r["frame_ms"]) for r in front], [max(float(r["bad"]), FLOOR) for r in front],
             color="red", lw=1, label="Pareto front")

@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
-# Every benchmark of bench/RESULTS.md, in one go (about 15 minutes on 2 CPU
-# cores): Table 1 (tau sweep, A/B/C), the camera paths' fps, Fig. 8 (steps
-# images), error against run time (CSV and Pareto plot) and the kernel
-# microbenchmarks. Writes its outputs into bench/ and a log to bench/run-all.log.
-#   usage: bench/run-all.sh [BUILD_DIR]   (env: TERRABOX_DATA, ROUNDS=3, FRAMES=3, PATH_FRAMES=120)
+# Every benchmark of bench/RESULTS.md, in one go (about 45 minutes on 2 cores
+# of a 2 GHz Xeon): terrabox against Embree on every view and both OpenCL
+# implementations (peers.sh), Table 1 (tau sweep, A/B/C), the camera paths'
+# fps, Fig. 8 (steps images), error against run time (CSV and Pareto plot,
+# Embree as its own point) and the kernel microbenchmarks. Writes its outputs
+# into bench/ and a log to bench/run-all.log (peers.sh's raw measurements:
+# bench/peers.log).
+#   usage: bench/run-all.sh [BUILD_DIR]   (env: TERRABOX_DATA, ROUNDS=3, FRAMES=3, PATH_FRAMES=60)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 build=${1:-$here/../build}
@@ -11,23 +14,31 @@ data=${TERRABOX_DATA:-$here/../../shared/data}
 dem=$data/derived/sierra_4096.tif
 rounds=${ROUNDS:-3}
 frames=${FRAMES:-3}
-path_frames=${PATH_FRAMES:-120}
+path_frames=${PATH_FRAMES:-60}
 [ -f "$dem" ] || { echo "run-all: $dem not found (set TERRABOX_DATA)" >&2; exit 1; }
-for t in terrabox bench/tb-table1 bench/tb-fig8 bench/tb-pareto bench/tb-micro; do
+for t in terrabox bench/tb-table1 bench/tb-fig8 bench/tb-pareto bench/tb-micro bench/tb-embree bench/tb-depthcmp; do
     [ -x "$build/$t" ] || { echo "run-all: $build/$t is not built" >&2; exit 1; }
 done
 export TERRABOX_DATA=$data
+# shellcheck source=bench/views.sh
+. "$here/views.sh"
 common=(--rounds "$rounds" --frames "$frames")
 log=$here/run-all.log
 exec > >(tee "$log") 2>&1
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+echo "# run-all $(date -u +%Y-%m-%dT%H:%M:%SZ), commit $(git -C "$here" rev-parse --short HEAD 2>/dev/null || echo unknown)"
 
+echo "## Peers: A, exact A, B, C and Embree on every view, PoCL and Intel's runtime"
+ROUNDS=$rounds FRAMES=$frames RAW=$here/peers.log "$here/peers.sh" "$build"
 echo "## Table 1 (low and ground views)"
 for v in low ground; do "$build/bench/tb-table1" --view $v "${common[@]}"; done
 echo "## Camera paths ($path_frames frames each, 1600x900, tau 16)"
 for p in flythrough overview; do
     for m in boxes maxmip plain; do
         echo -n "$p $m: "
-        "$build/terrabox" render "$dem" --sx 73.4 --sy 92.6 --sz 1 --path "$here/$p.path" --frames "$path_frames" \
+        # shellcheck disable=SC2086
+        "$build/terrabox" render "$dem" $scale --path "$here/$p.path" --frames "$path_frames" \
             --no-output --method $m 2>&1 | tail -1
     done
 done
@@ -35,6 +46,10 @@ echo "## Fig. 8 (low view, 800x450 panels)"
 "$build/bench/tb-fig8" --view low --frames "$frames" --size 800x450  # panels of 800x450 keep the PNG small
 echo "## Error against run time (low view)"
 "$build/bench/tb-pareto" --view low "${common[@]}"
+# Embree on the same view, right after, as its own point on the plot.
+# shellcheck disable=SC2086
+"$build/terrabox" render "$dem" $scale ${view[low]} --no-lod --depth "$tmp/exact_low.tif" --stats > /dev/null
+"$build/bench/tb-embree" --view low --frames "$frames" --ref "$tmp/exact_low.tif" --json | tee "$here/embree_low.json"
 # Debian's python3-matplotlib lives under /usr/bin/python3, which another
 # python3 earlier on PATH (pyenv, a venv) does not see.
 py=""
@@ -42,7 +57,7 @@ for p in /usr/bin/python3 python3; do
     if "$p" -c 'import matplotlib' 2>/dev/null; then py=$p; break; fi
 done
 if [ -n "$py" ]; then
-    "$py" "$here/plot_pareto.py" "$here/pareto_low.csv" "$here/pareto_low.png"
+    "$py" "$here/plot_pareto.py" "$here/pareto_low.csv" "$here/pareto_low.png" "$here/embree_low.json"
 else
     echo "(matplotlib missing: scripts/install-bench-deps.sh installs it; no plot drawn)"
 fi

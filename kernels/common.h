@@ -110,6 +110,21 @@ constant int tb_lane_ids[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14
         *tn = fmax(fmax(ax, ay), fmax(az, 0.0f));                                              \
         *tf = fmin(fmin(bx, by), bz);                                                          \
         return *tn <= *tf;                                                                     \
+    }                                                                                          \
+                                                                                               \
+    /* tb_first_root, lane by lane. */                                                         \
+    __attribute__((always_inline)) float##N tb_first_root##N(float##N A, float##N B, float##N C,     \
+                                                             float##N tmax, float##N fa, float##N fb) \
+    {                                                                                          \
+        float##N disc = fmax(B * B - 4.0f * A * C, 0.0f);                                      \
+        float##N qq = -0.5f * (B + copysign(sqrt(disc), B));                                   \
+        float##N r1 = select((float##N)(INFINITY), C / qq, qq != 0.0f);                        \
+        float##N r2 = select((float##N)(INFINITY), qq / A, A != 0.0f);                         \
+        float##N tol = 1e-5f * tmax;                                                           \
+        float##N best = select((float##N)(INFINITY), r1, r1 >= -tol && r1 <= tmax + tol);      \
+        best = select(best, fmin(best, r2), r2 >= -tol && r2 <= tmax + tol);                   \
+        best = select(best, fa / (fa - fb) * tmax, best == INFINITY);                          \
+        return clamp(best, 0.0f, tmax);                                                        \
     }
 
 TB_LANE_RAYS(8)

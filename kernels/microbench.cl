@@ -21,58 +21,76 @@ kernel void mb_copy(global const float4 *src, global float4 *dst, uint n)
  * result is checked), or at the terrain-box entry where near_t is infinite.
  * Writes the hit t, +inf if the ray does not meet the patch in that cell. No
  * DDA, sign carry between cells, shading or step count: those are the ray
- * cast's own work, which is what the floor is the measure of. */
+ * cast's own work, which is what the floor is the measure of. Sixteen pixels
+ * of a row per work-item in float16 lanes with gathered heights, as the lane
+ * walks of A and B run (raycast_lanes), so that it is their floor. */
 kernel void mb_cell_test(global const float *z, int W, int H, constant tb_frame *frame, int w, int h,
                          global const float *near_t, float zmin, float zmax, global float *out)
 {
-    int px = get_global_id(0), py = get_global_id(1);
-    if (px >= w || py >= h) return;
-    size_t pix = (size_t)py * w + px;
-    tb_ray ray = tb_pixel_ray(frame, px, py, w, h);
-    float3 o = ray.o, d = ray.d, inv = tb_inv_dir(d);
+    int px0 = 16 * (int)get_global_id(0), py = get_global_id(1);
+    if (px0 >= w || py >= h) return;
+    size_t at = (size_t)py * w + px0;
+    int nlive = min(w - px0, 16);
+    tb_rays16 r = tb_pixel_rays16(frame, px0, py, w, h);
+    float16 ix = tb_inv_dir16(r.dx), iy = tb_inv_dir16(r.dy), iz = tb_inv_dir16(r.dz);
     int cw0 = W - 1, ch0 = H - 1;
-    float tb0, tb1;
-    int in_box = tb_ray_box(o, inv, (float3)(0.0f, 0.0f, zmin), (float3)((float)cw0, (float)ch0, zmax), &tb0, &tb1);
-    float tn = near_t[pix] - ray.t0; /* a depth, from the eye */
-    float3 p = o + (tn < INFINITY ? tn : in_box ? tb0 : 0.0f) * d;
-    int a = clamp((int)floor(p.x), 0, cw0 - 1), c = clamp((int)floor(p.y), 0, ch0 - 1);
+    float16 tb0, tb1;
+    int16 in_box = tb_ray_box16(r, ix, iy, iz, (float3)(0.0f, 0.0f, zmin), (float3)((float)cw0, (float)ch0, zmax),
+                                &tb0, &tb1);
+    float nt[16];
+    for (int i = 0; i < 16; i++) nt[i] = i < nlive ? near_t[at + i] : INFINITY;
+    float16 tn = vload16(0, nt) - r.t0; /* a depth, from the eye */
+    float16 tp = select(select((float16)(0.0f), tb0, in_box), tn, tn < INFINITY);
+    int16 a = clamp(convert_int16(floor(r.ox + tp * r.dx)), 0, cw0 - 1);
+    int16 c = clamp(convert_int16(floor(r.oy + tp * r.dy)), 0, ch0 - 1);
 
     /* The cell's t-interval: its column clipped to the terrain's z range, as
      * the DDA's interval is clipped by the terrain box. A ray that misses the
      * column gets an empty one. */
-    float t_in, t_out;
-    tb_ray_box(o, inv, (float3)((float)a, (float)c, zmin), (float3)((float)(a + 1), (float)(c + 1), zmax),
-               &t_in, &t_out);
-    t_out = fmax(t_out, t_in);
+    float16 fa = convert_float16(a), fc = convert_float16(c);
+    float16 t0x = (fa - r.ox) * ix, t1x = (fa + 1.0f - r.ox) * ix;
+    float16 t0y = (fc - r.oy) * iy, t1y = (fc + 1.0f - r.oy) * iy;
+    float16 t0z = (zmin - r.oz) * iz, t1z = (zmax - r.oz) * iz;
+    float16 t_in = fmax(fmax(fmin(t0x, t1x), fmin(t0y, t1y)), fmax(fmin(t0z, t1z), 0.0f));
+    float16 t_out = fmax(fmin(fmin(fmax(t0x, t1x), fmax(t0y, t1y)), fmax(t0z, t1z)), t_in);
 
-    size_t s00 = (size_t)c * W + a;
-    float h00 = z[s00], h10 = z[s00 + 1], h01 = z[s00 + W], h11 = z[s00 + W + 1];
-    float3 q = o + t_in * d;
-    float s0 = q.x - (float)a, q0 = q.y - (float)c;
-    float bb = h10 - h00, cc = h01 - h00, ee = h00 - h10 - h01 + h11;
+    long16 s00 = convert_long16(c) * W + convert_long16(a);
+    float16 h00 = (float16)(z[s00.s0], z[s00.s1], z[s00.s2], z[s00.s3], z[s00.s4], z[s00.s5], z[s00.s6], z[s00.s7],
+                            z[s00.s8], z[s00.s9], z[s00.sa], z[s00.sb], z[s00.sc], z[s00.sd], z[s00.se], z[s00.sf]);
+    long16 s10 = s00 + 1, s01 = s00 + W, s11 = s00 + W + 1;
+    float16 h10 = (float16)(z[s10.s0], z[s10.s1], z[s10.s2], z[s10.s3], z[s10.s4], z[s10.s5], z[s10.s6], z[s10.s7],
+                            z[s10.s8], z[s10.s9], z[s10.sa], z[s10.sb], z[s10.sc], z[s10.sd], z[s10.se], z[s10.sf]);
+    float16 h01 = (float16)(z[s01.s0], z[s01.s1], z[s01.s2], z[s01.s3], z[s01.s4], z[s01.s5], z[s01.s6], z[s01.s7],
+                            z[s01.s8], z[s01.s9], z[s01.sa], z[s01.sb], z[s01.sc], z[s01.sd], z[s01.se], z[s01.sf]);
+    float16 h11 = (float16)(z[s11.s0], z[s11.s1], z[s11.s2], z[s11.s3], z[s11.s4], z[s11.s5], z[s11.s6], z[s11.s7],
+                            z[s11.s8], z[s11.s9], z[s11.sa], z[s11.sb], z[s11.sc], z[s11.sd], z[s11.se], z[s11.sf]);
+    float16 qx = r.ox + t_in * r.dx, qy = r.oy + t_in * r.dy, qz = r.oz + t_in * r.dz;
+    float16 s0 = qx - fa, q0 = qy - fc;
+    float16 bb = h10 - h00, cc = h01 - h00, ee = h00 - h10 - h01 + h11;
     /* Height above the patch along the ray: C + B t' + A t'^2 (raycast.cl
      * with cells one texel wide). */
-    float C = q.z - (h00 + bb * s0 + cc * q0 + ee * s0 * q0);
-    float B = d.z - (bb * d.x + cc * d.y + ee * (s0 * d.y + q0 * d.x));
-    float A = -ee * d.x * d.y;
-    float L = t_out - t_in;
-    float fb = C + L * (B + L * A);
+    float16 C = qz - (h00 + bb * s0 + cc * q0 + ee * s0 * q0);
+    float16 B = r.dz - (bb * r.dx + cc * r.dy + ee * (s0 * r.dy + q0 * r.dx));
+    float16 A = -ee * r.dx * r.dy;
+    float16 L = t_out - t_in;
+    float16 fb = C + L * (B + L * A);
     /* As in raycast.cl: a sign change is a crossing; the same sign at both
      * ends with the slope changing sign means a grazing ray may dip through
      * the patch and back (the vertex case); and an end within rounding of
      * the surface is a hit, since this cell is both the ray's first and its
      * last (a surface on a box face, like flat sea at the DEM's minimum). The
      * root is solved for every pixel, so every pixel pays one full test. */
-    float hmax = fmax(fmax(h00, h10), fmax(h01, h11)), hmin = fmin(fmin(h00, h10), fmin(h01, h11));
-    float tol = 4.0f * FLT_EPSILON * (fabs(o.z) + fabs(t_in * d.z) + fmax(fabs(hmax), fabs(hmin)));
-    float r = tb_first_root(A, B, C, L, C, fb);
-    float root = fabs(C) <= tol ? 0.0f : ((C < 0.0f) != (fb < 0.0f) || fb == 0.0f) ? r : -1.0f;
-    if (root < 0.0f && (B < 0.0f) != (B + 2.0f * A * L < 0.0f)) {
-        float tvx = -B / (2.0f * A);
-        float fv = C + tvx * (B + tvx * A);
-        if ((fv < 0.0f) != (C < 0.0f) || fv == 0.0f) root = tb_first_root(A, B, C, tvx, C, fv);
-    }
-    if (root < 0.0f && fabs(fb) <= tol) root = L;
-    int hole = isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11);
-    out[pix] = root >= 0.0f && !hole ? ray.t0 + (t_in + root) : INFINITY;
+    float16 hmax = fmax(fmax(h00, h10), fmax(h01, h11)), hmin = fmin(fmin(h00, h10), fmin(h01, h11));
+    float16 tol = 4.0f * FLT_EPSILON * (fabs(r.oz) + fabs(t_in * r.dz) + fmax(fabs(hmax), fabs(hmin)));
+    int16 crosses = (C < 0.0f) != (fb < 0.0f) || fb == 0.0f;
+    float16 tvx = -B / (2.0f * A);
+    float16 fv = C + tvx * (B + tvx * A);
+    int16 dips = !crosses && (B < 0.0f) != (B + 2.0f * A * L < 0.0f) && ((fv < 0.0f) != (C < 0.0f) || fv == 0.0f);
+    float16 rt = tb_first_root16(A, B, C, select(tvx, L, crosses), C, select(fv, fb, crosses));
+    float16 root = select(select((float16)(-1.0f), rt, crosses || dips), (float16)(0.0f), fabs(C) <= tol);
+    root = select(root, L, root < 0.0f && fabs(fb) <= tol);
+    int16 hole = isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11);
+    float res[16];
+    vstore16(select((float16)(INFINITY), r.t0 + (t_in + root), root >= 0.0f && !hole), 0, res);
+    for (int i = 0; i < nlive; i++) out[at + i] = res[i];
 }

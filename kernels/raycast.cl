@@ -291,20 +291,6 @@ __attribute__((always_inline)) lint tb_map_level_l(global const int *levelmap, i
 }
 #endif
 
-/* tb_first_root, lane by lane. */
-__attribute__((always_inline)) lfloat tb_first_root_l(lfloat A, lfloat B, lfloat C, lfloat tmax, lfloat fa, lfloat fb)
-{
-    lfloat disc = fmax(B * B - 4.0f * A * C, 0.0f);
-    lfloat qq = -0.5f * (B + copysign(sqrt(disc), B));
-    lfloat r1 = select((lfloat)(INFINITY), C / qq, qq != 0.0f);
-    lfloat r2 = select((lfloat)(INFINITY), qq / A, A != 0.0f);
-    lfloat tol = 1e-5f * tmax;
-    lfloat best = select((lfloat)(INFINITY), r1, r1 >= -tol && r1 <= tmax + tol);
-    best = select(best, fmin(best, r2), r2 >= -tol && r2 <= tmax + tol);
-    best = select(best, fa / (fa - fb) * tmax, best == INFINITY);
-    return clamp(best, 0.0f, tmax);
-}
-
 kernel void raycast_lanes(global const float *z, int W, int H, constant tb_frame *frame, int w, int h,
                           global const int *entry_box, global const float *entry_t,
                           global const int *levelmap, int map_w, int ltau,
@@ -413,7 +399,7 @@ kernel void raycast_lanes(global const float *z, int W, int H, constant tb_frame
             lfloat fv = C + tvx * (B + tvx * A);
             lint dips = !at_entry && !crosses && (B < 0.0f) != (B + 2.0f * A * L < 0.0f) &&
                         ((fv < 0.0f) != (C < 0.0f) || fv == 0.0f);
-            lfloat rt = tb_first_root_l(A, B, C, select(tvx, L, crosses), C, select(fv, fb, crosses));
+            lfloat rt = TB_CAT(tb_first_root, TB_LANES)(A, B, C, select(tvx, L, crosses), C, select(fv, fb, crosses));
             lfloat root = select(select((lfloat)(-1.0f), rt, crosses || dips), (lfloat)(0.0f), at_entry);
             root = select(root, L, root < 0.0f && last && fabs(fb) <= tol);
             hit = test && root >= 0.0f;

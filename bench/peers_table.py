@@ -1,0 +1,69 @@
+#!/usr/bin/env python3
+"""The table of bench/peers.sh from its raw log (one JSON object a line):
+medians over rounds, ratios to Embree's packets of the same implementation's
+run, and the errors against exact A. Usage: peers_table.py RAW.log"""
+import json
+import statistics
+import sys
+from collections import defaultdict
+
+ORDER = ["A", "exact A", "B", "C", "Embree", "Embree 1-ray"]
+
+
+def main(path):
+    runs = defaultdict(list)
+    errors = {}
+    impls, views, devices = [], [], {}
+    with open(path) as f:
+        for line in f:
+            rec = json.loads(line)
+            key = (rec["impl"], rec["view"])
+            if rec["impl"] not in impls:
+                impls.append(rec["impl"])
+            if rec["view"] not in views:
+                views.append(rec["view"])
+            if rec["renderer"].endswith(" error"):
+                errors[key + (rec["renderer"][:-6],)] = rec["run"]
+            else:
+                runs[key + (rec["renderer"],)].append(rec["run"])
+                if "device" in rec["run"]:
+                    devices[rec["impl"]] = "%s (%s)" % (rec["run"]["device"], rec["run"]["driver"])
+    for impl in impls:
+        print("\n%s: %s\n" % (impl, devices.get(impl, "?")))
+        print("| view | renderer | frame ms | x Embree | steps/ray | set-up ms | memory MiB | bad vs exact A |")
+        print("|---|---|---:|---:|---:|---:|---:|---:|")
+        for v in views:
+            med = {}
+            for r in ORDER:
+                rs = runs.get((impl, v, r))
+                if rs:
+                    med[r] = statistics.median(x["frame_ms"] for x in rs)
+            emb = med.get("Embree")
+            for r in ORDER:
+                rs = runs.get((impl, v, r))
+                if not rs:
+                    continue
+                last = rs[-1]
+                ratio = "%.2f" % (med[r] / emb) if emb else "-"
+                if r.startswith("Embree"):
+                    steps, setup = "-", "%.0f" % statistics.median(x["build_ms"] for x in rs)
+                    mem = "%.0f" % last["memory_mib"]
+                    e = errors.get((impl, v, "Embree"))
+                else:
+                    steps, setup = "%.2f" % last["steps_mean"], "%.0f" % statistics.median(x["mipmap_ms"] for x in rs)
+                    mem = "%.0f" % (last["dem_mib"] + last["frame_mib"])
+                    e = errors.get((impl, v, "A")) if r == "A" else None
+                bad = "%.3f%%" % (100 * e["bad"]) if e else ("0 (exact)" if r in ("exact A", "B", "C") else "-")
+                print("| %s | %s | %.1f | %s | %s | %s | %s | %s |" % (v, r, med[r], ratio, steps, setup, mem, bad))
+        print()
+        for v in views:
+            m = {r: statistics.median(x["frame_ms"] for x in runs[(impl, v, r)])
+                 for r in ORDER if runs.get((impl, v, r))}
+            if "A" in m and "B" in m and "C" in m:
+                print("- %s: A:B %.1fx, A:C %.1fx, exact A:B %.1fx; A at %.2f of Embree's frame time, exact A at %.2f"
+                      % (v, m["B"] / m["A"], m["C"] / m["A"], m["B"] / m["exact A"], m["A"] / m["Embree"],
+                         m["exact A"] / m["Embree"]))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
