@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Every benchmark of bench/RESULTS.md, in one go (about 45 minutes on 2 cores
-# of a 2 GHz Xeon): terrabox against Embree on every view and both OpenCL
+# Every benchmark of bench/RESULTS.md, in one go (27 minutes on 2 cores of a
+# 2 GHz Xeon): terrabox against Embree on every view and both OpenCL
 # implementations (peers.sh), Table 1 (tau sweep, A/B/C), the camera paths'
 # fps, Fig. 8 (steps images), error against run time (CSV and Pareto plot,
 # Embree as its own point) and the kernel microbenchmarks. Writes its outputs
@@ -20,6 +20,9 @@ for t in terrabox bench/tb-table1 bench/tb-fig8 bench/tb-pareto bench/tb-micro b
     [ -x "$build/$t" ] || { echo "run-all: $build/$t is not built" >&2; exit 1; }
 done
 export TERRABOX_DATA=$data
+# tb-micro records the commit of its build's configuration; the one run is this.
+TB_COMMIT=$(git -C "$here" rev-parse --short HEAD 2>/dev/null || echo unknown)
+export TB_COMMIT
 # shellcheck source=bench/views.sh
 . "$here/views.sh"
 common=(--rounds "$rounds" --frames "$frames")
@@ -27,7 +30,7 @@ log=$here/run-all.log
 exec > >(tee "$log") 2>&1
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-echo "# run-all $(date -u +%Y-%m-%dT%H:%M:%SZ), commit $(git -C "$here" rev-parse --short HEAD 2>/dev/null || echo unknown)"
+echo "# run-all $(date -u +%Y-%m-%dT%H:%M:%SZ), commit $TB_COMMIT"
 
 echo "## Peers: A, exact A, B, C and Embree on every view, PoCL and Intel's runtime"
 ROUNDS=$rounds FRAMES=$frames RAW=$here/peers.log "$here/peers.sh" "$build"

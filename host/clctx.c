@@ -45,7 +45,7 @@ typedef struct device_list {
 /* PoCL's default work-group method (loopvec) tries to vectorize each
  * work-group's loop over work-items; terrabox's heavy kernels carry their
  * lanes themselves (float16 rays), and the plain loops method compiles them
- * 15% to 20% faster (bench/RESULTS.md, 2026-12-16). Set before PoCL builds
+ * 13% to 20% faster (bench/RESULTS.md, 2026-12-16). Set before PoCL builds
  * anything; a value the user chose is kept. Other implementations ignore it. */
 static void prefer_pocl_loops(void)
 {
