@@ -33,7 +33,7 @@ add_custom_command(
   COMMENT "Embedding OpenCL kernels")
 
 add_library(tbcore STATIC
-  host/status.c
+  host/status.c host/args.c
   host/dem.c host/dem_tiff.c host/dem_hgt.c host/dem_png.c host/dem_procedural.c
   host/image_io.c host/tiff_log.c host/heatmap.c
   host/camera.c host/terrain.c

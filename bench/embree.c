@@ -35,6 +35,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "args.h"
 #include "benchlib.h"
 #include "image_io.h"
 
@@ -138,34 +139,12 @@ static void usage(FILE *out)
             names);
 }
 
+/* A number within [lo, hi] (tb_arg_double checks that it is one). */
 static tb_status parse_num(const char *opt, const char *s, double lo, double hi, double *v, tb_error *err)
 {
-    char *end;
-    *v = strtod(s, &end);
-    if (end == s || *end || !(*v >= lo && *v <= hi))
-        return tb_fail(err, TB_EUSAGE, "%s: '%s' is not a number in [%g, %g]", opt, s, lo, hi);
-    return TB_OK;
-}
-
-static tb_status parse_vec3(const char *opt, const char *s, double v[3], tb_error *err)
-{
-    char *end;
-    const char *p = s;
-    for (int i = 0; i < 3; i++) {
-        v[i] = strtod(p, &end);
-        if (end == p || !isfinite(v[i]) || *end != (i < 2 ? ',' : '\0'))
-            return tb_fail(err, TB_EUSAGE, "%s: '%s' is not three numbers X,Y,Z", opt, s);
-        p = end + 1;
-    }
-    return TB_OK;
-}
-
-static tb_status parse_int(const char *opt, const char *s, int lo, int hi, int *v, tb_error *err)
-{
-    double d;
-    tb_status st = parse_num(opt, s, lo, hi, &d, err);
-    if (!st && d != (int)d) st = tb_fail(err, TB_EUSAGE, "%s: '%s' is not an integer", opt, s);
-    *v = (int)d;
+    tb_status st = tb_arg_double(opt, s, v, err);
+    if (!st && !(*v >= lo && *v <= hi))
+        st = tb_fail(err, TB_EUSAGE, "%s: '%s' is not a number in [%g, %g]", opt, s, lo, hi);
     return st;
 }
 
@@ -181,17 +160,13 @@ static tb_status parse_opt(int c, const char *arg, eb_opts *o, tb_error *err)
     case O_SY: o->has_sy = 1; return parse_num("--sy", arg, 1e-12, 1e12, &o->sy, err);
     case O_SZ: o->has_sz = 1; return parse_num("--sz", arg, 1e-12, 1e12, &o->sz, err);
     case O_VIEW: o->view = arg; return TB_OK;
-    case O_EYE: o->has_eye = 1; return parse_vec3("--eye", arg, o->cam.eye, err);
-    case O_AT: o->has_at = 1; return parse_vec3("--at", arg, o->cam.at, err);
+    case O_EYE: o->has_eye = 1; return tb_arg_vec3("--eye", arg, o->cam.eye, err);
+    case O_AT: o->has_at = 1; return tb_arg_vec3("--at", arg, o->cam.at, err);
     case O_FOV: return parse_num("--fov", arg, 1e-6, 179.999999, &o->cam.fov, err);
-    case O_SIZE:
-        if (sscanf(arg, "%dx%d", &o->cam.w, &o->cam.h) != 2 || o->cam.w < 1 || o->cam.h < 1 ||
-            o->cam.w > 16384 || o->cam.h > 16384)
-            return tb_fail(err, TB_EUSAGE, "--size: '%s' is not WxH with sides in [1, 16384]", arg);
-        return TB_OK;
-    case O_FRAMES: return parse_int("--frames", arg, 1, MAX_FRAMES, &o->frames, err);
-    case O_BUILDS: return parse_int("--builds", arg, 1, MAX_BUILDS, &o->builds, err);
-    case O_THREADS: return parse_int("--threads", arg, 1, 1024, &o->threads, err);
+    case O_SIZE: return tb_arg_size(arg, &o->cam.w, &o->cam.h, err);
+    case O_FRAMES: return tb_arg_int("--frames", arg, 1, MAX_FRAMES, &o->frames, err);
+    case O_BUILDS: return tb_arg_int("--builds", arg, 1, MAX_BUILDS, &o->builds, err);
+    case O_THREADS: return tb_arg_int("--threads", arg, 1, 1024, &o->threads, err);
     case O_SINGLE: o->single = 1; return TB_OK;
     case O_QUALITY:
         if (!strcmp(arg, "low")) o->quality = RTC_BUILD_QUALITY_LOW;

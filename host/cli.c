@@ -1,5 +1,7 @@
 #include "cli.h"
 
+#include "args.h"
+
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
@@ -61,60 +63,6 @@ void tb_cli_render_help(FILE *out)
           out);
 }
 
-static tb_status parse_vec3(const char *opt, const char *s, double v[3], tb_error *err)
-{
-    char *end;
-    const char *p = s;
-    for (int i = 0; i < 3; i++) {
-        errno = 0;
-        v[i] = strtod(p, &end);
-        if (end == p || errno == ERANGE || !isfinite(v[i]) || (i < 2 && *end != ',') || (i == 2 && *end != '\0'))
-            return tb_fail(err, TB_EUSAGE, "%s: '%s' is not three finite numbers X,Y,Z", opt, s);
-        p = end + 1;
-    }
-    return TB_OK;
-}
-
-static tb_status parse_double(const char *opt, const char *s, double *v, tb_error *err)
-{
-    char *end;
-    errno = 0;
-    *v = strtod(s, &end);
-    if (end == s || *end != '\0' || errno == ERANGE || !isfinite(*v))
-        return tb_fail(err, TB_EUSAGE, "%s: '%s' is not a finite number", opt, s);
-    return TB_OK;
-}
-
-static tb_status parse_int(const char *opt, const char *s, long lo, long hi, int *v, tb_error *err)
-{
-    char *end;
-    errno = 0;
-    long x = strtol(s, &end, 10);
-    if (end == s || *end != '\0' || errno == ERANGE || x < lo || x > hi)
-        return tb_fail(err, TB_EUSAGE, "%s: '%s' is not an integer in [%ld, %ld]", opt, s, lo, hi);
-    *v = (int)x;
-    return TB_OK;
-}
-
-static tb_status parse_size(const char *s, int *w, int *h, tb_error *err)
-{
-    char *end;
-    errno = 0;
-    long a = strtol(s, &end, 10);
-    if (end == s || (*end != 'x' && *end != 'X')) goto bad;
-    const char *p = end + 1;
-    long b = strtol(p, &end, 10);
-    if (end == p || *end != '\0' || errno == ERANGE) goto bad;
-    /* 16384 per side keeps every per-pixel buffer (w*h*4 bytes) far from overflow. */
-    if (a < 1 || b < 1 || a > 16384 || b > 16384)
-        return tb_fail(err, TB_EUSAGE, "--size: %s is outside 1x1 .. 16384x16384", s);
-    *w = (int)a;
-    *h = (int)b;
-    return TB_OK;
-bad:
-    return tb_fail(err, TB_EUSAGE, "--size: '%s' is not WxH", s);
-}
-
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
     O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT
@@ -151,7 +99,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         case O_STEPS: o->steps = optarg; break;
         case O_STATS: o->stats = 1; break;
         case O_FRAMES:
-            s = parse_int("--frames", optarg, 1, 100000, &o->frames, err);
+            s = tb_arg_int("--frames", optarg, 1, 100000, &o->frames, err);
             o->has_frames = 1;
             break;
         case O_PATH: o->path = optarg; break;
@@ -162,34 +110,34 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
                 s = tb_fail(err, TB_EUSAGE, "--method: '%s' is not boxes, plain, maxmip or march", optarg);
             break;
         case O_STEP:
-            s = parse_double("--step", optarg, &o->params.march_step, err);
+            s = tb_arg_double("--step", optarg, &o->params.march_step, err);
             if (!s && !(o->params.march_step >= 1e-3 && o->params.march_step <= 1e6))
                 s = tb_fail(err, TB_EUSAGE, "--step: %s is outside [0.001, 1e6] texels", optarg);
             break;
         case O_TAU:
-            s = parse_int("--tau", optarg, 1, 1 << 20, &o->params.tau, err);
+            s = tb_arg_int("--tau", optarg, 1, 1 << 20, &o->params.tau, err);
             if (!s && (o->params.tau & (o->params.tau - 1)))
                 s = tb_fail(err, TB_EUSAGE, "--tau: %d is not a power of two", o->params.tau);
             break;
         case O_LOD:
-            s = parse_double("--lod-factor", optarg, &o->params.lod_factor, err);
+            s = tb_arg_double("--lod-factor", optarg, &o->params.lod_factor, err);
             if (!s && !(o->params.lod_factor > 0))
                 s = tb_fail(err, TB_EUSAGE, "--lod-factor: %s must be positive", optarg);
             break;
         case O_NOLOD: o->params.no_lod = 1; break;
-        case O_EYE: s = parse_vec3("--eye", optarg, o->cam.eye, err); o->has_eye = 1; break;
-        case O_AT: s = parse_vec3("--at", optarg, o->cam.at, err); o->has_at = 1; break;
-        case O_UP: s = parse_vec3("--up", optarg, o->cam.up, err); break;
+        case O_EYE: s = tb_arg_vec3("--eye", optarg, o->cam.eye, err); o->has_eye = 1; break;
+        case O_AT: s = tb_arg_vec3("--at", optarg, o->cam.at, err); o->has_at = 1; break;
+        case O_UP: s = tb_arg_vec3("--up", optarg, o->cam.up, err); break;
         case O_FOV:
-            s = parse_double("--fov", optarg, &o->cam.fov, err);
+            s = tb_arg_double("--fov", optarg, &o->cam.fov, err);
             if (!s && !(o->cam.fov > 0 && o->cam.fov < 180))
                 s = tb_fail(err, TB_EUSAGE, "--fov: %s is outside (0, 180) degrees", optarg);
             break;
-        case O_SIZE: s = parse_size(optarg, &o->cam.w, &o->cam.h, err); break;
+        case O_SIZE: s = tb_arg_size(optarg, &o->cam.w, &o->cam.h, err); break;
         case O_SX: case O_SY: case O_SZ: {
             const char *name = c == O_SX ? "--sx" : c == O_SY ? "--sy" : "--sz";
             double *v = c == O_SX ? &o->sx : c == O_SY ? &o->sy : &o->sz;
-            s = parse_double(name, optarg, v, err);
+            s = tb_arg_double(name, optarg, v, err);
             if (!s && !(*v > 0 && *v < 1e12)) s = tb_fail(err, TB_EUSAGE, "%s: %s must be in (0, 1e12)", name, optarg);
             *(c == O_SX ? &o->has_sx : c == O_SY ? &o->has_sy : &o->has_sz) = 1;
             break;
