@@ -17,7 +17,12 @@ frames=${FRAMES:-3}
 path_frames=${PATH_FRAMES:-60}
 [ -f "$dem" ] || { echo "run-all: $dem not found (set TERRABOX_DATA)" >&2; exit 1; }
 for t in terrabox bench/tb-table1 bench/tb-fig8 bench/tb-pareto bench/tb-micro bench/tb-embree bench/tb-depthcmp; do
-    [ -x "$build/$t" ] || { echo "run-all: $build/$t is not built" >&2; exit 1; }
+    if [ ! -x "$build/$t" ]; then
+        echo "run-all: $build/$t is not built" >&2
+        [ "$t" = bench/tb-embree ] &&
+            echo "run-all: tb-embree needs Embree 3 (scripts/install-bench-deps.sh), then re-run cmake" >&2
+        exit 1
+    fi
 done
 export TERRABOX_DATA=$data
 # tb-micro records the commit of its build's configuration; the one run is this.
