@@ -123,6 +123,23 @@ static dem_reader pick_reader(const unsigned char *m, size_t n, const char *path
     return NULL;
 }
 
+/* A height of +-inf is no height: a void, as the GeoTIFFs that write one
+ * mean it (and a default camera or a box cannot be built on it). */
+static void infinite_to_nodata(tb_dem *dem)
+{
+    size_t n = (size_t)dem->width * dem->height, inf = 0, first = 0;
+    for (size_t i = 0; i < n; i++)
+        if (isinf(dem->h[i])) {
+            if (!inf++) first = i;
+            dem->h[i] = NAN;
+        }
+    if (!inf) return;
+    size_t len = strlen(dem->note);
+    snprintf(dem->note + len, sizeof dem->note - len, "%s%zu infinite sample%s (the first at column %zu, row %zu) "
+             "read as nodata", len ? "; " : "", inf, inf == 1 ? "" : "s", first % (size_t)dem->width,
+             first / (size_t)dem->width);
+}
+
 static tb_status dem_read(const char *path, tb_dem *dem, int header_only, tb_error *err)
 {
     memset(dem, 0, sizeof *dem);
@@ -147,6 +164,7 @@ static tb_status dem_read(const char *path, tb_dem *dem, int header_only, tb_err
         dem->min = dem->max = NAN;
         dem->nodata_count = 0;
     } else {
+        infinite_to_nodata(dem);
         tb_dem_update_stats(dem);
     }
     return TB_OK;

@@ -19,11 +19,14 @@ typedef struct tb_dem {
     double sx, sy, sz;   /* world units per column, per row, per raw unit */
     int scale_from_file; /* 1 when sx, sy came from the file's georeferencing */
     char format[32];     /* "GeoTIFF", "TIFF", "SRTM hgt", "PNG", "procedural" */
-    char sample_type[16];/* "uint8", "uint16", "int16", "float32" */
+    char sample_type[16];/* "uint8", "uint16", "int16", "int32", "uint32", "float32", "float64" */
     int has_nodata;      /* the file declares a nodata value */
     double nodata;       /* that value (raw units) */
     size_t nodata_count; /* samples that are NaN in h */
     float min, max;      /* over samples that are not nodata; NaN if all are */
+    char note[192];      /* what the loader changed that the user should know
+                            (precision lost to float32, infinite samples read as
+                            nodata); empty if nothing */
 } tb_dem;
 
 /* What `terrabox info` prints: every field of tb_dem but the samples, read
@@ -31,7 +34,8 @@ typedef struct tb_dem {
 typedef tb_dem tb_dem_info;
 
 /* Loads path, choosing the reader from the file's magic bytes (TIFF, PNG) or,
- * for raw SRTM, its .hgt extension and length. On failure dem is left empty,
+ * for raw SRTM, its .hgt extension and length. Infinite samples become nodata
+ * (NaN), counted in dem->note. On failure dem is left empty,
  * err names the file and the problem, and the status is TB_EIO or TB_EFORMAT
  * (TB_ELIMIT for absurd sizes, TB_ENOMEM when allocation fails). */
 tb_status tb_dem_load(const char *path, tb_dem *dem, tb_error *err);

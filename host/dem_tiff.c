@@ -41,14 +41,24 @@
 /* Our tile buffer: larger tiles are taken as a corrupt header. */
 #define TIFF_MAX_TILE_BYTES ((uint64_t)1 << 30)
 
-typedef enum { S_UINT8, S_UINT16, S_INT16, S_FLOAT32 } sample_kind;
+typedef enum { S_UINT8, S_UINT16, S_INT16, S_FLOAT32, S_INT32, S_UINT32, S_FLOAT64 } sample_kind;
 
 typedef struct tiff_layout {
     uint32_t width, height;
     sample_kind kind;
     int bytes;        /* per sample */
     float nodata;     /* valid when dem->has_nodata */
+    double nodata_d;  /* the same, for the wider types (compared before rounding) */
 } tiff_layout;
+
+/* What converting the wider types to float32 did: samples that changed in
+ * rounding (integers beyond 2^24 in magnitude, float64 with more digits), the
+ * largest change, and float64 samples beyond float32's range (an error). */
+typedef struct tiff_rounding {
+    size_t changed, too_large;
+    size_t first_too_large; /* sample index */
+    double worst, too_large_value;
+} tiff_rounding;
 
 static TIFF *tiff_open(const char *path, tb_tiff_log *log)
 {
@@ -113,6 +123,9 @@ static tb_status tiff_sample_kind(TIFF *tif, const char *path, tiff_layout *lay,
         {SAMPLEFORMAT_UINT, 16, S_UINT16, "uint16"},
         {SAMPLEFORMAT_INT, 16, S_INT16, "int16"},
         {SAMPLEFORMAT_IEEEFP, 32, S_FLOAT32, "float32"},
+        {SAMPLEFORMAT_INT, 32, S_INT32, "int32"},
+        {SAMPLEFORMAT_UINT, 32, S_UINT32, "uint32"},
+        {SAMPLEFORMAT_IEEEFP, 64, S_FLOAT64, "float64"},
     };
     for (size_t i = 0; i < sizeof known / sizeof known[0]; i++) {
         if (known[i].fmt == fmt && known[i].bps == bps) {
@@ -126,7 +139,7 @@ static tb_status tiff_sample_kind(TIFF *tif, const char *path, tiff_layout *lay,
                       : fmt == SAMPLEFORMAT_INT ? "signed integer"
                       : fmt == SAMPLEFORMAT_IEEEFP ? "floating-point" : "unknown-format";
     return tb_fail(err, TB_EFORMAT,
-                   "%s: unsupported sample type: %u-bit %s (supported: uint8, uint16, int16, float32)",
+                   "%s: unsupported sample type: %u-bit %s (supported: uint8, uint16, int16, int32, uint32, float32, float64)",
                    path, (unsigned)bps, fname);
 }
 
@@ -244,6 +257,7 @@ static void tiff_nodata(TIFF *tif, tiff_layout *lay, tb_dem *dem)
     dem->has_nodata = 1;
     dem->nodata = v;
     lay->nodata = (float)v;
+    lay->nodata_d = v;
 }
 
 static tb_status tiff_header(TIFF *tif, const char *path, tiff_layout *lay, tb_dem *dem,
@@ -266,25 +280,48 @@ static tb_status tiff_header(TIFF *tif, const char *path, tiff_layout *lay, tb_d
 }
 
 /* Converts n samples of src (native byte order: libtiff swaps) to float,
- * mapping the nodata value to NaN. */
+ * mapping the nodata value to NaN. at: the index of the first sample in the
+ * DEM, for rounding's report. */
 static void tiff_convert(const unsigned char *src, float *dst, size_t n, const tiff_layout *lay,
-                         int has_nodata)
+                         int has_nodata, size_t at, tiff_rounding *rd)
 {
     for (size_t i = 0; i < n; i++) {
         float v;
+        double wide;
         switch (lay->kind) {
         case S_UINT8: v = src[i]; break;
         case S_UINT16: { uint16_t x; memcpy(&x, src + 2 * i, 2); v = x; break; }
         case S_INT16: { int16_t x; memcpy(&x, src + 2 * i, 2); v = x; break; }
-        default: memcpy(&v, src + 4 * i, 4); break;
+        case S_FLOAT32: memcpy(&v, src + 4 * i, 4); break;
+        default:
+            if (lay->kind == S_INT32) { int32_t x; memcpy(&x, src + 4 * i, 4); wide = x; }
+            else if (lay->kind == S_UINT32) { uint32_t x; memcpy(&x, src + 4 * i, 4); wide = x; }
+            else memcpy(&wide, src + 8 * i, 8);
+            /* The nodata value is compared as written, before rounding. */
+            if (has_nodata && wide == lay->nodata_d) {
+                dst[i] = NAN;
+                continue;
+            }
+            v = (float)wide;
+            if (isfinite(wide) && !isfinite(v)) {
+                if (!rd->too_large++) {
+                    rd->first_too_large = at + i;
+                    rd->too_large_value = wide;
+                }
+            } else if (isfinite(wide) && (double)v != wide) {
+                rd->changed++;
+                rd->worst = fmax(rd->worst, fabs((double)v - wide));
+            }
+            dst[i] = v;
+            continue;
         }
-        /* Every integer sample is exact in float, so comparing floats is exact. */
+        /* Every 8- and 16-bit integer is exact in float, so comparing floats is exact. */
         dst[i] = has_nodata && v == lay->nodata ? NAN : v;
     }
 }
 
 static tb_status tiff_read_tiles(TIFF *tif, const char *path, const tiff_layout *lay, tb_dem *dem,
-                                 tb_tiff_log *log, tb_error *err)
+                                 tb_tiff_log *log, tiff_rounding *rd, tb_error *err)
 {
     uint32_t tw = 0, th = 0;
     if (!TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw) || !TIFFGetField(tif, TIFFTAG_TILELENGTH, &th) ||
@@ -315,9 +352,10 @@ static tb_status tiff_read_tiles(TIFF *tif, const char *path, const tiff_layout 
                              path, tile, x, y, tb_tiff_log_why(log));
                 break;
             }
-            for (uint32_t r = 0; r < rows; r++)
-                tiff_convert(buf + (size_t)r * tw * lay->bytes,
-                             dem->h + (size_t)(y + r) * lay->width + x, cols, lay, dem->has_nodata);
+            for (uint32_t r = 0; r < rows; r++) {
+                size_t at = (size_t)(y + r) * lay->width + x;
+                tiff_convert(buf + (size_t)r * tw * lay->bytes, dem->h + at, cols, lay, dem->has_nodata, at, rd);
+            }
         }
     }
     free(buf);
@@ -327,7 +365,7 @@ static tb_status tiff_read_tiles(TIFF *tif, const char *path, const tiff_layout 
 /* Strips go row by row: TIFFReadScanline copes with any compression and with
  * huge single-strip files without a strip-sized buffer. */
 static tb_status tiff_read_strips(TIFF *tif, const char *path, const tiff_layout *lay,
-                                  tb_dem *dem, tb_tiff_log *log, tb_error *err)
+                                  tb_dem *dem, tb_tiff_log *log, tiff_rounding *rd, tb_error *err)
 {
     tmsize_t lsize = TIFFScanlineSize(tif);
     if (lsize <= 0 || (uint64_t)lsize < (uint64_t)lay->width * (uint64_t)lay->bytes)
@@ -342,7 +380,8 @@ static tb_status tiff_read_strips(TIFF *tif, const char *path, const tiff_layout
             st = tb_fail(err, TB_EFORMAT, "%s: cannot decode row %u: %s", path, y, tb_tiff_log_why(log));
             break;
         }
-        tiff_convert(buf, dem->h + (size_t)y * lay->width, lay->width, lay, dem->has_nodata);
+        tiff_convert(buf, dem->h + (size_t)y * lay->width, lay->width, lay, dem->has_nodata,
+                     (size_t)y * lay->width, rd);
     }
     free(buf);
     return st;
@@ -369,6 +408,21 @@ static tb_status tiff_size_plausible(TIFF *tif, const char *path, const tiff_lay
     return TB_OK;
 }
 
+/* The kernels hold heights in float32: a float64 sample beyond its range is
+ * an error naming it; samples rounding changed are said in dem->note. */
+static tb_status tiff_rounding_report(const char *path, tb_dem *dem, const tiff_rounding *rd, tb_error *err)
+{
+    if (rd->too_large)
+        return tb_fail(err, TB_EFORMAT,
+                       "%s: %zu %s sample%s beyond float32's range (+-3.4e38), the first %g at column %zu, row %zu",
+                       path, rd->too_large, dem->sample_type, rd->too_large == 1 ? "" : "s", rd->too_large_value,
+                       rd->first_too_large % (size_t)dem->width, rd->first_too_large / (size_t)dem->width);
+    if (rd->changed)
+        snprintf(dem->note, sizeof dem->note, "%zu %s sample%s rounded to float32 (by at most %g raw units)",
+                 rd->changed, dem->sample_type, rd->changed == 1 ? "" : "s", rd->worst);
+    return TB_OK;
+}
+
 tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_error *err)
 {
     memset(dem, 0, sizeof *dem);
@@ -389,9 +443,11 @@ tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_er
     if (st == TB_OK && !header_only) {
         log.text[0] = '\0'; /* a complaint about some tag must not mask a decode error */
         st = tb_dem_alloc(dem, dem->width, dem->height, path, err);
+        tiff_rounding rd = {0, 0, 0, 0, 0};
         if (st == TB_OK)
-            st = TIFFIsTiled(tif) ? tiff_read_tiles(tif, path, &lay, dem, &log, err)
-                                  : tiff_read_strips(tif, path, &lay, dem, &log, err);
+            st = TIFFIsTiled(tif) ? tiff_read_tiles(tif, path, &lay, dem, &log, &rd, err)
+                                  : tiff_read_strips(tif, path, &lay, dem, &log, &rd, err);
+        if (st == TB_OK) st = tiff_rounding_report(path, dem, &rd, err);
     }
     TIFFClose(tif);
     if (st != TB_OK)

@@ -103,6 +103,7 @@ static int cmd_render(int argc, char **argv)
     uint32_t *steps = NULL;
     tb_status s = o.dem ? tb_dem_load(o.dem, &dem, &err) : tb_dem_procedural(1025, 1025, 1, &dem, &err);
     if (s) goto done;
+    if (dem.note[0]) fprintf(stderr, "terrabox: %s: %s\n", o.dem, dem.note);
     double sx = o.has_sx ? o.sx : dem.sx, sy = o.has_sy ? o.sy : dem.sy, sz = o.has_sz ? o.sz : dem.sz;
     /* The file's scales get the bounds the options have: outside them 1/s
      * overflows float32 in the kernels. */

@@ -98,6 +98,10 @@ TERRABOX_FAULT=bogus expect 2 "TERRABOX_FAULT=bogus" -- render $small -o "$tmp/o
 
 # Successes: the default scene, every output, stats as one JSON line.
 expect 0 "" -- render $small -o "$tmp/ok.png" --depth "$tmp/ok.tif" --steps "$tmp/steps.png"
+# That depth map, sky (+inf) in its top rows, as a float32 DEM: its infinite
+# samples are nodata, said once, and the default camera still works.
+expect 0 "ok.tif: [0-9]+ infinite samples \(the first at column 0, row 0\) read as nodata" \
+    -- render "$tmp/ok.tif" $small -o "$tmp/inf.png"
 for f in ok.png ok.tif steps.png; do
     if [ -s "$tmp/$f" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $f not written"; fi
 done

@@ -4,6 +4,7 @@
 #define _POSIX_C_SOURCE 200809L
 
 #include "dem.h"
+#include "image_io.h"
 #include "test.h"
 #include "test_tmpdir.h"
 
@@ -172,8 +173,13 @@ static void put_sample(unsigned char *dst, double v, const tiff_spec *s)
     } else if (s->bps == 16) {
         uint16_t x = (uint16_t)v;
         memcpy(dst, &x, 2);
+    } else if (s->fmt == SAMPLEFORMAT_IEEEFP && s->bps == 64) {
+        memcpy(dst, &v, 8);
     } else if (s->fmt == SAMPLEFORMAT_IEEEFP) {
         float x = (float)v;
+        memcpy(dst, &x, 4);
+    } else if (s->fmt == SAMPLEFORMAT_UINT) {
+        uint32_t x = (uint32_t)v;
         memcpy(dst, &x, 4);
     } else {
         int32_t x = (int32_t)v;
@@ -635,6 +641,9 @@ static void test_synth_tiff_layouts(void)
         {16, SAMPLEFORMAT_UINT, "uint16", NULL},
         {16, SAMPLEFORMAT_INT, "int16", "-120"},
         {32, SAMPLEFORMAT_IEEEFP, "float32", "-29.75"},
+        {32, SAMPLEFORMAT_INT, "int32", "-120"},
+        {32, SAMPLEFORMAT_UINT, "uint32", "14"},
+        {64, SAMPLEFORMAT_IEEEFP, "float64", "-29.75"},
     };
     const struct { int tile; uint32_t rps; uint16_t comp, pred; } layouts[] = {
         {0, 1, COMPRESSION_NONE, 0},
@@ -663,6 +672,87 @@ static void test_synth_tiff_layouts(void)
             CHECK_INT_EQ(info.scale_from_file, 0);
             CHECK(info.sx == 1 && info.sy == 1);
         }
+}
+
+/* A one-row TIFF of n samples of the given type, raw (native byte order). */
+static void write_row_tiff(const char *path, const void *samples, int n, uint16_t bps, uint16_t fmt)
+{
+    TIFF *tif = TIFFOpen(path, "w");
+    CHECK(tif);
+    TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, (uint32_t)n);
+    TIFFSetField(tif, TIFFTAG_IMAGELENGTH, 1);
+    TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, bps);
+    TIFFSetField(tif, TIFFTAG_SAMPLEFORMAT, fmt);
+    TIFFSetField(tif, TIFFTAG_SAMPLESPERPIXEL, 1);
+    TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
+    TIFFSetField(tif, TIFFTAG_ROWSPERSTRIP, 1);
+    CHECK(TIFFWriteScanline(tif, (void *)samples, 0, 0) == 1);
+    TIFFClose(tif);
+}
+
+/* The wider types in float32: exact values stay exact and say nothing;
+ * rounded ones are counted in the note with the largest change; a float64
+ * beyond float32's range is an error naming the sample. */
+static void test_synth_tiff_rounding(void)
+{
+    char p[512];
+    tb_dem d;
+    tb_error err = {0};
+    tmp_path(p, sizeof p, "round.tif");
+    int32_t i32[4] = {-16777216, 16777216, 16777217, -2147483647};
+    write_row_tiff(p, i32, 4, 32, SAMPLEFORMAT_INT);
+    CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_OK);
+    CHECK(d.h[0] == -16777216.0f && d.h[1] == 16777216.0f && d.h[2] == 16777216.0f && d.h[3] == -2147483648.0f);
+    printf("  int32 note: %s\n", d.note);
+    CHECK(strstr(d.note, "2 int32 samples rounded to float32 (by at most 1 raw units)") != NULL);
+    tb_dem_free(&d);
+    uint32_t u32[3] = {7, 4294967295u, 0};
+    write_row_tiff(p, u32, 3, 32, SAMPLEFORMAT_UINT);
+    CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_OK);
+    CHECK(d.h[0] == 7 && d.h[1] == 4294967296.0f && d.h[2] == 0);
+    CHECK(strstr(d.note, "1 uint32 sample rounded to float32 (by at most 1 raw units)") != NULL);
+    tb_dem_free(&d);
+    double f64[3] = {0.5, 1234.25, -7};
+    write_row_tiff(p, f64, 3, 64, SAMPLEFORMAT_IEEEFP);
+    CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_OK);
+    CHECK(d.h[0] == 0.5f && d.h[1] == 1234.25f && d.h[2] == -7.0f);
+    CHECK_INT_EQ((long)strlen(d.note), 0);
+    CHECK(strcmp(d.sample_type, "float64") == 0);
+    tb_dem_free(&d);
+    double f64b[2] = {0.1, 3.0};
+    write_row_tiff(p, f64b, 2, 64, SAMPLEFORMAT_IEEEFP);
+    CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_OK);
+    CHECK(d.h[0] == 0.1f);
+    CHECK(strstr(d.note, "1 float64 sample rounded to float32") != NULL);
+    tb_dem_free(&d);
+    double huge[3] = {1, 2, 1e39};
+    write_row_tiff(p, huge, 3, 64, SAMPLEFORMAT_IEEEFP);
+    expect_failure(p, TB_EFORMAT, "1 float64 sample beyond float32's range (+-3.4e38), the first 1e+39 at column 2, row 0", 0);
+}
+
+/* An infinite height is nodata, and the note says how many and where. */
+static void test_synth_tiff_infinite(void)
+{
+    char p[512];
+    tmp_path(p, sizeof p, "inf.tif");
+    float v[5] = {3, INFINITY, 4, -INFINITY, 5};
+    write_row_tiff(p, v, 5, 32, SAMPLEFORMAT_IEEEFP);
+    tb_dem d;
+    tb_error err = {0};
+    CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_OK);
+    CHECK(isnan(d.h[1]) && isnan(d.h[3]) && d.h[0] == 3 && d.h[4] == 5);
+    CHECK_INT_EQ(d.nodata_count, 2);
+    CHECK_NEAR(d.min, 3, 0);
+    CHECK_NEAR(d.max, 5, 0);
+    printf("  infinite note: %s\n", d.note);
+    CHECK(strcmp(d.note, "2 infinite samples (the first at column 1, row 0) read as nodata") == 0);
+    tb_dem_free(&d);
+    /* The depth-map reader keeps inf: there it means a miss. */
+    float *depth = NULL;
+    int w = 0, h = 0;
+    CHECK_INT_EQ(tb_read_tiff_float(p, &w, &h, &depth, &err), TB_OK);
+    CHECK(isinf(depth[1]) && depth[1] > 0 && isinf(depth[3]) && depth[3] < 0);
+    free(depth);
 }
 
 /* NaN floats stay NaN (no nodata tag needed). */
@@ -928,11 +1018,11 @@ static void test_broken_files(void)
     tmp_path(p, sizeof p, "rgb.tif");
     write_tiff(p, &rgb);
     expect_failure(p, TB_EFORMAT, "3 samples per pixel", 1);
-    tiff_spec i32 = {8, 8, 32, SAMPLEFORMAT_INT, 1, 0, 8, COMPRESSION_NONE, 0, NULL,
-                     NULL, NULL, NULL, 0};
-    tmp_path(p, sizeof p, "int32.tif");
-    write_tiff(p, &i32);
-    expect_failure(p, TB_EFORMAT, "32-bit signed integer", 1);
+    tiff_spec i8 = {8, 8, 8, SAMPLEFORMAT_INT, 1, 0, 8, COMPRESSION_NONE, 0, NULL,
+                    NULL, NULL, NULL, 0};
+    tmp_path(p, sizeof p, "int8.tif");
+    write_tiff(p, &i8);
+    expect_failure(p, TB_EFORMAT, "8-bit signed integer", 1);
 
     /* Absurd header sizes. */
     tmp_path(p, sizeof p, "absurd_side.tif");
@@ -1087,6 +1177,8 @@ int main(void)
     test_alloc_limits();
     test_synth_tiff_layouts();
     test_synth_tiff_nan();
+    test_synth_tiff_rounding();
+    test_synth_tiff_infinite();
     test_synth_georef();
     test_synth_png();
     test_synth_hgt();
