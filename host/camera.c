@@ -62,6 +62,10 @@ void tb_camera_default(tb_camera *cam, double xmax, double ymax, double zmin, do
 {
     double cx = 0.5 * xmax, cy = 0.5 * ymax, cz = 0.5 * (zmin + zmax);
     double radius = 0.5 * sqrt(xmax * xmax + ymax * ymax + (zmax - zmin) * (zmax - zmin));
+    /* A single sample (or a flat single row) has no extent to frame: look at
+     * it from a unit away, scaled up with its height so the offset survives
+     * rounding in double. */
+    if (!(radius > 0)) radius = fmax(1.0, fabs(cz) * 1e-9);
     double tany = tan(cam->fov * M_PI / 360.0), tanx = tany * cam->w / cam->h;
     /* The footprint's diagonal fits the horizontal field of view; seen from
      * 25 degrees up, its vertical extent is about 0.6 of that. */

@@ -76,6 +76,25 @@ static int render_all_devices(const tb_render_opts *o, const tb_dem *dem, double
     return rc;
 }
 
+/* World heights beyond 1e12 units are refused, as scales beyond 1e12 are:
+ * the device frame holds heights from their median in float32, and the host
+ * places the camera in double, whose 16 digits must still resolve a cell
+ * beside such a height (3.4e38 swallows any offset a camera needs). */
+static tb_status check_heights(const tb_dem *dem, const char *name, double sz, tb_error *err)
+{
+    const double limit = 1e12;
+    size_t n = (size_t)dem->width * dem->height;
+    for (size_t i = 0; i < n; i++) {
+        double z = (double)dem->h[i] * sz;
+        if (fabs(z) > limit) /* NaN (nodata) compares false */
+            return tb_fail(err, TB_EFORMAT,
+                           "%s: the sample at column %zu, row %zu is %g, %g world units with sz %g: heights "
+                           "beyond +-1e12 world units are more than the renderer resolves (give a smaller --sz)",
+                           name, i % (size_t)dem->width, i / (size_t)dem->width, (double)dem->h[i], z, sz);
+    }
+    return TB_OK;
+}
+
 static int cmd_render(int argc, char **argv)
 {
     tb_error err = {0};
@@ -114,6 +133,7 @@ static int cmd_render(int argc, char **argv)
                         o.dem ? o.dem : "procedural", i == 0 ? "x" : i == 1 ? "y" : "z", scale[i],
                         i == 0 ? "sx" : i == 1 ? "sy" : "sz");
     if (s) goto done;
+    if ((s = check_heights(&dem, o.dem ? o.dem : "procedural", sz, &err))) goto done;
     if (!o.has_eye && o.path) {
         tb_path_camera(&path, 0, 1, &o.cam);
     } else if (!o.has_eye) {

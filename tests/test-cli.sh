@@ -102,6 +102,12 @@ expect 0 "" -- render $small -o "$tmp/ok.png" --depth "$tmp/ok.tif" --steps "$tm
 # samples are nodata, said once, and the default camera still works.
 expect 0 "ok.tif: [0-9]+ infinite samples \(the first at column 0, row 0\) read as nodata" \
     -- render "$tmp/ok.tif" $small -o "$tmp/inf.png"
+# A 1x1 DEM (a one-pixel depth map) still has a default view.
+expect 0 "" -- render --size 1x1 --depth "$tmp/one.tif" -o "$tmp/one.png"
+expect 0 "" -- render "$tmp/one.tif" $small -o "$tmp/one.png"
+# Heights the renderer cannot resolve: refused before anything is drawn.
+expect 1 "the sample at column [0-9]+, row [0-9]+ is .* heights beyond \+-1e12 world units" \
+    -- render --sz 1e11 $small -o "$tmp/out.png"
 for f in ok.png ok.tif steps.png; do
     if [ -s "$tmp/$f" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $f not written"; fi
 done
