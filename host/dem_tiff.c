@@ -172,6 +172,7 @@ static void tiff_parse_geokeys(const uint16_t *k, uint32_t n, geo_keys *g)
 typedef struct geo_ref {
     int has_scale, has_centre;
     double dx, dy, centre_y;
+    double rotation_deg; /* a rotated ModelTransformation's angle, not applied; 0 if none */
 } geo_ref;
 
 static void tiff_georef(TIFF *tif, double centre_row, geo_ref *r)
@@ -201,6 +202,18 @@ static void tiff_georef(TIFF *tif, double centre_row, geo_ref *r)
             r->dx = fabs(m[0]);
             r->dy = fabs(m[5]);
             r->centre_y = m[5] * centre_row + m[7];
+        } else {
+            /* Rotated (or sheared): the raster renders in its own frame, with
+             * the lengths of the matrix's column vectors as pixel sizes; the
+             * rotation is reported, not applied. */
+            double dx = hypot(m[0], m[4]), dy = hypot(m[1], m[5]);
+            if (isfinite(dx) && isfinite(dy) && dx > 0 && dy > 0) {
+                r->has_scale = r->has_centre = 1;
+                r->dx = dx;
+                r->dy = dy;
+                r->centre_y = m[5] * centre_row + m[7];
+                r->rotation_deg = atan2(m[4], m[0]) * 180.0 / PI;
+            }
         }
     }
 }
@@ -219,8 +232,12 @@ static void tiff_scale(TIFF *tif, const tiff_layout *lay, tb_dem *dem)
      * PixelIsPoint on its centre. */
     double centre_row = g.raster_type == RASTER_PIXELISPOINT ? (lay->height - 1) / 2.0
                                                              : lay->height / 2.0;
-    geo_ref r = {0, 0, 0, 0, 0};
+    geo_ref r = {0, 0, 0, 0, 0, 0};
     tiff_georef(tif, centre_row, &r);
+    if (r.rotation_deg != 0)
+        snprintf(dem->note, sizeof dem->note,
+                 "its ModelTransformation rotates the raster by %.6g degrees; rendered in the raster's own frame "
+                 "(pixel sizes from the matrix), the rotation not applied", r.rotation_deg);
 
     dem->sx = dem->sy = dem->sz = 1;
     if (r.has_scale) {
@@ -417,9 +434,10 @@ static tb_status tiff_rounding_report(const char *path, tb_dem *dem, const tiff_
                        "%s: %zu %s sample%s beyond float32's range (+-3.4e38), the first %g at column %zu, row %zu",
                        path, rd->too_large, dem->sample_type, rd->too_large == 1 ? "" : "s", rd->too_large_value,
                        rd->first_too_large % (size_t)dem->width, rd->first_too_large / (size_t)dem->width);
+    size_t len = strlen(dem->note);
     if (rd->changed)
-        snprintf(dem->note, sizeof dem->note, "%zu %s sample%s rounded to float32 (by at most %g raw units)",
-                 rd->changed, dem->sample_type, rd->changed == 1 ? "" : "s", rd->worst);
+        snprintf(dem->note + len, sizeof dem->note - len, "%s%zu %s sample%s rounded to float32 (by at most %g raw units)",
+                 len ? "; " : "", rd->changed, dem->sample_type, rd->changed == 1 ? "" : "s", rd->worst);
     return TB_OK;
 }
 

@@ -194,8 +194,9 @@ static void register_geotiff_tags(TIFF *tif)
         {33922, -1, -1, TIFF_DOUBLE, FIELD_CUSTOM, 1, 1, "ModelTiepointTag"},
         {34735, -1, -1, TIFF_SHORT, FIELD_CUSTOM, 1, 1, "GeoKeyDirectoryTag"},
         {42113, -1, -1, TIFF_ASCII, FIELD_CUSTOM, 1, 0, "GDALNoDataValue"},
+        {34264, -1, -1, TIFF_DOUBLE, FIELD_CUSTOM, 1, 1, "ModelTransformationTag"},
     };
-    CHECK(TIFFMergeFieldInfo(tif, info, 4) == 0);
+    CHECK(TIFFMergeFieldInfo(tif, info, 5) == 0);
 }
 
 static void write_tiff(const char *path, const tiff_spec *s)
@@ -755,6 +756,54 @@ static void test_synth_tiff_infinite(void)
     free(depth);
 }
 
+/* A 4x3 uint8 TIFF georeferenced by a ModelTransformation matrix alone. */
+static void write_transform_tiff(const char *path, const double m[16])
+{
+    TIFF *tif = TIFFOpen(path, "w");
+    CHECK(tif);
+    register_geotiff_tags(tif);
+    TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, 4);
+    TIFFSetField(tif, TIFFTAG_IMAGELENGTH, 3);
+    TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, 8);
+    TIFFSetField(tif, TIFFTAG_SAMPLESPERPIXEL, 1);
+    TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
+    TIFFSetField(tif, TIFFTAG_ROWSPERSTRIP, 3);
+    CHECK(TIFFSetField(tif, 34264, 16, m));
+    uint8_t row[4] = {1, 2, 3, 4};
+    for (uint32_t r = 0; r < 3; r++) CHECK(TIFFWriteScanline(tif, row, r, 0) == 1);
+    TIFFClose(tif);
+}
+
+/* ModelTransformation: an axis-aligned matrix gives the scales as they are;
+ * a rotated one the lengths of its column vectors, and a note that the
+ * rotation is not applied (rasterio's rotated.tif rendered at scale 1). */
+static void test_synth_model_transform(void)
+{
+    char p[512];
+    tmp_path(p, sizeof p, "transform.tif");
+    tb_dem d;
+    tb_error err = {0};
+    const double axis[16] = {30, 0, 0, 1000, 0, -40, 0, 2000, 0, 0, 0, 0, 0, 0, 0, 1};
+    write_transform_tiff(p, axis);
+    CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_OK);
+    CHECK_INT_EQ(d.scale_from_file, 1);
+    CHECK_NEAR(d.sx, 30, 0);
+    CHECK_NEAR(d.sy, 40, 0);
+    CHECK_INT_EQ((long)strlen(d.note), 0);
+    tb_dem_free(&d);
+    double th = 30 * PI / 180, dx = 20, dy = 25;
+    const double rot[16] = {dx * cos(th), dy * sin(th), 0, 1000, dx * sin(th), -dy * cos(th), 0, 2000,
+                            0, 0, 0, 0, 0, 0, 0, 1};
+    write_transform_tiff(p, rot);
+    CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_OK);
+    CHECK_INT_EQ(d.scale_from_file, 1);
+    CHECK_NEAR(d.sx, 20, 1e-9);
+    CHECK_NEAR(d.sy, 25, 1e-9);
+    printf("  rotated note: %s\n", d.note);
+    CHECK(strstr(d.note, "rotates the raster by 30 degrees") != NULL);
+    tb_dem_free(&d);
+}
+
 /* NaN floats stay NaN (no nodata tag needed). */
 static void test_synth_tiff_nan(void)
 {
@@ -1179,6 +1228,7 @@ int main(void)
     test_synth_tiff_nan();
     test_synth_tiff_rounding();
     test_synth_tiff_infinite();
+    test_synth_model_transform();
     test_synth_georef();
     test_synth_png();
     test_synth_hgt();
