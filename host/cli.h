@@ -19,6 +19,7 @@ typedef struct tb_render_opts {
     const char *path;                /* --path FILE: render a camera path */
     int no_output;                   /* --no-output: time the path only */
     int frames, has_frames;
+    int band;                        /* --band N of a multi-band TIFF; 0 when not given */
     int stats;
     int help;
 } tb_render_opts;

@@ -140,7 +140,7 @@ static void infinite_to_nodata(tb_dem *dem)
              first / (size_t)dem->width);
 }
 
-static tb_status dem_read(const char *path, tb_dem *dem, int header_only, tb_error *err)
+static tb_status dem_read(const char *path, tb_dem *dem, int header_only, int band, tb_error *err)
 {
     memset(dem, 0, sizeof *dem);
     unsigned char magic[8];
@@ -155,11 +155,17 @@ static tb_status dem_read(const char *path, tb_dem *dem, int header_only, tb_err
         return tb_fail(err, TB_EFORMAT,
                        "%s: not a TIFF, PNG or SRTM .hgt file (unrecognised first bytes)", path);
     }
-    st = reader(path, dem, header_only, err);
+    if (reader == tb_dem_tiff_read)
+        st = tb_dem_tiff_read_band(path, dem, header_only, band, err);
+    else if (band > 1)
+        st = tb_fail(err, TB_EUSAGE, "--band %d: %s has one band (--band is for multi-band TIFFs)", band, path);
+    else
+        st = reader(path, dem, header_only, err);
     if (st != TB_OK) {
         tb_dem_free(dem);
         return st;
     }
+    if (dem->bands == 0) dem->bands = 1;
     if (header_only) {
         dem->min = dem->max = NAN;
         dem->nodata_count = 0;
@@ -172,10 +178,15 @@ static tb_status dem_read(const char *path, tb_dem *dem, int header_only, tb_err
 
 tb_status tb_dem_load(const char *path, tb_dem *dem, tb_error *err)
 {
-    return dem_read(path, dem, 0, err);
+    return dem_read(path, dem, 0, 0, err);
+}
+
+tb_status tb_dem_load_band(const char *path, int band, tb_dem *dem, tb_error *err)
+{
+    return dem_read(path, dem, 0, band, err);
 }
 
 tb_status tb_dem_info_read(const char *path, tb_dem_info *info, tb_error *err)
 {
-    return dem_read(path, info, 1, err);
+    return dem_read(path, info, 1, 0, err);
 }

@@ -20,6 +20,7 @@ typedef struct tb_dem {
     int scale_from_file; /* 1 when sx, sy came from the file's georeferencing */
     char format[32];     /* "GeoTIFF", "TIFF", "SRTM hgt", "PNG", "procedural" */
     char sample_type[16];/* "uint8", "uint16", "int16", "int32", "uint32", "float32", "float64" */
+    int bands;           /* samples per pixel in the file (1 but for multi-band TIFFs) */
     int has_nodata;      /* the file declares a nodata value */
     double nodata;       /* that value (raw units) */
     size_t nodata_count; /* samples that are NaN in h */
@@ -39,6 +40,11 @@ typedef tb_dem tb_dem_info;
  * err names the file and the problem, and the status is TB_EIO or TB_EFORMAT
  * (TB_ELIMIT for absurd sizes, TB_ENOMEM when allocation fails). */
 tb_status tb_dem_load(const char *path, tb_dem *dem, tb_error *err);
+
+/* tb_dem_load for band `band` (1 = the first) of a multi-band TIFF; band 0
+ * takes a single-band file only, as tb_dem_load does. A band beyond the
+ * file's, or a band other than 1 of a single-band format, is TB_EUSAGE. */
+tb_status tb_dem_load_band(const char *path, int band, tb_dem *dem, tb_error *err);
 
 /* Reads only the header of path into info (h stays NULL). */
 tb_status tb_dem_info_read(const char *path, tb_dem_info *info, tb_error *err);
@@ -66,6 +72,7 @@ tb_status tb_dem_check_size(uint64_t width, uint64_t height, const char *what, t
  * tb_read_tiff_float reuses). Each fills every field; with header_only set,
  * h stays NULL. On failure dem is left zeroed. Not for callers outside host/. */
 tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
+tb_status tb_dem_tiff_read_band(const char *path, tb_dem *dem, int header_only, int band, tb_error *err);
 tb_status tb_dem_hgt_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
 tb_status tb_dem_png_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
 

@@ -47,6 +47,8 @@ typedef struct tiff_layout {
     uint32_t width, height;
     sample_kind kind;
     int bytes;        /* per sample */
+    int spp, band;    /* samples per pixel, and the one read (0-based) */
+    int separate;     /* PLANARCONFIG_SEPARATE: one plane per band */
     float nodata;     /* valid when dem->has_nodata */
     double nodata_d;  /* the same, for the wider types (compared before rounding) */
 } tiff_layout;
@@ -100,18 +102,27 @@ static int tiff_get_array(TIFF *tif, uint32_t tag, TIFFDataType type, uint32_t *
     return p != NULL && *count > 0;
 }
 
+/* band: 1-based as --band gives it, 0 when not given (a single-band file,
+ * or a header read for `info`). */
 static tb_status tiff_sample_kind(TIFF *tif, const char *path, tiff_layout *lay, tb_dem *dem,
-                                  tb_error *err)
+                                  int band, int header_only, tb_error *err)
 {
     uint16_t spp = 1, bps = 1, fmt = SAMPLEFORMAT_UINT, photo = PHOTOMETRIC_MINISBLACK;
+    uint16_t planar = PLANARCONFIG_CONTIG;
     TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLESPERPIXEL, &spp);
     TIFFGetFieldDefaulted(tif, TIFFTAG_BITSPERSAMPLE, &bps);
     TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLEFORMAT, &fmt);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_PLANARCONFIG, &planar);
     TIFFGetField(tif, TIFFTAG_PHOTOMETRIC, &photo);
-    if (spp != 1)
-        return tb_fail(err, TB_EFORMAT,
-                       "%s: %u samples per pixel (only single-band elevation TIFFs are supported)",
-                       path, (unsigned)spp);
+    dem->bands = spp;
+    lay->spp = spp < 1 ? 1 : spp;
+    lay->separate = planar == PLANARCONFIG_SEPARATE;
+    if (band > (int)spp)
+        return tb_fail(err, TB_EUSAGE, "--band %d: %s has %u band%s", band, path, (unsigned)spp, spp == 1 ? "" : "s");
+    if (spp != 1 && band == 0 && !header_only)
+        return tb_fail(err, TB_EFORMAT, "%s: %u samples per pixel: give --band N (1 to %u) to render one of them",
+                       path, (unsigned)spp, (unsigned)spp);
+    lay->band = band > 0 ? band - 1 : 0;
     if (photo == PHOTOMETRIC_PALETTE)
         return tb_fail(err, TB_EFORMAT, "%s: palette colour image, not elevation samples", path);
     static const struct {
@@ -277,8 +288,8 @@ static void tiff_nodata(TIFF *tif, tiff_layout *lay, tb_dem *dem)
     lay->nodata_d = v;
 }
 
-static tb_status tiff_header(TIFF *tif, const char *path, tiff_layout *lay, tb_dem *dem,
-                             tb_error *err)
+static tb_status tiff_header(TIFF *tif, const char *path, tiff_layout *lay, tb_dem *dem, int band,
+                             int header_only, tb_error *err)
 {
     if (!TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &lay->width) ||
         !TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &lay->height))
@@ -288,7 +299,7 @@ static tb_status tiff_header(TIFF *tif, const char *path, tiff_layout *lay, tb_d
         return st;
     dem->width = (int)lay->width;
     dem->height = (int)lay->height;
-    st = tiff_sample_kind(tif, path, lay, dem, err);
+    st = tiff_sample_kind(tif, path, lay, dem, band, header_only, err);
     if (st != TB_OK)
         return st;
     tiff_scale(tif, lay, dem);
@@ -299,21 +310,26 @@ static tb_status tiff_header(TIFF *tif, const char *path, tiff_layout *lay, tb_d
 /* Converts n samples of src (native byte order: libtiff swaps) to float,
  * mapping the nodata value to NaN. at: the index of the first sample in the
  * DEM, for rounding's report. */
-static void tiff_convert(const unsigned char *src, float *dst, size_t n, const tiff_layout *lay,
+static void tiff_convert(const unsigned char *row, float *dst, size_t n, const tiff_layout *lay,
                          int has_nodata, size_t at, tiff_rounding *rd)
 {
+    /* Interleaved bands: pixel i's sample of the band read is element
+     * i * spp + band of the row; one plane per band holds it at i. */
+    size_t stride = lay->separate ? 1 : (size_t)lay->spp;
+    const unsigned char *src0 = row + (lay->separate ? 0 : (size_t)lay->band * lay->bytes);
     for (size_t i = 0; i < n; i++) {
+        const unsigned char *src = src0 + i * stride * lay->bytes;
         float v;
         double wide;
         switch (lay->kind) {
-        case S_UINT8: v = src[i]; break;
-        case S_UINT16: { uint16_t x; memcpy(&x, src + 2 * i, 2); v = x; break; }
-        case S_INT16: { int16_t x; memcpy(&x, src + 2 * i, 2); v = x; break; }
-        case S_FLOAT32: memcpy(&v, src + 4 * i, 4); break;
+        case S_UINT8: v = src[0]; break;
+        case S_UINT16: { uint16_t x; memcpy(&x, src, 2); v = x; break; }
+        case S_INT16: { int16_t x; memcpy(&x, src, 2); v = x; break; }
+        case S_FLOAT32: memcpy(&v, src, 4); break;
         default:
-            if (lay->kind == S_INT32) { int32_t x; memcpy(&x, src + 4 * i, 4); wide = x; }
-            else if (lay->kind == S_UINT32) { uint32_t x; memcpy(&x, src + 4 * i, 4); wide = x; }
-            else memcpy(&wide, src + 8 * i, 8);
+            if (lay->kind == S_INT32) { int32_t x; memcpy(&x, src, 4); wide = x; }
+            else if (lay->kind == S_UINT32) { uint32_t x; memcpy(&x, src, 4); wide = x; }
+            else memcpy(&wide, src, 8);
             /* The nodata value is compared as written, before rounding. */
             if (has_nodata && wide == lay->nodata_d) {
                 dst[i] = NAN;
@@ -344,9 +360,9 @@ static tb_status tiff_read_tiles(TIFF *tif, const char *path, const tiff_layout 
     if (!TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw) || !TIFFGetField(tif, TIFFTAG_TILELENGTH, &th) ||
         tw == 0 || th == 0)
         return tb_fail(err, TB_EFORMAT, "%s: tiled TIFF without a valid tile size", path);
-    uint64_t need;
+    uint64_t need, px_bytes = (uint64_t)lay->bytes * (lay->separate ? 1 : (uint64_t)lay->spp);
     if (__builtin_mul_overflow((uint64_t)tw, (uint64_t)th, &need) ||
-        __builtin_mul_overflow(need, (uint64_t)lay->bytes, &need) || need > TIFF_MAX_TILE_BYTES)
+        __builtin_mul_overflow(need, px_bytes, &need) || need > TIFF_MAX_TILE_BYTES)
         return tb_fail(err, TB_ELIMIT, "%s: tile of %u x %u samples is too large", path, tw, th);
     tmsize_t tsize = TIFFTileSize(tif);
     if (tsize <= 0 || (uint64_t)tsize < need)
@@ -358,12 +374,12 @@ static tb_status tiff_read_tiles(TIFF *tif, const char *path, const tiff_layout 
     tb_status st = TB_OK;
     for (uint32_t y = 0; y < lay->height && st == TB_OK; y += th) {
         for (uint32_t x = 0; x < lay->width && st == TB_OK; x += tw) {
-            uint32_t tile = TIFFComputeTile(tif, x, y, 0, 0);
+            uint32_t tile = TIFFComputeTile(tif, x, y, 0, lay->separate ? (uint16_t)lay->band : 0);
             tmsize_t got = TIFFReadEncodedTile(tif, tile, buf, tsize);
             /* Edge tiles are stored full size; only their top-left part is image. */
             uint32_t cols = lay->width - x < tw ? lay->width - x : tw;
             uint32_t rows = lay->height - y < th ? lay->height - y : th;
-            uint64_t used = ((uint64_t)(rows - 1) * tw + cols) * (uint64_t)lay->bytes;
+            uint64_t used = ((uint64_t)(rows - 1) * tw + cols) * px_bytes;
             if (got < 0 || (uint64_t)got < used) {
                 st = tb_fail(err, TB_EFORMAT, "%s: cannot decode tile %u (at column %u, row %u): %s",
                              path, tile, x, y, tb_tiff_log_why(log));
@@ -371,7 +387,7 @@ static tb_status tiff_read_tiles(TIFF *tif, const char *path, const tiff_layout 
             }
             for (uint32_t r = 0; r < rows; r++) {
                 size_t at = (size_t)(y + r) * lay->width + x;
-                tiff_convert(buf + (size_t)r * tw * lay->bytes, dem->h + at, cols, lay, dem->has_nodata, at, rd);
+                tiff_convert(buf + (size_t)r * tw * px_bytes, dem->h + at, cols, lay, dem->has_nodata, at, rd);
             }
         }
     }
@@ -385,7 +401,8 @@ static tb_status tiff_read_strips(TIFF *tif, const char *path, const tiff_layout
                                   tb_dem *dem, tb_tiff_log *log, tiff_rounding *rd, tb_error *err)
 {
     tmsize_t lsize = TIFFScanlineSize(tif);
-    if (lsize <= 0 || (uint64_t)lsize < (uint64_t)lay->width * (uint64_t)lay->bytes)
+    uint64_t px_bytes = (uint64_t)lay->bytes * (lay->separate ? 1 : (uint64_t)lay->spp);
+    if (lsize <= 0 || (uint64_t)lsize < (uint64_t)lay->width * px_bytes)
         return tb_fail(err, TB_EFORMAT, "%s: inconsistent row size: %s", path, tb_tiff_log_why(log));
     unsigned char *buf = malloc((size_t)lsize);
     if (!buf)
@@ -393,7 +410,7 @@ static tb_status tiff_read_strips(TIFF *tif, const char *path, const tiff_layout
                        (long long)lsize);
     tb_status st = TB_OK;
     for (uint32_t y = 0; y < lay->height; y++) {
-        if (TIFFReadScanline(tif, buf, y, 0) < 0) {
+        if (TIFFReadScanline(tif, buf, y, lay->separate ? (uint16_t)lay->band : 0) < 0) {
             st = tb_fail(err, TB_EFORMAT, "%s: cannot decode row %u: %s", path, y, tb_tiff_log_why(log));
             break;
         }
@@ -413,7 +430,7 @@ static tb_status tiff_size_plausible(TIFF *tif, const char *path, const tiff_lay
 {
     struct stat st;
     if (stat(path, &st) != 0) return TB_OK; /* the read will fail and say why */
-    uint64_t raw = (uint64_t)lay->width * lay->height * (uint64_t)lay->bytes;
+    uint64_t raw = (uint64_t)lay->width * lay->height * (uint64_t)lay->bytes * (uint64_t)lay->spp;
     uint64_t file = (uint64_t)st.st_size;
     uint16_t comp = COMPRESSION_NONE;
     TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &comp);
@@ -443,6 +460,11 @@ static tb_status tiff_rounding_report(const char *path, tb_dem *dem, const tiff_
 
 tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_error *err)
 {
+    return tb_dem_tiff_read_band(path, dem, header_only, 0, err);
+}
+
+tb_status tb_dem_tiff_read_band(const char *path, tb_dem *dem, int header_only, int band, tb_error *err)
+{
     memset(dem, 0, sizeof *dem);
     /* Tell "cannot open" (TB_EIO) apart from "not a TIFF" (TB_EFORMAT). */
     FILE *probe = fopen(path, "rb");
@@ -456,7 +478,7 @@ tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_er
         return tb_fail(err, TB_EFORMAT, "%s: truncated or corrupt TIFF: %s", path, tb_tiff_log_why(&log));
     tiff_layout lay;
     memset(&lay, 0, sizeof lay);
-    tb_status st = tiff_header(tif, path, &lay, dem, err);
+    tb_status st = tiff_header(tif, path, &lay, dem, band, header_only, err);
     if (st == TB_OK && !header_only) st = tiff_size_plausible(tif, path, &lay, err);
     if (st == TB_OK && !header_only) {
         log.text[0] = '\0'; /* a complaint about some tag must not mask a decode error */

@@ -120,7 +120,8 @@ static int cmd_render(int argc, char **argv)
     uint8_t *rgba = NULL;
     float *depth = NULL;
     uint32_t *steps = NULL;
-    tb_status s = o.dem ? tb_dem_load(o.dem, &dem, &err) : tb_dem_procedural(1025, 1025, 1, &dem, &err);
+    tb_status s = o.dem ? tb_dem_load_band(o.dem, o.band, &dem, &err) : tb_dem_procedural(1025, 1025, 1, &dem, &err);
+    if (!s && !o.dem && o.band > 1) s = tb_fail(&err, TB_EUSAGE, "--band %d: the built-in terrain has one band", o.band);
     if (s) goto done;
     if (dem.note[0]) fprintf(stderr, "terrabox: %s: %s\n", o.dem, dem.note);
     double sx = o.has_sx ? o.sx : dem.sx, sy = o.has_sy ? o.sy : dem.sy, sz = o.has_sz ? o.sz : dem.sz;
@@ -262,6 +263,7 @@ static int cmd_info(int argc, char **argv)
            info.sample_type);
     printf("scale: sx %.6g, sy %.6g, sz %.6g (%s)\n", info.sx, info.sy, info.sz,
            info.scale_from_file ? "from the file" : "default; use --sx --sy --sz");
+    if (info.bands > 1) printf("bands: %d (render one with --band N)\n", info.bands);
     if (info.has_nodata) printf("nodata: %g\n", info.nodata);
     else printf("nodata: none\n");
     tb_dem_free(&info);

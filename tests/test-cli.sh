@@ -53,6 +53,8 @@ expect 2 "--sz: -1 must be"           -- render --sz -1 -o "$tmp/out.png"
 expect 2 "--frames"                   -- render --frames 0 -o "$tmp/out.png"
 expect 2 "--lod-factor"               -- render --lod-factor 0 -o "$tmp/out.png"
 expect 2 "--step: 0 is outside"       -- render --method march --step 0 -o "$tmp/out.png"
+expect 2 "--band: '0' is not an integer" -- render --band 0 -o "$tmp/out.png"
+expect 2 "--band 2: the built-in terrain has one band" -- render --band 2 $small -o "$tmp/out.png"
 expect 2 "needs a value"              -- render -o
 expect 2 "one DEM at most"            -- render a.tif b.tif -o "$tmp/out.png"
 expect 2 "--device 99: no such device" -- render --device 99 $small -o "$tmp/out.png"

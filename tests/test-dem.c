@@ -804,6 +804,96 @@ static void test_synth_model_transform(void)
     tb_dem_free(&d);
 }
 
+/* A 5x4 int16 TIFF of 3 bands, band k holding 1000 k + 10 r + c, interleaved
+ * (contig) or one plane per band, in strips or 4x4 tiles. */
+static void write_bands_tiff(const char *path, int separate, int tiled)
+{
+    const int w = 5, h = 4, nb = 3;
+    TIFF *tif = TIFFOpen(path, "w");
+    CHECK(tif);
+    TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, (uint32_t)w);
+    TIFFSetField(tif, TIFFTAG_IMAGELENGTH, (uint32_t)h);
+    TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, 16);
+    TIFFSetField(tif, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_INT);
+    TIFFSetField(tif, TIFFTAG_SAMPLESPERPIXEL, nb);
+    TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
+    TIFFSetField(tif, TIFFTAG_PLANARCONFIG, separate ? PLANARCONFIG_SEPARATE : PLANARCONFIG_CONTIG);
+    int16_t px[16 * 16 * 3];
+    if (tiled) {
+        TIFFSetField(tif, TIFFTAG_TILEWIDTH, 16);
+        TIFFSetField(tif, TIFFTAG_TILELENGTH, 16);
+        for (int k = 0; k < (separate ? nb : 1); k++) {
+            memset(px, 0, sizeof px);
+            for (int r = 0; r < h; r++)
+                for (int c = 0; c < w; c++)
+                    for (int b = 0; b < nb; b++) {
+                        if (separate && b != k) continue;
+                        size_t i = separate ? (size_t)r * 16 + c : ((size_t)r * 16 + c) * nb + b;
+                        px[i] = (int16_t)(1000 * (b + 1) + 10 * r + c);
+                    }
+            CHECK(TIFFWriteTile(tif, px, 0, 0, 0, (uint16_t)k) > 0);
+        }
+    } else {
+        TIFFSetField(tif, TIFFTAG_ROWSPERSTRIP, 1);
+        for (int k = 0; k < (separate ? nb : 1); k++)
+            for (int r = 0; r < h; r++) {
+                for (int c = 0; c < w; c++)
+                    for (int b = 0; b < nb; b++) {
+                        if (separate && b != k) continue;
+                        px[separate ? c : c * nb + b] = (int16_t)(1000 * (b + 1) + 10 * r + c);
+                    }
+                CHECK(TIFFWriteScanline(tif, px, (uint32_t)r, (uint16_t)k) == 1);
+            }
+    }
+    TIFFClose(tif);
+}
+
+/* --band N reads that band of every layout; no band, or one beyond the
+ * file's, is a clear error; info tells the count. */
+static void test_synth_bands(void)
+{
+    char p[512];
+    tmp_path(p, sizeof p, "bands.tif");
+    for (int layout = 0; layout < 4; layout++) {
+        write_bands_tiff(p, layout & 1, layout >> 1);
+        for (int band = 1; band <= 3; band++) {
+            tb_dem d;
+            tb_error err = {0};
+            tb_status st = tb_dem_load_band(p, band, &d, &err);
+            if (st) fprintf(stderr, "%s\n", err.msg);
+            CHECK_INT_EQ(st, TB_OK);
+            CHECK_INT_EQ(d.bands, 3);
+            for (int r = 0; r < 4; r++)
+                for (int c = 0; c < 5; c++)
+                    if (d.h[r * 5 + c] != 1000 * band + 10 * r + c) {
+                        fprintf(stderr, "layout %d band %d (%d, %d) = %g\n", layout, band, c, r, d.h[r * 5 + c]);
+                        CHECK(0);
+                    }
+            tb_dem_free(&d);
+        }
+        tb_dem d;
+        tb_error err = {0};
+        CHECK_INT_EQ(tb_dem_load_band(p, 4, &d, &err), TB_EUSAGE);
+        CHECK(strstr(err.msg, "--band 4: ") && strstr(err.msg, "has 3 bands"));
+        CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_EFORMAT);
+        CHECK(strstr(err.msg, "give --band N (1 to 3)") != NULL);
+        tb_dem_info info;
+        CHECK_INT_EQ(tb_dem_info_read(p, &info, &err), TB_OK);
+        CHECK_INT_EQ(info.bands, 3);
+        tb_dem_free(&info);
+    }
+    /* A single-band format takes --band 1 and nothing else. */
+    tmp_path(p, sizeof p, "one.tif");
+    int16_t v[2] = {3, 4};
+    write_row_tiff(p, v, 2, 16, SAMPLEFORMAT_INT);
+    tb_dem d;
+    tb_error err = {0};
+    CHECK_INT_EQ(tb_dem_load_band(p, 1, &d, &err), TB_OK);
+    CHECK(d.h[0] == 3 && d.h[1] == 4 && d.bands == 1);
+    tb_dem_free(&d);
+    CHECK_INT_EQ(tb_dem_load_band(p, 2, &d, &err), TB_EUSAGE);
+}
+
 /* NaN floats stay NaN (no nodata tag needed). */
 static void test_synth_tiff_nan(void)
 {
@@ -1066,7 +1156,7 @@ static void test_broken_files(void)
                      NULL, NULL, NULL, 0};
     tmp_path(p, sizeof p, "rgb.tif");
     write_tiff(p, &rgb);
-    expect_failure(p, TB_EFORMAT, "3 samples per pixel", 1);
+    expect_failure(p, TB_EFORMAT, "3 samples per pixel: give --band N (1 to 3)", 0);
     tiff_spec i8 = {8, 8, 8, SAMPLEFORMAT_INT, 1, 0, 8, COMPRESSION_NONE, 0, NULL,
                     NULL, NULL, NULL, 0};
     tmp_path(p, sizeof p, "int8.tif");
@@ -1229,6 +1319,7 @@ int main(void)
     test_synth_tiff_rounding();
     test_synth_tiff_infinite();
     test_synth_model_transform();
+    test_synth_bands();
     test_synth_georef();
     test_synth_png();
     test_synth_hgt();
