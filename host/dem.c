@@ -5,6 +5,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -133,11 +134,22 @@ static void infinite_to_nodata(tb_dem *dem)
             if (!inf++) first = i;
             dem->h[i] = NAN;
         }
-    if (!inf) return;
+    if (inf)
+        tb_dem_note(dem, "%zu infinite sample%s (the first at column %zu, row %zu) read as nodata", inf,
+                    inf == 1 ? "" : "s", first % (size_t)dem->width, first / (size_t)dem->width);
+}
+
+void tb_dem_note(tb_dem *dem, const char *fmt, ...)
+{
     size_t len = strlen(dem->note);
-    snprintf(dem->note + len, sizeof dem->note - len, "%s%zu infinite sample%s (the first at column %zu, row %zu) "
-             "read as nodata", len ? "; " : "", inf, inf == 1 ? "" : "s", first % (size_t)dem->width,
-             first / (size_t)dem->width);
+    if (len && len + 2 < sizeof dem->note) {
+        memcpy(dem->note + len, "; ", 3);
+        len += 2;
+    }
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(dem->note + len, sizeof dem->note - len, fmt, ap);
+    va_end(ap);
 }
 
 static tb_status dem_read(const char *path, tb_dem *dem, int header_only, int band, tb_error *err)

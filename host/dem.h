@@ -68,6 +68,9 @@ void tb_dem_free(tb_dem *dem);
  * readers reject the same sizes tb_dem_alloc does. */
 tb_status tb_dem_check_size(uint64_t width, uint64_t height, const char *what, tb_error *err);
 
+/* Appends a remark to dem->note ("; " between remarks; cut at its size). */
+void tb_dem_note(tb_dem *dem, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
 /* The format readers tb_dem_load and tb_dem_info_read dispatch to (and
  * tb_read_tiff_float reuses). Each fills every field; with header_only set,
  * h stays NULL. On failure dem is left zeroed. Not for callers outside host/. */

@@ -246,9 +246,8 @@ static void tiff_scale(TIFF *tif, const tiff_layout *lay, tb_dem *dem)
     geo_ref r = {0, 0, 0, 0, 0, 0};
     tiff_georef(tif, centre_row, &r);
     if (r.rotation_deg != 0)
-        snprintf(dem->note, sizeof dem->note,
-                 "its ModelTransformation rotates the raster by %.6g degrees; rendered in the raster's own frame "
-                 "(pixel sizes from the matrix), the rotation not applied", r.rotation_deg);
+        tb_dem_note(dem, "its ModelTransformation rotates the raster by %.6g degrees; rendered in the raster's own "
+                    "frame (pixel sizes from the matrix), the rotation not applied", r.rotation_deg);
 
     dem->sx = dem->sy = dem->sz = 1;
     if (r.has_scale) {
@@ -451,10 +450,9 @@ static tb_status tiff_rounding_report(const char *path, tb_dem *dem, const tiff_
                        "%s: %zu %s sample%s beyond float32's range (+-3.4e38), the first %g at column %zu, row %zu",
                        path, rd->too_large, dem->sample_type, rd->too_large == 1 ? "" : "s", rd->too_large_value,
                        rd->first_too_large % (size_t)dem->width, rd->first_too_large / (size_t)dem->width);
-    size_t len = strlen(dem->note);
     if (rd->changed)
-        snprintf(dem->note + len, sizeof dem->note - len, "%s%zu %s sample%s rounded to float32 (by at most %g raw units)",
-                 len ? "; " : "", rd->changed, dem->sample_type, rd->changed == 1 ? "" : "s", rd->worst);
+        tb_dem_note(dem, "%zu %s sample%s rounded to float32 (by at most %g raw units)", rd->changed,
+                    dem->sample_type, rd->changed == 1 ? "" : "s", rd->worst);
     return TB_OK;
 }
 

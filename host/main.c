@@ -83,8 +83,9 @@ static int render_all_devices(const tb_render_opts *o, const tb_dem *dem, double
 static tb_status check_heights(const tb_dem *dem, const char *name, double sz, tb_error *err)
 {
     const double limit = 1e12;
+    if (!(fabs(dem->min * sz) > limit || fabs(dem->max * sz) > limit)) return TB_OK; /* NaN: all nodata */
     size_t n = (size_t)dem->width * dem->height;
-    for (size_t i = 0; i < n; i++) {
+    for (size_t i = 0; i < n; i++) { /* the first sample beyond, for the message */
         double z = (double)dem->h[i] * sz;
         if (fabs(z) > limit) /* NaN (nodata) compares false */
             return tb_fail(err, TB_EFORMAT,

@@ -50,8 +50,8 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (!*bufs[i]) *bufs[i] = rc->dummy;
     if (a.map_w < 1) a.map_w = 1;
-    /* An all-void terrain has NaN bounds; no ray can hit it anyway. */
-    float zmin = t->zmin == t->zmin ? t->zmin : 0, zmax = t->zmax == t->zmax ? t->zmax : 0;
+    float zmin, zmax;
+    tb_terrain_zrange(t, &zmin, &zmax);
     int W = t->W, H = t->H;
     if (t->zmin != t->zmin) W = H = 0;
     s = tb_cl_args(k, STAGE, err, 20, sizeof(cl_mem), &t->z, sizeof(int), &W, sizeof(int), &H,

@@ -18,8 +18,8 @@ tb_status tb_shade_run(tb_cl *cl, tb_shade *sh, const tb_terrain *t, cl_mem fram
 {
     tb_status s = tb_cl_reserve(cl, &sh->colour, &sh->colour_cap, (size_t)w * h * 4, STAGE, err);
     if (s) return s;
-    /* An all-void terrain has NaN bounds; every ray misses it anyway. */
-    float zmin = t->zmin == t->zmin ? t->zmin : 0, zmax = t->zmax == t->zmax ? t->zmax : 0;
+    float zmin, zmax;
+    tb_terrain_zrange(t, &zmin, &zmax);
     float sx = (float)t->sx, sy = (float)t->sy;
     s = tb_cl_args(sh->k, STAGE, err, 10, sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h,
                    sizeof(float), &zmin, sizeof(float), &zmax, sizeof(float), &sx, sizeof(float), &sy,

@@ -97,6 +97,12 @@ tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, 
     return TB_OK;
 }
 
+void tb_terrain_zrange(const tb_terrain *t, float *zmin, float *zmax)
+{
+    *zmin = isnan(t->zmin) ? 0 : t->zmin;
+    *zmax = isnan(t->zmax) ? 0 : t->zmax;
+}
+
 void tb_terrain_release(tb_terrain *t)
 {
     if (t->z) clReleaseMemObject(t->z);

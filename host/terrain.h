@@ -22,6 +22,10 @@ typedef struct tb_terrain {
  * when the heights do not fit the device's max allocation or memory. */
 tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
                             tb_terrain *t, tb_error *err);
+/* zmin and zmax as the kernels take them: 0 for an all-void terrain (NaN
+ * bounds), where no ray can hit anything anyway. */
+void tb_terrain_zrange(const tb_terrain *t, float *zmin, float *zmax);
+
 void tb_terrain_release(tb_terrain *t);
 
 #endif

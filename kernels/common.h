@@ -130,6 +130,17 @@ constant int tb_lane_ids[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14
 TB_LANE_RAYS(8)
 TB_LANE_RAYS(16)
 
+/* p[i] for every lane of an index vector, as a TYPEn vector. Built from
+ * components, which LLVM turns into a gather instruction where the target
+ * has one; through a private array it went by the stack, 1.5x slower. */
+#define TB_GATHER8(type, p, i) \
+    ((type##8)(p[i.s0], p[i.s1], p[i.s2], p[i.s3], p[i.s4], p[i.s5], p[i.s6], p[i.s7]))
+#define TB_GATHER16(type, p, i)                                                                \
+    ((type##16)(p[i.s0], p[i.s1], p[i.s2], p[i.s3], p[i.s4], p[i.s5], p[i.s6], p[i.s7], p[i.s8], \
+                p[i.s9], p[i.sa], p[i.sb], p[i.sc], p[i.sd], p[i.se], p[i.sf]))
+#define TB_CAT_(a, b) a##b
+#define TB_CAT(a, b) TB_CAT_(a, b)
+
 /* Reciprocal of a ray direction for tb_ray_box. A zero component becomes a
  * huge finite value of the same sign instead of inf, so that (lo - o) * inv is
  * never 0 * inf = NaN; tb_ray_box recognises it. */

@@ -55,15 +55,9 @@ kernel void mb_cell_test(global const float *z, int W, int H, constant tb_frame 
     float16 t_out = fmax(fmin(fmin(fmax(t0x, t1x), fmax(t0y, t1y)), fmax(t0z, t1z)), t_in);
 
     long16 s00 = convert_long16(c) * W + convert_long16(a);
-    float16 h00 = (float16)(z[s00.s0], z[s00.s1], z[s00.s2], z[s00.s3], z[s00.s4], z[s00.s5], z[s00.s6], z[s00.s7],
-                            z[s00.s8], z[s00.s9], z[s00.sa], z[s00.sb], z[s00.sc], z[s00.sd], z[s00.se], z[s00.sf]);
     long16 s10 = s00 + 1, s01 = s00 + W, s11 = s00 + W + 1;
-    float16 h10 = (float16)(z[s10.s0], z[s10.s1], z[s10.s2], z[s10.s3], z[s10.s4], z[s10.s5], z[s10.s6], z[s10.s7],
-                            z[s10.s8], z[s10.s9], z[s10.sa], z[s10.sb], z[s10.sc], z[s10.sd], z[s10.se], z[s10.sf]);
-    float16 h01 = (float16)(z[s01.s0], z[s01.s1], z[s01.s2], z[s01.s3], z[s01.s4], z[s01.s5], z[s01.s6], z[s01.s7],
-                            z[s01.s8], z[s01.s9], z[s01.sa], z[s01.sb], z[s01.sc], z[s01.sd], z[s01.se], z[s01.sf]);
-    float16 h11 = (float16)(z[s11.s0], z[s11.s1], z[s11.s2], z[s11.s3], z[s11.s4], z[s11.s5], z[s11.s6], z[s11.s7],
-                            z[s11.s8], z[s11.s9], z[s11.sa], z[s11.sb], z[s11.sc], z[s11.sd], z[s11.se], z[s11.sf]);
+    float16 h00 = TB_GATHER16(float, z, s00), h10 = TB_GATHER16(float, z, s10);
+    float16 h01 = TB_GATHER16(float, z, s01), h11 = TB_GATHER16(float, z, s11);
     float16 qx = r.ox + t_in * r.dx, qy = r.oy + t_in * r.dy, qz = r.oz + t_in * r.dz;
     float16 s0 = qx - fa, q0 = qy - fc;
     float16 bb = h10 - h00, cc = h01 - h00, ee = h00 - h10 - h01 + h11;

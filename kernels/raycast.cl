@@ -22,6 +22,10 @@
 #define TB_METHOD TB_BOXES
 #endif
 
+/* Helpers of the one-ray walks, C and march: a lane build (A, B) compiles
+ * only its own code below. */
+#if TB_METHOD == TB_MAXMIP || TB_METHOD == TB_MARCH
+
 /* The cell of a level with cells of 2^m texels (n of them) holding x; on a
  * boundary, the one a ray going in direction dir enters. */
 __attribute__((always_inline)) int tb_start_cell(float x, float dir, int m, int n)
@@ -219,6 +223,8 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const float 
     return 0;
 }
 
+#endif /* the one-ray walks */
+
 #if TB_METHOD == TB_BOXES || TB_METHOD == TB_PLAIN
 /* Methods A and B: a 2D DDA over the cells of each region's level (A: the
  * level map; B: level 0 everywhere), TB_LANES neighbouring pixels of a row
@@ -231,8 +237,6 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const float 
 #ifndef TB_LANES
 #define TB_LANES 8
 #endif
-#define TB_CAT_(a, b) a##b
-#define TB_CAT(a, b) TB_CAT_(a, b)
 #define lfloat TB_CAT(float, TB_LANES)
 #define lint TB_CAT(int, TB_LANES)
 #define lto_float TB_CAT(convert_float, TB_LANES)
@@ -245,19 +249,12 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const float 
 #define linv_dir TB_CAT(tb_inv_dir, TB_LANES)
 #define lray_box TB_CAT(tb_ray_box, TB_LANES)
 
-/* Sample (u, v) of each lane; a lane outside `live` reads sample 0. Built
- * from components, which LLVM turns into a gather instruction where the
- * target has one; through a private array it went by the stack, 1.5x slower. */
+/* Sample (u, v) of each lane; a lane outside `live` reads sample 0. */
 __attribute__((always_inline)) lfloat tb_gather_z(global const float *z, int W, lint u, lint v, lint live)
 {
     TB_CAT(long, TB_LANES) i = TB_CAT(convert_long, TB_LANES)(select((lint)(0), v, live)) * W +
                                TB_CAT(convert_long, TB_LANES)(select((lint)(0), u, live));
-#if TB_LANES == 8
-    return (float8)(z[i.s0], z[i.s1], z[i.s2], z[i.s3], z[i.s4], z[i.s5], z[i.s6], z[i.s7]);
-#else
-    return (float16)(z[i.s0], z[i.s1], z[i.s2], z[i.s3], z[i.s4], z[i.s5], z[i.s6], z[i.s7],
-                     z[i.s8], z[i.s9], z[i.sa], z[i.sb], z[i.sc], z[i.sd], z[i.se], z[i.sf]);
-#endif
+    return TB_CAT(TB_GATHER, TB_LANES)(float, z, i);
 }
 
 /* tb_start_cell, lane by lane. */
@@ -277,15 +274,7 @@ __attribute__((always_inline)) lint tb_map_level_l(global const int *levelmap, i
     lint cy = tb_start_cell_l(py, dy, (lint)(ltau), (lint)(map_h));
     lint cx = tb_start_cell_l(px, dx, (lint)(ltau), (lint)(map_w));
     lint at = cy * map_w + cx;
-#if TB_LANES == 8
-    lint m = (int8)(levelmap[at.s0], levelmap[at.s1], levelmap[at.s2], levelmap[at.s3], levelmap[at.s4],
-                    levelmap[at.s5], levelmap[at.s6], levelmap[at.s7]);
-#else
-    lint m = (int16)(levelmap[at.s0], levelmap[at.s1], levelmap[at.s2], levelmap[at.s3], levelmap[at.s4],
-                     levelmap[at.s5], levelmap[at.s6], levelmap[at.s7], levelmap[at.s8], levelmap[at.s9],
-                     levelmap[at.sa], levelmap[at.sb], levelmap[at.sc], levelmap[at.sd], levelmap[at.se],
-                     levelmap[at.sf]);
-#endif
+    lint m = TB_CAT(TB_GATHER, TB_LANES)(int, levelmap, at);
     *skip = m < 0;
     return select(m, (lint)(ltau), m < 0);
 }
@@ -463,6 +452,7 @@ kernel void raycast_lanes(global const float *z, int W, int H, constant tb_frame
 }
 #endif
 
+#if TB_METHOD == TB_MAXMIP || TB_METHOD == TB_MARCH /* their helpers, the march and the one-ray kernel */
 /* Height of the exact surface at (u, v) inside the footprint, NaN over a
  * void cell; the gradient (per grid unit) in *hs, *hq. */
 float tb_height_at(tb_grid g, float u, float v, float *hs, float *hq)
@@ -515,7 +505,7 @@ int tb_walk_march(tb_grid g, float step, float3 o, float3 d, float t_start, floa
     return 0;
 }
 
-#if TB_METHOD == TB_MAXMIP || TB_METHOD == TB_MARCH
+
 /* C and march: one ray per work-item. Writes the hit's distance from the eye
  * (inf on a miss), the surface there for the shade stage (height above zref,
  * gradient per grid unit) and the steps taken. */

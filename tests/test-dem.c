@@ -149,6 +149,7 @@ typedef struct tiff_spec {
     const double *scale, *tie;  /* ModelPixelScale (3), ModelTiepoint (6) or NULL */
     const uint16_t *keys;       /* GeoKeyDirectory or NULL */
     int nkeys_shorts;
+    const double *transform;    /* ModelTransformation (16) or NULL */
 } tiff_spec;
 
 /* The value every synthetic TIFF holds at (c, r), in range for all types. */
@@ -223,6 +224,8 @@ static void write_tiff(const char *path, const tiff_spec *s)
         CHECK(TIFFSetField(tif, 33922, 6, s->tie));
     if (s->keys)
         CHECK(TIFFSetField(tif, 34735, s->nkeys_shorts, s->keys));
+    if (s->transform)
+        CHECK(TIFFSetField(tif, 34264, 16, s->transform));
     int bytes = s->bps / 8 * s->spp;
     if (s->tile) {
         CHECK(TIFFSetField(tif, TIFFTAG_TILEWIDTH, (uint32_t)s->tile));
@@ -659,7 +662,7 @@ static void test_synth_tiff_layouts(void)
         for (size_t l = 0; l < sizeof layouts / sizeof layouts[0]; l++) {
             tiff_spec s = {37, 23, types[t].bps, types[t].fmt, 1, layouts[l].tile,
                            layouts[l].rps, layouts[l].comp, layouts[l].pred,
-                           types[t].nodata, NULL, NULL, NULL, 0};
+                           types[t].nodata, NULL, NULL, NULL, 0, NULL};
             if (s.fmt == SAMPLEFORMAT_IEEEFP && s.predictor == 2)
                 s.predictor = 3; /* floating-point predictor */
             tmp_path(p, sizeof p, "synth.tif");
@@ -759,19 +762,9 @@ static void test_synth_tiff_infinite(void)
 /* A 4x3 uint8 TIFF georeferenced by a ModelTransformation matrix alone. */
 static void write_transform_tiff(const char *path, const double m[16])
 {
-    TIFF *tif = TIFFOpen(path, "w");
-    CHECK(tif);
-    register_geotiff_tags(tif);
-    TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, 4);
-    TIFFSetField(tif, TIFFTAG_IMAGELENGTH, 3);
-    TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, 8);
-    TIFFSetField(tif, TIFFTAG_SAMPLESPERPIXEL, 1);
-    TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
-    TIFFSetField(tif, TIFFTAG_ROWSPERSTRIP, 3);
-    CHECK(TIFFSetField(tif, 34264, 16, m));
-    uint8_t row[4] = {1, 2, 3, 4};
-    for (uint32_t r = 0; r < 3; r++) CHECK(TIFFWriteScanline(tif, row, r, 0) == 1);
-    TIFFClose(tif);
+    tiff_spec s = {.w = 4, .h = 3, .bps = 8, .fmt = SAMPLEFORMAT_UINT, .spp = 1, .rows_per_strip = 3,
+                   .compression = COMPRESSION_NONE, .transform = m};
+    write_tiff(path, &s);
 }
 
 /* ModelTransformation: an axis-aligned matrix gives the scales as they are;
@@ -934,7 +927,7 @@ static void test_synth_georef(void)
     /* GTModelType = geographic, GTRasterType = PixelIsArea, GeographicType = 4326 */
     const uint16_t geo_keys[] = {1, 1, 0, 3, 1024, 0, 1, 2, 1025, 0, 1, 1, 2048, 0, 1, 4326};
     tiff_spec s = {20, 100, 16, SAMPLEFORMAT_INT, 1, 0, 10, COMPRESSION_NONE, 0, NULL,
-                   scale, tie, geo_keys, 16};
+                   scale, tie, geo_keys, 16, NULL};
     write_tiff(p, &s);
     tb_dem d;
     tb_error err = {0};
@@ -1125,7 +1118,7 @@ static void test_broken_files(void)
     /* A TIFF written by libtiff keeps its directory at the end: cutting it
      * loses the header; a GDAL-style one (tested with real data) keeps it. */
     tiff_spec s = {200, 150, 16, SAMPLEFORMAT_INT, 1, 0, 16, COMPRESSION_NONE, 0, NULL,
-                   NULL, NULL, NULL, 0};
+                   NULL, NULL, NULL, 0, NULL};
     tmp_path(src, sizeof src, "whole.tif");
     write_tiff(src, &s);
     struct stat sb;
@@ -1139,7 +1132,7 @@ static void test_broken_files(void)
 
     /* Corrupt compressed tile data: a broken zlib header in the first tile. */
     tiff_spec t = {64, 64, 16, SAMPLEFORMAT_INT, 1, 32, 0, COMPRESSION_ADOBE_DEFLATE, 2, NULL,
-                   NULL, NULL, NULL, 0};
+                   NULL, NULL, NULL, 0, NULL};
     tmp_path(src, sizeof src, "deflate.tif");
     write_tiff(src, &t);
     size_t n = 0;
@@ -1153,12 +1146,12 @@ static void test_broken_files(void)
 
     /* A 3-sample (RGB) TIFF and an unsupported sample type. */
     tiff_spec rgb = {8, 8, 8, SAMPLEFORMAT_UINT, 3, 0, 8, COMPRESSION_NONE, 0, NULL,
-                     NULL, NULL, NULL, 0};
+                     NULL, NULL, NULL, 0, NULL};
     tmp_path(p, sizeof p, "rgb.tif");
     write_tiff(p, &rgb);
     expect_failure(p, TB_EFORMAT, "3 samples per pixel: give --band N (1 to 3)", 0);
     tiff_spec i8 = {8, 8, 8, SAMPLEFORMAT_INT, 1, 0, 8, COMPRESSION_NONE, 0, NULL,
-                    NULL, NULL, NULL, 0};
+                    NULL, NULL, NULL, 0, NULL};
     tmp_path(p, sizeof p, "int8.tif");
     write_tiff(p, &i8);
     expect_failure(p, TB_EFORMAT, "8-bit signed integer", 1);
