@@ -152,6 +152,52 @@ void tb_dem_note(tb_dem *dem, const char *fmt, ...)
     va_end(ap);
 }
 
+/* Degrees to metres on a sphere of the WGS 84 equatorial radius, the x
+ * spacing at the raster's centre latitude (clamped to the poles). */
+void tb_dem_geographic_scale(tb_dem *dem, double dx_deg, double dy_deg, double centre_lat)
+{
+    const double earth_radius = 6378137.0, rad = 3.14159265358979323846 / 180.0;
+    double phi = fmax(-90.0, fmin(90.0, centre_lat)) * rad;
+    dem->sy = dy_deg * rad * earth_radius;
+    dem->sx = dx_deg * rad * earth_radius * cos(phi);
+}
+
+void tb_dem_note_rotation(tb_dem *dem, const char *source, double degrees)
+{
+    tb_dem_note(dem, "%s rotates the raster by %.6g degrees; rendered in the raster's own frame (pixel sizes "
+                "from the matrix), the rotation not applied", source, degrees);
+}
+
+float tb_dem_round(double wide, size_t at, tb_dem_rounding *rd)
+{
+    float v = (float)wide;
+    if (isfinite(wide) && !isfinite(v)) {
+        if (!rd->too_large++) {
+            rd->first_too_large = at;
+            rd->too_large_value = wide;
+        }
+    } else if (isfinite(wide) && (double)v != wide) {
+        rd->changed++;
+        rd->worst = fmax(rd->worst, fabs((double)v - wide));
+    }
+    return v;
+}
+
+/* The kernels hold heights in float32: a sample beyond its range is an
+ * error naming it; samples rounding changed are said in dem->note. */
+tb_status tb_dem_rounding_report(const char *path, tb_dem *dem, const tb_dem_rounding *rd, tb_error *err)
+{
+    if (rd->too_large)
+        return tb_fail(err, TB_EFORMAT,
+                       "%s: %zu %s sample%s beyond float32's range (+-3.4e38), the first %g at column %zu, row %zu",
+                       path, rd->too_large, dem->sample_type, rd->too_large == 1 ? "" : "s", rd->too_large_value,
+                       rd->first_too_large % (size_t)dem->width, rd->first_too_large / (size_t)dem->width);
+    if (rd->changed)
+        tb_dem_note(dem, "%zu %s sample%s rounded to float32 (by at most %g raw units)", rd->changed,
+                    dem->sample_type, rd->changed == 1 ? "" : "s", rd->worst);
+    return TB_OK;
+}
+
 static tb_status dem_read(const char *path, tb_dem *dem, int header_only, int band, tb_error *err)
 {
     memset(dem, 0, sizeof *dem);

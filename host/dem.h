@@ -71,6 +71,25 @@ tb_status tb_dem_check_size(uint64_t width, uint64_t height, const char *what, t
 /* Appends a remark to dem->note ("; " between remarks; cut at its size). */
 void tb_dem_note(tb_dem *dem, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
+/* Helpers the format readers share. */
+/* sx, sy in metres for a raster of dx_deg x dy_deg degree pixels centred at
+ * latitude centre_lat (degrees). */
+void tb_dem_geographic_scale(tb_dem *dem, double dx_deg, double dy_deg, double centre_lat);
+/* Says once that `source` (a matrix, a geotransform) rotates the raster. */
+void tb_dem_note_rotation(tb_dem *dem, const char *source, double degrees);
+/* What converting wider sample types to float32 did: samples rounding
+ * changed (integers beyond 2^24 in magnitude, float64 with more digits), the
+ * largest change, and samples beyond float32's range (an error). */
+typedef struct tb_dem_rounding {
+    size_t changed, too_large;
+    size_t first_too_large; /* sample index */
+    double worst, too_large_value;
+} tb_dem_rounding;
+/* wide as float32, counted in rd; at is the sample's index, for the report. */
+float tb_dem_round(double wide, size_t at, tb_dem_rounding *rd);
+/* A sample beyond float32's range is an error naming it; rounding is noted. */
+tb_status tb_dem_rounding_report(const char *path, tb_dem *dem, const tb_dem_rounding *rd, tb_error *err);
+
 /* The format readers tb_dem_load and tb_dem_info_read dispatch to (and
  * tb_read_tiff_float reuses). Each fills every field; with header_only set,
  * h stays NULL. On failure dem is left zeroed. Not for callers outside host/. */

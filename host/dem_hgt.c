@@ -13,8 +13,6 @@
 #include <sys/stat.h>
 
 #define HGT_VOID (-32768)
-#define EARTH_RADIUS 6378137.0
-#define PI 3.14159265358979323846
 #define HGT_CHUNK 65536 /* bytes per fread */
 
 /* n with 2 n^2 == len, or 0 when there is none (or n < 2). */
@@ -62,10 +60,7 @@ static void hgt_scale(const char *path, int n, tb_dem *dem)
     if (!hgt_parse_name(path, &lat, &lon))
         return;
     /* A tile spans one degree, n samples including both edges. */
-    double step = 1.0 / (n - 1) * PI / 180.0 * EARTH_RADIUS;
-    double phi = (lat + 0.5) * PI / 180.0;
-    dem->sy = step;
-    dem->sx = step * cos(phi);
+    tb_dem_geographic_scale(dem, 1.0 / (n - 1), 1.0 / (n - 1), lat + 0.5);
     dem->scale_from_file = 1;
 }
 

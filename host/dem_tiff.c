@@ -32,7 +32,6 @@
 #define MODELTYPE_GEOGRAPHIC  2
 #define RASTER_PIXELISPOINT   2
 
-#define EARTH_RADIUS 6378137.0
 #define PI 3.14159265358979323846
 
 /* libtiff's own allocations for one handle; a corrupt header asking for more
@@ -52,15 +51,6 @@ typedef struct tiff_layout {
     float nodata;     /* valid when dem->has_nodata */
     double nodata_d;  /* the same, for the wider types (compared before rounding) */
 } tiff_layout;
-
-/* What converting the wider types to float32 did: samples that changed in
- * rounding (integers beyond 2^24 in magnitude, float64 with more digits), the
- * largest change, and float64 samples beyond float32's range (an error). */
-typedef struct tiff_rounding {
-    size_t changed, too_large;
-    size_t first_too_large; /* sample index */
-    double worst, too_large_value;
-} tiff_rounding;
 
 static TIFF *tiff_open(const char *path, tb_tiff_log *log)
 {
@@ -246,8 +236,7 @@ static void tiff_scale(TIFF *tif, const tiff_layout *lay, tb_dem *dem)
     geo_ref r = {0, 0, 0, 0, 0, 0};
     tiff_georef(tif, centre_row, &r);
     if (r.rotation_deg != 0)
-        tb_dem_note(dem, "its ModelTransformation rotates the raster by %.6g degrees; rendered in the raster's own "
-                    "frame (pixel sizes from the matrix), the rotation not applied", r.rotation_deg);
+        tb_dem_note_rotation(dem, "its ModelTransformation", r.rotation_deg);
 
     dem->sx = dem->sy = dem->sz = 1;
     if (r.has_scale) {
@@ -255,9 +244,7 @@ static void tiff_scale(TIFF *tif, const tiff_layout *lay, tb_dem *dem)
         if (geographic) {
             /* Degrees to metres at the centre latitude; without a tiepoint the
              * latitude is unknown and the equator (cos = 1) is assumed. */
-            double phi = r.has_centre ? fmax(-90.0, fmin(90.0, r.centre_y)) : 0.0;
-            dem->sy = r.dy * PI / 180.0 * EARTH_RADIUS;
-            dem->sx = r.dx * PI / 180.0 * EARTH_RADIUS * cos(phi * PI / 180.0);
+            tb_dem_geographic_scale(dem, r.dx, r.dy, r.has_centre ? r.centre_y : 0.0);
         } else {
             dem->sx = r.dx;
             dem->sy = r.dy;
@@ -310,7 +297,7 @@ static tb_status tiff_header(TIFF *tif, const char *path, tiff_layout *lay, tb_d
  * mapping the nodata value to NaN. at: the index of the first sample in the
  * DEM, for rounding's report. */
 static void tiff_convert(const unsigned char *row, float *dst, size_t n, const tiff_layout *lay,
-                         int has_nodata, size_t at, tiff_rounding *rd)
+                         int has_nodata, size_t at, tb_dem_rounding *rd)
 {
     /* Interleaved bands: pixel i's sample of the band read is element
      * i * spp + band of the row; one plane per band holds it at i. */
@@ -330,21 +317,7 @@ static void tiff_convert(const unsigned char *row, float *dst, size_t n, const t
             else if (lay->kind == S_UINT32) { uint32_t x; memcpy(&x, src, 4); wide = x; }
             else memcpy(&wide, src, 8);
             /* The nodata value is compared as written, before rounding. */
-            if (has_nodata && wide == lay->nodata_d) {
-                dst[i] = NAN;
-                continue;
-            }
-            v = (float)wide;
-            if (isfinite(wide) && !isfinite(v)) {
-                if (!rd->too_large++) {
-                    rd->first_too_large = at + i;
-                    rd->too_large_value = wide;
-                }
-            } else if (isfinite(wide) && (double)v != wide) {
-                rd->changed++;
-                rd->worst = fmax(rd->worst, fabs((double)v - wide));
-            }
-            dst[i] = v;
+            dst[i] = has_nodata && wide == lay->nodata_d ? NAN : tb_dem_round(wide, at + i, rd);
             continue;
         }
         /* Every 8- and 16-bit integer is exact in float, so comparing floats is exact. */
@@ -353,7 +326,7 @@ static void tiff_convert(const unsigned char *row, float *dst, size_t n, const t
 }
 
 static tb_status tiff_read_tiles(TIFF *tif, const char *path, const tiff_layout *lay, tb_dem *dem,
-                                 tb_tiff_log *log, tiff_rounding *rd, tb_error *err)
+                                 tb_tiff_log *log, tb_dem_rounding *rd, tb_error *err)
 {
     uint32_t tw = 0, th = 0;
     if (!TIFFGetField(tif, TIFFTAG_TILEWIDTH, &tw) || !TIFFGetField(tif, TIFFTAG_TILELENGTH, &th) ||
@@ -397,7 +370,7 @@ static tb_status tiff_read_tiles(TIFF *tif, const char *path, const tiff_layout 
 /* Strips go row by row: TIFFReadScanline copes with any compression and with
  * huge single-strip files without a strip-sized buffer. */
 static tb_status tiff_read_strips(TIFF *tif, const char *path, const tiff_layout *lay,
-                                  tb_dem *dem, tb_tiff_log *log, tiff_rounding *rd, tb_error *err)
+                                  tb_dem *dem, tb_tiff_log *log, tb_dem_rounding *rd, tb_error *err)
 {
     tmsize_t lsize = TIFFScanlineSize(tif);
     uint64_t px_bytes = (uint64_t)lay->bytes * (lay->separate ? 1 : (uint64_t)lay->spp);
@@ -441,21 +414,6 @@ static tb_status tiff_size_plausible(TIFF *tif, const char *path, const tiff_lay
     return TB_OK;
 }
 
-/* The kernels hold heights in float32: a float64 sample beyond its range is
- * an error naming it; samples rounding changed are said in dem->note. */
-static tb_status tiff_rounding_report(const char *path, tb_dem *dem, const tiff_rounding *rd, tb_error *err)
-{
-    if (rd->too_large)
-        return tb_fail(err, TB_EFORMAT,
-                       "%s: %zu %s sample%s beyond float32's range (+-3.4e38), the first %g at column %zu, row %zu",
-                       path, rd->too_large, dem->sample_type, rd->too_large == 1 ? "" : "s", rd->too_large_value,
-                       rd->first_too_large % (size_t)dem->width, rd->first_too_large / (size_t)dem->width);
-    if (rd->changed)
-        tb_dem_note(dem, "%zu %s sample%s rounded to float32 (by at most %g raw units)", rd->changed,
-                    dem->sample_type, rd->changed == 1 ? "" : "s", rd->worst);
-    return TB_OK;
-}
-
 tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_error *err)
 {
     return tb_dem_tiff_read_band(path, dem, header_only, 0, err);
@@ -481,11 +439,11 @@ tb_status tb_dem_tiff_read_band(const char *path, tb_dem *dem, int header_only, 
     if (st == TB_OK && !header_only) {
         log.text[0] = '\0'; /* a complaint about some tag must not mask a decode error */
         st = tb_dem_alloc(dem, dem->width, dem->height, path, err);
-        tiff_rounding rd = {0, 0, 0, 0, 0};
+        tb_dem_rounding rd = {0, 0, 0, 0, 0};
         if (st == TB_OK)
             st = TIFFIsTiled(tif) ? tiff_read_tiles(tif, path, &lay, dem, &log, &rd, err)
                                   : tiff_read_strips(tif, path, &lay, dem, &log, &rd, err);
-        if (st == TB_OK) st = tiff_rounding_report(path, dem, &rd, err);
+        if (st == TB_OK) st = tb_dem_rounding_report(path, dem, &rd, err);
     }
     TIFFClose(tif);
     if (st != TB_OK)
