@@ -45,8 +45,24 @@ add_library(tbcore STATIC
 target_include_directories(tbcore PUBLIC ${CMAKE_SOURCE_DIR}/host)
 target_link_libraries(tbcore PUBLIC OpenCL::OpenCL TIFF::TIFF PNG::PNG m)
 
+# GDAL, where installed, reads every raster format the built-in loaders do
+# not (host/dem_gdal.c); TERRABOX_GDAL=OFF builds without it even so.
+option(TERRABOX_GDAL "Read other raster formats through GDAL when it is found" ON)
+if(TERRABOX_GDAL)
+  find_package(GDAL QUIET)
+endif()
+if(GDAL_FOUND)
+  message(STATUS "GDAL ${GDAL_VERSION}: the GDAL loader is built")
+  target_sources(tbcore PRIVATE host/dem_gdal.c)
+  target_compile_definitions(tbcore PUBLIC TERRABOX_HAVE_GDAL=1)
+  target_link_libraries(tbcore PUBLIC GDAL::GDAL)
+else()
+  message(STATUS "GDAL not found (or TERRABOX_GDAL=OFF): TIFF, PNG and SRTM .hgt only")
+endif()
+
 add_executable(terrabox host/main.c host/cli.c)
 target_link_libraries(terrabox PRIVATE tbcore)
+target_compile_definitions(terrabox PRIVATE TERRABOX_VERSION="${PROJECT_VERSION}")
 
 option(TERRABOX_TESTS "Build the test suite" ON)
 if(TERRABOX_TESTS)

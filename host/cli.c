@@ -14,9 +14,13 @@ void tb_cli_render_help(FILE *out)
           "\n"
           "Ray casts a height field with OpenCL. DEM: GeoTIFF/TIFF (uint8, uint16, int16,\n"
           "int32, uint32, float32, float64, read into float32), SRTM .hgt, or 8/16-bit\n"
-          "grey PNG; without one, the built-in procedural terrain (1025x1025 samples,\n"
-          "30 m spacing) is rendered. Infinite samples are nodata.\n"
-          "  --band N             band N (from 1) of a multi-band TIFF\n"
+          "grey PNG; in a build with GDAL, any raster GDAL reads (VRT, USGS DEM, ESRI\n"
+          "ASCII grid, NetCDF, ...). Without one, the built-in procedural terrain\n"
+          "(1025x1025 samples, 30 m spacing) is rendered. Infinite samples are nodata.\n"
+          "  --band N             band N (from 1) of a multi-band raster\n"
+          "  --loader L           auto: the built-in readers for TIFF, PNG and .hgt, GDAL\n"
+          "                       for the rest (default); builtin: never GDAL; gdal:\n"
+          "                       GDAL for every file\n"
           "\n"
           "Output:\n"
           "  -o FILE.png          colour image (default terrabox.png when no other output\n"
@@ -67,7 +71,7 @@ void tb_cli_render_help(FILE *out)
 
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
-    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND
+    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -84,7 +88,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"sy", required_argument, 0, O_SY},   {"sz", required_argument, 0, O_SZ},
         {"device", required_argument, 0, O_DEVICE}, {"step", required_argument, 0, O_STEP},
         {"path", required_argument, 0, O_PATH}, {"no-output", no_argument, 0, O_NO_OUTPUT},
-        {"band", required_argument, 0, O_BAND}, {0, 0, 0, 0}};
+        {"band", required_argument, 0, O_BAND}, {"loader", required_argument, 0, O_LOADER}, {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
     o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
                                    .sun = {0.4082482904638631, 0.4082482904638631, 0.8164965809277261}};
@@ -108,6 +112,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         case O_PATH: o->path = optarg; break;
         case O_NO_OUTPUT: o->no_output = 1; break;
         case O_BAND: s = tb_arg_int("--band", optarg, 1, 65535, &o->band, err); break;
+        case O_LOADER: s = tb_dem_loader_parse(optarg, &o->loader, err); break;
         case O_METHOD:
             o->params.method = tb_method_from_name(optarg);
             if (o->params.method == TB_METHOD_COUNT)

@@ -5,6 +5,7 @@
 #include <stdio.h>
 
 #include "camera.h"
+#include "dem.h"
 #include "renderer.h"
 
 typedef struct tb_render_opts {
@@ -20,6 +21,7 @@ typedef struct tb_render_opts {
     int no_output;                   /* --no-output: time the path only */
     int frames, has_frames;
     int band;                        /* --band N of a multi-band TIFF; 0 when not given */
+    tb_dem_loader loader;            /* --loader auto|builtin|gdal */
     int stats;
     int help;
 } tb_render_opts;

@@ -198,7 +198,18 @@ tb_status tb_dem_rounding_report(const char *path, tb_dem *dem, const tb_dem_rou
     return TB_OK;
 }
 
-static tb_status dem_read(const char *path, tb_dem *dem, int header_only, int band, tb_error *err)
+#ifndef TERRABOX_HAVE_GDAL
+const char *tb_dem_gdal_version(void) { return NULL; }
+
+tb_status tb_dem_gdal_read(const char *path, tb_dem *dem, int header_only, int band, tb_error *err)
+{
+    memset(dem, 0, sizeof *dem);
+    return tb_fail(err, TB_EUSAGE, "%s: this build of terrabox has no GDAL (install libgdal-dev and rebuild)", path);
+}
+#endif
+
+static tb_status dem_read(const char *path, tb_dem *dem, int header_only, int band, tb_dem_loader loader,
+                          tb_error *err)
 {
     memset(dem, 0, sizeof *dem);
     unsigned char magic[8];
@@ -206,17 +217,25 @@ static tb_status dem_read(const char *path, tb_dem *dem, int header_only, int ba
     tb_status st = read_magic(path, magic, &got, err);
     if (st != TB_OK)
         return st;
-    dem_reader reader = pick_reader(magic, got, path);
-    if (!reader) {
-        if (got == 0)
-            return tb_fail(err, TB_EFORMAT, "%s: file is empty", path);
+    dem_reader reader = loader == TB_LOADER_GDAL ? NULL : pick_reader(magic, got, path);
+    if (!reader && got == 0)
+        return tb_fail(err, TB_EFORMAT, "%s: file is empty", path);
+    if (!reader && loader == TB_LOADER_GDAL && !tb_dem_gdal_version())
+        return tb_fail(err, TB_EUSAGE, "--loader gdal: this build of terrabox has no GDAL (install libgdal-dev and rebuild)");
+    if (!reader && loader == TB_LOADER_AUTO && !tb_dem_gdal_version())
         return tb_fail(err, TB_EFORMAT,
-                       "%s: not a TIFF, PNG or SRTM .hgt file (unrecognised first bytes)", path);
-    }
-    if (reader == tb_dem_tiff_read)
+                       "%s: not a TIFF, PNG or SRTM .hgt file (unrecognised first bytes); this build of terrabox has no "
+                       "GDAL, which reads the other raster formats (install libgdal-dev and rebuild)", path);
+    if (!reader && loader == TB_LOADER_BUILTIN)
+        return tb_fail(err, TB_EFORMAT,
+                       "%s: not a TIFF, PNG or SRTM .hgt file (unrecognised first bytes)%s", path,
+                       tb_dem_gdal_version() ? "; --loader gdal reads other raster formats" : "");
+    if (!reader)
+        st = tb_dem_gdal_read(path, dem, header_only, band, err);
+    else if (reader == tb_dem_tiff_read)
         st = tb_dem_tiff_read_band(path, dem, header_only, band, err);
     else if (band > 1)
-        st = tb_fail(err, TB_EUSAGE, "--band %d: %s has one band (--band is for multi-band TIFFs)", band, path);
+        st = tb_fail(err, TB_EUSAGE, "--band %d: %s has one band (--band is for multi-band rasters)", band, path);
     else
         st = reader(path, dem, header_only, err);
     if (st != TB_OK) {
@@ -236,15 +255,31 @@ static tb_status dem_read(const char *path, tb_dem *dem, int header_only, int ba
 
 tb_status tb_dem_load(const char *path, tb_dem *dem, tb_error *err)
 {
-    return dem_read(path, dem, 0, 0, err);
+    return dem_read(path, dem, 0, 0, TB_LOADER_AUTO, err);
 }
 
-tb_status tb_dem_load_band(const char *path, int band, tb_dem *dem, tb_error *err)
+tb_status tb_dem_load_with(const char *path, int band, tb_dem_loader loader, tb_dem *dem, tb_error *err)
 {
-    return dem_read(path, dem, 0, band, err);
+    return dem_read(path, dem, 0, band, loader, err);
 }
 
 tb_status tb_dem_info_read(const char *path, tb_dem_info *info, tb_error *err)
 {
-    return dem_read(path, info, 1, 0, err);
+    return dem_read(path, info, 1, 0, TB_LOADER_AUTO, err);
+}
+
+tb_status tb_dem_info_with(const char *path, tb_dem_loader loader, tb_dem_info *info, tb_error *err)
+{
+    return dem_read(path, info, 1, 0, loader, err);
+}
+
+tb_status tb_dem_loader_parse(const char *name, tb_dem_loader *loader, tb_error *err)
+{
+    static const char *const names[] = {"auto", "builtin", "gdal"};
+    for (int i = 0; i < 3; i++)
+        if (!strcmp(name, names[i])) {
+            *loader = (tb_dem_loader)i;
+            return TB_OK;
+        }
+    return tb_fail(err, TB_EUSAGE, "--loader: '%s' is not auto, builtin or gdal", name);
 }

@@ -41,10 +41,23 @@ typedef tb_dem tb_dem_info;
  * (TB_ELIMIT for absurd sizes, TB_ENOMEM when allocation fails). */
 tb_status tb_dem_load(const char *path, tb_dem *dem, tb_error *err);
 
-/* tb_dem_load for band `band` (1 = the first) of a multi-band TIFF; band 0
- * takes a single-band file only, as tb_dem_load does. A band beyond the
- * file's, or a band other than 1 of a single-band format, is TB_EUSAGE. */
-tb_status tb_dem_load_band(const char *path, int band, tb_dem *dem, tb_error *err);
+/* Which reader a file goes to. AUTO: the built-in reader of a TIFF, PNG or
+ * .hgt file, GDAL (where built) for anything else; BUILTIN: never GDAL;
+ * GDAL: GDAL for every file (TB_EUSAGE in a build without it). */
+typedef enum tb_dem_loader { TB_LOADER_AUTO, TB_LOADER_BUILTIN, TB_LOADER_GDAL } tb_dem_loader;
+
+/* tb_dem_load for band `band` (1 = the first) of a multi-band raster, read
+ * by the chosen reader; band 0 takes a single-band file only, as tb_dem_load
+ * does. A band beyond the file's, or a band other than 1 of a single-band
+ * format, is TB_EUSAGE. */
+tb_status tb_dem_load_with(const char *path, int band, tb_dem_loader loader, tb_dem *dem, tb_error *err);
+/* tb_dem_info_read through the chosen reader. */
+tb_status tb_dem_info_with(const char *path, tb_dem_loader loader, tb_dem_info *info, tb_error *err);
+/* "auto", "builtin" or "gdal" (the --loader option's values). */
+tb_status tb_dem_loader_parse(const char *name, tb_dem_loader *loader, tb_error *err);
+/* GDAL's release ("3.6.2") where this build reads rasters through GDAL
+ * (CMake found it), NULL where it does not. */
+const char *tb_dem_gdal_version(void);
 
 /* Reads only the header of path into info (h stays NULL). */
 tb_status tb_dem_info_read(const char *path, tb_dem_info *info, tb_error *err);
@@ -97,5 +110,8 @@ tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_er
 tb_status tb_dem_tiff_read_band(const char *path, tb_dem *dem, int header_only, int band, tb_error *err);
 tb_status tb_dem_hgt_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
 tb_status tb_dem_png_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
+/* Band `band` (0: a single-band raster only) through GDAL; in a build
+ * without GDAL, TB_EUSAGE saying so. */
+tb_status tb_dem_gdal_read(const char *path, tb_dem *dem, int header_only, int band, tb_error *err);
 
 #endif

@@ -21,6 +21,7 @@ static void usage(FILE *out)
           "  render [DEM] [options]  ray cast a DEM (or the built-in terrain) to an image\n"
           "  info DEM                print a DEM's size, type, scale and nodata, read from its header\n"
           "  devices                 list the OpenCL platforms and devices\n"
+          "  version                 print terrabox's version and what this build reads\n"
           "\n"
           "`terrabox COMMAND --help` describes each command.\n",
           out);
@@ -121,7 +122,7 @@ static int cmd_render(int argc, char **argv)
     uint8_t *rgba = NULL;
     float *depth = NULL;
     uint32_t *steps = NULL;
-    tb_status s = o.dem ? tb_dem_load_band(o.dem, o.band, &dem, &err) : tb_dem_procedural(1025, 1025, 1, &dem, &err);
+    tb_status s = o.dem ? tb_dem_load_with(o.dem, o.band, o.loader, &dem, &err) : tb_dem_procedural(1025, 1025, 1, &dem, &err);
     if (!s && !o.dem && o.band > 1) s = tb_fail(&err, TB_EUSAGE, "--band %d: the built-in terrain has one band", o.band);
     if (s) goto done;
     if (dem.note[0]) fprintf(stderr, "terrabox: %s: %s\n", o.dem, dem.note);
@@ -249,17 +250,24 @@ done:
 static int cmd_info(int argc, char **argv)
 {
     if (argc == 2 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"))) {
-        puts("usage: terrabox info DEM\n\nPrints the DEM's size, sample type, scale and nodata value from its header,\n"
-             "without decoding the samples.");
+        puts("usage: terrabox info [--loader auto|builtin|gdal] DEM\n\n"
+             "Prints the DEM's size, sample type, scale and nodata value from its header,\n"
+             "without decoding the samples. --loader as for render.");
         return 0;
     }
     tb_error err = {0};
+    tb_dem_loader loader = TB_LOADER_AUTO;
+    if (argc == 4 && !strcmp(argv[1], "--loader")) {
+        if (tb_dem_loader_parse(argv[2], &loader, &err)) return fail(&err);
+        argv += 2;
+        argc -= 2;
+    }
     if (argc != 2) {
         tb_fail(&err, TB_EUSAGE, "info takes exactly one DEM (see terrabox info --help)");
         return fail(&err);
     }
     tb_dem_info info = {0};
-    if (tb_dem_info_read(argv[1], &info, &err)) return fail(&err);
+    if (tb_dem_info_with(argv[1], loader, &info, &err)) return fail(&err);
     printf("file: %s\nformat: %s\nsize: %d x %d\nsamples: %s\n", argv[1], info.format, info.width, info.height,
            info.sample_type);
     printf("scale: sx %.6g, sy %.6g, sz %.6g (%s)\n", info.sx, info.sy, info.sz,
@@ -296,6 +304,12 @@ int main(int argc, char **argv)
     if (!strcmp(cmd, "render")) return cmd_render(argc - 1, argv + 1);
     if (!strcmp(cmd, "info")) return cmd_info(argc - 1, argv + 1);
     if (!strcmp(cmd, "devices")) return cmd_devices(argc - 1, argv + 1);
+    if (!strcmp(cmd, "version") || !strcmp(cmd, "--version")) {
+        const char *gdal = tb_dem_gdal_version();
+        printf("terrabox %s\nloaders: TIFF, PNG, SRTM .hgt; GDAL %s\n", TERRABOX_VERSION,
+               gdal ? gdal : "not built (install libgdal-dev and rebuild)");
+        return 0;
+    }
     if (!strcmp(cmd, "--help") || !strcmp(cmd, "-h") || !strcmp(cmd, "help")) {
         usage(stdout);
         return 0;

@@ -31,7 +31,11 @@ run_pass build release || status=1
 # AddressSanitizer's documentation advises: at -O0 the tests' brute-force
 # references made this pass take 659 s of ctest instead of 345 s (2 cores,
 # 2026-12-16), for the same checks.
-cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug \
+#
+# The ASan build is also the build without GDAL (TERRABOX_GDAL=OFF): the
+# Release pass tests the GDAL loader, this one that the product and its
+# suite stand without it, and that GDAL-only formats say so.
+cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DTERRABOX_GDAL=OFF \
       -DCMAKE_C_FLAGS="-O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" >/dev/null
 cmake --build build-asan -j2
 run_pass build-asan asan -E '^(oclgrind|valgrind)$' || status=1

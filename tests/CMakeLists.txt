@@ -28,6 +28,9 @@ tb_test(dem)
 tb_test(path)
 tb_test(image-io)
 tb_test(reference REF)
+if(GDAL_FOUND)
+  tb_test(gdal)
+endif()
 # Kernel tests against the reference.
 tb_test(mipmap REF)
 tb_test(split REF)
@@ -88,7 +91,10 @@ add_test(NAME oclgrind COMMAND ${CMAKE_COMMAND} -E env SCENE=$<TARGET_FILE:oclgr
 set_tests_properties(oclgrind PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 
 # The host side of a render under Valgrind (kernels compile under it: slow).
-add_test(NAME valgrind COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:terrabox>
+if(GDAL_FOUND)
+  set(TB_VALGRIND_GDAL TB_TEST_GDAL=$<TARGET_FILE:test-gdal>)
+endif()
+add_test(NAME valgrind COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:terrabox> ${TB_VALGRIND_GDAL}
          bash ${CMAKE_CURRENT_SOURCE_DIR}/test-valgrind.sh)
 set_tests_properties(valgrind PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
 

@@ -135,5 +135,30 @@ else
     echo "SKIP: $data/pyhgtmap/N43E006.hgt not found (set TERRABOX_DATA)"
 fi
 
+# Loaders: --loader, and formats only GDAL reads (an ESRI ASCII grid), in a
+# build with GDAL and in one without it (the ASan pass of scripts/test.sh).
+printf 'ncols 4\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 30\nNODATA_value -9999\n1 2 3 4\n5 -9999 7 8\n9 10 11 12\n' \
+    > "$tmp/grid.asc"
+expect 2 "--loader: 'bogus' is not auto, builtin or gdal" -- render --loader bogus $small -o "$tmp/out.png"
+expect 1 "grid.asc: not a TIFF, PNG or SRTM .hgt file" -- render --loader builtin "$tmp/grid.asc" $small -o "$tmp/out.png"
+expect 0 "" -- version
+if grep -q "GDAL not built" "$tmp/stdout"; then
+    expect 1 "grid.asc: .*this build of terrabox has no GDAL" -- render "$tmp/grid.asc" $small -o "$tmp/out.png"
+    expect 1 "grid.asc: .*this build of terrabox has no GDAL" -- info "$tmp/grid.asc"
+    expect 2 "--loader gdal: this build of terrabox has no GDAL" -- render --loader gdal "$tmp/grid.asc" $small -o "$tmp/out.png"
+else
+    expect 0 "" -- info "$tmp/grid.asc"
+    if grep -q "format: GDAL AAIGrid" "$tmp/stdout" && grep -q "size: 4 x 3" "$tmp/stdout" &&
+       grep -q "scale: sx 30, sy 30" "$tmp/stdout" && grep -q "nodata: -9999" "$tmp/stdout"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: info of an ASCII grid: $(cat "$tmp/stdout")"; fi
+    expect 0 "" -- render "$tmp/grid.asc" $small --depth "$tmp/grid.tif"
+    if [ -s "$tmp/grid.tif" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: grid.asc not rendered"; fi
+    expect 0 "" -- info --loader gdal "$tmp/ok.png"
+    if grep -q "format: GDAL PNG" "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --loader gdal"; fi
+    expect 2 "--band 2: .*grid.asc has 1 band" -- render --band 2 "$tmp/grid.asc" $small -o "$tmp/out.png"
+    printf 'not a raster\n' > "$tmp/words.txt"
+    expect 1 "words.txt: not a TIFF, PNG or .hgt file, nor a raster GDAL reads: " -- render "$tmp/words.txt" $small -o "$tmp/out.png"
+fi
+
 echo "cli: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -852,7 +852,7 @@ static void test_synth_bands(void)
         for (int band = 1; band <= 3; band++) {
             tb_dem d;
             tb_error err = {0};
-            tb_status st = tb_dem_load_band(p, band, &d, &err);
+            tb_status st = tb_dem_load_with(p, band, TB_LOADER_AUTO, &d, &err);
             if (st) fprintf(stderr, "%s\n", err.msg);
             CHECK_INT_EQ(st, TB_OK);
             CHECK_INT_EQ(d.bands, 3);
@@ -866,7 +866,7 @@ static void test_synth_bands(void)
         }
         tb_dem d;
         tb_error err = {0};
-        CHECK_INT_EQ(tb_dem_load_band(p, 4, &d, &err), TB_EUSAGE);
+        CHECK_INT_EQ(tb_dem_load_with(p, 4, TB_LOADER_AUTO, &d, &err), TB_EUSAGE);
         CHECK(strstr(err.msg, "--band 4: ") && strstr(err.msg, "has 3 bands"));
         CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_EFORMAT);
         CHECK(strstr(err.msg, "give --band N (1 to 3)") != NULL);
@@ -881,10 +881,10 @@ static void test_synth_bands(void)
     write_row_tiff(p, v, 2, 16, SAMPLEFORMAT_INT);
     tb_dem d;
     tb_error err = {0};
-    CHECK_INT_EQ(tb_dem_load_band(p, 1, &d, &err), TB_OK);
+    CHECK_INT_EQ(tb_dem_load_with(p, 1, TB_LOADER_AUTO, &d, &err), TB_OK);
     CHECK(d.h[0] == 3 && d.h[1] == 4 && d.bands == 1);
     tb_dem_free(&d);
-    CHECK_INT_EQ(tb_dem_load_band(p, 2, &d, &err), TB_EUSAGE);
+    CHECK_INT_EQ(tb_dem_load_with(p, 2, TB_LOADER_AUTO, &d, &err), TB_EUSAGE);
 }
 
 /* NaN floats stay NaN (no nodata tag needed). */

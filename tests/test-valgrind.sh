@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The host side of a render under Valgrind's memcheck: a frame of method A
 # (every stage: mipmap, split, scan, raster, ray cast) and the PNG, TIFF and
-# steps outputs; zero errors and no definitely lost memory.
+# steps outputs; zero errors and no definitely lost memory. Then the GDAL
+# loader's test files, where the build has GDAL.
 set -u
 tb=${TERRABOX:?TERRABOX must name the binary}
 if ! command -v valgrind >/dev/null; then
@@ -26,3 +27,12 @@ valgrind --error-exitcode=9 --num-callers=50 --suppressions="$(dirname "$0")/val
 rc=$?
 grep -E "ERROR SUMMARY|definitely lost" "$tmp/vg.log"
 [ "$rc" -eq 0 ] || { tail -40 "$tmp/vg.log"; exit 1; }
+# The GDAL loader, where built (TB_TEST_GDAL names test-gdal): its
+# hand-made rasters, every read path of host/dem_gdal.c.
+if [ -n "${TB_TEST_GDAL:-}" ]; then
+    valgrind --error-exitcode=9 --num-callers=50 --leak-check=full --errors-for-leak-kinds=definite \
+        --show-leak-kinds=definite "$TB_TEST_GDAL" --synthetic > "$tmp/vg-gdal.log" 2>&1
+    rc=$?
+    grep -E "ERROR SUMMARY|definitely lost" "$tmp/vg-gdal.log"
+    [ "$rc" -eq 0 ] || { tail -40 "$tmp/vg-gdal.log"; exit 1; }
+fi
