@@ -13,6 +13,8 @@
 #include "test_tmpdir.h"
 
 #include <dirent.h>
+#include <gdal.h>
+#include <gdal_utils.h>
 #include <string.h>
 #include <sys/stat.h>
 
@@ -351,6 +353,68 @@ static void test_vrt(void)
     printf("VRT: later sources win, --band, band count errors\n");
 }
 
+/* dst = src converted by gdal_translate with these options (NULL-ended). */
+static void translate(const char *src, const char *dst, char **opts)
+{
+    GDALAllRegister();
+    GDALDatasetH in = GDALOpen(src, GA_ReadOnly);
+    CHECK(in != NULL);
+    GDALTranslateOptions *o = GDALTranslateOptionsNew(opts, NULL);
+    CHECK(o != NULL);
+    int bad = 0;
+    GDALDatasetH out = GDALTranslate(dst, in, o, &bad);
+    CHECK(out != NULL && !bad);
+    GDALClose(out);
+    GDALTranslateOptionsFree(o);
+    GDALClose(in);
+}
+
+static void check_same_samples(const tb_dem *a, const tb_dem *b)
+{
+    CHECK_INT_EQ(a->width, b->width);
+    CHECK_INT_EQ(a->height, b->height);
+    for (size_t i = 0; i < (size_t)a->width * a->height; i++) CHECK(same_sample(a->h[i], b->h[i]));
+    check_rel(a->sx, b->sx, "sx", "converted");
+    check_rel(a->sy, b->sy, "sy", "converted");
+}
+
+/* One real GeoTIFF converted by GDAL to formats users bring: a Cloud
+ * Optimized GeoTIFF (which the built-in reader reads too), a LERC-compressed
+ * GeoTIFF (lossless) and NetCDF, read through GDAL. */
+static int test_converted(void)
+{
+    char src[4096];
+    if (!tb_test_data_file(src, sizeof src, "debian/r-cran-terra/elev.tif")) return 0;
+    tb_error err = {0};
+    tb_dem ref = {0}, d = {0};
+    CHECK_INT_EQ(tb_dem_load_with(src, 0, TB_LOADER_BUILTIN, &ref, &err), TB_OK);
+    char p[128];
+    char *cog[] = {"-of", "COG", "-co", "BLOCKSIZE=32", "-co", "COMPRESS=DEFLATE", "-co", "PREDICTOR=2", NULL};
+    translate(src, tmp_path(p, sizeof p, "cog.tif"), cog);
+    CHECK_INT_EQ(tb_dem_load_with(p, 0, TB_LOADER_BUILTIN, &d, &err), TB_OK);
+    check_same_samples(&d, &ref);
+    tb_dem_free(&d);
+    CHECK_INT_EQ(tb_dem_load_with(p, 0, TB_LOADER_GDAL, &d, &err), TB_OK);
+    check_same_samples(&d, &ref);
+    tb_dem_free(&d);
+
+    char *lerc[] = {"-of", "GTiff", "-co", "COMPRESS=LERC", "-co", "MAX_Z_ERROR=0", NULL};
+    translate(src, tmp_path(p, sizeof p, "lerc.tif"), lerc);
+    CHECK_INT_EQ(tb_dem_load_with(p, 0, TB_LOADER_GDAL, &d, &err), TB_OK);
+    check_same_samples(&d, &ref);
+    tb_dem_free(&d);
+
+    char *nc[] = {"-of", "netCDF", NULL};
+    translate(src, tmp_path(p, sizeof p, "elev.nc"), nc);
+    CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_OK);
+    CHECK(strcmp(d.format, "GDAL netCDF") == 0);
+    check_same_samples(&d, &ref);
+    tb_dem_free(&d);
+    tb_dem_free(&ref);
+    printf("converted by GDAL: COG (both readers), LERC, NetCDF: the source's samples and scales\n");
+    return 1;
+}
+
 /* --synthetic: the hand-made files alone (test-valgrind.sh runs that). */
 int main(int argc, char **argv)
 {
@@ -361,8 +425,8 @@ int main(int argc, char **argv)
     test_ascii_grid();
     test_vrt();
     if (argc > 1 && !strcmp(argv[1], "--synthetic")) return 0;
-    int real = test_real_agreement() + test_usgs_dem();
-    if (real < 2) {
+    int real = test_real_agreement() + test_usgs_dem() + test_converted();
+    if (real < 3) {
         printf("SKIP: the real-data checks need %s\n", tb_test_data_dir());
         return TB_SKIP_CODE;
     }
