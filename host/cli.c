@@ -49,6 +49,10 @@ void tb_cli_render_help(FILE *out)
           "                       only with --no-output; prints mean, median and max fps, and\n"
           "                       with --stats one JSON line per frame and a summary line\n"
           "  --no-output          with --path: write no images\n"
+          "  --frame-range A:B    with --path: frames A to B (from 0, B included; A: to\n"
+          "                       the end) of the --frames-frame path, each with its number\n"
+          "                       and pixels in the whole run, to spread one path over\n"
+          "                       processes or machines (README)\n"
           "\n"
           "Camera (world units, SCENE.md; default: the whole DEM from the south, low oblique):\n"
           "  --eye X,Y,Z  --at X,Y,Z  --up X,Y,Z (default 0,0,1)\n"
@@ -69,9 +73,26 @@ void tb_cli_render_help(FILE *out)
           out);
 }
 
+/* "A:B" or "A:" (B = -1: to the end), A and B frame numbers from 0. */
+static tb_status parse_range(const char *text, int *first, int *last, tb_error *err)
+{
+    const char *colon = strchr(text, ':');
+    char a[32];
+    if (!colon || (size_t)(colon - text) >= sizeof a || colon == text)
+        return tb_fail(err, TB_EUSAGE, "--frame-range: '%s' is not A:B (frame numbers from 0)", text);
+    memcpy(a, text, (size_t)(colon - text));
+    a[colon - text] = '\0';
+    tb_status s = tb_arg_int("--frame-range", a, 0, 99999, first, err);
+    *last = -1;
+    if (!s && colon[1]) s = tb_arg_int("--frame-range", colon + 1, 0, 99999, last, err);
+    if (!s && *last >= 0 && *last < *first)
+        s = tb_fail(err, TB_EUSAGE, "--frame-range: %s ends before it starts", text);
+    return s;
+}
+
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
-    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER
+    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -88,7 +109,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"sy", required_argument, 0, O_SY},   {"sz", required_argument, 0, O_SZ},
         {"device", required_argument, 0, O_DEVICE}, {"step", required_argument, 0, O_STEP},
         {"path", required_argument, 0, O_PATH}, {"no-output", no_argument, 0, O_NO_OUTPUT},
-        {"band", required_argument, 0, O_BAND}, {"loader", required_argument, 0, O_LOADER}, {0, 0, 0, 0}};
+        {"band", required_argument, 0, O_BAND}, {"loader", required_argument, 0, O_LOADER},
+        {"frame-range", required_argument, 0, O_RANGE}, {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
     o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
                                    .sun = {0.4082482904638631, 0.4082482904638631, 0.8164965809277261}};
@@ -113,6 +135,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         case O_NO_OUTPUT: o->no_output = 1; break;
         case O_BAND: s = tb_arg_int("--band", optarg, 1, 65535, &o->band, err); break;
         case O_LOADER: s = tb_dem_loader_parse(optarg, &o->loader, err); break;
+        case O_RANGE: s = parse_range(optarg, &o->first, &o->last, err); o->has_range = 1; break;
         case O_METHOD:
             o->params.method = tb_method_from_name(optarg);
             if (o->params.method == TB_METHOD_COUNT)
@@ -166,10 +189,16 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         if (!o->out == !o->no_output)
             return tb_fail(err, TB_EUSAGE, "--path needs either -o DIR (numbered PNGs) or --no-output");
         if (!o->has_frames) o->frames = 240;
+        if (!o->has_range) o->first = 0, o->last = o->frames - 1;
+        if (o->last < 0) o->last = o->frames - 1;
+        if (o->first >= o->frames || o->last >= o->frames)
+            return tb_fail(err, TB_EUSAGE, "--frame-range: frames %d to %d of a %d-frame path (0 to %d)", o->first,
+                           o->last, o->frames, o->frames - 1);
         if (o->device && !strcmp(o->device, "all")) return tb_fail(err, TB_EUSAGE, "--device all renders one frame: not with --path");
         return TB_OK;
     }
     if (o->no_output) return tb_fail(err, TB_EUSAGE, "--no-output goes with --path");
+    if (o->has_range) return tb_fail(err, TB_EUSAGE, "--frame-range goes with --path");
     if (!o->out && !o->depth && !o->steps && !o->stats) o->out = "terrabox.png";
     return TB_OK;
 }

@@ -20,6 +20,7 @@ typedef struct tb_render_opts {
     const char *path;                /* --path FILE: render a camera path */
     int no_output;                   /* --no-output: time the path only */
     int frames, has_frames;
+    int first, last, has_range;      /* --frame-range A:B of a --path (inclusive) */
     int band;                        /* --band N of a multi-band TIFF; 0 when not given */
     tb_dem_loader loader;            /* --loader auto|builtin|gdal */
     int stats;

@@ -46,7 +46,11 @@ tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *si
                         const tb_flight_opts *fo, tb_flight_summary *sum, tb_error *err)
 {
     memset(sum, 0, sizeof *sum);
-    int n = fo->nframes < 1 ? 1 : fo->nframes;
+    int total_frames = fo->nframes < 1 ? 1 : fo->nframes;
+    if (fo->first < 0 || fo->last < fo->first || fo->last >= total_frames)
+        return tb_fail(err, TB_EUSAGE, "%s: frames %d..%d are not within 0..%d", STAGE, fo->first, fo->last,
+                       total_frames - 1);
+    int n = fo->last - fo->first + 1;
     tb_status s = fo->out_dir ? make_dir(fo->out_dir, err) : TB_OK;
     if (s) return s;
     size_t npix = (size_t)size->w * size->h;
@@ -59,13 +63,14 @@ tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *si
         goto done;
     }
     double total = 0;
-    for (int f = 0; f < n && !s; f++) {
+    for (int i = 0; i < n && !s; i++) {
+        int f = fo->first + i;
         tb_camera cam = *size;
-        tb_path_camera(path, f, n, &cam);
+        tb_path_camera(path, f, total_frames, &cam);
         tb_frame_stats st;
         s = tb_renderer_frame(r, &cam, p, &st, err);
         if (s) break;
-        ms[f] = st.frame_ms;
+        ms[i] = st.frame_ms;
         total += st.frame_ms;
         if (fo->out_dir) {
             snprintf(file, plen, "%s/frame_%05d.png", fo->out_dir, f);
@@ -78,7 +83,7 @@ tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *si
                     "\"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"boxes\": %u, \"eye\": [%.3f, %.3f, %.3f], \"at\": [%.3f, %.3f, %.3f]}\n",
                     f, st.frame_ms, st.split_ms, st.raster_ms, st.raycast_ms, st.shade_ms, st.boxes, cam.eye[0], cam.eye[1],
                     cam.eye[2], cam.at[0], cam.at[1], cam.at[2]);
-        progress(fo->progress, f + 1, n, st.frame_ms);
+        progress(fo->progress, i + 1, n, st.frame_ms);
     }
     if (!s) {
         sum->frames = n;

@@ -10,7 +10,8 @@
 
 typedef struct tb_flight_opts {
     const char *out_dir;  /* frames go to out_dir/frame_00000.png ...; NULL: timing only */
-    int nframes;
+    int nframes;          /* frames of the whole path */
+    int first, last;      /* the slice rendered: frames first..last of nframes (0 and nframes - 1: all) */
     FILE *stats;          /* one JSON line per frame and a summary line; NULL: none */
     FILE *progress;       /* a bar when it is a terminal, plain lines otherwise; NULL: none */
 } tb_flight_opts;
@@ -22,8 +23,10 @@ typedef struct tb_flight_summary {
     double mean_fps, median_fps, max_fps, min_fps;
 } tb_flight_summary;
 
-/* Renders every frame of path at cam's size with params p. Creates out_dir
- * (one level) when missing. */
+/* Renders frames first..last of an nframes-frame path at cam's size with
+ * params p: each frame's camera, number and file name are those of the
+ * whole run, so slices rendered apart add up to it byte for byte. Creates
+ * out_dir (one level) when missing. */
 tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *size, const tb_render_params *p,
                         const tb_flight_opts *fo, tb_flight_summary *sum, tb_error *err);
 

@@ -154,7 +154,7 @@ static int cmd_render(int argc, char **argv)
     if ((s = tb_renderer_init(&r, &cl, &dem, sx, sy, sz, &err))) goto done;
     have_r = 1;
     if (o.path) {
-        tb_flight_opts fo = {.out_dir = o.no_output ? NULL : o.out, .nframes = o.frames,
+        tb_flight_opts fo = {.out_dir = o.no_output ? NULL : o.out, .nframes = o.frames, .first = o.first, .last = o.last,
                              .stats = o.stats ? stdout : NULL, .progress = stderr};
         tb_flight_summary sum;
         if ((s = tb_flight_run(&r, &path, &o.cam, &o.params, &fo, &sum, &err))) goto done;

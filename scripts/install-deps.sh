@@ -25,6 +25,7 @@ pkgs=(
   oclgrind valgrind                                           # kernel and host memory checks (tests)
   libtiff-dev libpng-dev                                      # DEM and image I/O
   libgdal-dev                                                 # the optional GDAL loader (every other raster format)
+  parallel                                                    # GNU parallel: the --frame-range test
   python3 python3-venv                                        # pip, for Intel's OpenCL runtime (PyPI)
 )
 missing=()

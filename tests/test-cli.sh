@@ -86,6 +86,27 @@ else fail=$((fail + 1)); echo "FAIL: --path --stats lines: $(cat "$tmp/stdout")"
 expect 0 "" -- render --path "$tmp/ok.path" --frames 3 -o "$tmp/frames" $small
 if [ "$(ls "$tmp/frames" | grep -c '^frame_0000[0-2].png$')" -eq 3 ]; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: --path frames: $(ls "$tmp/frames")"; fi
+# --frame-range: slices of a path rendered by GNU parallel in separate
+# processes give the whole run's files, byte for byte, and nothing more.
+expect 2 "--frame-range: '3' is not A:B"     -- render --path "$tmp/ok.path" --no-output --frame-range 3
+expect 2 "--frame-range: 4:2 ends before"    -- render --path "$tmp/ok.path" --no-output --frame-range 4:2
+expect 2 "frames 5 to 6 of a 6-frame path"   -- render --path "$tmp/ok.path" --frames 6 --no-output --frame-range 5:6
+expect 2 "--frame-range goes with --path"    -- render --frame-range 0:1 $small -o "$tmp/out.png"
+expect 0 "" -- render --path "$tmp/ok.path" --frames 7 -o "$tmp/whole" $small
+if command -v parallel >/dev/null; then
+    parallel --halt now,fail=1 -j2 "$tb" render --path "$tmp/ok.path" --frames 7 -o "$tmp/sliced" $small \
+        --frame-range {} ::: 0:2 3:3 4: 2>/dev/null
+    rc=$?
+    same_files() { for f in "$1"/*; do cmp -s "$f" "$2/$(basename "$f")" || return 1; done; }
+    if [ $rc -eq 0 ] && [ "$(ls "$tmp/sliced")" = "$(ls "$tmp/whole")" ] && [ "$(ls "$tmp/whole" | wc -l)" -eq 7 ] &&
+       same_files "$tmp/whole" "$tmp/sliced"; then
+        pass=$((pass + 1))
+    else
+        fail=$((fail + 1)); echo "FAIL: --frame-range slices through GNU parallel differ from the whole run"
+    fi
+else
+    fail=$((fail + 1)); echo "FAIL: GNU parallel not installed (scripts/install-deps.sh installs it)"
+fi
 
 # OpenCL faults, injected by the wrapper's hook (host/clctx.h): named, status
 # 1, no output file (and, in the sanitizer pass, no leak).
