@@ -28,6 +28,11 @@ typedef struct tb_dem {
     char note[192];      /* what the loader changed that the user should know
                             (precision lost to float32, infinite samples read as
                             nodata); empty if nothing */
+    int has_origin;      /* x0, y0, dx, dy known: a GeoTIFF's unrotated, north-up
+                            georeferencing (what a mosaic places its tiles by) */
+    double x0, y0;       /* map coordinates of sample (0, 0)'s centre */
+    double dx, dy;       /* map units per column (east) and per row (south), > 0 */
+    int geographic;      /* map units are degrees of longitude and latitude */
 } tb_dem;
 
 /* What `terrabox info` prints: every field of tb_dem but the samples, read
@@ -78,5 +83,10 @@ tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_er
 tb_status tb_dem_tiff_read_band(const char *path, tb_dem *dem, int header_only, int band, tb_error *err);
 tb_status tb_dem_hgt_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
 tb_status tb_dem_png_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
+
+/* An SRTM tile's square from its file name ("N36W117...", any case, then '.'
+ * or the end; directories before it ignored): the south-west corner in whole
+ * degrees, south and west negative. Returns 0 when the name gives none. */
+int tb_hgt_parse_name(const char *path, int *lat, int *lon);
 
 #endif

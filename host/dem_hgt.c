@@ -31,9 +31,7 @@ static uint64_t hgt_side(uint64_t len)
     return n >= 2 && n * n == sq ? n : 0;
 }
 
-/* "N36W117..." (case-insensitive, then '.' or the end): the south-west
- * corner in whole degrees, south and west negative. */
-static int hgt_parse_name(const char *path, int *lat, int *lon)
+int tb_hgt_parse_name(const char *path, int *lat, int *lon)
 {
     const char *b = strrchr(path, '/');
     b = b ? b + 1 : path;
@@ -59,7 +57,7 @@ static void hgt_scale(const char *path, int n, tb_dem *dem)
 {
     int lat = 0, lon = 0;
     dem->sx = dem->sy = dem->sz = 1;
-    if (!hgt_parse_name(path, &lat, &lon))
+    if (!tb_hgt_parse_name(path, &lat, &lon))
         return;
     /* A tile spans one degree, n samples including both edges. */
     double step = 1.0 / (n - 1) * PI / 180.0 * EARTH_RADIUS;

@@ -179,14 +179,18 @@ static void tiff_parse_geokeys(const uint16_t *k, uint32_t n, geo_keys *g)
 }
 
 /* Pixel size and the map Y of the raster's centre row, from ModelPixelScale
- * + ModelTiepoint or, failing that, an unrotated ModelTransformation. */
+ * + ModelTiepoint or, failing that, an unrotated ModelTransformation; and the
+ * map point of sample (0, 0)'s centre when the raster is north-up. */
 typedef struct geo_ref {
-    int has_scale, has_centre;
+    int has_scale, has_centre, has_origin;
     double dx, dy, centre_y;
+    double x0, y0;       /* sample (0, 0)'s centre, when has_origin */
     double rotation_deg; /* a rotated ModelTransformation's angle, not applied; 0 if none */
 } geo_ref;
 
-static void tiff_georef(TIFF *tif, double centre_row, geo_ref *r)
+/* centre_row and first: raster coordinates of the centre row and of sample
+ * (0, 0)'s centre (they differ between PixelIsArea and PixelIsPoint). */
+static void tiff_georef(TIFF *tif, double centre_row, double first, geo_ref *r)
 {
     uint32_t n = 0;
     const void *p = NULL;
@@ -202,6 +206,10 @@ static void tiff_georef(TIFF *tif, double centre_row, geo_ref *r)
             const double *t = p; /* raster (I, J, K) -> model (X, Y, Z) */
             r->has_centre = 1;
             r->centre_y = t[4] - (centre_row - t[1]) * r->dy;
+            /* The scale's magnitudes, east and south: the usual north-up raster. */
+            r->has_origin = isfinite(t[3]) && isfinite(t[4]);
+            r->x0 = t[3] + (first - t[0]) * r->dx;
+            r->y0 = t[4] - (first - t[1]) * r->dy;
         }
         return;
     }
@@ -213,6 +221,10 @@ static void tiff_georef(TIFF *tif, double centre_row, geo_ref *r)
             r->dx = fabs(m[0]);
             r->dy = fabs(m[5]);
             r->centre_y = m[5] * centre_row + m[7];
+            /* Columns east, rows south: an origin a mosaic can use. */
+            r->has_origin = m[0] > 0 && m[5] < 0 && isfinite(m[3]) && isfinite(m[7]);
+            r->x0 = m[0] * first + m[3];
+            r->y0 = m[5] * first + m[7];
         } else {
             /* Rotated (or sheared): the raster renders in its own frame, with
              * the lengths of the matrix's column vectors as pixel sizes; the
@@ -241,10 +253,10 @@ static void tiff_scale(TIFF *tif, const tiff_layout *lay, tb_dem *dem)
                      (g.model_type == 0 && g.has_geographic && !g.has_projected);
     /* PixelIsArea puts raster coordinate 0 on the north edge of row 0,
      * PixelIsPoint on its centre. */
-    double centre_row = g.raster_type == RASTER_PIXELISPOINT ? (lay->height - 1) / 2.0
-                                                             : lay->height / 2.0;
-    geo_ref r = {0, 0, 0, 0, 0, 0};
-    tiff_georef(tif, centre_row, &r);
+    int point = g.raster_type == RASTER_PIXELISPOINT;
+    double centre_row = point ? (lay->height - 1) / 2.0 : lay->height / 2.0;
+    geo_ref r = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+    tiff_georef(tif, centre_row, point ? 0.0 : 0.5, &r);
     if (r.rotation_deg != 0)
         tb_dem_note(dem, "its ModelTransformation rotates the raster by %.6g degrees; rendered in the raster's own "
                     "frame (pixel sizes from the matrix), the rotation not applied", r.rotation_deg);
@@ -262,6 +274,14 @@ static void tiff_scale(TIFF *tif, const tiff_layout *lay, tb_dem *dem)
             dem->sx = r.dx;
             dem->sy = r.dy;
         }
+    }
+    if (r.has_origin) {
+        dem->has_origin = 1;
+        dem->x0 = r.x0;
+        dem->y0 = r.y0;
+        dem->dx = r.dx;
+        dem->dy = r.dy;
+        dem->geographic = geographic;
     }
     snprintf(dem->format, sizeof dem->format, "%s", has_keys || r.has_scale ? "GeoTIFF" : "TIFF");
 }

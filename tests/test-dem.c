@@ -479,6 +479,11 @@ static int test_real_geotiffs(void)
         CHECK_NEAR(d.sx, 73.4, 0.5);
         CHECK_NEAR(d.sy, 92.6, 0.5);
         CHECK(strcmp(d.format, "GeoTIFF") == 0);
+        /* SOURCES.md: columns 2400.., rows 705.. of the block from 123 W, 40 N */
+        CHECK(d.has_origin && d.geographic);
+        CHECK_NEAR(d.x0, -123 + 2400 / 1200.0, 1e-9);
+        CHECK_NEAR(d.y0, 40 - 705 / 1200.0, 1e-9);
+        CHECK_NEAR(d.dx, 1 / 1200.0, 1e-15);
         tb_dem_free(&d);
         tested = 1;
     }
@@ -492,6 +497,9 @@ static int test_real_geotiffs(void)
         CHECK_NEAR(d.max, 8642, 0);
         CHECK_INT_EQ(d.has_nodata, 1);
         CHECK_NEAR(d.sx, ARC3_M * cos(27.5 * PI / 180), 1e-3);
+        CHECK(d.has_origin && d.geographic); /* sample centres on whole degrees */
+        CHECK_NEAR(d.x0, 86, 1e-9);
+        CHECK_NEAR(d.y0, 28, 1e-9);
         tb_dem_free(&d);
         tested = 1;
     }
@@ -526,6 +534,9 @@ static int test_real_geotiffs(void)
         CHECK_INT_EQ(d.height, 643);
         CHECK_NEAR(d.sx, 30, 1e-6);
         CHECK_NEAR(d.sy, 30, 1e-6);
+        CHECK(d.has_origin && !d.geographic); /* the corner, half a pixel out */
+        CHECK_NEAR(d.x0, 376313.655 + 15, 1e-3);
+        CHECK_NEAR(d.y0, 3807917.828 - 15, 1e-3);
         CHECK_INT_EQ(d.has_nodata, 1);
         CHECK_NEAR(d.nodata, 32767, 0);
         CHECK_INT_EQ(d.nodata_count, 0);
@@ -783,6 +794,8 @@ static void test_synth_model_transform(void)
     CHECK_NEAR(d.sx, 30, 0);
     CHECK_NEAR(d.sy, 40, 0);
     CHECK_INT_EQ((long)strlen(d.note), 0);
+    /* PixelIsArea (no keys): sample (0, 0)'s centre is raster (0.5, 0.5). */
+    CHECK(d.has_origin && d.x0 == 1015 && d.y0 == 1980);
     tb_dem_free(&d);
     double th = 30 * PI / 180, dx = 20, dy = 25;
     const double rot[16] = {dx * cos(th), dy * sin(th), 0, 1000, dx * sin(th), -dy * cos(th), 0, 2000,
@@ -794,6 +807,12 @@ static void test_synth_model_transform(void)
     CHECK_NEAR(d.sy, 25, 1e-9);
     printf("  rotated note: %s\n", d.note);
     CHECK(strstr(d.note, "rotates the raster by 30 degrees") != NULL);
+    CHECK_INT_EQ(d.has_origin, 0); /* no north-up origin for a mosaic to use */
+    tb_dem_free(&d);
+    const double south_up[16] = {30, 0, 0, 1000, 0, 40, 0, 2000, 0, 0, 0, 0, 0, 0, 0, 1};
+    write_transform_tiff(p, south_up);
+    CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_OK);
+    CHECK_INT_EQ(d.has_origin, 0);
     tb_dem_free(&d);
 }
 
@@ -938,6 +957,12 @@ static void test_synth_georef(void)
     CHECK_NEAR(d.sy, 0.002 * PI / 180 * R_EARTH, 1e-9);
     CHECK_NEAR(d.sx, 0.001 * PI / 180 * R_EARTH * cos(phi), 1e-9);
     CHECK(d.sz == 1);
+    /* PixelIsArea: the tiepoint is sample (0, 0)'s north-west corner. */
+    CHECK_INT_EQ(d.has_origin, 1);
+    CHECK_INT_EQ(d.geographic, 1);
+    CHECK_NEAR(d.x0, 10.0005, 1e-12);
+    CHECK_NEAR(d.y0, 49.999, 1e-12);
+    CHECK(d.dx == 0.001 && d.dy == 0.002);
     tb_dem_free(&d);
 
     /* No model type, but a geographic CRS key and no projected one. */
@@ -956,6 +981,7 @@ static void test_synth_georef(void)
     write_tiff(p, &s);
     CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_OK);
     CHECK_NEAR(d.sx, 0.001 * PI / 180 * R_EARTH * cos((50.0 - 49.5 * 0.002) * PI / 180), 1e-9);
+    CHECK(d.has_origin && d.x0 == 10.0 && d.y0 == 50.0); /* the tiepoint is the centre */
     tb_dem_free(&d);
 
     /* Projected: the scale is metres already. */
@@ -968,6 +994,9 @@ static void test_synth_georef(void)
     CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_OK);
     CHECK_NEAR(d.sx, 25, 0);
     CHECK_NEAR(d.sy, 30, 0);
+    CHECK(d.has_origin && !d.geographic);
+    CHECK_NEAR(d.x0, 22.5, 1e-12);
+    CHECK_NEAR(d.y0, 35.0, 1e-12);
     tb_dem_free(&d);
 
     /* Keys but no pixel scale: GeoTIFF, default scale. */
@@ -978,6 +1007,7 @@ static void test_synth_georef(void)
     CHECK(strcmp(d.format, "GeoTIFF") == 0);
     CHECK_INT_EQ(d.scale_from_file, 0);
     CHECK(d.sx == 1 && d.sy == 1);
+    CHECK_INT_EQ(d.has_origin, 0);
     tb_dem_free(&d);
 }
 
