@@ -25,6 +25,7 @@ endfunction()
 
 # Host-only tests (no OpenCL device needed).
 tb_test(dem)
+tb_test(mosaic)
 tb_test(path)
 tb_test(image-io)
 tb_test(reference REF)
