@@ -10,13 +10,18 @@
 
 void tb_cli_render_help(FILE *out)
 {
-    fputs("usage: terrabox render [DEM] [options]\n"
+    fputs("usage: terrabox render [DEM... | DIR] [options]\n"
           "\n"
           "Ray casts a height field with OpenCL. DEM: GeoTIFF/TIFF (uint8, uint16, int16,\n"
           "int32, uint32, float32, float64, read into float32), SRTM .hgt, or 8/16-bit\n"
           "grey PNG; without one, the built-in procedural terrain (1025x1025 samples,\n"
           "30 m spacing) is rendered. Infinite samples are nodata.\n"
-          "  --band N             band N (from 1) of a multi-band TIFF\n"
+          "Several DEMs, or a directory (its *.hgt, *.tif, *.tiff files), render as one\n"
+          "mosaic: SRTM .hgt tiles of one size placed by their names (N36W117 = the\n"
+          "south-west corner), or GeoTIFF tiles of one pixel size by their georeferencing;\n"
+          "where tiles overlap the northern, then the western tile's sample is taken,\n"
+          "and places no tile covers are nodata.\n"
+          "  --band N             band N (from 1) of a multi-band TIFF (not for a mosaic)\n"
           "\n"
           "Output:\n"
           "  -o FILE.png          colour image (default terrabox.png when no other output\n"
@@ -152,8 +157,14 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         }
     }
     if (s) return s;
-    if (optind < argc) o->dem = argv[optind++];
-    if (optind < argc) return tb_fail(err, TB_EUSAGE, "unexpected argument '%s' (one DEM at most)", argv[optind]);
+    /* getopt_long moved the operands to the end, in their order. */
+    if (optind < argc) {
+        o->dems = argv + optind;
+        o->ndem = argc - optind;
+        o->dem = argv[optind];
+    }
+    if (o->ndem > 1 && o->band)
+        return tb_fail(err, TB_EUSAGE, "--band %d: a mosaic of %d DEMs takes single-band tiles", o->band, o->ndem);
     if (o->has_eye != o->has_at) return tb_fail(err, TB_EUSAGE, "--eye and --at go together");
     if (o->path) {
         if (o->has_eye) return tb_fail(err, TB_EUSAGE, "--path sets the camera: no --eye/--at with it");

@@ -8,7 +8,10 @@
 #include "renderer.h"
 
 typedef struct tb_render_opts {
-    const char *dem;                 /* NULL: the built-in procedural terrain */
+    const char *dem;                 /* the first DEM argument; NULL: the built-in procedural terrain */
+    char *const *dems;               /* every DEM argument (ndem of them, in argv): several
+                                        files or one directory make a mosaic */
+    int ndem;
     const char *out, *depth, *steps; /* output files, NULL when not asked for */
     tb_render_params params;
     tb_camera cam;                   /* eye/at valid only when has_eye/has_at */

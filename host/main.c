@@ -4,11 +4,13 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "cli.h"
 #include "crossdev.h"
 #include "clctx.h"
 #include "dem.h"
+#include "dem_mosaic.h"
 #include "flight.h"
 #include "heatmap.h"
 #include "image_io.h"
@@ -18,8 +20,11 @@ static void usage(FILE *out)
 {
     fputs("usage: terrabox COMMAND [args]\n"
           "\n"
-          "  render [DEM] [options]  ray cast a DEM (or the built-in terrain) to an image\n"
-          "  info DEM                print a DEM's size, type, scale and nodata, read from its header\n"
+          "  render [DEM...|DIR] [options]\n"
+          "                          ray cast a DEM, a mosaic of tiles (several DEMs or a\n"
+          "                          directory) or the built-in terrain to an image\n"
+          "  info DEM...|DIR         print a DEM's or a mosaic's size, type, scale and nodata, read\n"
+          "                          from the headers\n"
           "  devices                 list the OpenCL platforms and devices\n"
           "\n"
           "`terrabox COMMAND --help` describes each command.\n",
@@ -53,6 +58,30 @@ static void json_string(FILE *out, const char *s)
         else fputc(*s, out);
     }
     fputc('"', out);
+}
+
+/* Several DEMs, or one directory of tiles, are a mosaic. */
+static int is_mosaic(char *const *dems, int n)
+{
+    struct stat sb;
+    return n > 1 || (n == 1 && stat(dems[0], &sb) == 0 && S_ISDIR(sb.st_mode));
+}
+
+static tb_status open_mosaic(char *const *dems, int n, tb_mosaic *m, tb_error *err)
+{
+    return n == 1 ? tb_mosaic_open_dir(dems[0], m, err) : tb_mosaic_open((const char *const *)dems, n, m, err);
+}
+
+/* The mosaic's samples in dem; name receives the mosaic's name for messages. */
+static tb_status load_mosaic(char *const *dems, int n, tb_dem *dem, char *name, size_t name_len, tb_error *err)
+{
+    tb_mosaic m;
+    tb_status s = open_mosaic(dems, n, &m, err);
+    if (s) return s;
+    snprintf(name, name_len, "%s", m.name);
+    s = tb_mosaic_load(&m, dem, err);
+    tb_mosaic_close(&m);
+    return s;
 }
 
 /* --device all: the frame on every device, compared with device 0's; the
@@ -121,10 +150,17 @@ static int cmd_render(int argc, char **argv)
     uint8_t *rgba = NULL;
     float *depth = NULL;
     uint32_t *steps = NULL;
-    tb_status s = o.dem ? tb_dem_load_band(o.dem, o.band, &dem, &err) : tb_dem_procedural(1025, 1025, 1, &dem, &err);
+    char name[1024];
+    snprintf(name, sizeof name, "%s", o.dem ? o.dem : "procedural");
+    tb_status s;
+    if (o.dem && is_mosaic(o.dems, o.ndem))
+        s = o.band ? tb_fail(&err, TB_EUSAGE, "--band %d: %s is a mosaic, which takes single-band tiles", o.band, o.dem)
+                   : load_mosaic(o.dems, o.ndem, &dem, name, sizeof name, &err);
+    else
+        s = o.dem ? tb_dem_load_band(o.dem, o.band, &dem, &err) : tb_dem_procedural(1025, 1025, 1, &dem, &err);
     if (!s && !o.dem && o.band > 1) s = tb_fail(&err, TB_EUSAGE, "--band %d: the built-in terrain has one band", o.band);
     if (s) goto done;
-    if (dem.note[0]) fprintf(stderr, "terrabox: %s: %s\n", o.dem, dem.note);
+    if (dem.note[0]) fprintf(stderr, "terrabox: %s: %s\n", name, dem.note);
     double sx = o.has_sx ? o.sx : dem.sx, sy = o.has_sy ? o.sy : dem.sy, sz = o.has_sz ? o.sz : dem.sz;
     /* The file's scales get the bounds the options have: outside them 1/s
      * overflows float32 in the kernels. */
@@ -132,10 +168,10 @@ static int cmd_render(int argc, char **argv)
     for (int i = 0; i < 3 && !s; i++)
         if (!(scale[i] >= 1e-9 && scale[i] <= 1e12))
             s = tb_fail(&err, TB_EFORMAT, "%s: its %s scale %g is outside [1e-9, 1e12]; give --%s",
-                        o.dem ? o.dem : "procedural", i == 0 ? "x" : i == 1 ? "y" : "z", scale[i],
+                        name, i == 0 ? "x" : i == 1 ? "y" : "z", scale[i],
                         i == 0 ? "sx" : i == 1 ? "sy" : "sz");
     if (s) goto done;
-    if ((s = check_heights(&dem, o.dem ? o.dem : "procedural", sz, &err))) goto done;
+    if ((s = check_heights(&dem, name, sz, &err))) goto done;
     if (!o.has_eye && o.path) {
         tb_path_camera(&path, 0, 1, &o.cam);
     } else if (!o.has_eye) {
@@ -220,7 +256,7 @@ static int cmd_render(int argc, char **argv)
         printf(", \"driver\": ");
         json_string(stdout, cl.driver_version);
         printf(", \"dem\": ");
-        json_string(stdout, o.dem ? o.dem : "procedural");
+        json_string(stdout, name);
         printf(", \"dem_size\": \"%dx%d\", \"method\": \"%s\", \"tau\": %d, \"lod_factor\": %g, \"no_lod\": %s, "
                "\"march_step\": %g, \"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
                "\"hit_fraction\": %.6f, \"steps_mean\": %.3f, \"steps_max\": %u, \"frame_ms\": %.3f, "
@@ -246,18 +282,61 @@ done:
     return rc;
 }
 
+/* info on several DEMs or a directory: the mosaic's placement, from the headers. */
+static int info_mosaic(char *const *dems, int n)
+{
+    tb_error err = {0};
+    tb_mosaic m;
+    if (open_mosaic(dems, n, &m, &err)) return fail(&err);
+    int wlo = m.tiles[0].width, whi = wlo, hlo = m.tiles[0].height, hhi = hlo;
+    for (int i = 1; i < m.count; i++) {
+        const tb_mosaic_tile *t = &m.tiles[i];
+        if (t->width < wlo) wlo = t->width;
+        if (t->width > whi) whi = t->width;
+        if (t->height < hlo) hlo = t->height;
+        if (t->height > hhi) hhi = t->height;
+    }
+    printf("mosaic: %s\nformat: %s\n", m.name, m.format);
+    if (wlo == whi && hlo == hhi) printf("tiles: %d, %d x %d samples each\n", m.count, wlo, hlo);
+    else printf("tiles: %d, %d..%d x %d..%d samples\n", m.count, wlo, whi, hlo, hhi);
+    printf("size: %d x %d\nsamples: %s\n", m.width, m.height, m.sample_type);
+    if (m.geographic)
+        printf("extent: longitude %.10g to %.10g, latitude %.10g to %.10g (degrees, outer sample centres)\n",
+               m.west, m.east, m.south, m.north);
+    else
+        printf("extent: x %.10g to %.10g, y %.10g to %.10g (map units, outer sample centres)\n", m.west, m.east,
+               m.south, m.north);
+    if (m.squares) printf("missing tiles: %d of %d squares\n", m.squares - m.count, m.squares);
+    printf("voids: %llu samples no tile covers\n", (unsigned long long)m.void_samples);
+    printf("scale: sx %.6g, sy %.6g, sz %.6g (from the tiles%s)\n", m.sx, m.sy, m.sz,
+           m.geographic ? ", east-west at the centre latitude" : "");
+    if (m.has_nodata) printf("nodata: %g\n", m.nodata);
+    else printf("nodata: none\n");
+    tb_mosaic_close(&m);
+    return 0;
+}
+
 static int cmd_info(int argc, char **argv)
 {
     if (argc == 2 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"))) {
-        puts("usage: terrabox info DEM\n\nPrints the DEM's size, sample type, scale and nodata value from its header,\n"
-             "without decoding the samples.");
+        puts("usage: terrabox info DEM\n       terrabox info DEM... | DIR\n\n"
+             "Prints the DEM's size, sample type, scale and nodata value from its header,\n"
+             "without decoding the samples. Several DEMs, or a directory (its *.hgt, *.tif and\n"
+             "*.tiff files), are described as the mosaic `render` makes of them: the tile count\n"
+             "and size, the mosaic's size in samples, its extent, missing tiles and voids, scale.");
         return 0;
     }
     tb_error err = {0};
-    if (argc != 2) {
-        tb_fail(&err, TB_EUSAGE, "info takes exactly one DEM (see terrabox info --help)");
+    if (argc < 2) {
+        tb_fail(&err, TB_EUSAGE, "info takes a DEM, several DEMs or a directory (see terrabox info --help)");
         return fail(&err);
     }
+    for (int i = 1; i < argc; i++)
+        if (argv[i][0] == '-') {
+            tb_fail(&err, TB_EUSAGE, "info: unknown option '%s' (see terrabox info --help)", argv[i]);
+            return fail(&err);
+        }
+    if (is_mosaic(argv + 1, argc - 1)) return info_mosaic(argv + 1, argc - 1);
     tb_dem_info info = {0};
     if (tb_dem_info_read(argv[1], &info, &err)) return fail(&err);
     printf("file: %s\nformat: %s\nsize: %d x %d\nsamples: %s\n", argv[1], info.format, info.width, info.height,

@@ -56,9 +56,10 @@ expect 2 "--step: 0 is outside"       -- render --method march --step 0 -o "$tmp
 expect 2 "--band: '0' is not an integer" -- render --band 0 -o "$tmp/out.png"
 expect 2 "--band 2: the built-in terrain has one band" -- render --band 2 $small -o "$tmp/out.png"
 expect 2 "needs a value"              -- render -o
-expect 2 "one DEM at most"            -- render a.tif b.tif -o "$tmp/out.png"
+expect 2 "--band 2: a mosaic of 2 DEMs takes single-band tiles" -- render a.hgt b.hgt --band 2 -o "$tmp/out.png"
 expect 2 "--device 99: no such device" -- render --device 99 $small -o "$tmp/out.png"
-expect 2 "info takes exactly one DEM" -- info
+expect 2 "info takes a DEM, several DEMs or a directory" -- info
+expect 2 "info: unknown option '--band'" -- info --band 2 x.tif
 # Failures: status 1, the file named.
 expect 1 "$tmp/missing.tif"           -- render "$tmp/missing.tif" -o "$tmp/out.png"
 printf 'garbage, not a DEM' > "$tmp/junk.tif"
@@ -133,6 +134,58 @@ if [ -f "$data/pyhgtmap/N43E006.hgt" ]; then
     expect 0 "" -- render "$data/pyhgtmap/N43E006.hgt" $small -o "$tmp/ok.png"
 else
     echo "SKIP: $data/pyhgtmap/N43E006.hgt not found (set TERRABOX_DATA)"
+fi
+
+# Mosaics: tiles of n = 5 (0.25 degree squares), each a constant height.
+# hgt FILE N BYTE-PAIR: N x N big-endian samples of one value.
+hgt() {
+    local i
+    for ((i = 0; i < $2 * $2; i++)); do printf "$3"; done > "$1"
+}
+mkdir -p "$tmp/tiles" "$tmp/empty" "$tmp/sizes" "$tmp/twice"
+hgt "$tmp/tiles/N10E000.hgt" 5 '\000\144'   # 100 m
+hgt "$tmp/tiles/N10E001.hgt" 5 '\000\310'   # 200 m
+hgt "$tmp/tiles/N11E000.hgt" 5 '\001\054'   # 300 m; N11E001 missing
+expect 0 "" -- info "$tmp/tiles"
+for want in "format: SRTM hgt mosaic" "tiles: 3, 5 x 5 samples each" "size: 9 x 9" \
+            "longitude 0 to 2, latitude 10 to 12" "missing tiles: 1 of 4 squares" "voids: 16 samples"; do
+    if grep -q "$want" "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: info DIR: no '$want' in $(cat "$tmp/stdout")"; fi
+done
+expect 0 "" -- info "$tmp/tiles/N10E000.hgt" "$tmp/tiles/N10E001.hgt"
+if grep -q "size: 9 x 5" "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: info A B: $(cat "$tmp/stdout")"; fi
+expect 0 "" -- render "$tmp/tiles" $small -o "$tmp/mosaic.png"
+expect 0 "" -- render "$tmp/tiles/N11E000.hgt" "$tmp/tiles/N10E000.hgt" $small --stats -o "$tmp/mosaic2.png"
+for f in mosaic.png mosaic2.png; do
+    if [ -s "$tmp/$f" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $f not written"; fi
+done
+if grep -q '"dem_size": "5x9"' "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: mosaic --stats: $(cat "$tmp/stdout")"; fi
+# Mosaic errors: status 1 naming the file(s), or 2 for --band; no output.
+cp "$tmp/tiles/N10E000.hgt" "$tmp/sizes/"
+hgt "$tmp/sizes/N10E001.hgt" 7 '\000\144'
+expect 1 "$tmp/sizes/N10E001.hgt: 7 x 7 samples, but $tmp/sizes/N10E000.hgt has 5 x 5" -- render "$tmp/sizes" $small -o "$tmp/out.png"
+expect 1 "$tmp/sizes/N10E001.hgt: 7 x 7 samples" -- info "$tmp/sizes"
+cp "$tmp/tiles/N10E000.hgt" "$tmp/twice/N10E000.hgt"
+cp "$tmp/tiles/N10E000.hgt" "$tmp/twice/n10e000.hgt"
+expect 1 "$tmp/twice/N10E000.hgt and $tmp/twice/n10e000.hgt are two files for one square \(N10E000\)" \
+    -- render "$tmp/twice" $small -o "$tmp/out.png"
+expect 1 "$tmp/tiles/N12E000.hgt: cannot open" -- render "$tmp/tiles/N10E000.hgt" "$tmp/tiles/N12E000.hgt" $small -o "$tmp/out.png"
+expect 1 "$tmp/short.hgt: file length 1000" -- render "$tmp/tiles/N10E000.hgt" "$tmp/short.hgt" $small -o "$tmp/out.png"
+expect 1 "$tmp/empty: no .hgt, .tif or .tiff file in this directory" -- render "$tmp/empty" $small -o "$tmp/out.png"
+expect 1 "$tmp/empty: no .hgt, .tif or .tiff file" -- info "$tmp/empty"
+expect 1 "$tmp/tiles: is a directory" -- render "$tmp/tiles" "$tmp/tiles/N10E000.hgt" $small -o "$tmp/out.png"
+expect 1 "$tmp/junk.tif: not a TIFF" -- render "$tmp/tiles/N10E000.hgt" "$tmp/junk.tif" $small -o "$tmp/out.png"
+expect 2 "--band 1: $tmp/tiles is a mosaic" -- render "$tmp/tiles" --band 1 $small -o "$tmp/out.png"
+if [ -d "$data/srtm3_california" ]; then
+    expect 0 "" -- info "$data/srtm3_california"
+    if grep -q "size: 10801 x 4801" "$tmp/stdout" && grep -q "tiles: 36, 1201 x 1201" "$tmp/stdout"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: info california: $(cat "$tmp/stdout")"; fi
+else
+    echo "SKIP: $data/srtm3_california not found (set TERRABOX_DATA)"
+fi
+if [ -f "$data/pyhgtmap/N43E007.hgt" ]; then
+    expect 0 "" -- render "$data/pyhgtmap/N43E006.hgt" "$data/pyhgtmap/N43E007.hgt" $small --stats -o "$tmp/nice.png"
+    if grep -q '"dem_size": "2401x1201"' "$tmp/stdout" && [ -s "$tmp/nice.png" ]; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: render N43E006 N43E007: $(cat "$tmp/stdout")"; fi
 fi
 
 echo "cli: $pass passed, $fail failed"
