@@ -62,7 +62,16 @@ static void gdal_scale(GDALDatasetH ds, tb_dem *dem)
         tb_dem_note_rotation(dem, "its geotransform", atan2(g[4], g[1]) * 180.0 / 3.14159265358979323846);
     dem->scale_from_file = 1;
     OGRSpatialReferenceH srs = GDALGetSpatialRef(ds);
-    if (srs && OSRIsGeographic(srs)) {
+    int geographic = srs && OSRIsGeographic(srs);
+    if (g[2] == 0 && g[4] == 0 && g[1] > 0 && g[5] < 0) { /* north up: sample centres on a grid */
+        dem->has_origin = 1;
+        dem->x0 = g[0] + 0.5 * g[1];
+        dem->y0 = g[3] + 0.5 * g[5];
+        dem->dx = g[1];
+        dem->dy = -g[5];
+        dem->geographic = geographic;
+    }
+    if (geographic) {
         double centre_y = g[3] + g[4] * dem->width / 2.0 + g[5] * dem->height / 2.0;
         tb_dem_geographic_scale(dem, dx, dy, centre_y);
     } else {

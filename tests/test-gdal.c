@@ -69,6 +69,16 @@ static void check_agree(const char *path, size_t *samples)
     check_rel(g.sx, ref.sx, "sx", path);
     check_rel(g.sy, ref.sy, "sy", path);
     check_rel(g.sz, ref.sz, "sz", path);
+    /* Where the built-in reader knows a north-up origin (GeoTIFFs), GDAL's
+     * geotransform gives the same one, half a pixel in. */
+    if (ref.has_origin) {
+        CHECK_INT_EQ(g.has_origin, 1);
+        CHECK_INT_EQ(g.geographic, ref.geographic);
+        check_rel(g.dx, ref.dx, "dx", path);
+        check_rel(g.dy, ref.dy, "dy", path);
+        CHECK_NEAR(g.x0, ref.x0, 1e-9 * ref.dx);
+        CHECK_NEAR(g.y0, ref.y0, 1e-9 * ref.dy);
+    }
     CHECK_INT_EQ(g.has_nodata, ref.has_nodata);
     if (ref.has_nodata) CHECK(g.nodata == ref.nodata);
     CHECK_INT_EQ(g.nodata_count, ref.nodata_count);
@@ -384,12 +394,12 @@ static void check_same_samples(const tb_dem *a, const tb_dem *b)
 static int test_converted(void)
 {
     char src[4096];
-    if (!tb_test_data_file(src, sizeof src, "debian/r-cran-terra/elev.tif")) return 0;
+    if (!tb_test_data_file(src, sizeof src, "pysheds/dem.tif")) return 0;
     tb_error err = {0};
     tb_dem ref = {0}, d = {0};
     CHECK_INT_EQ(tb_dem_load_with(src, 0, TB_LOADER_BUILTIN, &ref, &err), TB_OK);
     char p[128];
-    char *cog[] = {"-of", "COG", "-co", "BLOCKSIZE=32", "-co", "COMPRESS=DEFLATE", "-co", "PREDICTOR=2", NULL};
+    char *cog[] = {"-of", "COG", "-co", "BLOCKSIZE=128", "-co", "COMPRESS=DEFLATE", "-co", "PREDICTOR=2", NULL};
     translate(src, tmp_path(p, sizeof p, "cog.tif"), cog);
     CHECK_INT_EQ(tb_dem_load_with(p, 0, TB_LOADER_BUILTIN, &d, &err), TB_OK);
     check_same_samples(&d, &ref);
