@@ -24,7 +24,7 @@ pkgs=(
   pocl-opencl-icd                                             # the CPU device
   oclgrind valgrind                                           # kernel and host memory checks (tests)
   libtiff-dev libpng-dev                                      # DEM and image I/O
-  libgdal-dev                                                 # the optional GDAL loader (every other raster format)
+  libgdal-dev gdal-bin                                        # the optional GDAL loader; gdalbuildvrt (tests)
   parallel                                                    # GNU parallel: the --frame-range test
   python3 python3-venv                                        # pip, for Intel's OpenCL runtime (PyPI)
 )

@@ -180,6 +180,19 @@ else
     expect 2 "--band 2: .*grid.asc has 1 band" -- render --band 2 "$tmp/grid.asc" $small -o "$tmp/out.png"
     printf 'not a raster\n' > "$tmp/words.txt"
     expect 1 "words.txt: not a TIFF, PNG or .hgt file, nor a raster GDAL reads: " -- render "$tmp/words.txt" $small -o "$tmp/out.png"
+    # gdalbuildvrt of the California tiles in name order renders as
+    # terrabox's mosaic of their directory does, byte for byte.
+    if [ ! -d "$data/srtm3_california" ]; then
+        echo "SKIP: $data/srtm3_california not found (set TERRABOX_DATA)"
+    elif command -v gdalbuildvrt >/dev/null; then
+        gdalbuildvrt -q "$tmp/ca.vrt" "$data"/srtm3_california/*.hgt
+        expect 0 "" -- render "$tmp/ca.vrt" --size 160x90 --depth "$tmp/ca_vrt.tif" -o "$tmp/ca_vrt.png"
+        expect 0 "" -- render "$data/srtm3_california" --size 160x90 --depth "$tmp/ca_dir.tif" -o "$tmp/ca_dir.png"
+        if cmp -s "$tmp/ca_vrt.tif" "$tmp/ca_dir.tif" && cmp -s "$tmp/ca_vrt.png" "$tmp/ca_dir.png"; then pass=$((pass + 1));
+        else fail=$((fail + 1)); echo "FAIL: the California VRT and mosaic render differently"; fi
+    else
+        fail=$((fail + 1)); echo "FAIL: no gdalbuildvrt (gdal-bin, scripts/install-deps.sh) for the VRT render"
+    fi
 fi
 
 # Mosaics: tiles of n = 5 (0.25 degree squares), each a constant height.

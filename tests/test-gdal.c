@@ -9,6 +9,7 @@
 #define _POSIX_C_SOURCE 200809L
 
 #include "dem.h"
+#include "dem_mosaic.h"
 #include "test.h"
 #include "test_tmpdir.h"
 
@@ -425,6 +426,64 @@ static int test_converted(void)
     return 1;
 }
 
+static int cmp_str(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
+
+/* gdalbuildvrt of the 36 California tiles in name order (GDAL: later
+ * sources win, so the north, then the west tile gives a shared sample) is
+ * the mosaic terrabox makes of the directory, sample for sample and scale
+ * for scale. */
+static int test_vrt_mosaic(void)
+{
+    char dir[4096];
+    snprintf(dir, sizeof dir, "%s/srtm3_california", tb_test_data_dir());
+    DIR *d = opendir(dir);
+    if (!d) {
+        printf("SKIP: %s not found (set TERRABOX_DATA to the shared data folder)\n", dir);
+        return 0;
+    }
+    char *names[64];
+    int n = 0;
+    struct dirent *e;
+    while ((e = readdir(d)) != NULL && n < 64) {
+        size_t len = strlen(e->d_name);
+        if (len > 4 && !strcmp(e->d_name + len - 4, ".hgt")) {
+            names[n] = malloc(strlen(dir) + len + 2);
+            sprintf(names[n++], "%s/%s", dir, e->d_name);
+        }
+    }
+    closedir(d);
+    CHECK_INT_EQ(n, 36);
+    qsort(names, (size_t)n, sizeof *names, cmp_str);
+    char vrt[128];
+    tmp_path(vrt, sizeof vrt, "california.vrt");
+    GDALAllRegister();
+    GDALBuildVRTOptions *o = GDALBuildVRTOptionsNew(NULL, NULL);
+    int bad = 0;
+    GDALDatasetH ds = GDALBuildVRT(vrt, n, NULL, (const char *const *)names, o, &bad);
+    CHECK(ds != NULL && !bad);
+    GDALClose(ds);
+    GDALBuildVRTOptionsFree(o);
+    for (int i = 0; i < n; i++) free(names[i]);
+
+    tb_error err = {0};
+    tb_dem g = {0}, m = {0};
+    CHECK_INT_EQ(tb_dem_load(vrt, &g, &err), TB_OK);
+    tb_mosaic mo;
+    CHECK_INT_EQ(tb_mosaic_open_dir(dir, &mo, &err), TB_OK);
+    CHECK_INT_EQ(tb_mosaic_load(&mo, &m, &err), TB_OK);
+    tb_mosaic_close(&mo);
+    CHECK_INT_EQ(g.width, 10801);
+    CHECK_INT_EQ(g.height, 4801);
+    check_same_samples(&g, &m);
+    check_rel(g.sz, m.sz, "sz", vrt);
+    CHECK_INT_EQ(g.nodata_count, m.nodata_count);
+    printf("gdalbuildvrt of the California tiles = terrabox's mosaic of them: %dx%d samples, sx %.6g, sy %.6g\n",
+           g.width, g.height, g.sx, g.sy);
+    tb_dem_free(&g);
+    tb_dem_free(&m);
+    return 1;
+}
+
 /* --synthetic: the hand-made files alone (test-valgrind.sh runs that). */
 int main(int argc, char **argv)
 {
@@ -435,8 +494,8 @@ int main(int argc, char **argv)
     test_ascii_grid();
     test_vrt();
     if (argc > 1 && !strcmp(argv[1], "--synthetic")) return 0;
-    int real = test_real_agreement() + test_usgs_dem() + test_converted();
-    if (real < 3) {
+    int real = test_real_agreement() + test_usgs_dem() + test_converted() + test_vrt_mosaic();
+    if (real < 4) {
         printf("SKIP: the real-data checks need %s\n", tb_test_data_dir());
         return TB_SKIP_CODE;
     }
