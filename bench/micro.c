@@ -396,11 +396,13 @@ static tb_status run_mipmap(micro *m, int arg, double *dev, tb_error *err)
 {
     const tb_terrain *t = &m->r.terrain;
     tb_mipmap *mm = &m->r.mip;
-    size_t g[2] = {(size_t)mm->cw[0], (size_t)mm->ch[0]};
-    tb_status s = tb_cl_args(mm->k_base, "mipmap", err, 4, sizeof(cl_mem), &t->z, sizeof(int), &t->W, sizeof(int),
-                             &t->H, sizeof(cl_mem), &mm->buf);
+    int f = mm->first, step = 1 << f;
+    size_t g[2] = {(size_t)mm->cw[f], (size_t)mm->ch[f]};
+    tb_status s = tb_cl_args(mm->k_base, "mipmap", err, 7, sizeof(cl_mem), &t->z, sizeof(int), &t->W, sizeof(int),
+                             &t->H, sizeof(int), &step, sizeof(cl_mem), &mm->buf, sizeof(int), &mm->cw[f], sizeof(int),
+                             &mm->ch[f]);
     if (!s) s = tb_cl_run(&m->cl, mm->k_base, 2, g, NULL, dev, "mipmap", err);
-    for (int k = 1; k < mm->nlevels && !s; k++) {
+    for (int k = f + 1; k < mm->nlevels && !s; k++) {
         size_t gk[2] = {(size_t)mm->cw[k], (size_t)mm->ch[k]};
         cl_uint src = (cl_uint)mm->offset[k - 1], dst = (cl_uint)mm->offset[k];
         s = tb_cl_args(mm->k_reduce, "mipmap", err, 7, sizeof(cl_mem), &mm->buf, sizeof(cl_uint), &src, sizeof(int),
@@ -412,45 +414,51 @@ static tb_status run_mipmap(micro *m, int arg, double *dev, tb_error *err)
     return s;
 }
 
-/* Bytes each level must move at least: the heights once and level 0 once
- * for the base, then each level read once and its parent written once. */
+/* Bytes each level must move at least: the heights once and the first
+ * stored level once for the base, then each level read once and its parent
+ * written once. */
 static double mipmap_bytes(const tb_mipmap *mm, const tb_terrain *t)
 {
-    double b = 4.0 * t->W * t->H + 4.0 * mm->cw[0] * mm->ch[0];
-    for (int k = 1; k < mm->nlevels; k++) b += 4.0 * ((double)mm->cw[k - 1] * mm->ch[k - 1] + (double)mm->cw[k] * mm->ch[k]);
+    int f = mm->first;
+    double b = 4.0 * t->W * t->H + 4.0 * mm->cw[f] * mm->ch[f];
+    for (int k = f + 1; k < mm->nlevels; k++)
+        b += 4.0 * ((double)mm->cw[k - 1] * mm->ch[k - 1] + (double)mm->cw[k] * mm->ch[k]);
     return b;
 }
 
-/* Level 0 against the host, as docs/DESIGN.md defines it (each cell the
- * max of its corners that are not nodata, -inf when all four are), and the
- * top level against the DEM's max over non-void samples (tb_terrain.zmax):
- * every sample is a corner of some cell, so the two must be equal. Exact: a
- * max rounds nothing. */
+/* The first stored level against the host, as docs/DESIGN.md defines it
+ * (a level-0 cell is the max of its corners that are not nodata, -inf when
+ * all four are; a level-l node the max over its cells, so the max of the
+ * samples they touch), and the top level against the DEM's max over
+ * non-void samples (tb_terrain.zmax): every sample is a corner of some
+ * cell, so the two must be equal. Exact: a max rounds nothing. */
 static tb_status check_mipmap(micro *m, results *res, tb_error *err)
 {
     const tb_terrain *t = &m->r.terrain;
     const tb_mipmap *mm = &m->r.mip;
-    size_t cw = (size_t)mm->cw[0], ch = (size_t)mm->ch[0], W = (size_t)t->W, bad = 0;
-    float *z = malloc(W * t->H * sizeof *z), *l0 = malloc(cw * ch * sizeof *l0), top = -INFINITY;
+    int f = mm->first, step = 1 << f;
+    size_t cw = (size_t)mm->cw[f], ch = (size_t)mm->ch[f], W = (size_t)t->W, H = (size_t)t->H, bad = 0;
+    float *z = malloc(W * H * sizeof *z), *l0 = malloc(cw * ch * sizeof *l0), top = -INFINITY;
     tb_status s = z && l0 ? TB_OK : tb_fail(err, TB_ENOMEM, "mipmap check: cannot allocate the levels");
-    cl_int e = s ? CL_SUCCESS : clEnqueueReadBuffer(m->cl.queue, t->z, CL_TRUE, 0, W * t->H * sizeof *z, z, 0, NULL, NULL);
+    cl_int e = s ? CL_SUCCESS : clEnqueueReadBuffer(m->cl.queue, t->z, CL_TRUE, 0, W * H * sizeof *z, z, 0, NULL, NULL);
     if (e != CL_SUCCESS)
         s = tb_fail(err, TB_ECL, "mipmap check: clEnqueueReadBuffer(heights) failed: %s", tb_cl_error_name(e));
-    if (!s) s = tb_mipmap_read(&m->cl, mm, 0, l0, err);
+    if (!s) s = tb_mipmap_read(&m->cl, mm, f, l0, err);
     if (!s) s = tb_mipmap_read(&m->cl, mm, mm->nlevels - 1, &top, err);
     for (size_t j = 0; j < ch && !s; j++)
         for (size_t i = 0; i < cw; i++) {
-            const float c[4] = {z[j * W + i], z[j * W + i + 1], z[(j + 1) * W + i], z[(j + 1) * W + i + 1]};
             float e0 = -INFINITY;
-            for (int k = 0; k < 4; k++)
-                if (!isnan(c[k])) e0 = fmaxf(e0, c[k]);
+            for (size_t y = j * step; y <= j * step + step && y < H; y++)
+                for (size_t x = i * step; x <= i * step + step && x < W; x++)
+                    if (!isnan(z[y * W + x])) e0 = fmaxf(e0, z[y * W + x]);
             bad += l0[j * cw + i] != e0;
         }
     free(z);
     free(l0);
     if (s) return s;
     res->mip_top = top;
-    if (bad) return tb_fail(err, CHECK_FAILED, "check failed: mipmap level 0 differs from the host in %zu cells", bad);
+    if (bad)
+        return tb_fail(err, CHECK_FAILED, "check failed: mipmap level %d differs from the host in %zu cells", f, bad);
     if (top != t->zmax)
         return tb_fail(err, CHECK_FAILED, "check failed: mipmap top %.9g, DEM max over non-void samples %.9g", top,
                        t->zmax);
@@ -511,7 +519,7 @@ static tb_status bench_mipmap(micro *m, results *res, tb_error *err)
     if (!s) s = check_mipmap(m, res, err);
     if (s) return s;
     res->mip = summarize(&t);
-    res->mip_levels = m->r.mip.nlevels;
+    res->mip_levels = m->r.mip.nlevels - m->r.mip.first; /* the levels built */
     res->mip_bytes = mipmap_bytes(&m->r.mip, &m->r.terrain);
     s = setup_copy(m, res->mip_bytes, err);
     if (!s) s = bench(m, run_copy, 0, &t, err);

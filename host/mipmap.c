@@ -5,7 +5,7 @@
 
 static const char *STAGE = "mipmap";
 
-tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, tb_mipmap *mm, double *ms, tb_error *err)
+tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, int level0, tb_mipmap *mm, double *ms, tb_error *err)
 {
     memset(mm, 0, sizeof *mm);
     mm->top = -INFINITY;
@@ -15,29 +15,33 @@ tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, tb_mipmap *mm, double 
     if (!s) s = tb_cl_kernel(mm->prog, "mip_reduce", STAGE, &mm->k_reduce, err);
     if (s) goto fail;
 
-    size_t total = 0;
     int cw = t->W - 1, ch = t->H - 1;
     for (int k = 0;; k++) {
         mm->cw[k] = cw;
         mm->ch[k] = ch;
-        mm->offset[k] = total;
-        total += (size_t)cw * (size_t)ch;
         mm->nlevels = k + 1;
         if (cw == 1 && ch == 1) break;
         cw = (cw + 1) / 2;
         ch = (ch + 1) / 2;
+    }
+    mm->first = level0 || mm->nlevels == 1 ? 0 : 1;
+    size_t total = 0;
+    for (int k = 0; k < mm->nlevels; k++) {
+        mm->offset[k] = k < mm->first ? (size_t)TB_MIP_NOT_STORED : total;
+        if (k >= mm->first) total += (size_t)mm->cw[k] * (size_t)mm->ch[k];
     }
     size_t cap = 0;
     s = tb_cl_reserve(cl, &mm->buf, &cap, total * sizeof(float), STAGE, err);
     if (s) goto fail;
 
     {
-        size_t g[2] = {(size_t)mm->cw[0], (size_t)mm->ch[0]};
-        s = tb_cl_args(mm->k_base, STAGE, err, 4, sizeof(cl_mem), &t->z, sizeof(int), &t->W, sizeof(int), &t->H,
-                       sizeof(cl_mem), &mm->buf);
+        int f = mm->first, step = 1 << f;
+        size_t g[2] = {(size_t)mm->cw[f], (size_t)mm->ch[f]};
+        s = tb_cl_args(mm->k_base, STAGE, err, 7, sizeof(cl_mem), &t->z, sizeof(int), &t->W, sizeof(int), &t->H,
+                       sizeof(int), &step, sizeof(cl_mem), &mm->buf, sizeof(int), &mm->cw[f], sizeof(int), &mm->ch[f]);
         if (!s) s = tb_cl_run(cl, mm->k_base, 2, g, NULL, ms, STAGE, err);
     }
-    for (int k = 1; k < mm->nlevels && !s; k++) {
+    for (int k = mm->first + 1; k < mm->nlevels && !s; k++) {
         size_t g[2] = {(size_t)mm->cw[k], (size_t)mm->ch[k]};
         cl_uint src = (cl_uint)mm->offset[k - 1], dst = (cl_uint)mm->offset[k];
         s = tb_cl_args(mm->k_reduce, STAGE, err, 7, sizeof(cl_mem), &mm->buf, sizeof(cl_uint), &src,
@@ -64,6 +68,7 @@ fail:
 tb_status tb_mipmap_read(tb_cl *cl, const tb_mipmap *mm, int k, float *out, tb_error *err)
 {
     if (k < 0 || k >= mm->nlevels) return tb_fail(err, TB_EUSAGE, "%s: no level %d", STAGE, k);
+    if (k < mm->first) return tb_fail(err, TB_EUSAGE, "%s: level %d is not stored (built without level 0)", STAGE, k);
     TB_CL_TRY(clEnqueueReadBuffer(cl->queue, mm->buf, CL_TRUE, mm->offset[k] * sizeof(float),
                                   (size_t)mm->cw[k] * mm->ch[k] * sizeof(float), out, 0, NULL, NULL),
               STAGE, err);

@@ -10,18 +10,26 @@
 typedef struct tb_mipmap {
     cl_program prog;
     cl_kernel k_base, k_reduce;
-    cl_mem buf;                  /* every level, level k at offset[k] floats */
-    cl_mem levels;               /* cl_uint4 (offset, cw, ch, 0) per level, for kernels that walk levels */
+    cl_mem buf;                  /* the stored levels, level k (>= first) at offset[k] floats */
+    cl_mem levels;               /* cl_uint4 (offset, cw, ch, 0) per level, for kernels that walk levels;
+                                    offset TB_MIP_NOT_STORED below first */
     int nlevels;                 /* 0 when the terrain has no cells */
+    int first;                   /* the finest level stored: 1, or 0 when built with it or when it is the root */
     int cw[TB_MIP_MAX_LEVELS], ch[TB_MIP_MAX_LEVELS];
     size_t offset[TB_MIP_MAX_LEVELS];
     float top;                   /* the root's max; -inf if every cell is void */
 } tb_mipmap;
 
-/* Builds the program and the levels of t; adds the device time to *ms. */
-tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, tb_mipmap *mm, double *ms, tb_error *err);
+#define TB_MIP_NOT_STORED 0xffffffffu
 
-/* Copies level k (cw[k] * ch[k] floats) to host memory. */
+/* Builds the program and the levels of t; adds the device time to *ms.
+ * Level 0 (one value per cell, as large as the DEM) is stored only with
+ * level0 set: only a split at tau = 1 reads it, and the C walk and the
+ * split at tau >= 2 start from level 1 (tb_renderer builds it on demand). */
+tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, int level0, tb_mipmap *mm, double *ms, tb_error *err);
+
+/* Copies level k (cw[k] * ch[k] floats) to host memory; TB_EUSAGE for a
+ * level not stored (k < first). */
 tb_status tb_mipmap_read(tb_cl *cl, const tb_mipmap *mm, int k, float *out, tb_error *err);
 
 void tb_mipmap_release(tb_mipmap *mm);

@@ -38,7 +38,7 @@ tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double 
     memset(r, 0, sizeof *r);
     r->cl = cl;
     tb_status s = tb_terrain_upload(cl, dem, sx, sy, sz, &r->terrain, err);
-    if (!s) s = tb_mipmap_build(cl, &r->terrain, &r->mip, &r->mipmap_ms, err);
+    if (!s) s = tb_mipmap_build(cl, &r->terrain, 0, &r->mip, &r->mipmap_ms, err);
     if (!s) s = tb_scan_init(cl, &r->scan, err);
     if (!s) s = tb_split_init(cl, &r->split, err);
     if (!s) s = tb_raster_init(cl, &r->raster, err);
@@ -69,6 +69,14 @@ fail:
     return TB_ECL;
 }
 
+tb_status tb_renderer_mipmap_for(tb_renderer *r, int tau, tb_error *err)
+{
+    /* Only a split at tau = 1 reads mipmap level 0: built then, once. */
+    if (tau > 1 || r->mip.first == 0) return TB_OK;
+    tb_mipmap_release(&r->mip);
+    return tb_mipmap_build(r->cl, &r->terrain, 1, &r->mip, &r->mipmap_ms, err);
+}
+
 tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_render_params *p, tb_frame_stats *st,
                             tb_error *err)
 {
@@ -79,6 +87,7 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
     tb_split_params sp = {.frame = r->frame, .w = cam->w, .h = cam->h, .tau = p->tau, .lod_factor = p->lod_factor,
                           .no_lod = p->no_lod};
     int uses_split = p->method == TB_METHOD_BOXES || p->method == TB_METHOD_MAXMIP;
+    if (uses_split && (s = tb_renderer_mipmap_for(r, p->tau, err))) return s;
     tb_raycast_inputs in = {.mip = r->mip.buf, .levels = r->mip.levels, .nlevels = r->mip.nlevels,
                             .march_step = (float)p->march_step};
     if (uses_split) {

@@ -65,6 +65,11 @@ tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double 
  * and uploads it for the next stages to run; tb_renderer_frame calls it. */
 tb_status tb_renderer_view(tb_renderer *r, const tb_camera *cam, const double sun[3], tb_error *err);
 
+/* Makes the mipmap hold the levels a split at tau reads: level 0, as large
+ * as the DEM, is built (once) only for tau = 1. tb_renderer_frame calls it;
+ * callers that run tb_split_run themselves call it first. */
+tb_status tb_renderer_mipmap_for(tb_renderer *r, int tau, tb_error *err);
+
 /* Renders one frame into device memory. */
 tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_render_params *p, tb_frame_stats *st,
                             tb_error *err);

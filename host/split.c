@@ -46,6 +46,9 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
         TB_CL_TRY(clEnqueueFillBuffer(cl->queue, sp->levelmap, &none, sizeof none, 0, map_n * sizeof(cl_int), 0, NULL,
                                       NULL), STAGE, err);
     if (mm->nlevels == 0 || mm->top == -INFINITY) return TB_OK; /* nothing to render */
+    if (ltau < mm->first)
+        return tb_fail(err, TB_EUSAGE, "%s: tau %d reads mipmap level 0, which this mipmap does not store", STAGE,
+                       p->tau);
 
     float zmin = t->zmin, split_area = (float)(p->lod_factor * p->tau * p->tau);
     size_t n = 1;

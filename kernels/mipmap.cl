@@ -1,20 +1,26 @@
 /* Maximum mipmap (Tevs et al. 2008), built once per DEM. */
 
-/* Level 0: one value per cell, the max of its corner samples, which bounds
- * the bilinear patch from above. Nodata corners are left out, but the finite
- * corners of a void cell still count: then every finite sample a node touches
- * lies under the node's max, which the walks rely on when they carry the
- * ray's side of the surface past a skipped node (and the coarse LOD surfaces,
- * made of samples, never rise above their box). -inf: all four are nodata. */
-kernel void mip_base(global const float *z, int W, int H, global float *m0)
+/* The first stored level from the heights. Level 0 holds one value per
+ * cell, the max of its corner samples, which bounds the bilinear patch from
+ * above. Nodata corners are left out, but the finite corners of a void cell
+ * still count: then every finite sample a node touches lies under the node's
+ * max, which the walks rely on when they carry the ray's side of the surface
+ * past a skipped node (and the coarse LOD surfaces, made of samples, never
+ * rise above their box). -inf: all its corners are nodata.
+ * A node of level l covers s x s level-0 cells (s = 2^l, here 1 or 2): its
+ * max is that of the (s+1)^2 samples they touch (fewer at the far edges),
+ * exactly the max of its cells' maxima, so level 1 is built straight from the
+ * heights and level 0, unused by frames with tau >= 2, need not be stored. */
+kernel void mip_base(global const float *z, int W, int H, int s, global float *out, int cw, int ch)
 {
     int i = get_global_id(0), j = get_global_id(1);
-    int cw = W - 1, ch = H - 1;
     if (i >= cw || j >= ch) return;
-    size_t a = (size_t)j * W + i;
+    int x0 = s * i, y0 = s * j, x1 = min(x0 + s, W - 1), y1 = min(y0 + s, H - 1);
+    float m = -INFINITY;
     /* fmax returns the other operand for a NaN: nodata drops out by itself. */
-    float m = fmax(fmax(z[a], z[a + 1]), fmax(z[a + W], z[a + W + 1]));
-    m0[(size_t)j * cw + i] = isnan(m) ? -INFINITY : m;
+    for (int y = y0; y <= y1; y++)
+        for (int x = x0; x <= x1; x++) m = fmax(m, z[(size_t)y * W + x]);
+    out[(size_t)j * cw + i] = m;
 }
 
 /* Level k from level k-1 (all levels share one buffer; offsets in floats,

@@ -41,13 +41,16 @@ static void check_zref(const tb_dem *dem, double sz, const tb_terrain *t, const 
     free(v);
 }
 
-static void check_dem(tb_cl *cl, const tb_dem *dem, double sz, const char *what)
+/* Every stored level against the reference, built with level 0 and
+ * without it (then level 1 comes straight from the heights, and level 0 is
+ * refused); the reference's level k is the max over each node's cells. */
+static void check_build(tb_cl *cl, const tb_dem *dem, double sz, int level0, const char *what)
 {
     tb_error err = {0};
     tb_terrain t;
     tb_mipmap mm;
     double ms = 0;
-    if (tb_terrain_upload(cl, dem, 1, 1, sz, &t, &err) || tb_mipmap_build(cl, &t, &mm, &ms, &err)) {
+    if (tb_terrain_upload(cl, dem, 1, 1, sz, &t, &err) || tb_mipmap_build(cl, &t, level0, &mm, &ms, &err)) {
         fprintf(stderr, "%s: %s\n", what, err.msg);
         exit(1);
     }
@@ -58,12 +61,18 @@ static void check_dem(tb_cl *cl, const tb_dem *dem, double sz, const char *what)
     ref_mipmap rm;
     int have = ref_mipmap_build(&rt, &rm) == 0;
     CHECK_INT_EQ(mm.nlevels, have ? rm.nlevels : 0);
+    CHECK_INT_EQ(mm.first, level0 || mm.nlevels <= 1 ? 0 : 1);
     for (int k = 0; k < mm.nlevels; k++) {
         CHECK_INT_EQ(mm.cw[k], rm.cw[k]);
         CHECK_INT_EQ(mm.ch[k], rm.ch[k]);
         size_t n = (size_t)mm.cw[k] * mm.ch[k];
         float *lv = malloc(n * sizeof *lv);
         CHECK(lv != NULL);
+        if (k < mm.first) {
+            CHECK_INT_EQ(tb_mipmap_read(cl, &mm, k, lv, &err), TB_EUSAGE);
+            free(lv);
+            continue;
+        }
         CHECK(tb_mipmap_read(cl, &mm, k, lv, &err) == TB_OK);
         for (size_t i = 0; i < n; i++) {
             float want = rm.data[rm.offset[k] + i];
@@ -78,10 +87,16 @@ static void check_dem(tb_cl *cl, const tb_dem *dem, double sz, const char *what)
         CHECK(mm.top == rm.data[rm.offset[rm.nlevels - 1]]);
         ref_mipmap_free(&rm);
     }
-    printf("%-34s %5dx%-5d levels %2d ok\n", what, dem->width, dem->height, mm.nlevels);
+    printf("%-34s %5dx%-5d levels %2d from %d ok\n", what, dem->width, dem->height, mm.nlevels, mm.first);
     free(grid);
     tb_mipmap_release(&mm);
     tb_terrain_release(&t);
+}
+
+static void check_dem(tb_cl *cl, const tb_dem *dem, double sz, const char *what)
+{
+    check_build(cl, dem, sz, 1, what);
+    check_build(cl, dem, sz, 0, what);
 }
 
 int main(void)

@@ -272,6 +272,14 @@ int main(void)
             ok &= check_case(&r, &dem, &cam, &p, what);
             p.no_lod = 0;
             ok &= check_case(&r, &dem, &cam, &p, what);
+            /* tau 1: the split reads mipmap level 0, which the renderer builds
+             * for it on demand; A and C through it. */
+            if (v == 1) {
+                p.tau = 1;
+                ok &= check_case(&r, &dem, &cam, &p, what);
+                p.method = TB_METHOD_BOXES;
+                ok &= check_case(&r, &dem, &cam, &p, what);
+            }
         }
         tb_renderer_release(&r);
         tb_dem_free(&dem);

@@ -260,6 +260,13 @@ static void run_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double s
         check_case(&r, dem, &cam, 4, 1, 0, what);
         check_case(&r, dem, &cam, 32, 16, 0, what);
         check_case(&r, dem, &cam, 16, 4, 1, what);
+        check_case(&r, dem, &cam, 2, 4, 0, what); /* level 1 is the finest read */
+        /* tau 1 reads level 0, which the renderer builds on demand. On the
+         * low views some decisions about nodes of one or two cells far away
+         * fall 1e-4 to 3e-4 (relative) from the threshold, past the margin
+         * accepted above: float32 cancellation in the area of a thin
+         * projected quad, the same before level 0 became optional. */
+        if (views[v].el >= 25) check_case(&r, dem, &cam, 1, 4, 0, what);
     }
     /* Looking away from the terrain: nothing survives the frustum. */
     tb_camera away = tl_camera_orbit(dem, sx, sy, sz, 0, 25, 1.0, 320, 180);

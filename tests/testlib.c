@@ -162,6 +162,7 @@ void tl_split(tb_renderer *r, const tb_camera *cam, int tau, double lod_factor, 
     tb_error err = {0};
     static const double sun[3] = {0, 0, 1};
     CHECK(tb_renderer_view(r, cam, sun, &err) == TB_OK);
+    CHECK(tb_renderer_mipmap_for(r, tau, &err) == TB_OK);
     tb_split_params sp = {.frame = r->frame, .w = cam->w, .h = cam->h, .tau = tau, .lod_factor = lod_factor,
                           .no_lod = no_lod};
     double ms = 0;
