@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 
 #include "cli.h"
@@ -30,6 +31,14 @@ static void usage(FILE *out)
           "\n"
           "`terrabox COMMAND --help` describes each command.\n",
           out);
+}
+
+/* The process's peak resident set so far, in MiB (on a CPU device the
+ * device buffers are host memory too). */
+static double peak_rss_mib(void)
+{
+    struct rusage ru;
+    return getrusage(RUSAGE_SELF, &ru) == 0 ? ru.ru_maxrss / 1024.0 : 0.0; /* Linux: KiB */
 }
 
 static int fail(const tb_error *err)
@@ -202,9 +211,9 @@ static int cmd_render(int argc, char **argv)
             printf("{\"summary\": true, \"device\": ");
             json_string(stdout, cl.device_name);
             printf(", \"method\": \"%s\", \"tau\": %d, \"size\": \"%dx%d\", \"frames\": %d, \"mean_fps\": %.3f, "
-                   "\"median_fps\": %.3f, \"max_fps\": %.3f, \"min_fps\": %.3f}\n",
+                   "\"median_fps\": %.3f, \"max_fps\": %.3f, \"min_fps\": %.3f, \"peak_rss_mib\": %.1f}\n",
                    tb_method_name(o.params.method), o.params.tau, o.cam.w, o.cam.h, sum.frames, sum.mean_fps,
-                   sum.median_fps, sum.max_fps, sum.min_fps);
+                   sum.median_fps, sum.max_fps, sum.min_fps, peak_rss_mib());
         }
         goto done;
     }
@@ -263,12 +272,12 @@ static int cmd_render(int argc, char **argv)
                "\"march_step\": %g, \"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
                "\"hit_fraction\": %.6f, \"steps_mean\": %.3f, \"steps_max\": %u, \"frame_ms\": %.3f, "
                "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"mipmap_ms\": %.3f, "
-               "\"dem_mib\": %.1f, \"frame_mib\": %.1f}\n",
+               "\"dem_mib\": %.1f, \"frame_mib\": %.1f, \"peak_rss_mib\": %.1f}\n",
                dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
                o.params.no_lod ? "true" : "false", o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.binned, st.split_passes,
                (double)hits / npix, sum / npix, smax, median(ms, o.frames), median(ms + o.frames, o.frames),
                median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames),
-               median(ms + 4 * o.frames, o.frames), r.mipmap_ms, dem_bytes / 1048576.0, frame_bytes / 1048576.0);
+               median(ms + 4 * o.frames, o.frames), r.mipmap_ms, dem_bytes / 1048576.0, frame_bytes / 1048576.0, peak_rss_mib());
     }
 done:
     if (s) rc = fail(&err);

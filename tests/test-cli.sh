@@ -136,7 +136,8 @@ for f in ok.png ok.tif steps.png; do
     if [ -s "$tmp/$f" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $f not written"; fi
 done
 expect 0 "" -- render $small --method plain --stats --frames 2
-if grep -q '"method": "plain"' "$tmp/stdout" && grep -q '"frame_ms"' "$tmp/stdout"; then pass=$((pass + 1));
+if grep -q '"method": "plain"' "$tmp/stdout" && grep -q '"frame_ms"' "$tmp/stdout" &&
+   grep -Eq '"peak_rss_mib": [1-9][0-9]*\.[0-9]' "$tmp/stdout"; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: --stats JSON: $(cat "$tmp/stdout")"; fi
 for m in maxmip march; do
     expect 0 "" -- render $small --method $m --stats
