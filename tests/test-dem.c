@@ -34,37 +34,14 @@ static const char *tmp_path(char *buf, size_t n, const char *name)
     return buf;
 }
 
-static void write_bytes(const char *path, const void *data, size_t n)
-{
-    FILE *f = fopen(path, "wb");
-    CHECK(f);
-    CHECK(fwrite(data, 1, n, f) == n);
-    CHECK(fclose(f) == 0);
-}
-
-static unsigned char *read_bytes(const char *path, size_t *n)
-{
-    FILE *f = fopen(path, "rb");
-    CHECK(f);
-    CHECK(fseek(f, 0, SEEK_END) == 0);
-    long len = ftell(f);
-    CHECK(len >= 0);
-    rewind(f);
-    unsigned char *buf = malloc((size_t)len + 1);
-    CHECK(buf);
-    CHECK(fread(buf, 1, (size_t)len, f) == (size_t)len);
-    fclose(f);
-    *n = (size_t)len;
-    return buf;
-}
 
 /* Writes the first `keep` bytes of src to dst. */
 static void write_prefix(const char *src, const char *dst, size_t keep)
 {
     size_t n = 0;
-    unsigned char *b = read_bytes(src, &n);
+    unsigned char *b = tb_test_read_bytes(src, &n);
     CHECK(keep <= n);
-    write_bytes(dst, b, keep);
+    tb_test_write_bytes(dst, b, keep);
     free(b);
 }
 
@@ -329,7 +306,7 @@ static void write_absurd_tiff(const char *path, uint32_t w, uint32_t h)
         for (int k = 0; k < 4; k++)
             q[8 + k] = (unsigned char)(e[i].value >> (8 * k)); /* SHORTs sit in the low bytes */
     }
-    write_bytes(path, b, 202);
+    tb_test_write_bytes(path, b, 202);
 }
 
 /* PNG chunks carry a CRC-32 (zlib's polynomial); computed here so the
@@ -365,7 +342,7 @@ static void write_absurd_png(const char *path, uint32_t w, uint32_t h)
     put_be32(b + 41, crc32_png(b + 37, 4));
     memcpy(b + 45, "\0\0\0\0IEND", 8);
     put_be32(b + 53, crc32_png(b + 49, 4));
-    write_bytes(path, b, sizeof b);
+    tb_test_write_bytes(path, b, sizeof b);
 }
 
 /* ---- real data ---- */
@@ -1064,7 +1041,7 @@ static void test_synth_hgt(void)
     };
     for (size_t k = 0; k < sizeof names / sizeof names[0]; k++) {
         tmp_path(p, sizeof p, names[k].name);
-        write_bytes(p, b, sizeof b);
+        tb_test_write_bytes(p, b, sizeof b);
         tb_dem d;
         tb_error err = {0};
         CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_OK);
@@ -1103,46 +1080,46 @@ static void test_broken_files(void)
     expect_failure(tmpdir, TB_EIO, "directory", 1);
 
     tmp_path(p, sizeof p, "empty.tif");
-    write_bytes(p, "", 0);
+    tb_test_write_bytes(p, "", 0);
     expect_failure(p, TB_EFORMAT, "empty", 1);
     tmp_path(p, sizeof p, "empty.hgt");
-    write_bytes(p, "", 0);
+    tb_test_write_bytes(p, "", 0);
     expect_failure(p, TB_EFORMAT, "file length 0", 1);
 
     unsigned char junk[1000];
     for (size_t i = 0; i < sizeof junk; i++)
         junk[i] = (unsigned char)(i * 131 + 7);
     tmp_path(p, sizeof p, "wrong_length.hgt");
-    write_bytes(p, junk, 1000);
+    tb_test_write_bytes(p, junk, 1000);
     expect_failure(p, TB_EFORMAT, "file length 1000 is not 2*n*n", 1);
     tmp_path(p, sizeof p, "odd_length.hgt");
-    write_bytes(p, junk, 999);
+    tb_test_write_bytes(p, junk, 999);
     expect_failure(p, TB_EFORMAT, "999", 1);
     tmp_path(p, sizeof p, "one_sample.hgt"); /* n = 1 < 2 */
-    write_bytes(p, junk, 2);
+    tb_test_write_bytes(p, junk, 2);
     expect_failure(p, TB_EFORMAT, "2*n*n", 1);
 
     tmp_path(p, sizeof p, "garbage.tif");
-    write_bytes(p, junk, sizeof junk);
+    tb_test_write_bytes(p, junk, sizeof junk);
     expect_failure(p, TB_EFORMAT, NULL, 1);
     tmp_path(p, sizeof p, "garbage.png");
-    write_bytes(p, junk, sizeof junk);
+    tb_test_write_bytes(p, junk, sizeof junk);
     expect_failure(p, TB_EFORMAT, NULL, 1);
 
     /* Right magic, garbage after it. */
     memcpy(junk, "II*\0", 4);
     tmp_path(p, sizeof p, "magic_garbage.tif");
-    write_bytes(p, junk, sizeof junk);
+    tb_test_write_bytes(p, junk, sizeof junk);
     expect_failure(p, TB_EFORMAT, NULL, 1);
     memcpy(junk, "MM\0*", 4);
-    write_bytes(p, junk, sizeof junk);
+    tb_test_write_bytes(p, junk, sizeof junk);
     expect_failure(p, TB_EFORMAT, NULL, 1);
     memcpy(junk, "\x89PNG\r\n\x1a\n", 8);
     tmp_path(p, sizeof p, "magic_garbage.png");
-    write_bytes(p, junk, sizeof junk);
+    tb_test_write_bytes(p, junk, sizeof junk);
     expect_failure(p, TB_EFORMAT, NULL, 1);
     tmp_path(p, sizeof p, "short.tif");
-    write_bytes(p, "II*", 3);
+    tb_test_write_bytes(p, "II*", 3);
     expect_failure(p, TB_EFORMAT, NULL, 1);
 
     /* A TIFF written by libtiff keeps its directory at the end: cutting it
@@ -1166,11 +1143,11 @@ static void test_broken_files(void)
     tmp_path(src, sizeof src, "deflate.tif");
     write_tiff(src, &t);
     size_t n = 0;
-    unsigned char *bytes = read_bytes(src, &n);
+    unsigned char *bytes = tb_test_read_bytes(src, &n);
     bytes[8] ^= 0xff; /* libtiff writes the first tile right after the header */
     bytes[9] ^= 0xff;
     tmp_path(p, sizeof p, "bad_deflate.tif");
-    write_bytes(p, bytes, n);
+    tb_test_write_bytes(p, bytes, n);
     free(bytes);
     expect_failure(p, TB_EFORMAT, "tile", 0);
 
@@ -1228,10 +1205,10 @@ static void test_broken_files(void)
     write_prefix(src, p, 20);
     expect_failure(p, TB_EFORMAT, NULL, 1);
     /* Flipped byte inside the image data: a CRC or zlib error. */
-    bytes = read_bytes(src, &n);
+    bytes = tb_test_read_bytes(src, &n);
     bytes[n / 2] ^= 0x55;
     tmp_path(p, sizeof p, "bad_crc.png");
-    write_bytes(p, bytes, n);
+    tb_test_write_bytes(p, bytes, n);
     free(bytes);
     expect_failure(p, TB_EFORMAT, NULL, 0);
 }

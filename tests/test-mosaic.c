@@ -43,29 +43,6 @@ static const char *tmp_file(char *buf, size_t n, const char *sub, const char *na
     return buf;
 }
 
-static void write_bytes(const char *path, const void *data, size_t n)
-{
-    FILE *f = fopen(path, "wb");
-    CHECK(f);
-    CHECK(fwrite(data, 1, n, f) == n);
-    CHECK(fclose(f) == 0);
-}
-
-static unsigned char *read_bytes(const char *path, size_t *n)
-{
-    FILE *f = fopen(path, "rb");
-    CHECK(f);
-    CHECK(fseek(f, 0, SEEK_END) == 0);
-    long len = ftell(f);
-    CHECK(len >= 0);
-    rewind(f);
-    unsigned char *buf = malloc((size_t)len + 1);
-    CHECK(buf);
-    CHECK(fread(buf, 1, (size_t)len, f) == (size_t)len);
-    fclose(f);
-    *n = (size_t)len;
-    return buf;
-}
 
 /* An n x n .hgt of big-endian int16 values v[r * n + c]. */
 static void write_hgt(const char *path, int n, const int16_t *v)
@@ -77,7 +54,7 @@ static void write_hgt(const char *path, int n, const int16_t *v)
         b[2 * i] = (unsigned char)((uint16_t)v[i] >> 8);
         b[2 * i + 1] = (unsigned char)(uint16_t)v[i];
     }
-    write_bytes(path, b, len);
+    tb_test_write_bytes(path, b, len);
     free(b);
 }
 
@@ -276,7 +253,7 @@ static void test_synth_srtm(void)
      * read), windows over it fail naming it, with its loader's message. */
     char broken[600];
     snprintf(broken, sizeof broken, "%s/N10E001.hgt", dir);
-    write_bytes(broken, "xyz", 3);
+    tb_test_write_bytes(broken, "xyz", 3);
     float w4[4];
     CHECK_INT_EQ(tb_mosaic_read_window(&m, 0, 0, 2, 2, w4, &err), TB_OK);
     CHECK_NEAR(w4[3], 3011, 0);
@@ -350,7 +327,7 @@ static void test_srtm_errors(void)
 
     /* An unreadable tile: the loader's own message, naming it. */
     tmp_file(p[5], 512, "unreadable", "N10E002.hgt");
-    write_bytes(p[5], "abcde", 5);
+    tb_test_write_bytes(p[5], "abcde", 5);
     const char *b[] = {p[0], p[5]};
     expect_open_failure(b, 2, NULL, TB_EFORMAT, p[5], "file length 5 is not 2*n*n", NULL);
     tmp_file(p[6], 512, NULL, "N11E000.hgt"); /* never written */
@@ -367,7 +344,7 @@ static void test_srtm_errors(void)
 
     /* A directory without tiles; a name that gives no square. */
     tmp_file(p[7], 512, "empty", "readme.txt");
-    write_bytes(p[7], "no tiles here", 13);
+    tb_test_write_bytes(p[7], "no tiles here", 13);
     snprintf(dir, sizeof dir, "%s/empty", tmpdir);
     expect_open_failure(NULL, 0, dir, TB_EIO, dir, "no .hgt, .tif or .tiff file", NULL);
     snprintf(dir, sizeof dir, "%s/nonexistent", tmpdir);
@@ -610,7 +587,7 @@ static void test_synth_geotiff(void)
 static int16_t *read_raw_hgt(const char *path)
 {
     size_t n = 0;
-    unsigned char *b = read_bytes(path, &n);
+    unsigned char *b = tb_test_read_bytes(path, &n);
     CHECK_INT_EQ(n, 2 * CAL_N * CAL_N);
     int16_t *v = malloc(sizeof *v * CAL_N * CAL_N);
     CHECK(v);

@@ -1,10 +1,11 @@
-/* Scratch folders for the loader tests. Needs POSIX (lstat): include after
+/* Scratch folders and files for the loader tests. Needs POSIX (lstat): include after
  * defining _POSIX_C_SOURCE 200809L. */
 #ifndef TB_TEST_TMPDIR_H
 #define TB_TEST_TMPDIR_H
 
 #include <dirent.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -26,6 +27,33 @@ static inline void tb_test_remove_tree(const char *dir)
     closedir(d);
     chmod(dir, 0700); /* a test may have made it read-only */
     rmdir(dir);
+}
+
+/* Writes n bytes to path (the test fails if it cannot). */
+static inline void tb_test_write_bytes(const char *path, const void *data, size_t n)
+{
+    FILE *f = fopen(path, "wb");
+    if (!f || fwrite(data, 1, n, f) != n || fclose(f) != 0) {
+        fprintf(stderr, "cannot write %s\n", path);
+        exit(1);
+    }
+}
+
+/* The whole file (NUL-terminated past *n); the test fails if it cannot. */
+static inline unsigned char *tb_test_read_bytes(const char *path, size_t *n)
+{
+    FILE *f = fopen(path, "rb");
+    long len = -1;
+    if (f && fseek(f, 0, SEEK_END) == 0) len = ftell(f);
+    unsigned char *buf = len >= 0 ? malloc((size_t)len + 1) : NULL;
+    if (!f || !buf || fseek(f, 0, SEEK_SET) != 0 || fread(buf, 1, (size_t)len, f) != (size_t)len) {
+        fprintf(stderr, "cannot read %s\n", path);
+        exit(1);
+    }
+    fclose(f);
+    buf[len] = '\0';
+    *n = (size_t)len;
+    return buf;
 }
 
 #endif
