@@ -154,12 +154,12 @@ void tb_dem_note(tb_dem *dem, const char *fmt, ...)
 
 /* Degrees to metres on a sphere of the WGS 84 equatorial radius, the x
  * spacing at the raster's centre latitude (clamped to the poles). */
-void tb_dem_geographic_scale(tb_dem *dem, double dx_deg, double dy_deg, double centre_lat)
+void tb_dem_geographic_scale(double dx_deg, double dy_deg, double centre_lat, double *sx, double *sy)
 {
     const double earth_radius = 6378137.0, rad = 3.14159265358979323846 / 180.0;
     double phi = fmax(-90.0, fmin(90.0, centre_lat)) * rad;
-    dem->sy = dy_deg * rad * earth_radius;
-    dem->sx = dx_deg * rad * earth_radius * cos(phi);
+    *sy = dy_deg * rad * earth_radius;
+    *sx = dx_deg * rad * earth_radius * cos(phi);
 }
 
 void tb_dem_note_rotation(tb_dem *dem, const char *source, double degrees)

@@ -90,9 +90,9 @@ tb_status tb_dem_check_size(uint64_t width, uint64_t height, const char *what, t
 void tb_dem_note(tb_dem *dem, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
 /* Helpers the format readers share. */
-/* sx, sy in metres for a raster of dx_deg x dy_deg degree pixels centred at
- * latitude centre_lat (degrees). */
-void tb_dem_geographic_scale(tb_dem *dem, double dx_deg, double dy_deg, double centre_lat);
+/* *sx, *sy in metres for a raster of dx_deg x dy_deg degree pixels centred
+ * at latitude centre_lat (degrees). */
+void tb_dem_geographic_scale(double dx_deg, double dy_deg, double centre_lat, double *sx, double *sy);
 /* Says once that `source` (a matrix, a geotransform) rotates the raster. */
 void tb_dem_note_rotation(tb_dem *dem, const char *source, double degrees);
 /* What converting wider sample types to float32 did: samples rounding

@@ -73,7 +73,7 @@ static void gdal_scale(GDALDatasetH ds, tb_dem *dem)
     }
     if (geographic) {
         double centre_y = g[3] + g[4] * dem->width / 2.0 + g[5] * dem->height / 2.0;
-        tb_dem_geographic_scale(dem, dx, dy, centre_y);
+        tb_dem_geographic_scale(dx, dy, centre_y, &dem->sx, &dem->sy);
     } else {
         dem->sx = dx;
         dem->sy = dy;

@@ -58,7 +58,7 @@ static void hgt_scale(const char *path, int n, tb_dem *dem)
     if (!tb_hgt_parse_name(path, &lat, &lon))
         return;
     /* A tile spans one degree, n samples including both edges. */
-    tb_dem_geographic_scale(dem, 1.0 / (n - 1), 1.0 / (n - 1), lat + 0.5);
+    tb_dem_geographic_scale(1.0 / (n - 1), 1.0 / (n - 1), lat + 0.5, &dem->sx, &dem->sy);
     dem->scale_from_file = 1;
 }
 

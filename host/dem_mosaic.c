@@ -12,8 +12,6 @@
 #include <strings.h>
 #include <sys/stat.h>
 
-#define EARTH_RADIUS 6378137.0
-#define PI 3.14159265358979323846
 /* GeoTIFF tiles: pixel sizes equal to this relative tolerance are one size,
  * and an origin this close (in pixels) to the grid is on it. */
 #define PIXEL_SIZE_RTOL 1e-9
@@ -115,9 +113,7 @@ static tb_status place_srtm(tile_head *t, int count, tb_mosaic *m, tb_error *err
     m->south = lat_lo;
     /* As one tile (dem_hgt.c): a step of 1/(n-1) degree, east-west at the
      * centre latitude. */
-    double step = 1.0 / (n - 1) * PI / 180.0 * EARTH_RADIUS;
-    m->sy = step;
-    m->sx = step * cos((m->north + m->south) / 2 * PI / 180.0);
+    tb_dem_geographic_scale(m->dx, m->dy, (m->north + m->south) / 2, &m->sx, &m->sy);
     snprintf(m->format, sizeof m->format, "SRTM hgt mosaic");
     return TB_OK;
 }
@@ -175,9 +171,7 @@ static tb_status place_geotiff(tile_head *t, int count, tb_mosaic *m, tb_error *
     m->south = m->north - (double)(h - 1) * dy;
     if (m->geographic) {
         /* As one GeoTIFF (dem_tiff.c): degrees to metres at the centre latitude. */
-        double phi = fmax(-90.0, fmin(90.0, (m->north + m->south) / 2));
-        m->sy = dy * PI / 180.0 * EARTH_RADIUS;
-        m->sx = dx * PI / 180.0 * EARTH_RADIUS * cos(phi * PI / 180.0);
+        tb_dem_geographic_scale(dx, dy, (m->north + m->south) / 2, &m->sx, &m->sy);
     } else {
         m->sx = dx;
         m->sy = dy;

@@ -256,7 +256,7 @@ static void tiff_scale(TIFF *tif, const tiff_layout *lay, tb_dem *dem)
         if (geographic) {
             /* Degrees to metres at the centre latitude; without a tiepoint the
              * latitude is unknown and the equator (cos = 1) is assumed. */
-            tb_dem_geographic_scale(dem, r.dx, r.dy, r.has_centre ? r.centre_y : 0.0);
+            tb_dem_geographic_scale(r.dx, r.dy, r.has_centre ? r.centre_y : 0.0, &dem->sx, &dem->sy);
         } else {
             dem->sx = r.dx;
             dem->sy = r.dy;
