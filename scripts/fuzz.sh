@@ -16,7 +16,9 @@ targets=("$@")
 out=build-fuzz
 mkdir -p "$out"
 flags="-g -O1 -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined"
-cmake -S . -B "$out/lib" -DCMAKE_C_COMPILER=clang -DCMAKE_BUILD_TYPE=Debug -DTERRABOX_TESTS=OFF \
+# Without GDAL: the fuzzers aim at terrabox's own readers (GDAL is fuzzed by
+# its own project), and the link line below names no GDAL.
+cmake -S . -B "$out/lib" -DCMAKE_C_COMPILER=clang -DCMAKE_BUILD_TYPE=Debug -DTERRABOX_TESTS=OFF -DTERRABOX_GDAL=OFF \
       -DCMAKE_C_FLAGS="$flags" >/dev/null
 cmake --build "$out/lib" -j2 --target tbcore
 libs="$out/lib/libtbcore.a -lOpenCL -ltiff -lpng -lm"
