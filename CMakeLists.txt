@@ -35,7 +35,7 @@ add_custom_command(
 add_library(tbcore STATIC
   host/status.c host/args.c
   host/dem.c host/dem_tiff.c host/dem_hgt.c host/dem_png.c host/dem_procedural.c
-  host/dem_mosaic.c
+  host/dem_mosaic.c host/pyramid.c
   host/image_io.c host/tiff_log.c host/heatmap.c
   host/camera.c host/terrain.c
   host/path.c host/flight.c

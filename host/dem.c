@@ -2,6 +2,7 @@
 #define _POSIX_C_SOURCE 200809L
 
 #include "dem.h"
+#include "pyramid.h"
 
 #include <errno.h>
 #include <math.h>
@@ -118,6 +119,8 @@ static dem_reader pick_reader(const unsigned char *m, size_t n, const char *path
         return tb_dem_tiff_read;
     if (n >= 8 && memcmp(m, png_sig, 8) == 0)
         return tb_dem_png_read;
+    if (n >= 8 && memcmp(m, tb_pyramid_magic, 8) == 0)
+        return tb_dem_pyramid_read;
     /* Raw SRTM has no magic: only the name says what it is. */
     if (has_hgt_extension(path))
         return tb_dem_hgt_read;

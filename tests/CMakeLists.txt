@@ -26,6 +26,7 @@ endfunction()
 # Host-only tests (no OpenCL device needed).
 tb_test(dem)
 tb_test(mosaic)
+tb_test(pyramid)
 tb_test(path)
 tb_test(image-io)
 tb_test(reference REF)

@@ -1,0 +1,158 @@
+/* Multi-resolution tile pyramids of a DEM, cached on disk (docs/PYRAMID.md):
+ * level m is the DEM subsampled at stride 2^m, cut into tiles of T x T cells
+ * ((T+1) x (T+1) samples: neighbours share their edge row and column), each
+ * with the max and min of its samples. The builder streams its source in
+ * bands of tile rows; the reader maps the file read-only and checks it whole
+ * before handing out a tile. Today the renderer loads level 0 from it; a
+ * later step pages tiles into a device pool.
+ *
+ * Level sides: n_0 = n (the DEM's), n_m = ceil((n - 1) / 2^m) + 1. Sample x
+ * of level m is the DEM's sample min(x * 2^m, n - 1): every level keeps the
+ * DEM's last row and column, whose cell is narrower where n - 1 is not a
+ * multiple of 2^m. Levels go on until one tile covers the level. */
+#ifndef TB_PYRAMID_H
+#define TB_PYRAMID_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "dem.h"
+#include "dem_mosaic.h"
+
+#define TB_PYRAMID_VERSION 1
+#define TB_PYRAMID_TILE_DEFAULT 256
+#define TB_PYRAMID_TILE_MAX 4096
+#define TB_PYRAMID_MAX_LEVELS 32
+/* The file's first 8 bytes (a PNG-like signature: text-mode mangling shows). */
+extern const unsigned char tb_pyramid_magic[8];
+
+/* A file a pyramid was built from: what tells a stale cache. */
+typedef struct tb_pyramid_file {
+    char *path;          /* absolute; owned */
+    uint64_t size;       /* bytes */
+    int64_t mtime_ns;    /* modification time, ns since 1970 */
+} tb_pyramid_file;
+
+/* What the builder reads: the raster's size and metadata, and a window
+ * reader. Built by one of the tb_pyramid_source_* calls; freed by
+ * tb_pyramid_source_free. */
+typedef struct tb_pyramid_source {
+    const char *name;    /* for messages (borrowed from the mosaic, or dem_name) */
+    int width, height;
+    tb_dem meta;         /* scales, format, nodata, origin (h always NULL) */
+    /* Fills out (w*h floats, row 0 north) with columns x0..x0+w-1, rows
+     * y0..y0+h-1 (inside the raster). */
+    tb_status (*read)(const struct tb_pyramid_source *s, int x0, int y0, int w, int h, float *out, tb_error *err);
+    const tb_mosaic *mosaic;  /* borrowed */
+    const tb_dem *dem;        /* borrowed (a DEM source) */
+    tb_dem *loaded;           /* a file source's DEM, loaded at the first read; owned */
+    tb_pyramid_file *files;   /* the files it reads, owned; NULL for a DEM in memory */
+    int nfiles;
+    char dem_name[1024];
+} tb_pyramid_source;
+
+/* A mosaic (which must outlive src), read tile by tile through
+ * tb_mosaic_read_window: memory is one band and one mosaic tile. Its tiles'
+ * sizes and times are recorded. */
+tb_status tb_pyramid_source_mosaic(tb_pyramid_source *src, const tb_mosaic *m, tb_error *err);
+/* One DEM file: its header now; at the build's first window it is loaded
+ * whole (tb_dem_load, whose limits apply): the single-file readers have no
+ * window reader yet, so this source holds the whole raster (a mosaic does not). */
+tb_status tb_pyramid_source_file(tb_pyramid_source *src, const char *path, tb_error *err);
+/* A DEM already in memory (borrowed; must outlive src); no files, so a
+ * pyramid built from it is never stale. name: for messages. */
+tb_status tb_pyramid_source_dem(tb_pyramid_source *src, const tb_dem *dem, const char *name, tb_error *err);
+void tb_pyramid_source_free(tb_pyramid_source *src);
+
+/* What a build did. */
+typedef struct tb_pyramid_build_stats {
+    int levels;
+    uint64_t tiles;
+    uint64_t file_bytes;
+    uint64_t samples;      /* level 0's, width * height */
+    double seconds;        /* wall time of the build */
+    size_t buffer_bytes;   /* the builder's band buffers (its high-water mark:
+                              allocated once), not counting what the source
+                              reader holds (for a mosaic: one of its tiles) */
+} tb_pyramid_build_stats;
+
+/* Builds the pyramid of src with tiles of tile_size cells (0: the default,
+ * 256; at most TB_PYRAMID_TILE_MAX) into out_path, through a temporary file
+ * beside it renamed at the end: on failure nothing is left. Memory: one band
+ * of tile_size + 1 rows per level (at most 2 (T+1) W floats in all), never
+ * the whole raster. progress: a line per tenth of the rows, or NULL. stats
+ * may be NULL. */
+tb_status tb_pyramid_build(const tb_pyramid_source *src, const char *out_path, int tile_size, FILE *progress,
+                           tb_pyramid_build_stats *stats, tb_error *err);
+
+typedef struct tb_pyramid_level {
+    int width, height;   /* samples */
+    int tiles_x, tiles_y;
+    uint64_t first_tile; /* index of tile (0, 0) in the directory */
+} tb_pyramid_level;
+
+/* An open pyramid file: everything in it was checked by tb_pyramid_open but
+ * the tiles' samples, checked by tile on first use (tb_pyramid_tile_check). */
+typedef struct tb_pyramid {
+    char *path;          /* owned */
+    const unsigned char *map; /* the whole file, mapped read-only */
+    size_t map_bytes;
+    int width, height, tile_size, nlevels;
+    tb_pyramid_level levels[TB_PYRAMID_MAX_LEVELS];
+    uint64_t ntiles;
+    tb_dem meta;         /* scales, format, nodata, origin, level 0's min, max
+                            and nodata_count (h NULL) */
+    tb_pyramid_file *files; /* the recorded sources, owned */
+    int nfiles;
+    const unsigned char *dir; /* tile directory: ntiles u64 offsets */
+    unsigned char *checked;   /* per tile: 1 once its checksum matched */
+} tb_pyramid;
+
+/* Maps path and validates it (magic, version, header and directory checksum,
+ * sizes, every tile offset inside the file). A short, corrupt or foreign file
+ * is TB_EFORMAT naming it; an unreadable one TB_EIO. On failure p is zeroed. */
+tb_status tb_pyramid_open(const char *path, tb_pyramid *p, tb_error *err);
+
+/* 1 when a recorded source is missing or its size or mtime changed (err,
+ * which may be NULL, says which), else 0. */
+int tb_pyramid_stale(const tb_pyramid *p, tb_error *err);
+/* 1 when p was built from exactly src's files (same paths, in order, with
+ * their current sizes and mtimes) and has tile size tile_size (0: the default). */
+int tb_pyramid_matches(const tb_pyramid *p, const tb_pyramid_source *src, int tile_size);
+
+typedef struct tb_pyramid_tile {
+    const float *h;      /* (T+1) x (T+1) samples, row-major; NaN beyond the level
+                            and at nodata; in the mapping (valid until close) */
+    int width, height;   /* samples of the tile inside the level */
+    float min, max;      /* over its non-NaN samples; +inf, -inf if none */
+} tb_pyramid_tile;
+
+/* Tile (tx, ty) of level: its samples start at level sample (tx T, ty T).
+ * Out of range is TB_EUSAGE; a tile whose checksum fails is TB_EFORMAT. */
+tb_status tb_pyramid_tile_get(tb_pyramid *p, int level, int tx, int ty, tb_pyramid_tile *t, tb_error *err);
+
+/* Fills out (w*h floats) with level's samples in columns x0..x0+w-1, rows
+ * y0..y0+h-1, which must lie inside the level (else TB_EUSAGE). */
+tb_status tb_pyramid_read_window(tb_pyramid *p, int level, int x0, int y0, int w, int h, float *out,
+                                 tb_error *err);
+
+/* Level 0 as an in-core DEM (tb_dem_alloc's limits apply), with the
+ * source's scales, nodata and origin; format "terrabox pyramid". */
+tb_status tb_pyramid_load_level0(tb_pyramid *p, tb_dem *dem, tb_error *err);
+
+/* Unmaps and frees; p zeroed (a zeroed p is fine). */
+void tb_pyramid_close(tb_pyramid *p);
+
+/* The default cache file of src's pyramid with tiles of tile_size (0: the
+ * default): $XDG_CACHE_HOME/terrabox/ or ~/.cache/terrabox/, named by a hash
+ * of the sources' absolute paths and the tile size; makes the directory.
+ * A source without files (a DEM in memory) has none: TB_EUSAGE. */
+tb_status tb_pyramid_cache_path(const tb_pyramid_source *src, int tile_size, char *buf, size_t size,
+                                tb_error *err);
+
+/* tb_dem_load's reader for pyramid files (dem.c picks it by the magic):
+ * the header only, or level 0. */
+tb_status tb_dem_pyramid_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
+
+#endif

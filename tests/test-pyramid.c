@@ -1,0 +1,595 @@
+/* Tile pyramids on disk: synthetic DEMs of awkward sizes and a synthetic
+ * SRTM mosaic against subsampling done here; the builder's memory bound;
+ * corrupt, truncated and stale files; and the real 36-tile California block
+ * against its mosaic. */
+#define _XOPEN_SOURCE 700
+
+#include "dem.h"
+#include "dem_mosaic.h"
+#include "pyramid.h"
+#include "test.h"
+#include "test_tmpdir.h"
+
+#include <fcntl.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+static char tmpdir[64];
+
+static void remove_tmpdir_at_exit(void)
+{
+    tb_test_remove_tree(tmpdir);
+}
+
+static int same_sample(float a, float b)
+{
+    return a == b || (isnan(a) && isnan(b));
+}
+
+static void write_bytes(const char *path, const void *data, size_t n)
+{
+    FILE *f = fopen(path, "wb");
+    CHECK(f);
+    CHECK(n == 0 || fwrite(data, 1, n, f) == n);
+    CHECK(fclose(f) == 0);
+}
+
+static unsigned char *read_bytes(const char *path, size_t *n)
+{
+    FILE *f = fopen(path, "rb");
+    CHECK(f);
+    CHECK(fseek(f, 0, SEEK_END) == 0);
+    long len = ftell(f);
+    CHECK(len >= 0);
+    rewind(f);
+    unsigned char *buf = malloc((size_t)len + 1);
+    CHECK(buf);
+    CHECK(fread(buf, 1, (size_t)len, f) == (size_t)len);
+    fclose(f);
+    *n = (size_t)len;
+    return buf;
+}
+
+static uint32_t le32(const unsigned char *b)
+{
+    return (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
+}
+
+static uint64_t le64(const unsigned char *b)
+{
+    return (uint64_t)le32(b) | (uint64_t)le32(b + 4) << 32;
+}
+
+static void set_le32(unsigned char *b, uint32_t v)
+{
+    for (int i = 0; i < 4; i++) b[i] = (unsigned char)(v >> (8 * i));
+}
+
+static void set_le64(unsigned char *b, uint64_t v)
+{
+    for (int i = 0; i < 8; i++) b[i] = (unsigned char)(v >> (8 * i));
+}
+
+/* docs/PYRAMID.md's header checksum: FNV-1a 32 over bytes 0 .. data offset,
+ * the checksum field (bytes 100..103) read as zero; written back. */
+static void fix_checksum(unsigned char *f)
+{
+    uint64_t data = le64(f + 48);
+    uint32_t h = 2166136261u;
+    for (uint64_t i = 0; i < data; i++) h = (h ^ (i >= 100 && i < 104 ? 0 : f[i])) * 16777619u;
+    set_le32(f + 100, h);
+}
+
+/* Level m's side, counted as the test reads the rule: the samples x * 2^m
+ * below n - 1, then the edge sample n - 1. */
+static int ref_side(int n, int m)
+{
+    if (n == 1) return 1;
+    int k = 0;
+    while ((int64_t)k << m < n - 1) k++;
+    return k + 1;
+}
+
+static float ref_sample(const tb_dem *d, int m, int x, int y)
+{
+    int64_t sx = (int64_t)x << m, sy = (int64_t)y << m;
+    if (sx > d->width - 1) sx = d->width - 1;
+    if (sy > d->height - 1) sy = d->height - 1;
+    return d->h[(size_t)sy * d->width + sx];
+}
+
+/* Every level of p against the subsampled DEM d: sides, windows, tiles (their
+ * samples, padding, max, min) and shared edges. */
+static void check_against(tb_pyramid *p, const tb_dem *d, int t)
+{
+    tb_error err = {0};
+    CHECK_INT_EQ(p->width, d->width);
+    CHECK_INT_EQ(p->height, d->height);
+    CHECK_INT_EQ(p->tile_size, t);
+    int want_levels = 1;
+    while (ref_side(d->width, want_levels - 1) > t + 1 || ref_side(d->height, want_levels - 1) > t + 1) want_levels++;
+    CHECK_INT_EQ(p->nlevels, want_levels);
+    for (int m = 0; m < p->nlevels; m++) {
+        int w = ref_side(d->width, m), h = ref_side(d->height, m);
+        CHECK_INT_EQ(p->levels[m].width, w);
+        CHECK_INT_EQ(p->levels[m].height, h);
+        float *win = malloc(sizeof *win * (size_t)w * h);
+        CHECK(win);
+        tb_status st = tb_pyramid_read_window(p, m, 0, 0, w, h, win, &err);
+        if (st) fprintf(stderr, "%s\n", err.msg);
+        CHECK_INT_EQ(st, TB_OK);
+        for (int y = 0; y < h; y++)
+            for (int x = 0; x < w; x++)
+                if (!same_sample(win[(size_t)y * w + x], ref_sample(d, m, x, y))) {
+                    fprintf(stderr, "level %d sample (%d, %d): %g, want %g\n", m, x, y, win[(size_t)y * w + x],
+                            ref_sample(d, m, x, y));
+                    exit(1);
+                }
+        /* An inner window, off the tile grid. */
+        if (w > 3 && h > 3) {
+            CHECK_INT_EQ(tb_pyramid_read_window(p, m, 1, 2, w - 2, h - 3, win, &err), TB_OK);
+            for (int y = 0; y < h - 3; y++)
+                for (int x = 0; x < w - 2; x++)
+                    CHECK(same_sample(win[(size_t)y * (w - 2) + x], ref_sample(d, m, x + 1, y + 2)));
+        }
+        free(win);
+        CHECK_INT_EQ(tb_pyramid_read_window(p, m, 0, 0, w + 1, h, NULL, &err), TB_EUSAGE);
+        int ntx = w == 1 ? 1 : (w - 2) / t + 1, nty = h == 1 ? 1 : (h - 2) / t + 1;
+        CHECK_INT_EQ(p->levels[m].tiles_x, ntx);
+        CHECK_INT_EQ(p->levels[m].tiles_y, nty);
+        for (int ty = 0; ty < nty; ty++)
+            for (int tx = 0; tx < ntx; tx++) {
+                tb_pyramid_tile tile;
+                CHECK_INT_EQ(tb_pyramid_tile_get(p, m, tx, ty, &tile, &err), TB_OK);
+                float hi = -INFINITY, lo = INFINITY;
+                for (int r = 0; r <= t; r++)
+                    for (int c = 0; c <= t; c++) {
+                        int x = tx * t + c, y = ty * t + r;
+                        float v = tile.h[(size_t)r * (t + 1) + c];
+                        float want = x < w && y < h ? ref_sample(d, m, x, y) : NAN;
+                        if (!same_sample(v, want)) {
+                            fprintf(stderr, "level %d tile (%d, %d) sample (%d, %d): %g, want %g\n", m, tx, ty, c, r,
+                                    v, want);
+                            exit(1);
+                        }
+                        if (!isnan(want)) {
+                            hi = fmaxf(hi, want);
+                            lo = fminf(lo, want);
+                        }
+                    }
+                CHECK(tile.max == hi);
+                CHECK(tile.min == lo);
+                CHECK_INT_EQ(tile.width, w - tx * t < t + 1 ? w - tx * t : t + 1);
+                CHECK_INT_EQ(tile.height, h - ty * t < t + 1 ? h - ty * t : t + 1);
+                /* Shared edges: this tile's last column and row are the first
+                 * of its east and south neighbours. */
+                tb_pyramid_tile e;
+                if (tx + 1 < ntx) {
+                    CHECK_INT_EQ(tb_pyramid_tile_get(p, m, tx + 1, ty, &e, &err), TB_OK);
+                    for (int r = 0; r <= t; r++)
+                        CHECK(same_sample(tile.h[(size_t)r * (t + 1) + t], e.h[(size_t)r * (t + 1)]));
+                }
+                if (ty + 1 < nty) {
+                    CHECK_INT_EQ(tb_pyramid_tile_get(p, m, tx, ty + 1, &e, &err), TB_OK);
+                    for (int c = 0; c <= t; c++) CHECK(same_sample(tile.h[(size_t)t * (t + 1) + c], e.h[c]));
+                }
+            }
+        tb_pyramid_tile tile;
+        CHECK_INT_EQ(tb_pyramid_tile_get(p, m, ntx, 0, &tile, &err), TB_EUSAGE);
+    }
+    tb_dem l0;
+    tb_status st = tb_pyramid_load_level0(p, &l0, &err);
+    if (st) fprintf(stderr, "%s\n", err.msg);
+    CHECK_INT_EQ(st, TB_OK);
+    CHECK_INT_EQ(l0.width, d->width);
+    CHECK_INT_EQ(l0.height, d->height);
+    for (size_t i = 0; i < (size_t)d->width * d->height; i++) CHECK(same_sample(l0.h[i], d->h[i]));
+    CHECK(l0.sx == d->sx && l0.sy == d->sy && l0.sz == d->sz);
+    CHECK_INT_EQ(l0.nodata_count, d->nodata_count);
+    CHECK(same_sample(l0.min, d->min) && same_sample(l0.max, d->max));
+    CHECK(same_sample(p->meta.min, d->min) && same_sample(p->meta.max, d->max));
+    CHECK_INT_EQ(p->meta.nodata_count, d->nodata_count);
+    tb_dem_free(&l0);
+}
+
+/* A w x h DEM of scattered values (a few exactly equal), voids where
+ * void_every divides the index (0: none). */
+static void synth_dem(tb_dem *d, int w, int h, int void_every)
+{
+    tb_error err = {0};
+    memset(d, 0, sizeof *d);
+    CHECK_INT_EQ(tb_dem_alloc(d, w, h, "synthetic", &err), TB_OK);
+    uint32_t s = 12345u + (uint32_t)w * 31u + (uint32_t)h;
+    for (size_t i = 0; i < (size_t)w * h; i++) {
+        s = s * 1664525u + 1013904223u;
+        d->h[i] = (float)((int)(s >> 20) - 2048) * 0.25f;
+        if (void_every && i % (size_t)void_every == 0) d->h[i] = NAN;
+    }
+    d->sx = 30.5;
+    d->sy = 29.25;
+    d->sz = 0.1;
+    snprintf(d->format, sizeof d->format, "synthetic");
+    tb_dem_update_stats(d);
+}
+
+static void build_dem(const tb_dem *d, const char *path, int t, tb_pyramid_build_stats *stats)
+{
+    tb_error err = {0};
+    tb_pyramid_source src;
+    CHECK_INT_EQ(tb_pyramid_source_dem(&src, d, "synthetic", &err), TB_OK);
+    tb_status st = tb_pyramid_build(&src, path, t, NULL, stats, &err);
+    if (st) fprintf(stderr, "%s\n", err.msg);
+    CHECK_INT_EQ(st, TB_OK);
+    tb_pyramid_source_free(&src);
+}
+
+static void test_synthetic(void)
+{
+    static const struct { int w, h, t, void_every; } cases[] = {
+        {1, 1, 256, 0}, {2, 2, 256, 0}, {257, 257, 256, 0}, {258, 257, 256, 5}, {300, 77, 256, 7},
+        {100, 50, 16, 3}, {100, 50, 16, 0}, {33, 17, 16, 0}, {5, 3, 1, 2}, {4, 4, 2, 1}, {1, 70, 4, 0},
+    };
+    char path[128];
+    snprintf(path, sizeof path, "%s/synth.tbpyr", tmpdir);
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        tb_dem d;
+        synth_dem(&d, cases[i].w, cases[i].h, cases[i].void_every);
+        tb_pyramid_build_stats bs;
+        build_dem(&d, path, cases[i].t, &bs);
+        tb_pyramid p;
+        tb_error err = {0};
+        tb_status st = tb_pyramid_open(path, &p, &err);
+        if (st) fprintf(stderr, "%s\n", err.msg);
+        CHECK_INT_EQ(st, TB_OK);
+        check_against(&p, &d, cases[i].t);
+        CHECK_INT_EQ(bs.levels, p.nlevels);
+        CHECK_INT_EQ(bs.tiles, p.ntiles);
+        CHECK_INT_EQ(bs.file_bytes, p.map_bytes);
+        CHECK_INT_EQ(p.nfiles, 0);
+        CHECK_INT_EQ(tb_pyramid_stale(&p, NULL), 0);
+        printf("%d x %d, T %d: %d levels, %llu tiles, %zu bytes\n", d.width, d.height, cases[i].t, p.nlevels,
+               (unsigned long long)p.ntiles, p.map_bytes);
+        tb_pyramid_close(&p);
+        tb_dem_free(&d);
+    }
+    /* 100 x 50 with T 16: levels 100x50, 51x26, 26x14, 14x8 (the last row and
+     * column the DEM's edge where 99 or 49 is no multiple of 2^m). */
+    tb_dem d;
+    synth_dem(&d, 100, 50, 0);
+    build_dem(&d, path, 16, NULL);
+    tb_pyramid p;
+    tb_error err = {0};
+    CHECK_INT_EQ(tb_pyramid_open(path, &p, &err), TB_OK);
+    CHECK_INT_EQ(p.nlevels, 4);
+    CHECK(p.levels[1].width == 51 && p.levels[1].height == 26 && p.levels[2].width == 26 && p.levels[2].height == 14);
+    CHECK(p.levels[3].width == 14 && p.levels[3].height == 8);
+    float v;
+    CHECK_INT_EQ(tb_pyramid_read_window(&p, 2, 25, 13, 1, 1, &v, &err), TB_OK);
+    CHECK(v == d.h[49 * 100 + 99]);
+    CHECK_INT_EQ(tb_pyramid_read_window(&p, 2, 24, 12, 1, 1, &v, &err), TB_OK);
+    CHECK(v == d.h[48 * 100 + 96]);
+    tb_pyramid_close(&p);
+    tb_dem_free(&d);
+    printf("synthetic DEMs: every level, tile, max and min as subsampled here\n");
+}
+
+/* An n x n .hgt of big-endian int16 values v[r * n + c]. */
+static void write_hgt(const char *path, int n, const int16_t *v)
+{
+    size_t len = 2 * (size_t)n * n;
+    unsigned char *b = malloc(len);
+    CHECK(b);
+    for (size_t i = 0; i < (size_t)n * n; i++) {
+        b[2 * i] = (unsigned char)((uint16_t)v[i] >> 8);
+        b[2 * i + 1] = (unsigned char)(uint16_t)v[i];
+    }
+    write_bytes(path, b, len);
+    free(b);
+}
+
+/* Tiles of n = 65 in a 3 x 2 block, one missing (voids), a void sample in one. */
+static void write_mosaic(const char *dir)
+{
+    mkdir(dir, 0700);
+    static const char *const names[] = {"N10E000", "N10E001", "N10E002", "N11E000", "N11E002"};
+    int n = 65;
+    int16_t *v = malloc(sizeof *v * (size_t)n * n);
+    CHECK(v);
+    for (int k = 0; k < 5; k++) {
+        for (int i = 0; i < n * n; i++) v[i] = (int16_t)((i * 37 + k * 1000) % 3001 - 500);
+        if (k == 1) v[5 * n + 7] = -32768;
+        char path[256];
+        snprintf(path, sizeof path, "%s/%s.hgt", dir, names[k]);
+        write_hgt(path, n, v);
+    }
+    free(v);
+}
+
+static void test_mosaic_source(void)
+{
+    char dir[128], path[160];
+    snprintf(dir, sizeof dir, "%s/tiles", tmpdir);
+    snprintf(path, sizeof path, "%s/mosaic.tbpyr", tmpdir);
+    write_mosaic(dir);
+    tb_mosaic m;
+    tb_error err = {0};
+    CHECK_INT_EQ(tb_mosaic_open_dir(dir, &m, &err), TB_OK);
+    CHECK(m.width == 193 && m.height == 129);
+    tb_dem whole;
+    CHECK_INT_EQ(tb_mosaic_load(&m, &whole, &err), TB_OK);
+    CHECK_INT_EQ(whole.nodata_count, 64 * 63 + 1); /* N11E001 but its edges, and one void */
+    tb_pyramid_source src;
+    CHECK_INT_EQ(tb_pyramid_source_mosaic(&src, &m, &err), TB_OK);
+    CHECK_INT_EQ(src.nfiles, 5);
+    int t = 8;
+    tb_pyramid_build_stats bs;
+    tb_status st = tb_pyramid_build(&src, path, t, NULL, &bs, &err);
+    if (st) fprintf(stderr, "%s\n", err.msg);
+    CHECK_INT_EQ(st, TB_OK);
+    /* Bands of T + 1 rows, one per level (their widths halving), and one tile
+     * record: far below the whole raster. */
+    size_t bound = (size_t)(t + 1) * m.width * sizeof(float) * 2 + 16 + sizeof(float) * (t + 1) * (t + 1) + 64;
+    printf("mosaic %d x %d, T %d: builder buffers %zu bytes (bound %zu, raster %zu)\n", m.width, m.height, t,
+           bs.buffer_bytes, bound, (size_t)m.width * m.height * sizeof(float));
+    CHECK(bs.buffer_bytes > 0);
+    CHECK_LE(bs.buffer_bytes, bound);
+    CHECK_LE(bs.buffer_bytes, (size_t)m.width * m.height * sizeof(float) / 4);
+
+    tb_pyramid p;
+    CHECK_INT_EQ(tb_pyramid_open(path, &p, &err), TB_OK);
+    check_against(&p, &whole, t);
+    CHECK(p.meta.sx == m.sx && p.meta.sy == m.sy && p.meta.x0 == m.west && p.meta.y0 == m.north);
+    CHECK(p.meta.geographic && p.meta.has_origin);
+    CHECK_INT_EQ(p.nfiles, 5);
+    CHECK(strstr(p.files[0].path, "N11E000.hgt") && p.files[0].path[0] == '/');
+    CHECK_INT_EQ(tb_pyramid_stale(&p, NULL), 0);
+    CHECK(tb_pyramid_matches(&p, &src, t));
+    CHECK(!tb_pyramid_matches(&p, &src, 0));
+
+    /* A tile gone. */
+    char gone[256];
+    snprintf(gone, sizeof gone, "%s", p.files[4].path);
+    char moved[300];
+    snprintf(moved, sizeof moved, "%s.away", gone);
+    CHECK(rename(gone, moved) == 0);
+    CHECK_INT_EQ(tb_pyramid_stale(&p, &err), 1);
+    CHECK(strstr(err.msg, gone) && strstr(err.msg, "gone"));
+    CHECK(!tb_pyramid_matches(&p, &src, t));
+    CHECK(rename(moved, gone) == 0);
+
+    /* Stale: a tile's mtime moves (its bytes the same). */
+    struct timespec ts[2] = {{.tv_sec = 1000000000, .tv_nsec = 0}, {.tv_sec = 1000000000, .tv_nsec = 0}};
+    CHECK(utimensat(AT_FDCWD, src.files[2].path, ts, 0) == 0);
+    CHECK_INT_EQ(tb_pyramid_stale(&p, &err), 1);
+    CHECK(strstr(err.msg, src.files[2].path) && strstr(err.msg, "changed"));
+    CHECK(!tb_pyramid_matches(&p, &src, t));
+    /* Through tb_dem_load: samples as before, and a note saying stale. */
+    tb_dem viaload;
+    CHECK_INT_EQ(tb_dem_load(path, &viaload, &err), TB_OK);
+    CHECK(strstr(viaload.note, "stale"));
+    for (size_t i = 0; i < (size_t)m.width * m.height; i++) CHECK(same_sample(viaload.h[i], whole.h[i]));
+    CHECK(!strcmp(viaload.format, "terrabox pyramid"));
+    tb_dem_free(&viaload);
+    /* The cache path: under $XDG_CACHE_HOME/terrabox, one name per source
+     * list and tile size. */
+    char cache[128], c1[512], c2[512];
+    snprintf(cache, sizeof cache, "%s/cache", tmpdir);
+    setenv("XDG_CACHE_HOME", cache, 1);
+    CHECK_INT_EQ(tb_pyramid_cache_path(&src, 0, c1, sizeof c1, &err), TB_OK);
+    CHECK(!strncmp(c1, cache, strlen(cache)) && strstr(c1, "/terrabox/") && strstr(c1, ".tbpyr"));
+    CHECK_INT_EQ(tb_pyramid_cache_path(&src, 16, c2, sizeof c2, &err), TB_OK);
+    CHECK(strcmp(c1, c2));
+    struct stat sb;
+    snprintf(c2, sizeof c2, "%s/terrabox", cache);
+    CHECK(stat(c2, &sb) == 0 && S_ISDIR(sb.st_mode));
+    tb_pyramid_close(&p);
+    tb_pyramid_source_free(&src);
+
+    /* A file source: one tile; stale when touched. */
+    char one[200];
+    snprintf(one, sizeof one, "%s/N10E000.hgt", dir);
+    CHECK_INT_EQ(tb_pyramid_source_file(&src, one, &err), TB_OK);
+    CHECK_INT_EQ(tb_pyramid_build(&src, path, 16, NULL, NULL, &err), TB_OK);
+    CHECK_INT_EQ(tb_pyramid_open(path, &p, &err), TB_OK);
+    tb_dem tile;
+    CHECK_INT_EQ(tb_dem_load(one, &tile, &err), TB_OK);
+    check_against(&p, &tile, 16);
+    CHECK(tb_pyramid_matches(&p, &src, 16));
+    ts[1].tv_nsec = 1; /* one nanosecond later */
+    CHECK_INT_EQ(utimensat(AT_FDCWD, one, ts, 0), 0);
+    CHECK_INT_EQ(tb_pyramid_stale(&p, NULL), 1);
+    tb_dem_free(&tile);
+    tb_pyramid_close(&p);
+    tb_pyramid_source_free(&src);
+    tb_dem_free(&whole);
+    tb_mosaic_close(&m);
+    printf("mosaic source: every level as subsampled from tb_mosaic_load; stale sources reported\n");
+}
+
+/* tb_pyramid_open (and tb_dem_load) on `path` must fail with TB_EFORMAT
+ * naming the file and `needle`. */
+static void expect_bad(const char *path, const char *needle)
+{
+    tb_pyramid p;
+    tb_error err = {0};
+    tb_status st = tb_pyramid_open(path, &p, &err);
+    if (st != TB_EFORMAT || !strstr(err.msg, path) || (needle && !strstr(err.msg, needle))) {
+        fprintf(stderr, "%s: status %s, message '%s' (want TB_EFORMAT and '%s')\n", path, tb_status_name(st),
+                err.msg, needle ? needle : "");
+        exit(1);
+    }
+    static const unsigned char zero[sizeof p] = {0};
+    CHECK(!memcmp(&p, zero, sizeof p));
+    tb_dem d;
+    st = tb_dem_load(path, &d, &err);
+    CHECK(st != TB_OK && strstr(err.msg, path));
+}
+
+static void test_corruption(void)
+{
+    char good[128], bad[128];
+    snprintf(good, sizeof good, "%s/good.tbpyr", tmpdir);
+    snprintf(bad, sizeof bad, "%s/bad.tbpyr", tmpdir);
+    tb_dem d;
+    synth_dem(&d, 100, 50, 3);
+    build_dem(&d, good, 16, NULL);
+    size_t n;
+    unsigned char *f = read_bytes(good, &n);
+    uint64_t dir = le64(f + 40), data = le64(f + 48);
+    CHECK(data < n && dir < data);
+
+    write_bytes(bad, f, 0);
+    expect_bad(bad, "empty");
+    const size_t cuts[] = {1, 7, 8, 100, 255, 256, (size_t)dir + 4, (size_t)data - 1, (size_t)data, n / 2, n - 1};
+    for (size_t i = 0; i < sizeof cuts / sizeof cuts[0]; i++) {
+        write_bytes(bad, f, cuts[i]);
+        expect_bad(bad, NULL);
+    }
+    /* Every single byte of the header, source list and directory flipped. */
+    for (uint64_t i = 0; i < data; i++) {
+        f[i] ^= 0x40;
+        write_bytes(bad, f, n);
+        expect_bad(bad, NULL);
+        f[i] ^= 0x40;
+    }
+    /* A wrong version, with a checksum that matches. */
+    set_le32(f + 8, 2);
+    fix_checksum(f);
+    write_bytes(bad, f, n);
+    expect_bad(bad, "format version 2");
+    set_le32(f + 8, 1);
+    /* A tile offset beyond the file. */
+    uint64_t off = le64(f + dir + 8);
+    set_le64(f + dir + 8, n + 4096);
+    fix_checksum(f);
+    write_bytes(bad, f, n);
+    expect_bad(bad, "outside");
+    set_le64(f + dir + 8, off);
+    /* A raster size its tiles do not fit, with a matching checksum (one that
+     * keeps every count, like 101, only a checksum catches). */
+    set_le32(f + 16, 130);
+    fix_checksum(f);
+    write_bytes(bad, f, n);
+    expect_bad(bad, "inconsistent");
+    set_le32(f + 16, 100);
+    fix_checksum(f);
+    write_bytes(bad, f, n);
+    tb_pyramid p;
+    tb_error err = {0};
+    CHECK_INT_EQ(tb_pyramid_open(bad, &p, &err), TB_OK); /* the fix-ups restore it */
+    tb_pyramid_close(&p);
+    /* Tile data: opening succeeds (tiles are checked when first used), the
+     * flipped tile is TB_EFORMAT naming the file, its neighbours are fine. */
+    uint64_t t1 = le64(f + dir + 8); /* level 0, tile (1, 0) */
+    const uint64_t where[] = {0, 8, 12, 16, 16 + 4 * 17 * 17 - 1, 16 + 4 * 17 * 17 + 3};
+    for (size_t i = 0; i < sizeof where / sizeof where[0]; i++) {
+        f[t1 + where[i]] ^= 0x01;
+        write_bytes(bad, f, n);
+        f[t1 + where[i]] ^= 0x01;
+        CHECK_INT_EQ(tb_pyramid_open(bad, &p, &err), TB_OK);
+        tb_pyramid_tile tile;
+        CHECK_INT_EQ(tb_pyramid_tile_get(&p, 0, 0, 0, &tile, &err), TB_OK);
+        CHECK_INT_EQ(tb_pyramid_tile_get(&p, 0, 1, 0, &tile, &err), TB_EFORMAT);
+        CHECK(strstr(err.msg, bad) && strstr(err.msg, "corrupt"));
+        float v;
+        CHECK_INT_EQ(tb_pyramid_read_window(&p, 0, 20, 3, 1, 1, &v, &err), TB_EFORMAT);
+        tb_dem l0;
+        CHECK_INT_EQ(tb_pyramid_load_level0(&p, &l0, &err), TB_EFORMAT);
+        CHECK(l0.h == NULL);
+        tb_pyramid_close(&p);
+        tb_dem viaload;
+        CHECK_INT_EQ(tb_dem_load(bad, &viaload, &err), TB_EFORMAT);
+        CHECK(strstr(err.msg, bad));
+    }
+    /* Not a pyramid at all; a directory. */
+    write_bytes(bad, "II*\0 garbage garbage garbage", 28);
+    CHECK_INT_EQ(tb_pyramid_open(bad, &p, &err), TB_EFORMAT);
+    CHECK(strstr(err.msg, bad) && strstr(err.msg, "magic"));
+    CHECK_INT_EQ(tb_pyramid_open(tmpdir, &p, &err), TB_EIO);
+    free(f);
+    tb_dem_free(&d);
+    printf("corruption: truncations, every header and directory byte, wrong version and offset: TB_EFORMAT; "
+           "a corrupt tile fails its checksum\n");
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+static int test_real_california(void)
+{
+    char dir[512], probe[600];
+    snprintf(dir, sizeof dir, "%s/srtm3_california", tb_test_data_dir());
+    if (!tb_test_data_file(probe, sizeof probe, "srtm3_california/N36W115.hgt")) return 0;
+    tb_mosaic m;
+    tb_error err = {0};
+    CHECK_INT_EQ(tb_mosaic_open_dir(dir, &m, &err), TB_OK);
+    CHECK(m.count == 36 && m.width == 10801 && m.height == 4801);
+    tb_pyramid_source src;
+    CHECK_INT_EQ(tb_pyramid_source_mosaic(&src, &m, &err), TB_OK);
+    char path[128];
+    snprintf(path, sizeof path, "%s/california.tbpyr", tmpdir);
+    tb_pyramid_build_stats bs;
+    tb_status st = tb_pyramid_build(&src, path, 0, stdout, &bs, &err);
+    if (st) fprintf(stderr, "%s\n", err.msg);
+    CHECK_INT_EQ(st, TB_OK);
+    printf("california: built in %.2f s, %.1f M samples/s, %llu bytes (%.1f MiB), %d levels, %llu tiles, "
+           "buffers %.1f MiB\n", bs.seconds, bs.samples / bs.seconds / 1e6, (unsigned long long)bs.file_bytes,
+           bs.file_bytes / 1048576.0, bs.levels, (unsigned long long)bs.tiles, bs.buffer_bytes / 1048576.0);
+    CHECK_LE(bs.buffer_bytes, (size_t)257 * 10801 * 4 * 2 + 300000);
+    double t0 = now_s();
+    tb_pyramid p;
+    CHECK_INT_EQ(tb_pyramid_open(path, &p, &err), TB_OK);
+    CHECK_INT_EQ(p.nlevels, 7); /* 10801 x 4801 .. 170 x 76 */
+    CHECK(p.levels[6].width == 170 && p.levels[6].height == 76);
+    tb_dem l0, ref;
+    CHECK_INT_EQ(tb_pyramid_load_level0(&p, &l0, &err), TB_OK);
+    printf("california: level 0 loaded (checksums checked) in %.2f s\n", now_s() - t0);
+    CHECK_INT_EQ(tb_mosaic_load(&m, &ref, &err), TB_OK);
+    size_t unequal = 0;
+    for (size_t i = 0; i < (size_t)ref.width * ref.height; i++) unequal += !same_sample(l0.h[i], ref.h[i]);
+    CHECK_INT_EQ(unequal, 0);
+    CHECK(l0.min == ref.min && l0.max == ref.max && l0.sx == ref.sx && l0.sy == ref.sy);
+    /* The coarsest level against the mosaic subsampled by 64 (edge kept). */
+    const tb_pyramid_level *top = &p.levels[6];
+    float *win = malloc(sizeof *win * (size_t)top->width * top->height);
+    CHECK(win);
+    CHECK_INT_EQ(tb_pyramid_read_window(&p, 6, 0, 0, top->width, top->height, win, &err), TB_OK);
+    for (int y = 0; y < top->height; y++)
+        for (int x = 0; x < top->width; x++) CHECK(same_sample(win[(size_t)y * top->width + x], ref_sample(&ref, 6, x, y)));
+    free(win);
+    tb_dem_free(&l0);
+    tb_dem_free(&ref);
+    tb_pyramid_close(&p);
+    tb_pyramid_source_free(&src);
+    tb_mosaic_close(&m);
+    unlink(path);
+    return 1;
+}
+
+int main(void)
+{
+    snprintf(tmpdir, sizeof tmpdir, "/tmp/tb-test-pyramid-XXXXXX");
+    CHECK(mkdtemp(tmpdir) != NULL);
+    atexit(remove_tmpdir_at_exit); /* also after a failed CHECK (exit(1)) */
+
+    test_synthetic();
+    test_mosaic_source();
+    test_corruption();
+    printf("synthetic tests passed\n");
+    if (!test_real_california()) {
+        printf("SKIP: no srtm3_california in %s\n", tb_test_data_dir());
+        return TB_SKIP_CODE;
+    }
+    printf("real-data tests passed\n");
+    return 0;
+}
