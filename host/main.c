@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "crossdev.h"
@@ -14,6 +15,7 @@
 #include "flight.h"
 #include "heatmap.h"
 #include "image_io.h"
+#include "pyramid.h"
 #include "renderer.h"
 
 static void usage(FILE *out)
@@ -25,6 +27,9 @@ static void usage(FILE *out)
           "                          directory) or the built-in terrain to an image\n"
           "  info DEM...|DIR         print a DEM's or a mosaic's size, type, scale and nodata, read\n"
           "                          from the headers\n"
+          "  pyramid [-o FILE] DEM...|DIR\n"
+          "                          build (or reuse) the tiled multi-resolution pyramid of a\n"
+          "                          DEM or a mosaic, cached on disk; render FILE.tbpyr reads it\n"
           "  devices                 list the OpenCL platforms and devices\n"
           "  version                 print terrabox's version and what this build reads\n"
           "\n"
@@ -365,6 +370,104 @@ static int cmd_info(int argc, char **argv)
     return 0;
 }
 
+static void pyramid_help(FILE *out)
+{
+    fputs("usage: terrabox pyramid [-o FILE] [--tile T] [--force] DEM... | DIR\n"
+          "\n"
+          "Builds the tiled multi-resolution pyramid (docs/PYRAMID.md) of a DEM, or of\n"
+          "the mosaic of several DEMs or of a directory (as render makes it), and prints\n"
+          "its path, size, levels, tiles, build time and throughput. A mosaic is read a\n"
+          "band of tile rows at a time (one DEM file is read whole). An existing file\n"
+          "built from the same files, unchanged since (sizes and modification times),\n"
+          "with the same tile size, is reused. `terrabox render FILE` renders its level 0.\n"
+          "  -o FILE      the pyramid file (default: $XDG_CACHE_HOME/terrabox/ or\n"
+          "               ~/.cache/terrabox/, named by a hash of the sources' paths)\n"
+          "  --tile T     cells per tile side, 1..4096 (default 256)\n"
+          "  --force      build even when an up-to-date file exists\n",
+          out);
+}
+
+static int cmd_pyramid(int argc, char **argv)
+{
+    tb_error err = {0};
+    const char *out = NULL;
+    int tile = 0, force = 0, n = 0;
+    char **dems = calloc((size_t)argc, sizeof *dems);
+    if (!dems) return fail((tb_fail(&err, TB_ENOMEM, "pyramid: cannot allocate"), &err));
+    tb_status s = TB_OK;
+    for (int i = 1; i < argc && !s; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            pyramid_help(stdout);
+            free(dems);
+            return 0;
+        } else if (!strcmp(a, "-o") || !strcmp(a, "--tile")) {
+            if (i + 1 >= argc) s = tb_fail(&err, TB_EUSAGE, "%s needs a value", a);
+            else if (a[1] == 'o') out = argv[++i];
+            else {
+                char *end;
+                long v = strtol(argv[++i], &end, 10);
+                if (*end || end == argv[i] || v < 1 || v > TB_PYRAMID_TILE_MAX)
+                    s = tb_fail(&err, TB_EUSAGE, "--tile: '%s' is not an integer in 1..%d", argv[i], TB_PYRAMID_TILE_MAX);
+                tile = (int)v;
+            }
+        } else if (!strcmp(a, "--force")) {
+            force = 1;
+        } else if (a[0] == '-') {
+            s = tb_fail(&err, TB_EUSAGE, "pyramid: unknown option '%s' (see terrabox pyramid --help)", a);
+        } else {
+            dems[n++] = argv[i];
+        }
+    }
+    if (!s && n == 0) s = tb_fail(&err, TB_EUSAGE, "pyramid takes a DEM, several DEMs or a directory (see terrabox pyramid --help)");
+    if (s) {
+        free(dems);
+        return fail(&err);
+    }
+    tb_mosaic m = {0};
+    tb_pyramid_source src = {0};
+    tb_pyramid p = {0};
+    char cache[4096];
+    int have_src = 0;
+    if (is_mosaic(dems, n)) {
+        s = open_mosaic(dems, n, &m, &err);
+        if (!s) s = tb_pyramid_source_mosaic(&src, &m, &err);
+    } else {
+        s = tb_pyramid_source_file(&src, dems[0], &err);
+    }
+    have_src = !s;
+    if (!s && !out && !(s = tb_pyramid_cache_path(&src, tile, cache, sizeof cache, &err))) out = cache;
+    int reused = 0;
+    tb_pyramid_build_stats bs = {0};
+    if (!s && !force && access(out, F_OK) == 0) {
+        tb_error why = {0};
+        if (tb_pyramid_open(out, &p, &why) == TB_OK && tb_pyramid_matches(&p, &src, tile)) reused = 1;
+        else fprintf(stderr, "terrabox: %s: %s; rebuilding\n", out,
+                     why.msg[0] ? why.msg : "built from other or changed sources, or another tile size");
+        if (!reused) tb_pyramid_close(&p);
+    }
+    if (!s && !reused) {
+        if (!(s = tb_check_writable(out, &err)))
+            s = tb_pyramid_build(&src, out, tile, stderr, &bs, &err);
+        if (!s) s = tb_pyramid_open(out, &p, &err);
+    }
+    if (!s) {
+        const tb_pyramid_level *top = &p.levels[p.nlevels - 1];
+        printf("pyramid: %s\n", out);
+        if (reused) printf("reused: up to date with its %d source file%s\n", p.nfiles, p.nfiles == 1 ? "" : "s");
+        else printf("built: %.2f s, %.1f M samples/s (%llu samples)\n", bs.seconds,
+                    bs.seconds > 0 ? bs.samples / bs.seconds / 1e6 : 0, (unsigned long long)bs.samples);
+        printf("size: %zu bytes (%.1f MiB)\nlevels: %d (%d x %d to %d x %d)\ntiles: %llu (%d x %d cells each)\n",
+               p.map_bytes, p.map_bytes / 1048576.0, p.nlevels, p.width, p.height, top->width, top->height,
+               (unsigned long long)p.ntiles, p.tile_size, p.tile_size);
+    }
+    tb_pyramid_close(&p);
+    if (have_src) tb_pyramid_source_free(&src);
+    tb_mosaic_close(&m);
+    free(dems);
+    return s ? fail(&err) : 0;
+}
+
 static int cmd_devices(int argc, char **argv)
 {
     if (argc >= 2 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"))) {
@@ -390,6 +493,7 @@ int main(int argc, char **argv)
     if (!strcmp(cmd, "render")) return cmd_render(argc - 1, argv + 1);
     if (!strcmp(cmd, "info")) return cmd_info(argc - 1, argv + 1);
     if (!strcmp(cmd, "devices")) return cmd_devices(argc - 1, argv + 1);
+    if (!strcmp(cmd, "pyramid")) return cmd_pyramid(argc - 1, argv + 1);
     if (!strcmp(cmd, "version") || !strcmp(cmd, "--version")) {
         const char *gdal = tb_dem_gdal_version();
         printf("terrabox %s\nloaders: TIFF, PNG, SRTM .hgt; GDAL %s\n", TERRABOX_VERSION,

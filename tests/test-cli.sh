@@ -218,6 +218,31 @@ for f in mosaic.png mosaic2.png; do
     if [ -s "$tmp/$f" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $f not written"; fi
 done
 if grep -q '"dem_size": "5x9"' "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: mosaic --stats: $(cat "$tmp/stdout")"; fi
+# Pyramids: built from the mosaic (into -o, or the cache), reused when up to
+# date, rendered to the same depth and colour bytes as the mosaic itself.
+expect 0 "" -- pyramid -o "$tmp/tiles.tbpyr" "$tmp/tiles"
+if grep -q "^pyramid: $tmp/tiles.tbpyr$" "$tmp/stdout" && grep -q "^built: " "$tmp/stdout" && [ -s "$tmp/tiles.tbpyr" ]; then
+    pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: pyramid -o: $(cat "$tmp/stdout")"; fi
+XDG_CACHE_HOME="$tmp/cache" "$tb" pyramid "$tmp/tiles" > "$tmp/stdout" 2>&1
+XDG_CACHE_HOME="$tmp/cache" "$tb" pyramid "$tmp/tiles" > "$tmp/stdout2" 2>&1
+cached=$(sed -n 's/^pyramid: //p' "$tmp/stdout")
+if [[ $cached == "$tmp/cache/terrabox/"*.tbpyr ]] && [ -s "$cached" ] && grep -q "^reused: " "$tmp/stdout2"; then
+    pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: pyramid in the cache: $(cat "$tmp/stdout" "$tmp/stdout2")"; fi
+expect 0 "" -- render "$tmp/tiles" $small --depth "$tmp/direct.tif" -o "$tmp/direct.png"
+expect 0 "" -- render "$tmp/tiles.tbpyr" $small --depth "$tmp/pyr.tif" -o "$tmp/pyr.png"
+if cmp -s "$tmp/direct.tif" "$tmp/pyr.tif" && cmp -s "$tmp/direct.png" "$tmp/pyr.png"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: the pyramid renders otherwise than its mosaic"; fi
+cp "$tmp/tiles.tbpyr" "$tmp/bad.tbpyr"
+printf 'x' | dd of="$tmp/bad.tbpyr" bs=1 seek=5000 conv=notrunc 2>/dev/null  # a sample of tile (0, 0)
+expect 1 "$tmp/bad.tbpyr: tile \(0, 0\) of level 0 is corrupt" -- render "$tmp/bad.tbpyr" $small -o "$tmp/out.png" --depth "$tmp/out.tif"
+head -c 300 "$tmp/tiles.tbpyr" > "$tmp/short.tbpyr"
+expect 1 "$tmp/short.tbpyr: not a valid terrabox pyramid" -- render "$tmp/short.tbpyr" $small -o "$tmp/out.png"
+expect 1 "$tmp/short.tbpyr: not a valid terrabox pyramid" -- info "$tmp/short.tbpyr"
+expect 2 "pyramid takes a DEM"            -- pyramid
+expect 2 "--tile: '0' is not an integer" -- pyramid --tile 0 "$tmp/tiles"
+expect 2 "pyramid: unknown option '--bogus'" -- pyramid --bogus "$tmp/tiles"
+expect 1 "$tmp/missing.hgt"               -- pyramid -o "$tmp/out.tif" "$tmp/missing.hgt"
+expect 1 "$tmp/nodir/p.tbpyr"             -- pyramid -o "$tmp/nodir/p.tbpyr" "$tmp/tiles"
 # Mosaic errors: status 1 naming the file(s), or 2 for --band; no output.
 cp "$tmp/tiles/N10E000.hgt" "$tmp/sizes/"
 hgt "$tmp/sizes/N10E001.hgt" 7 '\000\144'
