@@ -643,15 +643,19 @@ static tb_status parse(tb_pyramid *p, tb_error *err)
         at += align_up(20 + (uint64_t)len, 8);
     }
     if (at != dir) return bad(err, path, "source list does not end at the directory");
+    /* Tiles in directory order, none overlapping the one before: the file
+     * holds every tile, so a small file cannot claim a huge raster. */
     p->dir = h + dir;
+    uint64_t end = data;
     for (uint64_t i = 0; i < p->ntiles; i++) {
         uint64_t off = get_u64(p->dir + 8 * i);
-        if (off < data || off % 4 != 0 || off > size || size - off < record) {
-            snprintf(msg, sizeof msg, "tile %llu's offset %llu is outside the tile data (%llu to %llu bytes)",
-                     (unsigned long long)i, (unsigned long long)off, (unsigned long long)data,
-                     (unsigned long long)size);
+        if (off < end || off % 4 != 0 || off > size || size - off < record) {
+            snprintf(msg, sizeof msg, "tile %llu's offset %llu is outside the tile data (%llu to %llu bytes) or "
+                     "overlaps the tile before", (unsigned long long)i, (unsigned long long)off,
+                     (unsigned long long)end, (unsigned long long)size);
             return bad(err, path, msg);
         }
+        end = off + record;
     }
     p->checked = calloc(p->ntiles, 1);
     if (!p->checked) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate for %llu tiles", path,

@@ -471,6 +471,12 @@ static void test_corruption(void)
     write_bytes(bad, f, n);
     expect_bad(bad, "outside");
     set_le64(f + dir + 8, off);
+    /* Two tiles at one offset. */
+    set_le64(f + dir + 8, le64(f + dir));
+    fix_checksum(f);
+    write_bytes(bad, f, n);
+    expect_bad(bad, "overlaps");
+    set_le64(f + dir + 8, off);
     /* A raster size its tiles do not fit, with a matching checksum (one that
      * keeps every count, like 101, only a checksum catches). */
     set_le32(f + 16, 130);
@@ -516,6 +522,49 @@ static void test_corruption(void)
     tb_dem_free(&d);
     printf("corruption: truncations, every header and directory byte, wrong version and offset: TB_EFORMAT; "
            "a corrupt tile fails its checksum\n");
+}
+
+/* tests/fuzz/seeds/make-seeds.py writes pyramid files from docs/PYRAMID.md
+ * alone: the builder must write the same bytes for the same DEMs. */
+static void test_independent_writer(void)
+{
+    static const struct { const char *name; int w, h, t; double sx, sy, sz; } seeds[] = {
+        {"ramp-9x6-t4.tbpyr", 9, 6, 4, 10.0, 12.5, 0.5}, {"voids-5x3-t2.tbpyr", 5, 3, 2, 30, 30, 1},
+        {"one-1x1.tbpyr", 1, 1, 1, 30, 30, 1},
+    };
+    for (int k = 0; k < 3; k++) {
+        tb_dem d = {0};
+        tb_error err = {0};
+        CHECK_INT_EQ(tb_dem_alloc(&d, seeds[k].w, seeds[k].h, "seed", &err), TB_OK);
+        for (int y = 0; y < d.height; y++)
+            for (int x = 0; x < d.width; x++) {
+                int i = y * d.width + x;
+                d.h[i] = k == 0 ? (float)(x * 10 - y) : k == 1 ? (i == 1 || i == 8 ? NAN : (float)(i + 1)) : 42;
+            }
+        if (k == 1) d.h[14] = 15.5f;
+        d.sx = seeds[k].sx;
+        d.sy = seeds[k].sy;
+        d.sz = seeds[k].sz;
+        d.dx = d.dy = 1;
+        snprintf(d.format, sizeof d.format, "synthetic");
+        snprintf(d.sample_type, sizeof d.sample_type, "float32");
+        char path[128], seed[512];
+        snprintf(path, sizeof path, "%s/seed.tbpyr", tmpdir);
+        snprintf(seed, sizeof seed, "%s/tests/fuzz/seeds/pyramid/%s", TB_SOURCE_DIR, seeds[k].name);
+        build_dem(&d, path, seeds[k].t, NULL);
+        size_t na, nb;
+        unsigned char *a = read_bytes(path, &na), *b = read_bytes(seed, &nb);
+        CHECK_INT_EQ(na, nb);
+        for (size_t i = 0; i < na; i++)
+            if (a[i] != b[i]) {
+                fprintf(stderr, "%s: byte %zu is %u, the independent writer's %u\n", seeds[k].name, i, a[i], b[i]);
+                exit(1);
+            }
+        free(a);
+        free(b);
+        tb_dem_free(&d);
+    }
+    printf("independent writer (make-seeds.py): the same bytes\n");
 }
 
 static double now_s(void)
@@ -585,6 +634,7 @@ int main(void)
     test_synthetic();
     test_mosaic_source();
     test_corruption();
+    test_independent_writer();
     printf("synthetic tests passed\n");
     if (!test_real_california()) {
         printf("SKIP: no srtm3_california in %s\n", tb_test_data_dir());

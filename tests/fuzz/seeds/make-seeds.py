@@ -3,7 +3,9 @@
 so each target replays valid inputs of its format even without the shared
 data: grey PNGs (8-bit, 16-bit with a tRNS nodata, 1-bit, Adam7) and
 little-endian TIFFs of one uncompressed strip (uint16, int16, float32 with
-the GDAL nodata tag and a GeoTIFF pixel scale). Plain Python (zlib, struct);
+the GDAL nodata tag and a GeoTIFF pixel scale); pyramid files written from
+docs/PYRAMID.md alone (an independent writer: terrabox must read them).
+Plain Python (zlib, struct);
 run once, the outputs are committed."""
 import os
 import struct
@@ -55,9 +57,87 @@ def tiff(name, w, h, bps, fmt, samples, extra=()):
         f.write(b"II*\0" + struct.pack("<I", ifd_at) + ifd + blobs + data)
 
 
+def fnv1a(data, words=False):
+    h = 2166136261
+    if words:
+        for (w,) in struct.iter_unpack("<I", data):
+            h = ((h ^ w) * 16777619) & 0xFFFFFFFF
+    else:
+        for b in data:
+            h = ((h ^ b) * 16777619) & 0xFFFFFFFF
+    return h
+
+
+def pyramid(name, w, h, t, samples, sx=30.0, sy=30.0, sz=1.0):
+    """docs/PYRAMID.md, version 1: samples row by row (None = nodata), no sources."""
+    nan = float("nan")
+
+    def side(n, m):
+        return 1 if n == 1 else -(-(n - 1) // (1 << m)) + 1
+
+    def tiles(n):
+        return 1 if n == 1 else -(-(n - 1) // t)
+
+    levels = []
+    m = 0
+    while True:
+        lw, lh = side(w, m), side(h, m)
+        levels.append((m, lw, lh))
+        if lw <= t + 1 and lh <= t + 1:
+            break
+        m += 1
+    ntiles = sum(tiles(lw) * tiles(lh) for _, lw, lh in levels)
+    record = -(-(16 + 4 * (t + 1) ** 2) // 64) * 64
+    dir_at = 256
+    data_at = -(-(dir_at + 8 * ntiles) // 4096) * 4096
+    size = data_at + ntiles * record
+    vals = [nan if v is None else float(v) for v in samples]
+    present = [v for v in vals if v == v]
+    head = bytearray(256)
+    head[0:8] = b"TBPYR\r\n\x1a"
+    struct.pack_into("<7I", head, 8, 1, t, w, h, len(levels), 0, 0)
+    struct.pack_into("<5Q", head, 32, ntiles, dir_at, data_at, size, record)
+    struct.pack_into("<3d", head, 72, sx, sy, sz)
+    struct.pack_into("<5d", head, 104, 0.0, 0.0, 0.0, 1.0, 1.0)
+    struct.pack_into("<Q2f", head, 144, len(vals) - len(present), min(present) if present else nan,
+                     max(present) if present else nan)
+    head[160:160 + 9] = b"synthetic"
+    head[192:192 + 7] = b"float32"
+    body = bytearray()
+    offsets = []
+    for m, lw, lh in levels:
+        for ty in range(tiles(lh)):
+            for tx in range(tiles(lw)):
+                tile = []
+                for r in range(t + 1):
+                    for c in range(t + 1):
+                        x, y = tx * t + c, ty * t + r
+                        if x < lw and y < lh:
+                            tile.append(vals[min(y << m, h - 1) * w + min(x << m, w - 1)])
+                        else:
+                            tile.append(nan)
+                real = [v for v in tile if v == v]
+                rec = struct.pack("<I2f", 0, max(real) if real else float("-inf"), min(real) if real else float("inf"))
+                rec += struct.pack("<%df" % len(tile), *tile)
+                rec = rec.ljust(record - 4, b"\0")
+                offsets.append(data_at + len(body))
+                body += struct.pack("<I", fnv1a(rec, words=True)) + rec
+    out = bytearray(data_at)
+    out[0:256] = head
+    for i, off in enumerate(offsets):
+        struct.pack_into("<Q", out, dir_at + 8 * i, off)
+    struct.pack_into("<I", out, 100, fnv1a(bytes(out)))
+    with open(os.path.join(HERE, "pyramid", name), "wb") as f:
+        f.write(bytes(out) + bytes(body))
+
+
 def main():
     os.makedirs(os.path.join(HERE, "png"), exist_ok=True)
     os.makedirs(os.path.join(HERE, "tiff"), exist_ok=True)
+    os.makedirs(os.path.join(HERE, "pyramid"), exist_ok=True)
+    pyramid("one-1x1.tbpyr", 1, 1, 1, [42])
+    pyramid("voids-5x3-t2.tbpyr", 5, 3, 2, [1, None, 3, 4, 5, 6, 7, 8, None, 10, 11, 12, 13, 14, 15.5])
+    pyramid("ramp-9x6-t4.tbpyr", 9, 6, 4, [x * 10 - y for y in range(6) for x in range(9)], sx=10.0, sy=12.5, sz=0.5)
     png("grey8-4x3.png", 4, 3, 8, [bytes([10 * r + c for c in range(4)]) for r in range(3)])
     png("grey16-trns-3x3.png", 3, 3, 16,
         [b"".join(struct.pack(">H", v) for v in row) for row in ([0, 1000, 65535], [7, 0, 300], [1, 2, 3])], trns=0)
