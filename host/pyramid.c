@@ -346,15 +346,22 @@ static tb_status emit_tile_row(builder *b, int m, tb_error *err)
         memset(b->rec, 0, b->record);
         float hi = -INFINITY, lo = INFINITY;
         unsigned char *s = b->rec + R_SAMPLES;
-        for (int r = 0; r <= t; r++)
-            for (int c = 0; c <= t; c++) {
-                float v = r < rows && c < cols ? b->bl[m].band[(size_t)r * l->width + c0 + c] : NAN;
-                if (!isnan(v)) {
-                    if (v > hi) hi = v;
-                    if (v < lo) lo = v;
-                }
-                put_f32(s + 4 * ((size_t)r * (t + 1) + c), v);
+        for (int r = 0; r <= t; r++) {
+            const float *src = b->bl[m].band + (size_t)r * l->width + c0;
+            int n = r < rows ? cols : 0;
+            for (int c = 0; c < n; c++) {
+                float v = src[c];
+                if (v > hi) hi = v; /* NaN compares false */
+                if (v < lo) lo = v;
             }
+            unsigned char *dst = s + 4 * (size_t)r * (t + 1);
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+            memcpy(dst, src, sizeof *src * (size_t)n);
+#else
+            for (int c = 0; c < n; c++) put_f32(dst + 4 * c, src[c]);
+#endif
+            for (int c = n; c <= t; c++) put_f32(dst + 4 * c, NAN);
+        }
         put_f32(b->rec + R_MAX, hi);
         put_f32(b->rec + R_MIN, lo);
         put_u32(b->rec + R_CHECKSUM, fnv1a_words(b->rec + 4, b->record - 4));
@@ -459,17 +466,36 @@ static tb_status build(builder *b, FILE *progress, tb_error *err)
     b->buffer_bytes += b->record;
     b->min = INFINITY;
     b->max = -INFINITY;
+    /* Reads of more rows than a band cost fewer passes over a mosaic's
+     * tiles (each read loads every tile it touches): with more than three
+     * levels the source is read (levels - 2) T rows at a time, which keeps
+     * all buffers under (T+1) W levels floats. */
+    int chunk = b->nlevels > 3 ? (b->nlevels - 2) * t : t;
+    if (chunk > hgt) chunk = hgt;
+    float *rows = NULL;
+    if (chunk > t) {
+        rows = malloc(sizeof *rows * (size_t)chunk * (size_t)w);
+        if (rows) b->buffer_bytes += sizeof *rows * (size_t)chunk * (size_t)w;
+        else chunk = t; /* reading band by band needs no more */
+    }
     double t0 = now_s();
     int decile = 0;
-    /* Band of tile row k: rows k T .. k T + T; its first row is the last of
-     * the band before, already in slot 0 but for k = 0. */
-    for (int first = 0; first < hgt;) {
-        int k = b->bl[0].tile_row, last = k * t + t < hgt - 1 ? k * t + t : hgt - 1;
-        float *dst = b->bl[0].band + (size_t)(first - k * t) * w;
-        tb_status st = src->read(src, 0, first, w, last - first + 1, dst, err);
-        if (st != TB_OK) return st;
-        for (int r = first; r <= last; r++) {
-            const float *row = b->bl[0].band + (size_t)(r - k * t) * w;
+    tb_status st = TB_OK;
+    for (int first = 0; first < hgt && st == TB_OK;) {
+        /* Without the chunk buffer, band k (rows k T .. k T + T) is read
+         * straight into level 0's band: its first row, the last of the band
+         * before, is in slot 0 already but for k = 0. */
+        int k = b->bl[0].tile_row, last;
+        if (rows) {
+            last = first + chunk - 1 < hgt - 1 ? first + chunk - 1 : hgt - 1;
+            st = src->read(src, 0, first, w, last - first + 1, rows, err);
+        } else {
+            last = k * t + t < hgt - 1 ? k * t + t : hgt - 1;
+            st = src->read(src, 0, first, w, last - first + 1, b->bl[0].band + (size_t)(first - k * t) * w, err);
+        }
+        for (int r = first; r <= last && st == TB_OK; r++) {
+            float *row = b->bl[0].band + (size_t)(r - b->bl[0].tile_row * t) * w;
+            if (rows) memcpy(row, rows + (size_t)(r - first) * w, sizeof *row * (size_t)w);
             for (int x = 0; x < w; x++) {
                 float v = row[x];
                 if (isnan(v)) b->nodata_count++;
@@ -478,16 +504,18 @@ static tb_status build(builder *b, FILE *progress, tb_error *err)
                     if (v > b->max) b->max = v;
                 }
             }
-            if ((st = row_arrived(b, 0, r, err)) != TB_OK) return st;
+            st = row_arrived(b, 0, r, err);
         }
         first = last + 1;
-        if (progress && 10 * (int64_t)first / hgt > decile) {
+        if (st == TB_OK && progress && 10 * (int64_t)first / hgt > decile) {
             decile = (int)(10 * (int64_t)first / hgt);
             fprintf(progress, "terrabox: pyramid %s: %d%% (%d of %d rows, %.1f s)\n", src->name, 10 * decile, first,
                     hgt, now_s() - t0);
             fflush(progress);
         }
     }
+    free(rows);
+    if (st != TB_OK) return st;
     return write_header(b, err);
 }
 

@@ -80,8 +80,9 @@ typedef struct tb_pyramid_build_stats {
 /* Builds the pyramid of src with tiles of tile_size cells (0: the default,
  * 256; at most TB_PYRAMID_TILE_MAX) into out_path, through a temporary file
  * beside it renamed at the end: on failure nothing is left. Memory: one band
- * of tile_size + 1 rows per level (at most 2 (T+1) W floats in all), never
- * the whole raster. progress: a line per tenth of the rows, or NULL. stats
+ * of tile_size + 1 rows per level (at most 2 (T+1) W floats in all) and,
+ * with more than 3 levels, a buffer of (levels - 2) T source rows, so at
+ * most (T+1) W levels floats in all, never the whole raster. progress: a line per tenth of the rows, or NULL. stats
  * may be NULL. */
 tb_status tb_pyramid_build(const tb_pyramid_source *src, const char *out_path, int tile_size, FILE *progress,
                            tb_pyramid_build_stats *stats, tb_error *err);

@@ -332,14 +332,16 @@ static void test_mosaic_source(void)
     tb_status st = tb_pyramid_build(&src, path, t, NULL, &bs, &err);
     if (st) fprintf(stderr, "%s\n", err.msg);
     CHECK_INT_EQ(st, TB_OK);
-    /* Bands of T + 1 rows, one per level (their widths halving), and one tile
-     * record: far below the whole raster. */
-    size_t bound = (size_t)(t + 1) * m.width * sizeof(float) * 2 + 16 + sizeof(float) * (t + 1) * (t + 1) + 64;
+    /* Bands of T + 1 rows, one per level (their widths halving), a buffer of
+     * (levels - 2) T source rows, and one tile record: (T+1) W levels floats
+     * and a record at most, far below the whole raster. */
+    CHECK_INT_EQ(bs.levels, 6); /* 193 x 129 .. 7 x 5 */
+    size_t bound = (size_t)(t + 1) * m.width * sizeof(float) * bs.levels + 16 + sizeof(float) * (t + 1) * (t + 1) + 64;
     printf("mosaic %d x %d, T %d: builder buffers %zu bytes (bound %zu, raster %zu)\n", m.width, m.height, t,
            bs.buffer_bytes, bound, (size_t)m.width * m.height * sizeof(float));
     CHECK(bs.buffer_bytes > 0);
     CHECK_LE(bs.buffer_bytes, bound);
-    CHECK_LE(bs.buffer_bytes, (size_t)m.width * m.height * sizeof(float) / 4);
+    CHECK_LE(bs.buffer_bytes, (size_t)m.width * m.height * sizeof(float) / 2);
 
     tb_pyramid p;
     CHECK_INT_EQ(tb_pyramid_open(path, &p, &err), TB_OK);
@@ -594,7 +596,7 @@ static int test_real_california(void)
     printf("california: built in %.2f s, %.1f M samples/s, %llu bytes (%.1f MiB), %d levels, %llu tiles, "
            "buffers %.1f MiB\n", bs.seconds, bs.samples / bs.seconds / 1e6, (unsigned long long)bs.file_bytes,
            bs.file_bytes / 1048576.0, bs.levels, (unsigned long long)bs.tiles, bs.buffer_bytes / 1048576.0);
-    CHECK_LE(bs.buffer_bytes, (size_t)257 * 10801 * 4 * 2 + 300000);
+    CHECK_LE(bs.buffer_bytes, (size_t)257 * 10801 * 4 * 7 + 300000);
     double t0 = now_s();
     tb_pyramid p;
     CHECK_INT_EQ(tb_pyramid_open(path, &p, &err), TB_OK);
