@@ -27,6 +27,13 @@ enum { F_NODATA = 1, F_ORIGIN = 2, F_GEOGRAPHIC = 4, F_SCALE_FROM_FILE = 8, F_AL
 /* A tile record: checksum, zero, max, min, then (T+1)^2 samples; padded to RECORD_ALIGN. */
 enum { R_CHECKSUM = 0, R_MAX = 8, R_MIN = 12, R_SAMPLES = 16, RECORD_ALIGN = 64 };
 #define DATA_ALIGN 4096 /* tile data starts on a page: a later pager maps or reads whole pages */
+/* A fuzzer built with this (scripts/fuzz.sh) reaches the checks behind the
+ * checksums, which random mutations otherwise never pass. */
+#ifdef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION
+#define CHECKSUMS_OFF 1
+#else
+#define CHECKSUMS_OFF 0
+#endif
 #define MAX_FILES 65536
 #define MAX_PATH_BYTES 4096
 
@@ -611,7 +618,8 @@ static tb_status parse(tb_pyramid *p, tb_error *err)
     uint32_t sum = fnv1a(FNV_INIT, h, H_CHECKSUM);
     sum = fnv1a(sum, zero, 4);
     sum = fnv1a(sum, h + H_CHECKSUM + 4, data - H_CHECKSUM - 4);
-    if (sum != get_u32(h + H_CHECKSUM)) return bad(err, path, "header or directory checksum mismatch (corrupt)");
+    if (sum != get_u32(h + H_CHECKSUM) && !CHECKSUMS_OFF)
+        return bad(err, path, "header or directory checksum mismatch (corrupt)");
 
     uint32_t t = get_u32(h + H_TILE), w = get_u32(h + H_WIDTH), ht = get_u32(h + H_HEIGHT);
     uint32_t nlevels = get_u32(h + H_LEVELS), nfiles = get_u32(h + H_NFILES), flags = get_u32(h + H_FLAGS);
@@ -775,7 +783,7 @@ tb_status tb_pyramid_tile_get(tb_pyramid *p, int level, int tx, int ty, tb_pyram
     const unsigned char *rec = p->map + get_u64(p->dir + 8 * i);
     uint64_t record = record_bytes(p->tile_size);
     if (!p->checked[i]) {
-        if (fnv1a_words(rec + 4, record - 4) != get_u32(rec + R_CHECKSUM))
+        if (fnv1a_words(rec + 4, record - 4) != get_u32(rec + R_CHECKSUM) && !CHECKSUMS_OFF)
             return tb_fail(err, TB_EFORMAT, "%s: tile (%d, %d) of level %d is corrupt (checksum mismatch)", p->path,
                            tx, ty, level);
         p->checked[i] = 1;

@@ -15,7 +15,9 @@ targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(tiff hgt png path pyramid)
 out=build-fuzz
 mkdir -p "$out"
-flags="-g -O1 -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined"
+# FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION: the pyramid reader skips its
+# checksums, so mutations reach the checks behind them.
+flags="-g -O1 -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -DFUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION"
 cmake -S . -B "$out/lib" -DCMAKE_C_COMPILER=clang -DCMAKE_BUILD_TYPE=Debug -DTERRABOX_TESTS=OFF \
       -DCMAKE_C_FLAGS="$flags" >/dev/null
 cmake --build "$out/lib" -j2 --target tbcore
