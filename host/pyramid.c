@@ -180,7 +180,7 @@ static tb_status read_mosaic(const tb_pyramid_source *s, int x0, int y0, int w, 
     return tb_mosaic_read_window(s->mosaic, x0, y0, w, h, out, err);
 }
 
-/* A DEM in memory (borrowed, or a file source's once loaded). */
+/* A DEM in memory (borrowed). */
 static tb_status read_dem(const tb_pyramid_source *s, int x0, int y0, int w, int h, float *out, tb_error *err)
 {
     const tb_dem *d = s->dem;

@@ -52,9 +52,9 @@ typedef struct tb_pyramid_source {
     char dem_name[1024];
 } tb_pyramid_source;
 
-/* A mosaic (which must outlive src), read tile by tile through
- * tb_mosaic_read_window: memory is one band and one mosaic tile. Its tiles'
- * sizes and times are recorded. */
+/* A mosaic (which must outlive src), read through tb_mosaic_read_window:
+ * memory is the builder's buffers and one mosaic tile at a time. Its tiles'
+ * absolute paths, sizes and times are recorded. */
 tb_status tb_pyramid_source_mosaic(tb_pyramid_source *src, const tb_mosaic *m, tb_error *err);
 /* One DEM file: its header now; at the build's first window it is loaded
  * whole (tb_dem_load, whose limits apply): the single-file readers have no
