@@ -32,36 +32,39 @@ add_custom_command(
   DEPENDS ${TB_KERNEL_FILES} ${TB_KERNEL_HEADERS} ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
   COMMENT "Embedding OpenCL kernels")
 
+# host/ by job: core (errors, arguments, the OpenCL context), data (loaders,
+# mosaics, the pyramid file, image files), stages (the pipeline, each beside
+# its kernels/*.cl), app (the command line, camera paths).
 add_library(tbcore STATIC
-  host/status.c host/args.c
-  host/dem.c host/dem_tiff.c host/dem_hgt.c host/dem_png.c host/dem_procedural.c
-  host/dem_mosaic.c host/pyramid.c
-  host/image_io.c host/tiff_log.c host/heatmap.c
-  host/camera.c host/terrain.c
-  host/path.c host/flight.c
-  host/clctx.c
-  host/scan.c host/mipmap.c host/split.c host/raster.c host/raycast.c host/shade.c
-  host/renderer.c host/crossdev.c
+  host/core/status.c host/core/args.c host/core/clctx.c
+  host/data/dem.c host/data/dem_tiff.c host/data/dem_hgt.c host/data/dem_png.c host/data/dem_procedural.c
+  host/data/dem_mosaic.c host/data/pyramid.c
+  host/data/image_io.c host/data/tiff_log.c host/data/heatmap.c
+  host/stages/camera.c host/stages/terrain.c
+  host/stages/scan.c host/stages/mipmap.c host/stages/split.c host/stages/raster.c host/stages/raycast.c
+  host/stages/shade.c host/stages/renderer.c
+  host/app/path.c host/app/flight.c host/app/crossdev.c
   ${TB_KERNEL_C})
-target_include_directories(tbcore PUBLIC ${CMAKE_SOURCE_DIR}/host)
+target_include_directories(tbcore PUBLIC ${CMAKE_SOURCE_DIR}/host/core ${CMAKE_SOURCE_DIR}/host/data
+                           ${CMAKE_SOURCE_DIR}/host/stages ${CMAKE_SOURCE_DIR}/host/app)
 target_link_libraries(tbcore PUBLIC OpenCL::OpenCL TIFF::TIFF PNG::PNG m)
 
 # GDAL, where installed, reads every raster format the built-in loaders do
-# not (host/dem_gdal.c); TERRABOX_GDAL=OFF builds without it even so.
+# not (host/data/dem_gdal.c); TERRABOX_GDAL=OFF builds without it even so.
 option(TERRABOX_GDAL "Read other raster formats through GDAL when it is found" ON)
 if(TERRABOX_GDAL)
   find_package(GDAL QUIET)
 endif()
 if(GDAL_FOUND)
   message(STATUS "GDAL ${GDAL_VERSION}: the GDAL loader is built")
-  target_sources(tbcore PRIVATE host/dem_gdal.c)
+  target_sources(tbcore PRIVATE host/data/dem_gdal.c)
   target_compile_definitions(tbcore PUBLIC TERRABOX_HAVE_GDAL=1)
   target_link_libraries(tbcore PUBLIC GDAL::GDAL)
 else()
   message(STATUS "GDAL not found (or TERRABOX_GDAL=OFF): TIFF, PNG and SRTM .hgt only")
 endif()
 
-add_executable(terrabox host/main.c host/cli.c)
+add_executable(terrabox host/app/main.c host/app/cli.c)
 target_link_libraries(terrabox PRIVATE tbcore)
 target_compile_definitions(terrabox PRIVATE TERRABOX_VERSION="${PROJECT_VERSION}")
 

@@ -389,7 +389,7 @@ static void release(micro *m)
 
 /* ---- mipmap against copy --------------------------------------------- */
 
-/* The launches of tb_mipmap_build (host/mipmap.c), replayed on the
+/* The launches of tb_mipmap_build (host/stages/mipmap.c), replayed on the
  * renderer's own kernels and buffer, so that the kernels alone are timed and
  * not the program build and read-back around them. */
 static tb_status run_mipmap(micro *m, int arg, double *dev, tb_error *err)
@@ -604,7 +604,7 @@ static int log2_int(int v)
 }
 
 /* split_classify of level k on the m->c_n nodes in m->c_nodes, with the
- * arguments host/split.c gives it. */
+ * arguments host/stages/split.c gives it. */
 static tb_status run_classify(micro *m, int k, double *dev, tb_error *err)
 {
     const tb_mipmap *mm = &m->r.mip;

@@ -1,10 +1,10 @@
 /* Shared by the kernels: the frame's view and the ray of a pixel, the slab
  * test and the patch quadratic's root, all in grid space (docs/DESIGN.md),
- * with z measured from the terrain's zref (host/terrain.h). Inlined into each
+ * with z measured from the terrain's zref (host/stages/terrain.h). Inlined into each
  * kernel file at build time, so every .cl file compiles on its own with
  * -I kernels.
  *
- * The view is one constant buffer per frame (host/camera.c packs it):
+ * The view is one constant buffer per frame (host/stages/camera.c packs it):
  *   cam    s012 eye             s3 tan(fov/2) * w/h
  *          s456 forward (world) s7 tan(fov/2)
  *          s89a right (world)   sb 1/sx
@@ -32,7 +32,7 @@ typedef struct tb_ray {
 /* The ray of pixel (px, py), SCENE.md's formula. The image-plane x, y are an
  * exact integer times one scale (tan(fov/2) w/h / w = tan(fov/2) / h), and
  * the start is a small centre point plus x and y times small vectors: no
- * large number is ever formed and cancelled (host/camera.c). */
+ * large number is ever formed and cancelled (host/stages/camera.c). */
 tb_ray tb_pixel_ray(constant tb_frame *F, int px, int py, int w, int h)
 {
     float sc = F->org_x.w;

@@ -33,7 +33,7 @@ done < tests/fuzz/seeds.list
 run() {
     local t=$1
     local bin=$out/fuzz-$t corpus=$out/corpus-$t
-    clang $flags -fsanitize=fuzzer -DCL_TARGET_OPENCL_VERSION=120 -Ihost -DTB_FUZZ_TARGET=${num[$t]} \
+    clang $flags -fsanitize=fuzzer -DCL_TARGET_OPENCL_VERSION=120 -Ihost/core -Ihost/data -Ihost/stages -Ihost/app -DTB_FUZZ_TARGET=${num[$t]} \
           tests/fuzz/fuzz-load.c $libs -o "$bin"
     mkdir -p "$corpus" "$out/findings-$t"
     cp -n tests/fuzz/corpus/$t/* "$corpus"/ 2>/dev/null || true

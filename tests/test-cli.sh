@@ -109,7 +109,7 @@ else
     fail=$((fail + 1)); echo "FAIL: GNU parallel not installed (scripts/install-deps.sh installs it)"
 fi
 
-# OpenCL faults, injected by the wrapper's hook (host/clctx.h): named, status
+# OpenCL faults, injected by the wrapper's hook (host/core/clctx.h): named, status
 # 1, no output file (and, in the sanitizer pass, no leak).
 TERRABOX_FAULT=alloc:1 expect 1 "terrain: clCreateBuffer.*CL_MEM_OBJECT_ALLOCATION_FAILURE" -- render $small -o "$tmp/out.png"
 TERRABOX_FAULT=alloc:12 expect 1 "clCreateBuffer.*CL_MEM_OBJECT_ALLOCATION_FAILURE" -- render $small -o "$tmp/out.png"

@@ -1,4 +1,4 @@
-/* The GDAL loader (host/dem_gdal.c), built where CMake finds GDAL:
+/* The GDAL loader (host/data/dem_gdal.c), built where CMake finds GDAL:
  * - on every file of the shared data that the built-in loaders read, GDAL's
  *   samples, scales and nodata agree with theirs, sample for sample;
  * - a USGS DEM (a GDAL-only format) against the file's own profiles, parsed

@@ -1,4 +1,4 @@
-/* Camera paths (host/path.c): the text format, every error with its line,
+/* Camera paths (host/app/path.c): the text format, every error with its line,
  * files on disk, the spline against hand-computed values, continuity, the
  * degenerate-view fallback, the two bench/ paths, and a small mutation fuzz
  * of the parser. Host only: no OpenCL device needed. */

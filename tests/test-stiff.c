@@ -869,7 +869,7 @@ static void flat_in_plane(scene *s)
     RUN(s, c, STRICT, EXPECT_SOME_HIT);
 }
 
-/* Heights -1000 to -900: stored from their median (host/terrain.c), they
+/* Heights -1000 to -900: stored from their median (host/stages/terrain.c), they
  * cost nothing (max rel 3.9e-6; 0.24 when stored absolute, with the old
  * end-of-ray tolerance). */
 static void below_zero(scene *s)
@@ -1354,7 +1354,7 @@ static tb_camera far_camera(const scene *s, double dist)
  * carried its float32 position (ulp 1 m at 1e7) and their directions' ulp
  * (6e-8 rad, 0.6 m at the DEM) into the terrain: max rel 7.6e-5 and 0.014%
  * of hit/miss flips at 1e7. Rays now start on a plane just before the
- * terrain box (host/camera.c), the eye's distance added back in the depth:
+ * terrain box (host/stages/camera.c), the eye's distance added back in the depth:
  * max rel 2.2e-7 at 1e7, no flips. */
 static void far_1e5(scene *s)
 {

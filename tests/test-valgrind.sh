@@ -28,7 +28,7 @@ rc=$?
 grep -E "ERROR SUMMARY|definitely lost" "$tmp/vg.log"
 [ "$rc" -eq 0 ] || { tail -40 "$tmp/vg.log"; exit 1; }
 # The GDAL loader, where built (TB_TEST_GDAL names test-gdal): its
-# hand-made rasters, every read path of host/dem_gdal.c.
+# hand-made rasters, every read path of host/data/dem_gdal.c.
 if [ -n "${TB_TEST_GDAL:-}" ]; then
     valgrind --error-exitcode=9 --num-callers=50 --leak-check=full --errors-for-leak-kinds=definite \
         --show-leak-kinds=definite "$TB_TEST_GDAL" --synthetic > "$tmp/vg-gdal.log" 2>&1

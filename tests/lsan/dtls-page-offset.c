@@ -1,4 +1,4 @@
-/* Probe for __lsan_default_options in host/clctx.c: GCC 12's LeakSanitizer
+/* Probe for __lsan_default_options in host/core/clctx.c: GCC 12's LeakSanitizer
  * crashes at exit ("Tracer caught signal 11") when a dlopen'ed module's
  * dynamic TLS block sits at page offset 16, and with intercept_tls_get_addr=0
  * it still finds a pointer held only in that block. PoCL's compiler has such
