@@ -55,6 +55,9 @@ expect 2 "--lod-factor"               -- render --lod-factor 0 -o "$tmp/out.png"
 expect 2 "--step: 0 is outside"       -- render --method march --step 0 -o "$tmp/out.png"
 expect 2 "--band: '0' is not an integer" -- render --band 0 -o "$tmp/out.png"
 expect 2 "--band 2: the built-in terrain has one band" -- render --band 2 $small -o "$tmp/out.png"
+expect 2 "--sun-altitude: 91 is outside \[-90, 90\]" -- render --sun-altitude 91 $small -o "$tmp/out.png"
+expect 2 "--sun-azimuth: 'east' is not"  -- render --sun-azimuth east $small -o "$tmp/out.png"
+expect 2 "--exaggeration: 0 is outside"  -- render -z 0 $small -o "$tmp/out.png"
 expect 2 "needs a value"              -- render -o
 expect 2 "--band 2: a mosaic of 2 DEMs takes single-band tiles" -- render a.hgt b.hgt --band 2 -o "$tmp/out.png"
 expect 2 "--device 99: no such device" -- render --device 99 $small -o "$tmp/out.png"
@@ -157,6 +160,15 @@ if [ -f "$data/pyhgtmap/N43E006.hgt" ]; then
 else
     echo "SKIP: $data/pyhgtmap/N43E006.hgt not found (set TERRABOX_DATA)"
 fi
+
+# -z multiplies the heights as --sz does (the same depth map, byte for byte);
+# the sun moves the light, not the geometry.
+expect 0 "" -- render $small -z 2.5 --depth "$tmp/z1.tif" -o "$tmp/z1.png"
+expect 0 "" -- render $small --sz 2.5 --depth "$tmp/z2.tif" -o "$tmp/z2.png"
+expect 0 "" -- render $small -z 2.5 --sun-azimuth 90 --sun-altitude 5 --depth "$tmp/z3.tif" -o "$tmp/z3.png"
+if cmp -s "$tmp/z1.tif" "$tmp/z2.tif" && cmp -s "$tmp/z1.png" "$tmp/z2.png" && cmp -s "$tmp/z1.tif" "$tmp/z3.tif" &&
+   ! cmp -s "$tmp/z1.png" "$tmp/z3.png"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: -z against --sz, or --sun-* changing the depth or not the colours"; fi
 
 # Loaders: --loader, and formats only GDAL reads (an ESRI ASCII grid), in a
 # build with GDAL and in one without it (the ASan pass of scripts/test.sh).

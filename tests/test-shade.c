@@ -1,3 +1,4 @@
+#define _DEFAULT_SOURCE /* M_PI */
 /* The shade stage's colours equal a double-precision host implementation of
  * its formula (an elevation ramp lit by the sun, two-sided; a sky gradient on
  * a miss), computed from what the ray cast left for it: the depth and the
@@ -93,9 +94,10 @@ static void check_view(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, 
                        const char *what)
 {
     tb_error err = {0};
-    double s = 1 / sqrt(3.0);
-    tb_render_params p = {.method = m, .tau = 16, .lod_factor = 4, .no_lod = no_lod, .march_step = 1,
-                          .sun = {s, -s, s}};
+    /* The sun of --sun-azimuth 135 --sun-altitude asin(1/sqrt(3)): from the
+     * south-east, (1, -1, 1) / sqrt(3) (test_sun_direction checks that). */
+    tb_render_params p = {.method = m, .tau = 16, .lod_factor = 4, .no_lod = no_lod, .march_step = 1};
+    tb_sun_direction(135, asin(1 / sqrt(3.0)) * 180 / M_PI, p.sun);
     tb_frame_stats st;
     CHECK(tb_renderer_frame(r, cam, &p, &st, &err) == TB_OK);
     size_t n = (size_t)cam->w * cam->h;
@@ -149,8 +151,30 @@ static void check_view(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, 
     free(grid);
 }
 
+/* gdaldem's convention (azimuth clockwise from north = +Y, altitude above
+ * the horizon) against vectors worked out by hand. */
+static void test_sun_direction(void)
+{
+    const struct { double az, alt, x, y, z; } c[] = {
+        {315, 45, -0.5, 0.5, 0.70710678118654752}, /* gdaldem's default: from the north-west */
+        {90, 0, 1, 0, 0},                          /* east, on the horizon */
+        {180, 30, 0, -0.86602540378443865, 0.5},   /* south */
+        {0, 90, 0, 0, 1},                          /* overhead: the azimuth does not matter */
+        {-45, 45, -0.5, 0.5, 0.70710678118654752}, /* -45 is 315 */
+        {135, 35.264389682754654, 0.57735026918962576, -0.57735026918962576, 0.57735026918962576}};
+    for (size_t i = 0; i < sizeof c / sizeof c[0]; i++) {
+        double v[3];
+        tb_sun_direction(c[i].az, c[i].alt, v);
+        CHECK_NEAR(v[0], c[i].x, 1e-15);
+        CHECK_NEAR(v[1], c[i].y, 1e-15);
+        CHECK_NEAR(v[2], c[i].z, 1e-15);
+    }
+    printf("sun directions: gdaldem's azimuth and altitude\n");
+}
+
 int main(void)
 {
+    test_sun_direction();
     tb_cl cl;
     tl_open_device(&cl);
     tb_error err = {0};

@@ -66,6 +66,11 @@ void tb_cli_render_help(FILE *out)
           "  --size WxH           image size (default 1600x900)\n"
           "  --sx S --sy S --sz S world units per column, per row, per raw height unit\n"
           "                       (default: from the file's georeferencing, else 1)\n"
+          "  -z, --exaggeration F heights times F, as gdaldem's -z (default 1)\n"
+          "\n"
+          "Light (gdaldem's conventions):\n"
+          "  --sun-azimuth DEG    the sun's direction, clockwise from north (default 315)\n"
+          "  --sun-altitude DEG   its height above the horizon, in [-90, 90] (default 45)\n"
           "\n"
           "Device:\n"
           "  --device N|NAME|all  index from `terrabox devices`, or a substring of a platform\n"
@@ -98,7 +103,7 @@ static tb_status parse_range(const char *text, int *first, int *last, tb_error *
 
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
-    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE
+    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -116,17 +121,22 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"device", required_argument, 0, O_DEVICE}, {"step", required_argument, 0, O_STEP},
         {"path", required_argument, 0, O_PATH}, {"no-output", no_argument, 0, O_NO_OUTPUT},
         {"band", required_argument, 0, O_BAND}, {"loader", required_argument, 0, O_LOADER},
-        {"frame-range", required_argument, 0, O_RANGE}, {0, 0, 0, 0}};
+        {"frame-range", required_argument, 0, O_RANGE}, {"exaggeration", required_argument, 0, 'z'},
+        {"sun-azimuth", required_argument, 0, O_SUN_AZ}, {"sun-altitude", required_argument, 0, O_SUN_ALT},
+        {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
     o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
-                                   .sun = {0.4082482904638631, 0.4082482904638631, 0.8164965809277261}};
+                                   .sun = {0, 0, 1}}; /* set from --sun-* below */
     o->cam = (tb_camera){.up = {0, 0, 1}, .fov = 45.0, .w = 1600, .h = 900};
     o->frames = 1;
+    o->exaggeration = 1;
+    o->sun_azimuth = 315;
+    o->sun_altitude = 45;
     optind = 1;
     opterr = 0;
     tb_status s = TB_OK;
     int c;
-    while (!s && (c = getopt_long(argc, argv, ":ho:", opts, NULL)) != -1) {
+    while (!s && (c = getopt_long(argc, argv, ":ho:z:", opts, NULL)) != -1) {
         switch (c) {
         case 'h': o->help = 1; return TB_OK;
         case 'o': o->out = optarg; break;
@@ -141,6 +151,21 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         case O_NO_OUTPUT: o->no_output = 1; break;
         case O_BAND: s = tb_arg_int("--band", optarg, 1, 65535, &o->band, err); break;
         case O_LOADER: s = tb_dem_loader_parse(optarg, &o->loader, err); break;
+        case 'z':
+            s = tb_arg_double("--exaggeration", optarg, &o->exaggeration, err);
+            if (!s && !(o->exaggeration > 0 && o->exaggeration <= 1e6))
+                s = tb_fail(err, TB_EUSAGE, "--exaggeration: %s is outside (0, 1e6]", optarg);
+            break;
+        case O_SUN_AZ:
+            s = tb_arg_double("--sun-azimuth", optarg, &o->sun_azimuth, err);
+            if (!s && !(fabs(o->sun_azimuth) <= 1e6))
+                s = tb_fail(err, TB_EUSAGE, "--sun-azimuth: %s is not an angle in degrees", optarg);
+            break;
+        case O_SUN_ALT:
+            s = tb_arg_double("--sun-altitude", optarg, &o->sun_altitude, err);
+            if (!s && !(o->sun_altitude >= -90 && o->sun_altitude <= 90))
+                s = tb_fail(err, TB_EUSAGE, "--sun-altitude: %s is outside [-90, 90] degrees", optarg);
+            break;
         case O_RANGE: s = parse_range(optarg, &o->first, &o->last, err); o->has_range = 1; break;
         case O_METHOD:
             o->params.method = tb_method_from_name(optarg);
@@ -186,6 +211,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         }
     }
     if (s) return s;
+    tb_sun_direction(o->sun_azimuth, o->sun_altitude, o->params.sun);
     /* getopt_long moved the operands to the end, in their order. */
     if (optind < argc) {
         o->dems = argv + optind;

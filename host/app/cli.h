@@ -18,6 +18,8 @@ typedef struct tb_render_opts {
     tb_camera cam;                   /* eye/at valid only when has_eye/has_at */
     int has_eye, has_at;
     double sx, sy, sz;               /* overrides, when has_s* */
+    double exaggeration;             /* -z: heights times this (default 1) */
+    double sun_azimuth, sun_altitude;/* degrees, gdaldem's convention (default 315, 45) */
     int has_sx, has_sy, has_sz;
     const char *device;
     const char *path;                /* --path FILE: render a camera path */

@@ -177,7 +177,8 @@ static int cmd_render(int argc, char **argv)
     if (!s && !o.dem && o.band > 1) s = tb_fail(&err, TB_EUSAGE, "--band %d: the built-in terrain has one band", o.band);
     if (s) goto done;
     if (dem.note[0]) fprintf(stderr, "terrabox: %s: %s\n", name, dem.note);
-    double sx = o.has_sx ? o.sx : dem.sx, sy = o.has_sy ? o.sy : dem.sy, sz = o.has_sz ? o.sz : dem.sz;
+    double sx = o.has_sx ? o.sx : dem.sx, sy = o.has_sy ? o.sy : dem.sy;
+    double sz = (o.has_sz ? o.sz : dem.sz) * o.exaggeration;
     /* The file's scales get the bounds the options have: outside them 1/s
      * overflows float32 in the kernels. */
     const double scale[3] = {sx, sy, sz};

@@ -133,3 +133,11 @@ void tb_camera_pack(const tb_camera *cam, const tb_view *view, double sx, double
     fc->org_y.s[3] = 0;
     fc->sun.s[3] = 0;
 }
+
+void tb_sun_direction(double azimuth_deg, double altitude_deg, double sun[3])
+{
+    double az = azimuth_deg * M_PI / 180.0, alt = altitude_deg * M_PI / 180.0;
+    sun[0] = sin(az) * cos(alt); /* east */
+    sun[1] = cos(az) * cos(alt); /* north */
+    sun[2] = sin(alt);
+}

@@ -53,4 +53,8 @@ typedef struct tb_frame_consts {
 void tb_camera_pack(const tb_camera *cam, const tb_view *view, double sx, double sy, const double box_lo[3],
                     const double box_hi[3], double zref, const double sun[3], tb_frame_consts *fc);
 
+/* The unit vector towards a sun at azimuth_deg (clockwise from north, +Y)
+ * and altitude_deg above the horizon, gdaldem hillshade's convention. */
+void tb_sun_direction(double azimuth_deg, double altitude_deg, double sun[3]);
+
 #endif
