@@ -3,7 +3,8 @@
 # 2 GHz Xeon): terrabox against Embree on every view and both OpenCL
 # implementations (peers.sh), Table 1 (tau sweep, A/B/C), the camera paths'
 # fps, Fig. 8 (steps images), error against run time (CSV and Pareto plot,
-# Embree as its own point) and the kernel microbenchmarks. Writes its outputs
+# Embree as its own point), the pyramid build's throughput and the kernel
+# microbenchmarks. Writes its outputs
 # into bench/ and a log to bench/run-all.log (peers.sh's raw measurements:
 # bench/peers.log).
 #   usage: bench/run-all.sh [BUILD_DIR]   (env: TERRABOX_DATA, ROUNDS=3, FRAMES=3, PATH_FRAMES=60)
@@ -69,5 +70,7 @@ if [ -n "$py" ]; then
 else
     echo "(matplotlib missing: scripts/install-bench-deps.sh installs it; no plot drawn)"
 fi
+echo "## Pyramid build against reading its source (California, 36 tiles)"
+ROUNDS=$rounds "$here/pyramid.sh" "$build"
 echo "## Kernel microbenchmarks"
 "$build/bench/tb-micro" --paper --json "$here/micro.json"
