@@ -911,7 +911,7 @@ static void print_table(FILE *f, const micro *m, const results *r, const meta *m
         fprintf(f, "  raycast %-5s = %.2f floors per ray, %.3f floors per step\n", tb_method_name((tb_method)meth),
                 r->cast[meth].dev_med / r->floor.dev_med,
                 r->cast[meth].dev_med / r->floor.dev_med * IMG_W * IMG_H / r->steps[meth]);
-    fprintf(f, "checks passed: mipmap level 0 = host, top %.6g = DEM max; copy = source; split census = loop "
+    fprintf(f, "checks passed: mipmap first stored level = host, top %.6g = DEM max; copy = source; split census = loop "
             "(%u boxes); raster covers %.3f%% of plain hits; raycast step counts consistent; floor = plain depth "
             "on %.3f%% of hits\n",
             r->mip_top, r->boxes, 100 * r->raster_cover, 100 * r->floor_match);
