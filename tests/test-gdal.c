@@ -311,6 +311,15 @@ static void test_ascii_grid(void)
     CHECK(strstr(err.msg, "1 float64 sample beyond float32's range") != NULL &&
           strstr(err.msg, "column 1, row 0") != NULL);
 
+    /* A 64-byte file claiming 40000 x 40000 samples (6.4 GB of float32) is
+     * refused before anything is allocated. */
+    tmp_path(p, sizeof p, "claims.asc");
+    write_text(p, "ncols 40000\nnrows 40000\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2 3\n");
+    CHECK_INT_EQ(tb_dem_load(p, &d, &err), TB_EFORMAT);
+    CHECK(strstr(err.msg, "claims 40000 x 40000 samples, but its 1 file holds only") != NULL);
+    CHECK_INT_EQ(tb_dem_info_read(p, &d, &err), TB_OK); /* the header alone is fine */
+    tb_dem_free(&d);
+
     /* Not a raster at all. */
     tmp_path(p, sizeof p, "notes.txt");
     write_text(p, "just some words\n");

@@ -10,8 +10,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include <cpl_error.h>
+#include <cpl_string.h>
 #include <gdal.h>
 #include <ogr_srs_api.h>
 
@@ -114,6 +116,29 @@ static tb_status gdal_samples(const char *path, GDALRasterBandH b, int exact_in_
     return tb_dem_rounding_report(path, dem, &rd, err);
 }
 
+/* A small corrupt file can claim a raster of billions of samples. Before
+ * the samples are allocated, the claim is held against the bytes of the
+ * files GDAL names for the dataset: more than 100000 float32 bytes per file
+ * byte (beyond any codec's ratio on real terrain) and over 64 MiB is
+ * refused. A VRT's samples live in its sources, so it is not checked. */
+static tb_status gdal_size_plausible(GDALDatasetH ds, const char *path, const tb_dem *dem, tb_error *err)
+{
+    if (!strcmp(GDALGetDriverShortName(GDALGetDatasetDriver(ds)), "VRT")) return TB_OK;
+    char **files = GDALGetFileList(ds);
+    double bytes = 0;
+    int nfiles = 0;
+    for (char **f = files; f && *f; f++) {
+        struct stat sb; /* /vsi paths do not stat: they are not counted */
+        if (stat(*f, &sb) == 0 && S_ISREG(sb.st_mode)) bytes += (double)sb.st_size, nfiles++;
+    }
+    CSLDestroy(files);
+    double claim = 4.0 * dem->width * dem->height;
+    if (bytes > 0 && claim > 64.0 * 1048576 && claim > 1e5 * bytes)
+        return tb_fail(err, TB_EFORMAT, "%s: claims %d x %d samples, but its %d %s only %.0f bytes (corrupt?)",
+                       path, dem->width, dem->height, nfiles, nfiles == 1 ? "file holds" : "files hold", bytes);
+    return TB_OK;
+}
+
 static tb_status gdal_read(GDALDatasetH ds, const char *path, tb_dem *dem, int header_only, int band,
                            tb_error *err)
 {
@@ -144,6 +169,8 @@ static tb_status gdal_read(GDALDatasetH ds, const char *path, tb_dem *dem, int h
     gdal_scale(ds, dem);
     if (header_only)
         return TB_OK;
+    if ((st = gdal_size_plausible(ds, path, dem, err)) != TB_OK)
+        return st;
     if ((st = tb_dem_alloc(dem, dem->width, dem->height, path, err)) != TB_OK)
         return st;
     int bx = 0, by = 0;
