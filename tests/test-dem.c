@@ -46,11 +46,6 @@ static void write_prefix(const char *src, const char *dst, size_t keep)
 }
 
 
-static void remove_tmpdir_at_exit(void)
-{
-    tb_test_remove_tree(tmpdir);
-}
-
 static int same_samples(const tb_dem *a, const tb_dem *b)
 {
     if (a->width != b->width || a->height != b->height)
@@ -1309,9 +1304,7 @@ static void test_procedural(void)
 
 int main(void)
 {
-    snprintf(tmpdir, sizeof tmpdir, "/tmp/tb-test-dem-XXXXXX");
-    CHECK(mkdtemp(tmpdir) != NULL);
-    atexit(remove_tmpdir_at_exit); /* also after a failed CHECK (exit(1)) */
+    tb_test_make_tmpdir(tmpdir, sizeof tmpdir, "dem");
 
     test_alloc_limits();
     test_synth_tiff_layouts();

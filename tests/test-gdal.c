@@ -21,8 +21,6 @@
 
 static char tmpdir[64];
 
-static void remove_tmpdir_at_exit(void) { tb_test_remove_tree(tmpdir); }
-
 static const char *tmp_path(char *buf, size_t n, const char *name)
 {
     snprintf(buf, n, "%s/%s", tmpdir, name);
@@ -496,9 +494,7 @@ static int test_vrt_mosaic(void)
 /* --synthetic: the hand-made files alone (test-valgrind.sh runs that). */
 int main(int argc, char **argv)
 {
-    snprintf(tmpdir, sizeof tmpdir, "/tmp/tb-test-gdal-XXXXXX");
-    CHECK(mkdtemp(tmpdir) != NULL);
-    atexit(remove_tmpdir_at_exit);
+    tb_test_make_tmpdir(tmpdir, sizeof tmpdir, "gdal");
     CHECK(tb_dem_gdal_version() != NULL);
     test_ascii_grid();
     test_vrt();

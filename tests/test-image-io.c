@@ -25,11 +25,6 @@ static const char *tmp_path(char *buf, size_t n, const char *name)
     return buf;
 }
 
-static void cleanup(void)
-{
-    tb_test_remove_tree(tmpdir);
-}
-
 /* Entries in dir other than . and .. */
 static int count_entries(const char *dir)
 {
@@ -342,9 +337,7 @@ static void test_check_writable(void)
 
 int main(void)
 {
-    snprintf(tmpdir, sizeof tmpdir, "/tmp/tb-test-image-io-XXXXXX");
-    CHECK(mkdtemp(tmpdir) != NULL);
-    atexit(cleanup);
+    tb_test_make_tmpdir(tmpdir, sizeof tmpdir, "image-io");
     test_png_roundtrip(7, 5);
     test_png_roundtrip(1600, 900);
     test_tiff_roundtrip(7, 5);

@@ -25,11 +25,6 @@
 
 static char tmpdir[64];
 
-static void remove_tmpdir_at_exit(void)
-{
-    tb_test_remove_tree(tmpdir);
-}
-
 /* "<tmpdir>/<sub>/<name>" (sub may be NULL); makes <tmpdir>/<sub>. */
 static const char *tmp_file(char *buf, size_t n, const char *sub, const char *name)
 {
@@ -722,9 +717,7 @@ static int test_real_california(void)
 
 int main(void)
 {
-    snprintf(tmpdir, sizeof tmpdir, "/tmp/tb-test-mosaic-XXXXXX");
-    CHECK(mkdtemp(tmpdir) != NULL);
-    atexit(remove_tmpdir_at_exit); /* also after a failed CHECK (exit(1)) */
+    tb_test_make_tmpdir(tmpdir, sizeof tmpdir, "mosaic");
 
     test_synth_srtm();
     test_srtm_errors();

@@ -22,11 +22,6 @@
 
 static char tmpdir[64];
 
-static void remove_tmpdir_at_exit(void)
-{
-    tb_test_remove_tree(tmpdir);
-}
-
 static int same_sample(float a, float b)
 {
     return a == b || (isnan(a) && isnan(b));
@@ -606,9 +601,7 @@ static int test_real_california(void)
 
 int main(void)
 {
-    snprintf(tmpdir, sizeof tmpdir, "/tmp/tb-test-pyramid-XXXXXX");
-    CHECK(mkdtemp(tmpdir) != NULL);
-    atexit(remove_tmpdir_at_exit); /* also after a failed CHECK (exit(1)) */
+    tb_test_make_tmpdir(tmpdir, sizeof tmpdir, "pyramid");
 
     test_synthetic();
     test_mosaic_source();

@@ -29,6 +29,31 @@ static inline void tb_test_remove_tree(const char *dir)
     rmdir(dir);
 }
 
+/* The scratch folder tb_test_make_tmpdir made, for its exit handler. */
+static inline char **tb_test_tmpdir_slot(void)
+{
+    static char *dir;
+    return &dir;
+}
+
+static inline void tb_test_tmpdir_cleanup(void)
+{
+    if (*tb_test_tmpdir_slot()) tb_test_remove_tree(*tb_test_tmpdir_slot());
+}
+
+/* Makes /tmp/tb-test-<name>-XXXXXX in dir (n bytes), removed at exit, also
+ * after a failed CHECK (exit(1)). */
+static inline void tb_test_make_tmpdir(char *dir, size_t n, const char *name)
+{
+    snprintf(dir, n, "/tmp/tb-test-%s-XXXXXX", name);
+    if (!mkdtemp(dir)) {
+        fprintf(stderr, "cannot make %s\n", dir);
+        exit(1);
+    }
+    *tb_test_tmpdir_slot() = dir;
+    atexit(tb_test_tmpdir_cleanup);
+}
+
 /* Writes n bytes to path (the test fails if it cannot). */
 static inline void tb_test_write_bytes(const char *path, const void *data, size_t n)
 {

@@ -451,6 +451,15 @@ tb_status tb_mosaic_load(const tb_mosaic *m, tb_dem *dem, tb_error *err)
         tb_dem_free(dem);
         return st;
     }
+    tb_mosaic_describe(m, dem);
+    tb_dem_update_stats(dem);
+    return TB_OK;
+}
+
+void tb_mosaic_describe(const tb_mosaic *m, tb_dem *dem)
+{
+    dem->width = m->width;
+    dem->height = m->height;
     dem->sx = m->sx;
     dem->sy = m->sy;
     dem->sz = m->sz;
@@ -466,8 +475,6 @@ tb_status tb_mosaic_load(const tb_mosaic *m, tb_dem *dem, tb_error *err)
     dem->dx = m->dx;
     dem->dy = m->dy;
     dem->geographic = m->geographic;
-    tb_dem_update_stats(dem);
-    return TB_OK;
 }
 
 void tb_mosaic_close(tb_mosaic *m)

@@ -62,6 +62,10 @@ tb_status tb_mosaic_open_dir(const char *dir, tb_mosaic *m, tb_error *err);
  * and one tile). Errors name the tile, as its loader says. */
 tb_status tb_mosaic_read_window(const tb_mosaic *m, int x0, int y0, int w, int h, float *out, tb_error *err);
 
+/* The mosaic's header as a DEM's: size, scales, format, sample type,
+ * nodata and origin; h, the statistics and the note are left alone. */
+void tb_mosaic_describe(const tb_mosaic *m, tb_dem *dem);
+
 /* The whole mosaic as one DEM (tb_dem_alloc's limits apply): samples,
  * scales, format, statistics; the tiles' loader notes, each with its file,
  * in dem->note. On failure dem is left zeroed. */
