@@ -360,7 +360,7 @@ static tb_status setup(micro *m, const opts *o, const tb_dem *dem, tb_error *err
     /* Every stage timed on its own reads this view; full frames upload the same. */
     if ((s = tb_renderer_view(&m->r, &m->cam, m->rp.sun, err))) return s;
     m->sp = (tb_split_params){.frame = m->r.frame, .w = IMG_W, .h = IMG_H, .tau = TAU, .lod_factor = LOD_FACTOR};
-    s = tb_cl_build(&m->cl, "microbench", "", &m->prog, err);
+    s = tb_cl_build(&m->cl, "microbench", tb_terrain_options(&m->r.terrain), &m->prog, err);
     if (!s) s = tb_cl_kernel(m->prog, "mb_copy", "microbench", &m->k_copy, err);
     if (!s) s = tb_cl_kernel(m->prog, "mb_cell_test", "microbench", &m->k_cell, err);
     if (!s) s = alloc_host(m, err);
@@ -420,9 +420,10 @@ static tb_status run_mipmap(micro *m, int arg, double *dev, tb_error *err)
 static double mipmap_bytes(const tb_mipmap *mm, const tb_terrain *t)
 {
     int f = mm->first;
-    double b = 4.0 * t->W * t->H + 4.0 * mm->cw[f] * mm->ch[f];
+    double size = t->z16 ? 2.0 : 4.0;
+    double b = size * t->W * t->H + size * mm->cw[f] * mm->ch[f];
     for (int k = f + 1; k < mm->nlevels; k++)
-        b += 4.0 * ((double)mm->cw[k - 1] * mm->ch[k - 1] + (double)mm->cw[k] * mm->ch[k]);
+        b += size * ((double)mm->cw[k - 1] * mm->ch[k - 1] + (double)mm->cw[k] * mm->ch[k]);
     return b;
 }
 
@@ -438,11 +439,17 @@ static tb_status check_mipmap(micro *m, results *res, tb_error *err)
     const tb_mipmap *mm = &m->r.mip;
     int f = mm->first, step = 1 << f;
     size_t cw = (size_t)mm->cw[f], ch = (size_t)mm->ch[f], W = (size_t)t->W, H = (size_t)t->H, bad = 0;
+    size_t zbytes = t->z16 ? sizeof(cl_short) : sizeof(float);
     float *z = malloc(W * H * sizeof *z), *l0 = malloc(cw * ch * sizeof *l0), top = -INFINITY;
     tb_status s = z && l0 ? TB_OK : tb_fail(err, TB_ENOMEM, "mipmap check: cannot allocate the levels");
-    cl_int e = s ? CL_SUCCESS : clEnqueueReadBuffer(m->cl.queue, t->z, CL_TRUE, 0, W * H * sizeof *z, z, 0, NULL, NULL);
+    cl_int e = s ? CL_SUCCESS : clEnqueueReadBuffer(m->cl.queue, t->z, CL_TRUE, 0, W * H * zbytes, z, 0, NULL, NULL);
     if (e != CL_SUCCESS)
         s = tb_fail(err, TB_ECL, "mipmap check: clEnqueueReadBuffer(heights) failed: %s", tb_cl_error_name(e));
+    /* Shorts decoded as the kernels decode them (common.h), last first: in place. */
+    for (size_t i = W * H; t->z16 && !s && i-- > 0;) {
+        cl_short q = ((const cl_short *)z)[i];
+        z[i] = q == -32768 ? NAN : (float)q * t->zq;
+    }
     if (!s) s = tb_mipmap_read(&m->cl, mm, f, l0, err);
     if (!s) s = tb_mipmap_read(&m->cl, mm, mm->nlevels - 1, &top, err);
     for (size_t j = 0; j < ch && !s; j++)
@@ -789,7 +796,7 @@ static tb_status run_floor(micro *m, int arg, double *dev, tb_error *err)
 {
     const tb_terrain *t = &m->r.terrain;
     int w = IMG_W, h = IMG_H;
-    tb_status s = tb_cl_args(m->k_cell, "floor", err, 10, sizeof(cl_mem), &t->z, sizeof(int), &t->W, sizeof(int), &t->H,
+    tb_status s = tb_cl_args(m->k_cell, "floor", err, 11, sizeof(cl_mem), &t->z, sizeof(float), &t->zq, sizeof(int), &t->W, sizeof(int), &t->H,
                              sizeof(cl_mem), &m->r.frame, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem),
                              &m->near_t, sizeof(float), &t->zmin, sizeof(float), &t->zmax, sizeof(cl_mem),
                              &m->cell_out);

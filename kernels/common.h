@@ -134,10 +134,43 @@ TB_LANE_RAYS(16)
  * components, which LLVM turns into a gather instruction where the target
  * has one; through a private array it went by the stack, 1.5x slower. */
 #define TB_GATHER8(type, p, i) \
-    ((type##8)(p[i.s0], p[i.s1], p[i.s2], p[i.s3], p[i.s4], p[i.s5], p[i.s6], p[i.s7]))
+    ((TB_CAT(type, 8))(p[i.s0], p[i.s1], p[i.s2], p[i.s3], p[i.s4], p[i.s5], p[i.s6], p[i.s7]))
 #define TB_GATHER16(type, p, i)                                                                \
-    ((type##16)(p[i.s0], p[i.s1], p[i.s2], p[i.s3], p[i.s4], p[i.s5], p[i.s6], p[i.s7], p[i.s8], \
+    ((TB_CAT(type, 16))(p[i.s0], p[i.s1], p[i.s2], p[i.s3], p[i.s4], p[i.s5], p[i.s6], p[i.s7], p[i.s8], \
                 p[i.s9], p[i.sa], p[i.sb], p[i.sc], p[i.sd], p[i.se], p[i.sf]))
+/* The device's heights (host/stages/terrain.h). With TB_Z16 a sample is a
+ * short q standing for z = q * zq, and -32768 for nodata: half the bytes of
+ * float, for the integer DEMs most sources are; otherwise a float z, NaN for
+ * nodata. Every stage reads them through these, so that all walks see one
+ * surface. tb_zdec decodes one sample, TB_ZDECN a vector of N. */
+#ifdef TB_Z16
+#define tb_zs short /* a macro, not a typedef: TB_GATHER pastes vector types from it */
+#define TB_Z_NODATA (-32768)
+__attribute__((always_inline)) float tb_zdec(short q, float zq)
+{
+    return q == TB_Z_NODATA ? NAN : (float)q * zq;
+}
+/* A max mipmap value (kernels/mipmap.cl) is stored like a height; -inf
+ * (every sample below is nodata) is the nodata code there. TB_ZMAX is the
+ * max of two stored values, dropping nodata. */
+__attribute__((always_inline)) float tb_mipdec(short q, float zq)
+{
+    return q == TB_Z_NODATA ? -INFINITY : (float)q * zq;
+}
+#define TB_ZMAX(a, b) max(a, b) /* nodata is the smallest short */
+#define TB_ZVOID ((short)TB_Z_NODATA)
+#define TB_ZDECN(N, q, zq)                                               \
+    select(TB_CAT(convert_float, N)(q) * (zq), (TB_CAT(float, N))(NAN), \
+           TB_CAT(convert_int, N)(q) == (TB_CAT(int, N))(TB_Z_NODATA))
+#else
+#define tb_zs float
+#define tb_zdec(q, zq) (q)
+#define tb_mipdec(q, zq) (q)
+#define TB_ZMAX(a, b) fmax(a, b) /* fmax returns the other operand for a NaN */
+#define TB_ZVOID (-INFINITY)
+#define TB_ZDECN(N, q, zq) (q)
+#endif
+
 #define TB_CAT_(a, b) a##b
 #define TB_CAT(a, b) TB_CAT_(a, b)
 

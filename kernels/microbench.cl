@@ -24,7 +24,7 @@ kernel void mb_copy(global const float4 *src, global float4 *dst, uint n)
  * cast's own work, which is what the floor is the measure of. Sixteen pixels
  * of a row per work-item in float16 lanes with gathered heights, as the lane
  * walks of A and B run (raycast_lanes), so that it is their floor. */
-kernel void mb_cell_test(global const float *z, int W, int H, constant tb_frame *frame, int w, int h,
+kernel void mb_cell_test(global const tb_zs *z, float zq, int W, int H, constant tb_frame *frame, int w, int h,
                          global const float *near_t, float zmin, float zmax, global float *out)
 {
     int px0 = 16 * (int)get_global_id(0), py = get_global_id(1);
@@ -56,8 +56,8 @@ kernel void mb_cell_test(global const float *z, int W, int H, constant tb_frame 
 
     long16 s00 = convert_long16(c) * W + convert_long16(a);
     long16 s10 = s00 + 1, s01 = s00 + W, s11 = s00 + W + 1;
-    float16 h00 = TB_GATHER16(float, z, s00), h10 = TB_GATHER16(float, z, s10);
-    float16 h01 = TB_GATHER16(float, z, s01), h11 = TB_GATHER16(float, z, s11);
+    float16 h00 = TB_ZDECN(16, TB_GATHER16(tb_zs, z, s00), zq), h10 = TB_ZDECN(16, TB_GATHER16(tb_zs, z, s10), zq);
+    float16 h01 = TB_ZDECN(16, TB_GATHER16(tb_zs, z, s01), zq), h11 = TB_ZDECN(16, TB_GATHER16(tb_zs, z, s11), zq);
     float16 qx = r.ox + t_in * r.dx, qy = r.oy + t_in * r.dy, qz = r.oz + t_in * r.dz;
     float16 s0 = qx - fa, q0 = qy - fc;
     float16 bb = h10 - h00, cc = h01 - h00, ee = h00 - h10 - h01 + h11;

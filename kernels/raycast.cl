@@ -37,7 +37,7 @@ __attribute__((always_inline)) int tb_start_cell(float x, float dir, int m, int 
 }
 
 /* Sample (u, v) of the device DEM (row v = 0 south). */
-#define TB_Z(u, v) z[(size_t)(v) * W + (u)]
+#define TB_Z(u, v) tb_zdec(z[(size_t)(v) * W + (u)], g.zq)
 
 /* What a walk carries from cell to cell: the sign of the ray's height above
  * the surface where it left the last non-void cell. */
@@ -53,7 +53,8 @@ typedef struct tb_hit {
 
 /* The terrain as the walks see it. */
 typedef struct tb_grid {
-    global const float *z;
+    global const tb_zs *z;
+    float zq; /* the heights' scale (common.h) */
     int W, cw0, ch0;
 } tb_grid;
 
@@ -63,7 +64,7 @@ typedef struct tb_grid {
 __attribute__((always_inline)) int tb_cell_test(tb_grid g, int m, int a, int c, int skip, float3 o, float3 d, float t_in, float t_out,
                  int first, int last, tb_carry *cr, tb_hit *hit)
 {
-    global const float *z = g.z;
+    global const tb_zs *z = g.z;
     int W = g.W;
     int u0 = a << m, u1 = min((a + 1) << m, g.cw0);
     int v0 = c << m, v1 = min((c + 1) << m, g.ch0);
@@ -169,7 +170,7 @@ __attribute__((always_inline)) tb_exit tb_cell_exit(int m, int a, int c, int cw0
  * the node (and goes up a level when it leaves the parent too), otherwise it
  * descends; at the region's cast level (the level map: the same LOD rule as
  * A) it tests the cell. levels[k] = (offset, cw, ch) of mip level k. */
-__attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const float *mip, global const uint4 *levels, int nlev,
+__attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const tb_zs *mip, global const uint4 *levels, int nlev,
                    global const int *levelmap, int map_w, int map_h, int ltau, float3 o, float3 d,
                    float t_start, float t_end, uint *nsteps, tb_hit *hit)
 {
@@ -190,7 +191,7 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const float 
         float t_out = e.t_out;
         int last = e.last;
         if (k > mt) {
-            float M = mip[lv.x + (uint)j * lv.y + (uint)i];
+            float M = tb_mipdec(mip[lv.x + (uint)j * lv.y + (uint)i], g.zq);
             float z_lo = fmin(o.z + t * d.z, o.z + t_out * d.z);
             float tol = 4.0f * FLT_EPSILON * (fabs(o.z) + fabs(t * d.z) + fabs(M));
             if (M == -INFINITY) {
@@ -250,11 +251,11 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const float 
 #define lray_box TB_CAT(tb_ray_box, TB_LANES)
 
 /* Sample (u, v) of each lane; a lane outside `live` reads sample 0. */
-__attribute__((always_inline)) lfloat tb_gather_z(global const float *z, int W, lint u, lint v, lint live)
+__attribute__((always_inline)) lfloat tb_gather_z(global const tb_zs *z, float zq, int W, lint u, lint v, lint live)
 {
     TB_CAT(long, TB_LANES) i = TB_CAT(convert_long, TB_LANES)(select((lint)(0), v, live)) * W +
                                TB_CAT(convert_long, TB_LANES)(select((lint)(0), u, live));
-    return TB_CAT(TB_GATHER, TB_LANES)(float, z, i);
+    return TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, z, i), zq);
 }
 
 /* tb_start_cell, lane by lane. */
@@ -280,10 +281,10 @@ __attribute__((always_inline)) lint tb_map_level_l(global const int *levelmap, i
 }
 #endif
 
-kernel void raycast_lanes(global const float *z, int W, int H, constant tb_frame *frame, int w, int h,
+kernel void raycast_lanes(global const tb_zs *z, float zq, int W, int H, constant tb_frame *frame, int w, int h,
                           global const int *entry_box, global const float *entry_t,
                           global const int *levelmap, int map_w, int ltau,
-                          global const float *mip, global const uint4 *levels, int nlev, float march_step,
+                          global const tb_zs *mip, global const uint4 *levels, int nlev, float march_step,
                           float zmin, float zmax, global float *surf, global float *depth, global uint *steps)
 {
     int px0 = TB_LANES * (int)get_global_id(0), py = get_global_id(1);
@@ -356,8 +357,8 @@ kernel void raycast_lanes(global const float *z, int W, int H, constant tb_frame
         lint crossed = select(select(v0, v1, dy > 0.0f), select(u0, u1, dx > 0.0f), step_u);
 
         /* tb_cell_test: a hole breaks the carry; the min/max cull; the patch. */
-        lfloat h00 = tb_gather_z(z, W, u0, v0, walking), h10 = tb_gather_z(z, W, u1, v0, walking);
-        lfloat h01 = tb_gather_z(z, W, u0, v1, walking), h11 = tb_gather_z(z, W, u1, v1, walking);
+        lfloat h00 = tb_gather_z(z, zq, W, u0, v0, walking), h10 = tb_gather_z(z, zq, W, u1, v0, walking);
+        lfloat h01 = tb_gather_z(z, zq, W, u0, v1, walking), h11 = tb_gather_z(z, zq, W, u1, v1, walking);
         lint hole = skip || isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11);
         have_prev = select(have_prev, (lint)(0), walking && hole);
         lfloat hmax = fmax(fmax(h00, h10), fmax(h01, h11)), hmin = fmin(fmin(h00, h10), fmin(h01, h11));
@@ -457,7 +458,7 @@ kernel void raycast_lanes(global const float *z, int W, int H, constant tb_frame
  * void cell; the gradient (per grid unit) in *hs, *hq. */
 float tb_height_at(tb_grid g, float u, float v, float *hs, float *hq)
 {
-    global const float *z = g.z;
+    global const tb_zs *z = g.z;
     int W = g.W;
     int a = clamp((int)floor(u), 0, g.cw0 - 1), c = clamp((int)floor(v), 0, g.ch0 - 1);
     float s = u - (float)a, q = v - (float)c;
@@ -509,10 +510,10 @@ int tb_walk_march(tb_grid g, float step, float3 o, float3 d, float t_start, floa
 /* C and march: one ray per work-item. Writes the hit's distance from the eye
  * (inf on a miss), the surface there for the shade stage (height above zref,
  * gradient per grid unit) and the steps taken. */
-kernel void raycast(global const float *z, int W, int H, constant tb_frame *frame, int w, int h,
+kernel void raycast(global const tb_zs *z, float zq, int W, int H, constant tb_frame *frame, int w, int h,
                     global const int *entry_box, global const float *entry_t,
                     global const int *levelmap, int map_w, int ltau,
-                    global const float *mip, global const uint4 *levels, int nlev, float march_step,
+                    global const tb_zs *mip, global const uint4 *levels, int nlev, float march_step,
                     float zmin, float zmax, global float *surf, global float *depth, global uint *steps)
 {
     int px = get_global_id(0), py = get_global_id(1);
@@ -520,7 +521,7 @@ kernel void raycast(global const float *z, int W, int H, constant tb_frame *fram
     size_t pix = (size_t)py * w + px;
     tb_ray ray = tb_pixel_ray(frame, px, py, w, h);
     float3 o = ray.o, d = ray.d;
-    tb_grid g = {z, W, W - 1, H - 1};
+    tb_grid g = {z, zq, W, W - 1, H - 1};
     int map_h = ((g.ch0 - 1) >> ltau) + 1;
 
     tb_hit hit = {INFINITY, 0.0f, 0.0f};

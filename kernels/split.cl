@@ -71,7 +71,7 @@ float tb_bottom_area(float3 lo, float3 hi, float16 cam, float16 proj, int w, int
  * counts[n + idx] = 1 if it is a leaf; flags[idx] = bit c for child c that
  * exists, TB_FLAG_LEAF for a leaf, 0 when dropped. */
 kernel void split_classify(global const int2 *nodes, uint n, int k,
-                           global const float *mip, uint off_k, int cwk,
+                           global const tb_zs *mip, float zq, uint off_k, int cwk,
                            uint off_c, int cwc, int chc,
                            int cw0, int ch0, float zmin,
                            constant tb_frame *frame, int w, int h,
@@ -81,7 +81,7 @@ kernel void split_classify(global const int2 *nodes, uint n, int k,
     uint idx = get_global_id(0);
     if (idx >= n) return;
     int2 nd = nodes[idx];
-    float zmax = mip[off_k + (size_t)nd.y * cwk + nd.x];
+    float zmax = tb_mipdec(mip[off_k + (size_t)nd.y * cwk + nd.x], zq);
     float3 lo, hi;
     tb_node_box(k, nd.x, nd.y, cw0, ch0, zmin, zmax, &lo, &hi);
 
@@ -92,7 +92,7 @@ kernel void split_classify(global const int2 *nodes, uint n, int k,
         if (split) {
             for (int c = 0; c < 4; c++) {
                 int ci = 2 * nd.x + (c & 1), cj = 2 * nd.y + (c >> 1);
-                if (ci < cwc && cj < chc && mip[off_c + (size_t)cj * cwc + ci] != -INFINITY) {
+                if (ci < cwc && cj < chc && mip[off_c + (size_t)cj * cwc + ci] != TB_ZVOID) {
                     flag |= 1u << c;
                     nchild++;
                 }
@@ -110,7 +110,7 @@ kernel void split_classify(global const int2 *nodes, uint n, int k,
  * leaves (k, i, j, m) and boxes (lo.xyz, m, hi.xyz, k) from leaf_base on. */
 kernel void split_scatter(global const int2 *nodes, uint n, int k,
                           global const uchar *flags, global const uint *scan,
-                          global const float *mip, uint off_k, int cwk,
+                          global const tb_zs *mip, float zq, uint off_k, int cwk,
                           int cw0, int ch0, float zmin, int ltau,
                           global int2 *next, global int4 *leaves, global float8 *boxes,
                           uint leaf_base)
@@ -123,7 +123,7 @@ kernel void split_scatter(global const int2 *nodes, uint n, int k,
         uint slot = leaf_base + scan[n + idx] - scan[n];
         int m = max(0, k - ltau);
         float3 lo, hi;
-        tb_node_box(k, nd.x, nd.y, cw0, ch0, zmin, mip[off_k + (size_t)nd.y * cwk + nd.x], &lo, &hi);
+        tb_node_box(k, nd.x, nd.y, cw0, ch0, zmin, tb_mipdec(mip[off_k + (size_t)nd.y * cwk + nd.x], zq), &lo, &hi);
         leaves[slot] = (int4)(k, nd.x, nd.y, m);
         boxes[slot] = (float8)(lo, (float)m, hi, (float)k);
     } else if (flag) {

@@ -25,7 +25,7 @@ static int scalar_kernels(tb_cl *cl, const tb_dem *dem)
     tb_mipmap mm;
     tb_scan sc;
     double ms = 0;
-    if (tb_terrain_upload(cl, dem, 1, 1, 1, &t, &err) || tb_mipmap_build(cl, &t, 1, &mm, &ms, &err) ||
+    if (tb_terrain_upload(cl, dem, 1, 1, 1, TB_HEIGHTS_AUTO, &t, &err) || tb_mipmap_build(cl, &t, 1, &mm, &ms, &err) ||
         tb_scan_init(cl, &sc, &err)) {
         fprintf(stderr, "%s\n", err.msg);
         return 1;

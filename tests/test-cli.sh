@@ -38,6 +38,7 @@ expect 2 "--tau: 3 is not a power of two" -- render --tau 3 -o "$tmp/out.png"
 expect 2 "--tau"                      -- render --tau 0 -o "$tmp/out.png"
 expect 2 "--method: 'fast' is not boxes, plain, maxmip or march" -- render --method fast -o "$tmp/out.png"
 expect 2 "--eye: '1,2' is not three"  -- render --eye 1,2 --at 0,0,0 -o "$tmp/out.png"
+expect 2 "--heights: int8 is neither auto nor float32" -- render --heights int8 -o "$tmp/out.png"
 expect 2 "--eye: .* not three"        -- render --eye 1,2,3,4 --at 0,0,0 -o "$tmp/out.png"
 expect 2 "--at: .* not three"         -- render --eye 1,2,3 --at a,b,c -o "$tmp/out.png"
 expect 2 "--eye and --at go together" -- render --eye 1,2,3 -o "$tmp/out.png"
@@ -157,6 +158,16 @@ if [ -f "$data/pyhgtmap/N43E006.hgt" ]; then
     expect 0 "" -- info "$data/pyhgtmap/N43E006.hgt"
     if grep -q "1201 x 1201" "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: info size"; fi
     expect 0 "" -- render "$data/pyhgtmap/N43E006.hgt" $small -o "$tmp/ok.png"
+    # Integer heights go to the device in 16 bits; at sz = 1 that is the
+    # float32 surface exactly: the same depth and colours, byte for byte.
+    for h in auto float32; do
+        expect 0 "" -- render "$data/pyhgtmap/N43E006.hgt" --heights $h $small --stats --depth "$tmp/h_$h.tif" -o "$tmp/h_$h.png"
+        cp "$tmp/stdout" "$tmp/h_$h.json"
+    done
+    if grep -q '"heights": "int16"' "$tmp/h_auto.json" && grep -q '"heights": "float32"' "$tmp/h_float32.json" &&
+       cmp -s "$tmp/h_auto.tif" "$tmp/h_float32.tif" && cmp -s "$tmp/h_auto.png" "$tmp/h_float32.png"; then
+        pass=$((pass + 1))
+    else fail=$((fail + 1)); echo "FAIL: --heights auto (int16) against float32 on N43E006.hgt"; fi
 else
     echo "SKIP: $data/pyhgtmap/N43E006.hgt not found (set TERRABOX_DATA)"
 fi

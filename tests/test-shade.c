@@ -110,7 +110,7 @@ static void check_view(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, 
     tb_frame_consts fc = tl_read_view(r);
     double sun[3] = {fc.sun.s[0], fc.sun.s[1], fc.sun.s[2]};
     ref_camera rc = tl_to_ref_camera(cam);
-    float *grid = tl_grid(dem, 1, r->terrain.zref);
+    float *grid = tl_device_grid(dem, &r->terrain);
     long hits = 0, off1 = 0, bad = 0, worst = 0, bad_surf = 0;
     for (int py = 0; py < cam->h; py++)
         for (int px = 0; px < cam->w; px++) {

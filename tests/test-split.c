@@ -224,7 +224,7 @@ static void check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, 
     CHECK_INT_EQ(T.extra, 0);
     /* The boxes against the heights as the device stores them (DESIGN.md:
      * every z the kernels see is from zref). */
-    float *dgrid = tl_grid(dem, r->terrain.sz, r->terrain.zref);
+    float *dgrid = tl_device_grid(dem, &r->terrain);
     ref_terrain dt = {dem->width, dem->height, dgrid, r->terrain.sx, r->terrain.sy};
     ref_mipmap dm;
     CHECK(ref_mipmap_build(&dt, &dm) == 0);

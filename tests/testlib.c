@@ -108,6 +108,16 @@ float *tl_grid(const tb_dem *dem, double sz, double zref)
     return g;
 }
 
+float *tl_device_grid(const tb_dem *dem, const tb_terrain *t)
+{
+    if (!t->z16) return tl_grid(dem, t->sz, t->zref);
+    double base = rint(t->zref / t->sz);
+    float zq = (float)t->sz;
+    float *g = tl_grid(dem, 1, base);
+    for (size_t i = 0; i < (size_t)dem->width * dem->height; i++) g[i] = g[i] * zq; /* NaN stays NaN */
+    return g;
+}
+
 void tl_scene_open(tl_scene *s, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, const char *name)
 {
     tb_error err = {0};

@@ -29,6 +29,11 @@ int tl_dem_shared(tb_dem *dem, const char *rel);
  * flipped (row 0 south). */
 float *tl_grid(const tb_dem *dem, double sz, double zref);
 
+/* The heights as terrain t stores them on the device, decoded (terrain.h):
+ * tl_grid(dem, sz, zref) for float heights; for 16-bit ones the float
+ * product (float)(h - zref / sz) * (float)sz. */
+float *tl_device_grid(const tb_dem *dem, const tb_terrain *t);
+
 /* One DEM on the device (a renderer) and in the reference's view of it (its
  * world grid and max mipmap), for the tests that compare the two. */
 typedef struct tl_scene {

@@ -48,6 +48,9 @@ void tb_cli_render_help(FILE *out)
           "                       F * tau^2 pixels (default 4)\n"
           "  --no-lod             boxes of tau x tau texels of the full-resolution DEM\n"
           "                       everywhere: the exact image\n"
+          "  --heights H          auto: 16-bit heights on the device where every sample\n"
+          "                       is an integer within a span of 65534 (default); float32:\n"
+          "                       always float (twice the memory; for comparisons)\n"
           "\n"
           "Camera path:\n"
           "  --path FILE          render every frame of a camera path (docs/PATHS.md): --frames\n"
@@ -103,7 +106,8 @@ static tb_status parse_range(const char *text, int *first, int *last, tb_error *
 
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
-    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT
+    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT,
+    O_HEIGHTS
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -123,7 +127,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"band", required_argument, 0, O_BAND}, {"loader", required_argument, 0, O_LOADER},
         {"frame-range", required_argument, 0, O_RANGE}, {"exaggeration", required_argument, 0, 'z'},
         {"sun-azimuth", required_argument, 0, O_SUN_AZ}, {"sun-altitude", required_argument, 0, O_SUN_ALT},
-        {0, 0, 0, 0}};
+        {"heights", required_argument, 0, O_HEIGHTS}, {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
     o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
                                    .sun = {0, 0, 1}}; /* set from --sun-* below */
@@ -151,6 +155,11 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         case O_NO_OUTPUT: o->no_output = 1; break;
         case O_BAND: s = tb_arg_int("--band", optarg, 1, 65535, &o->band, err); break;
         case O_LOADER: s = tb_dem_loader_parse(optarg, &o->loader, err); break;
+        case O_HEIGHTS:
+            if (!strcmp(optarg, "auto")) o->heights = TB_HEIGHTS_AUTO;
+            else if (!strcmp(optarg, "float32")) o->heights = TB_HEIGHTS_FLOAT;
+            else s = tb_fail(err, TB_EUSAGE, "--heights: %s is neither auto nor float32", optarg);
+            break;
         case 'z':
             s = tb_arg_double("--exaggeration", optarg, &o->exaggeration, err);
             if (!s && !(o->exaggeration > 0 && o->exaggeration <= 1e6))

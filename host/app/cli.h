@@ -28,6 +28,7 @@ typedef struct tb_render_opts {
     int first, last, has_range;      /* --frame-range A:B of a --path (inclusive) */
     int band;                        /* --band N of a multi-band TIFF; 0 when not given */
     tb_dem_loader loader;            /* --loader auto|builtin|gdal */
+    tb_heights heights;              /* --heights auto|float32 */
     int stats;
     int help;
 } tb_render_opts;

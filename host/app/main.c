@@ -203,7 +203,7 @@ static int cmd_render(int argc, char **argv)
     }
     if ((s = tb_cl_open(&cl, o.device, &err))) goto done;
     have_cl = 1;
-    if ((s = tb_renderer_init(&r, &cl, &dem, sx, sy, sz, &err))) goto done;
+    if ((s = tb_renderer_init_heights(&r, &cl, &dem, sx, sy, sz, o.heights, &err))) goto done;
     have_r = 1;
     if (o.path) {
         tb_flight_opts fo = {.out_dir = o.no_output ? NULL : o.out, .nframes = o.frames, .first = o.first, .last = o.last,
@@ -278,12 +278,13 @@ static int cmd_render(int argc, char **argv)
                "\"march_step\": %g, \"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
                "\"hit_fraction\": %.6f, \"steps_mean\": %.3f, \"steps_max\": %u, \"frame_ms\": %.3f, "
                "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"mipmap_ms\": %.3f, "
-               "\"dem_mib\": %.1f, \"frame_mib\": %.1f, \"peak_rss_mib\": %.1f}\n",
+               "\"dem_mib\": %.1f, \"frame_mib\": %.1f, \"heights\": \"%s\", \"peak_rss_mib\": %.1f}\n",
                dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
                o.params.no_lod ? "true" : "false", o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.binned, st.split_passes,
                (double)hits / npix, sum / npix, smax, median(ms, o.frames), median(ms + o.frames, o.frames),
                median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames),
-               median(ms + 4 * o.frames, o.frames), r.mipmap_ms, dem_bytes / 1048576.0, frame_bytes / 1048576.0, peak_rss_mib());
+               median(ms + 4 * o.frames, o.frames), r.mipmap_ms, dem_bytes / 1048576.0, frame_bytes / 1048576.0,
+               tb_terrain_format(&r.terrain), peak_rss_mib());
     }
 done:
     if (s) rc = fail(&err);

@@ -10,7 +10,7 @@ tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, int level0, tb_mipmap 
     memset(mm, 0, sizeof *mm);
     mm->top = -INFINITY;
     if (t->W < 2 || t->H < 2) return TB_OK; /* no cells, no surface */
-    tb_status s = tb_cl_build(cl, "mipmap", "", &mm->prog, err);
+    tb_status s = tb_cl_build(cl, "mipmap", tb_terrain_options(t), &mm->prog, err);
     if (!s) s = tb_cl_kernel(mm->prog, "mip_base", STAGE, &mm->k_base, err);
     if (!s) s = tb_cl_kernel(mm->prog, "mip_reduce", STAGE, &mm->k_reduce, err);
     if (s) goto fail;
@@ -31,7 +31,9 @@ tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, int level0, tb_mipmap 
         if (k >= mm->first) total += (size_t)mm->cw[k] * (size_t)mm->ch[k];
     }
     size_t cap = 0;
-    s = tb_cl_reserve(cl, &mm->buf, &cap, total * sizeof(float), STAGE, err);
+    mm->z16 = t->z16;
+    mm->zq = t->zq;
+    s = tb_cl_reserve(cl, &mm->buf, &cap, total * (t->z16 ? sizeof(cl_short) : sizeof(cl_float)), STAGE, err);
     if (s) goto fail;
 
     {
@@ -69,9 +71,14 @@ tb_status tb_mipmap_read(tb_cl *cl, const tb_mipmap *mm, int k, float *out, tb_e
 {
     if (k < 0 || k >= mm->nlevels) return tb_fail(err, TB_EUSAGE, "%s: no level %d", STAGE, k);
     if (k < mm->first) return tb_fail(err, TB_EUSAGE, "%s: level %d is not stored (built without level 0)", STAGE, k);
-    TB_CL_TRY(clEnqueueReadBuffer(cl->queue, mm->buf, CL_TRUE, mm->offset[k] * sizeof(float),
-                                  (size_t)mm->cw[k] * mm->ch[k] * sizeof(float), out, 0, NULL, NULL),
+    size_t n = (size_t)mm->cw[k] * mm->ch[k], size = mm->z16 ? sizeof(cl_short) : sizeof(cl_float);
+    TB_CL_TRY(clEnqueueReadBuffer(cl->queue, mm->buf, CL_TRUE, mm->offset[k] * size, n * size, out, 0, NULL, NULL),
               STAGE, err);
+    /* Shorts decoded as the kernels decode them (tb_mipdec), last first: in place. */
+    for (size_t i = n; mm->z16 && i-- > 0;) {
+        cl_short q = ((const cl_short *)out)[i];
+        out[i] = q == -32768 ? -INFINITY : (float)q * mm->zq;
+    }
     return TB_OK;
 fail:
     return TB_ECL;

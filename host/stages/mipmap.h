@@ -10,7 +10,10 @@
 typedef struct tb_mipmap {
     cl_program prog;
     cl_kernel k_base, k_reduce;
-    cl_mem buf;                  /* the stored levels, level k (>= first) at offset[k] floats */
+    cl_mem buf;                  /* the stored levels, level k (>= first) at offset[k] values: floats, or
+                                    with z16 shorts coded as the terrain's heights, nodata = -inf */
+    int z16;
+    float zq;                    /* the terrain's (tb_terrain) */
     cl_mem levels;               /* cl_uint4 (offset, cw, ch, 0) per level, for kernels that walk levels;
                                     offset TB_MIP_NOT_STORED below first */
     int nlevels;                 /* 0 when the terrain has no cells */
@@ -28,7 +31,7 @@ typedef struct tb_mipmap {
  * split at tau >= 2 start from level 1 (tb_renderer builds it on demand). */
 tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, int level0, tb_mipmap *mm, double *ms, tb_error *err);
 
-/* Copies level k (cw[k] * ch[k] floats) to host memory; TB_EUSAGE for a
+/* Copies level k (cw[k] * ch[k] floats, decoded) to host memory; TB_EUSAGE for a
  * level not stored (k < first). */
 tb_status tb_mipmap_read(tb_cl *cl, const tb_mipmap *mm, int k, float *out, tb_error *err);
 

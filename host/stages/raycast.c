@@ -21,11 +21,20 @@ static int tb_walk_lanes(tb_walk walk)
 
 /* Each walk is its own program variant, built the first time a frame needs
  * it: a render with one method compiles one. */
-static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, cl_kernel *k, tb_error *err)
+static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, cl_kernel *k,
+                             tb_error *err)
 {
+    if (rc->k[walk] && rc->z16[walk] != t->z16) { /* another terrain's format */
+        clReleaseKernel(rc->k[walk]);
+        clReleaseProgram(rc->prog[walk]);
+        rc->k[walk] = NULL;
+        rc->prog[walk] = NULL;
+    }
     if (!rc->k[walk]) {
-        char opts[32];
-        snprintf(opts, sizeof opts, "-DTB_METHOD=%d -DTB_LANES=%d", (int)walk, TB_RAYCAST_LANES);
+        rc->z16[walk] = t->z16;
+        char opts[64];
+        snprintf(opts, sizeof opts, "-DTB_METHOD=%d -DTB_LANES=%d %s", (int)walk, TB_RAYCAST_LANES,
+                 tb_terrain_options(t));
         tb_status s = tb_cl_build(cl, "raycast", opts, &rc->prog[walk], err);
         if (!s) s = tb_cl_kernel(rc->prog[walk], tb_walk_lanes(walk) ? "raycast_lanes" : "raycast", STAGE, &rc->k[walk], err);
         if (s) return s;
@@ -38,7 +47,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
                          const tb_raycast_inputs *in, double *ms, tb_error *err)
 {
     cl_kernel k;
-    tb_status s0 = walk_kernel(cl, rc, walk, &k, err);
+    tb_status s0 = walk_kernel(cl, rc, walk, t, &k, err);
     if (s0) return s0;
     size_t npix = (size_t)w * h;
     tb_status s = tb_cl_reserve(cl, &rc->surf, &rc->surf_cap, 3 * npix * sizeof(cl_float), STAGE, err);
@@ -54,7 +63,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     tb_terrain_zrange(t, &zmin, &zmax);
     int W = t->W, H = t->H;
     if (t->zmin != t->zmin) W = H = 0;
-    s = tb_cl_args(k, STAGE, err, 20, sizeof(cl_mem), &t->z, sizeof(int), &W, sizeof(int), &H,
+    s = tb_cl_args(k, STAGE, err, 21, sizeof(cl_mem), &t->z, sizeof(float), &t->zq, sizeof(int), &W, sizeof(int), &H,
                    sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem), &a.entry_box,
                    sizeof(cl_mem), &a.entry_t, sizeof(cl_mem), &a.levelmap, sizeof(int), &a.map_w,
                    sizeof(int), &a.ltau, sizeof(cl_mem), &a.mip, sizeof(cl_mem), &a.levels, sizeof(int), &a.nlevels,

@@ -14,8 +14,9 @@ typedef enum { TB_WALK_BOXES = 0, TB_WALK_PLAIN = 1, TB_WALK_MAXMIP = 2, TB_WALK
 #define TB_RAYCAST_LANES 16
 
 typedef struct tb_raycast {
-    cl_program prog[TB_WALK_COUNT];  /* built on first use, with -DTB_METHOD */
+    cl_program prog[TB_WALK_COUNT];  /* built on first use, with -DTB_METHOD and the heights' format */
     cl_kernel k[TB_WALK_COUNT];
+    int z16[TB_WALK_COUNT];          /* the format each was built for (tb_terrain.z16) */
     /* surf: three planes of w x h floats, the hit's height above zref and the
      * surface gradient per grid unit in u and in v (the shade stage's input). */
     cl_mem surf, depth, steps, dummy;

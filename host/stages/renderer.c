@@ -35,12 +35,18 @@ static double now_ms(void)
 tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
                            tb_error *err)
 {
+    return tb_renderer_init_heights(r, cl, dem, sx, sy, sz, TB_HEIGHTS_AUTO, err);
+}
+
+tb_status tb_renderer_init_heights(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
+                                   tb_heights heights, tb_error *err)
+{
     memset(r, 0, sizeof *r);
     r->cl = cl;
-    tb_status s = tb_terrain_upload(cl, dem, sx, sy, sz, &r->terrain, err);
+    tb_status s = tb_terrain_upload(cl, dem, sx, sy, sz, heights, &r->terrain, err);
     if (!s) s = tb_mipmap_build(cl, &r->terrain, 0, &r->mip, &r->mipmap_ms, err);
     if (!s) s = tb_scan_init(cl, &r->scan, err);
-    if (!s) s = tb_split_init(cl, &r->split, err);
+    if (!s) s = tb_split_init(cl, &r->terrain, &r->split, err);
     if (!s) s = tb_raster_init(cl, &r->raster, err);
     if (!s) s = tb_raycast_init(cl, &r->raycast, err);
     if (!s) s = tb_shade_init(cl, &r->shade, err);

@@ -57,9 +57,13 @@ typedef struct tb_renderer {
     int w, h;             /* size of the last frame */
 } tb_renderer;
 
-/* Uploads dem with scales sx, sy, sz, builds the mipmap and every program. */
+/* Uploads dem with scales sx, sy, sz, builds the mipmap and every program;
+ * the heights stored as TB_HEIGHTS_AUTO chooses (tb_terrain_upload). */
 tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
                            tb_error *err);
+/* The same with the heights' storage chosen by the caller. */
+tb_status tb_renderer_init_heights(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
+                                   tb_heights heights, tb_error *err);
 
 /* Validates cam, packs the view for this terrain (with the sun for shading)
  * and uploads it for the next stages to run; tb_renderer_frame calls it. */

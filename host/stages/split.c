@@ -5,10 +5,10 @@
 
 static const char *STAGE = "split";
 
-tb_status tb_split_init(tb_cl *cl, tb_split *sp, tb_error *err)
+tb_status tb_split_init(tb_cl *cl, const tb_terrain *t, tb_split *sp, tb_error *err)
 {
     memset(sp, 0, sizeof *sp);
-    tb_status s = tb_cl_build(cl, "split", "", &sp->prog, err);
+    tb_status s = tb_cl_build(cl, "split", tb_terrain_options(t), &sp->prog, err);
     if (!s) s = tb_cl_kernel(sp->prog, "split_classify", STAGE, &sp->k_classify, err);
     if (!s) s = tb_cl_kernel(sp->prog, "split_scatter", STAGE, &sp->k_scatter, err);
     if (!s) s = tb_cl_kernel(sp->prog, "split_levelmap", STAGE, &sp->k_levelmap, err);
@@ -65,8 +65,8 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
         /* A level-0 pass has no children; its child-level arguments are unused. */
         int kc = k > 0 ? k - 1 : 0;
         cl_uint off_c = (cl_uint)mm->offset[kc];
-        s = tb_cl_args(sp->k_classify, STAGE, err, 20, sizeof(cl_mem), &cur, sizeof(cl_uint), &nn,
-                       sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
+        s = tb_cl_args(sp->k_classify, STAGE, err, 21, sizeof(cl_mem), &cur, sizeof(cl_uint), &nn,
+                       sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(float), &t->zq, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
                        sizeof(cl_uint), &off_c, sizeof(int), &mm->cw[kc], sizeof(int), &mm->ch[kc],
                        sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin,
                        sizeof(cl_mem), &p->frame, sizeof(int), &p->w,
@@ -91,9 +91,9 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
                                leaf_total * sizeof(cl_float8), STAGE, err);
         if (s) return s;
         cl_uint base = (cl_uint)leaf_total;
-        s = tb_cl_args(sp->k_scatter, STAGE, err, 16, sizeof(cl_mem), &cur, sizeof(cl_uint), &nn,
+        s = tb_cl_args(sp->k_scatter, STAGE, err, 17, sizeof(cl_mem), &cur, sizeof(cl_uint), &nn,
                        sizeof(int), &k, sizeof(cl_mem), &sp->flags, sizeof(cl_mem), &sp->counts,
-                       sizeof(cl_mem), &mm->buf, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
+                       sizeof(cl_mem), &mm->buf, sizeof(float), &t->zq, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
                        sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin, sizeof(int), &ltau,
                        sizeof(cl_mem), &sp->nodes[nxt], sizeof(cl_mem), &sp->leaves, sizeof(cl_mem), &sp->boxes,
                        sizeof(cl_uint), &base);

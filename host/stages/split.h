@@ -33,7 +33,7 @@ typedef struct tb_split {
     int passes;            /* levels visited in the last frame */
 } tb_split;
 
-tb_status tb_split_init(tb_cl *cl, tb_split *sp, tb_error *err);
+tb_status tb_split_init(tb_cl *cl, const tb_terrain *t, tb_split *sp, tb_error *err);
 
 /* Runs the loop for one frame; adds device time to *ms. */
 tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t, const tb_mipmap *mm,

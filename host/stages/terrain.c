@@ -30,12 +30,12 @@ static float select_kth(float *v, size_t n, size_t k)
     return v[k];
 }
 
-/* zref: the median of the non-nodata heights (of at most 2^20 evenly strided
- * samples; any value would be correct, this one is cheap). The median, not
- * the middle of the range: most heights then sit near 0, where float32 is
- * finest, also when a few extremes (a spike of 65535 on a plain of 0) would
- * pull the middle of the range far from the rest. */
-static tb_status median_height(const tb_dem *dem, double sz, double *zref, tb_error *err)
+/* The median of the non-nodata raw samples (of at most 2^20 evenly strided
+ * ones), times sz, is zref: any value would be correct, this one is cheap.
+ * The median, not the middle of the range: most heights then sit near 0,
+ * where float32 is finest, also when a few extremes (a spike of 65535 on a
+ * plain of 0) would pull the middle of the range far from the rest. */
+static tb_status median_sample(const tb_dem *dem, double *med, tb_error *err)
 {
     size_t n = (size_t)dem->width * dem->height, stride = n > (1u << 20) ? n / (1u << 20) : 1, m = 0;
     float *v = malloc((n / stride + 1) * sizeof *v);
@@ -45,56 +45,112 @@ static tb_status median_height(const tb_dem *dem, double sz, double *zref, tb_er
     /* A DEM whose strided samples are all nodata: any finite one will do. */
     for (size_t i = 0; m == 0 && i < n; i++)
         if (!isnan(dem->h[i])) v[m++] = dem->h[i];
-    *zref = m ? select_kth(v, m, (m - 1) / 2) * sz : 0;
+    *med = m ? select_kth(v, m, (m - 1) / 2) : 0;
     free(v);
     return TB_OK;
 }
 
-tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
+/* Whether every non-nodata sample is an integer and they span at most 65534
+ * steps, so that h - base fits a short beside the nodata code for some base.
+ * hmin, hmax: the range of the raw samples (hmin > hmax if all are nodata). */
+static int fits_int16(const tb_dem *dem, double *hmin, double *hmax)
+{
+    size_t n = (size_t)dem->width * dem->height;
+    double lo = INFINITY, hi = -INFINITY;
+    int integral = 1;
+    for (size_t i = 0; i < n; i++) {
+        float h = dem->h[i];
+        if (isnan(h)) continue;
+        integral &= h == floorf(h);
+        lo = fmin(lo, h);
+        hi = fmax(hi, h);
+    }
+    *hmin = lo;
+    *hmax = hi;
+    return integral && lo <= hi && hi - lo <= 65534;
+}
+
+tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, tb_heights heights,
                             tb_terrain *t, tb_error *err)
 {
     memset(t, 0, sizeof *t);
     size_t n = (size_t)dem->width * (size_t)dem->height;
-    size_t bytes = n * sizeof(float);
-    /* Heights plus a max mipmap of about a third of them must fit. */
-    if (bytes > cl->max_alloc || bytes + bytes / 2 > cl->global_mem)
+    double hmin, hmax;
+    int z16 = heights == TB_HEIGHTS_AUTO && fits_int16(dem, &hmin, &hmax);
+    size_t bytes = n * (z16 ? sizeof(cl_short) : sizeof(cl_float));
+    /* Heights plus a max mipmap of about a third of a float per sample must fit. */
+    size_t need = bytes + n * sizeof(cl_float) / 2;
+    if (bytes > cl->max_alloc || need > cl->global_mem)
         return tb_fail(err, TB_ELIMIT,
                        "terrain: a %dx%d DEM needs %zu MiB of device memory for its heights; %s allows %llu MiB "
                        "per buffer and %llu MiB in all",
                        dem->width, dem->height, bytes >> 20, cl->device_name,
                        (unsigned long long)(cl->max_alloc >> 20), (unsigned long long)(cl->global_mem >> 20));
-    float *z = malloc(bytes);
-    if (!z) return tb_fail(err, TB_ENOMEM, "terrain: cannot allocate %zu bytes", bytes);
-    tb_status s;
-    double wmin = INFINITY, wmax = -INFINITY;
-    for (size_t i = 0; i < n; i++)
-        if (!isnan(dem->h[i])) {
-            wmin = fmin(wmin, dem->h[i] * sz);
-            wmax = fmax(wmax, dem->h[i] * sz);
-        }
-    double zref = 0;
-    if (wmin <= wmax && (s = median_height(dem, sz, &zref, err))) {
-        free(z);
+    void *buf = malloc(bytes);
+    if (!buf) return tb_fail(err, TB_ENOMEM, "terrain: cannot allocate %zu bytes", bytes);
+    double med = 0, zref = 0;
+    tb_status s = median_sample(dem, &med, err);
+    if (s) {
+        free(buf);
         return s;
     }
-    for (int r = 0; r < dem->height; r++) {
-        const float *src = dem->h + (size_t)r * dem->width;
-        float *dst = z + (size_t)(dem->height - 1 - r) * dem->width;
-        for (int c = 0; c < dem->width; c++) dst[c] = isnan(src[c]) ? NAN : (float)(src[c] * sz - zref);
+    if (z16) {
+        /* The median, moved only as far as needed for every q = h - base to
+         * lie in [-32767, 32767]. Then z = q * zq is one float product of an
+         * exact integer: the float path's (float)(h sz - zref) exactly when
+         * sz is a power of two (metres, feet: sz = 1), within an ulp else. */
+        double base = fmin(fmax(med, hmax - 32767), hmin + 32767);
+        zref = base * sz;
+        cl_short *q = buf;
+        for (int r = 0; r < dem->height; r++) {
+            const float *src = dem->h + (size_t)r * dem->width;
+            cl_short *dst = q + (size_t)(dem->height - 1 - r) * dem->width;
+            for (int c = 0; c < dem->width; c++) dst[c] = isnan(src[c]) ? -32768 : (cl_short)(src[c] - base);
+        }
+        t->zq = (float)sz;
+        /* The kernels' own products, so that the terrain box holds them. */
+        t->zmin = (float)(hmin - base) * t->zq;
+        t->zmax = (float)(hmax - base) * t->zq;
+    } else {
+        double wmin = INFINITY, wmax = -INFINITY;
+        for (size_t i = 0; i < n; i++)
+            if (!isnan(dem->h[i])) {
+                wmin = fmin(wmin, dem->h[i] * sz);
+                wmax = fmax(wmax, dem->h[i] * sz);
+            }
+        zref = wmin <= wmax ? med * sz : 0;
+        float *z = buf;
+        for (int r = 0; r < dem->height; r++) {
+            const float *src = dem->h + (size_t)r * dem->width;
+            float *dst = z + (size_t)(dem->height - 1 - r) * dem->width;
+            for (int c = 0; c < dem->width; c++) dst[c] = isnan(src[c]) ? NAN : (float)(src[c] * sz - zref);
+        }
+        t->zq = 1;
+        /* Rounding is monotonic: these are the min and max of the stored heights. */
+        t->zmin = wmin <= wmax ? (float)(wmin - zref) : NAN;
+        t->zmax = wmin <= wmax ? (float)(wmax - zref) : NAN;
     }
-    s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, z, &t->z, "terrain", err);
-    free(z);
+    s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, buf, &t->z, "terrain", err);
+    free(buf);
     if (s) return s;
+    t->z16 = z16;
     t->W = dem->width;
     t->H = dem->height;
     t->sx = sx;
     t->sy = sy;
     t->sz = sz;
     t->zref = zref;
-    /* Rounding is monotonic: these are the min and max of the stored heights. */
-    t->zmin = wmin <= wmax ? (float)(wmin - zref) : NAN;
-    t->zmax = wmin <= wmax ? (float)(wmax - zref) : NAN;
     return TB_OK;
+}
+
+const char *tb_terrain_options(const tb_terrain *t)
+{
+    return t->z16 ? "-DTB_Z16" : "";
+}
+
+const char *tb_terrain_format(const tb_terrain *t)
+{
+    return t->z16 ? "int16" : "float32";
 }
 
 void tb_terrain_zrange(const tb_terrain *t, float *zmin, float *zmax)

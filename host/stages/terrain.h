@@ -10,21 +10,38 @@
 #include "clctx.h"
 #include "dem.h"
 
+/* How the heights are stored on the device. AUTO: as 16-bit integers where
+ * every sample is an integer and the DEM's range spans at most 65534 raw
+ * steps (SRTM, most GeoTIFFs: half the bytes, and the same surface: see
+ * tb_terrain), float otherwise. FLOAT: float always (for comparisons). */
+typedef enum { TB_HEIGHTS_AUTO = 0, TB_HEIGHTS_FLOAT } tb_heights;
+
 typedef struct tb_terrain {
-    cl_mem z;            /* W*H floats, z = h * sz - zref (in double, then rounded), NaN = nodata */
+    cl_mem z;            /* W*H samples, row v = 0 south. float: z = h * sz - zref (in double, then
+                            rounded), NaN = nodata. z16: shorts q with z = q * zq (float product),
+                            -32768 = nodata; q = h - zref / sz exactly */
+    int z16;             /* the samples are shorts (kernels build with -DTB_Z16, tb_terrain_options) */
+    float zq;            /* z16: world units per raw step, (float)sz; 1 otherwise */
     int W, H;
     double sx, sy, sz;   /* world units per texel and per raw unit */
     double zref;         /* world height of the device's z = 0 (0 if every sample is nodata) */
     float zmin, zmax;    /* over non-nodata samples, device frame: world - zref (NaN if none) */
 } tb_terrain;
 
-/* Uploads dem with the given scales. Fails with TB_ELIMIT, stating the sizes,
- * when the heights do not fit the device's max allocation or memory. */
-tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
+/* Uploads dem with the given scales, the heights stored as `heights` asks.
+ * Fails with TB_ELIMIT, stating the sizes, when the heights do not fit the
+ * device's max allocation or memory. */
+tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, tb_heights heights,
                             tb_terrain *t, tb_error *err);
 /* zmin and zmax as the kernels take them: 0 for an all-void terrain (NaN
  * bounds), where no ray can hit anything anyway. */
 void tb_terrain_zrange(const tb_terrain *t, float *zmin, float *zmax);
+
+/* The build options of a kernel that reads the heights ("-DTB_Z16" or ""). */
+const char *tb_terrain_options(const tb_terrain *t);
+
+/* "int16" or "float32", for --stats. */
+const char *tb_terrain_format(const tb_terrain *t);
 
 void tb_terrain_release(tb_terrain *t);
 
