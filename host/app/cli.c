@@ -1,6 +1,7 @@
 #include "cli.h"
 
 #include "args.h"
+#include "dem_fill.h"
 
 #include <errno.h>
 #include <getopt.h>
@@ -65,8 +66,20 @@ void tb_cli_render_help(FILE *out)
           "  --fov DEG            vertical field of view, in (0, 180) (default 45)\n"
           "  --size WxH           image size (default 1600x900)\n"
           "  --sx S --sy S --sz S world units per column, per row, per raw height unit\n"
-          "                       (default: from the file's georeferencing, else 1)\n"
+          "                       (default: from the file's georeferencing; without it\n"
+          "                       sx = sy = 1 and sz makes the relief a quarter of the\n"
+          "                       larger horizontal extent, said on stderr)\n"
           "  -z, --exaggeration F heights times F, as gdaldem's -z (default 1)\n"
+          "\n"
+          "Voids (nodata samples are holes unless filled):\n"
+          "  --fill-voids[=R]     before rendering, give each void not connected to the\n"
+          "                       DEM's outer border the inverse-distance (1/d^2) mean of\n"
+          "                       the nearest valid sample in each quadrant within R\n"
+          "                       samples (default 100), as gdal_fillnodata; voids farther\n"
+          "                       from any, and those reaching the border, stay holes.\n"
+          "                       The radius needs '=': --fill-voids=50\n"
+          "  --fill-smooth N      then N passes of a 3x3 mean over the filled samples, as\n"
+          "                       gdal_fillnodata's -si (default 0)\n"
           "\n"
           "Light (gdaldem's conventions):\n"
           "  --sun-azimuth DEG    the sun's direction, clockwise from north (default 315)\n"
@@ -103,7 +116,8 @@ static tb_status parse_range(const char *text, int *first, int *last, tb_error *
 
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
-    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT
+    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT,
+    O_FILL, O_FILL_SMOOTH
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -123,6 +137,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"band", required_argument, 0, O_BAND}, {"loader", required_argument, 0, O_LOADER},
         {"frame-range", required_argument, 0, O_RANGE}, {"exaggeration", required_argument, 0, 'z'},
         {"sun-azimuth", required_argument, 0, O_SUN_AZ}, {"sun-altitude", required_argument, 0, O_SUN_ALT},
+        {"fill-voids", optional_argument, 0, O_FILL}, {"fill-smooth", required_argument, 0, O_FILL_SMOOTH},
         {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
     o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
@@ -132,6 +147,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     o->exaggeration = 1;
     o->sun_azimuth = 315;
     o->sun_altitude = 45;
+    o->fill_radius = TB_FILL_RADIUS_DEFAULT;
     optind = 1;
     opterr = 0;
     tb_status s = TB_OK;
@@ -165,6 +181,14 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
             s = tb_arg_double("--sun-altitude", optarg, &o->sun_altitude, err);
             if (!s && !(o->sun_altitude >= -90 && o->sun_altitude <= 90))
                 s = tb_fail(err, TB_EUSAGE, "--sun-altitude: %s is outside [-90, 90] degrees", optarg);
+            break;
+        case O_FILL:
+            o->fill_voids = 1;
+            if (optarg) s = tb_arg_int("--fill-voids", optarg, 1, TB_FILL_RADIUS_MAX, &o->fill_radius, err);
+            break;
+        case O_FILL_SMOOTH:
+            s = tb_arg_int("--fill-smooth", optarg, 0, TB_FILL_SMOOTH_MAX, &o->fill_smooth, err);
+            o->has_fill_smooth = 1;
             break;
         case O_RANGE: s = parse_range(optarg, &o->first, &o->last, err); o->has_range = 1; break;
         case O_METHOD:
@@ -220,6 +244,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     }
     if (o->ndem > 1 && o->band)
         return tb_fail(err, TB_EUSAGE, "--band %d: a mosaic of %d DEMs takes single-band tiles", o->band, o->ndem);
+    if (o->has_fill_smooth && !o->fill_voids) return tb_fail(err, TB_EUSAGE, "--fill-smooth goes with --fill-voids");
     if (o->has_eye != o->has_at) return tb_fail(err, TB_EUSAGE, "--eye and --at go together");
     if (o->path) {
         if (o->has_eye) return tb_fail(err, TB_EUSAGE, "--path sets the camera: no --eye/--at with it");

@@ -28,6 +28,9 @@ typedef struct tb_render_opts {
     int first, last, has_range;      /* --frame-range A:B of a --path (inclusive) */
     int band;                        /* --band N of a multi-band TIFF; 0 when not given */
     tb_dem_loader loader;            /* --loader auto|builtin|gdal */
+    int fill_voids;                  /* --fill-voids[=RADIUS]: fill interior voids first */
+    int fill_radius;                 /* its radius in samples (default 100, gdal_fillnodata's -md) */
+    int fill_smooth, has_fill_smooth;/* --fill-smooth N: 3x3 passes over filled samples (default 0) */
     int stats;
     int help;
 } tb_render_opts;

@@ -12,6 +12,8 @@
 #include "crossdev.h"
 #include "clctx.h"
 #include "dem.h"
+#include "dem_fill.h"
+#include "dem_scale.h"
 #include "dem_mosaic.h"
 #include "flight.h"
 #include "heatmap.h"
@@ -177,8 +179,24 @@ static int cmd_render(int argc, char **argv)
     if (!s && !o.dem && o.band > 1) s = tb_fail(&err, TB_EUSAGE, "--band %d: the built-in terrain has one band", o.band);
     if (s) goto done;
     if (dem.note[0]) fprintf(stderr, "terrabox: %s: %s\n", name, dem.note);
+    /* Filled on the host, so the terrain upload and the mipmap see no difference
+     * between a filled sample and a read one. */
+    tb_fill_report fill = {0};
+    if (o.fill_voids) {
+        if ((s = tb_dem_fill_voids(&dem, o.fill_radius, o.fill_smooth, &fill, &err))) goto done;
+        fprintf(stderr, "terrabox: %s: --fill-voids filled %zu of %zu void samples in %.1f ms (%zu left: %zu reach the "
+                "DEM's border, %zu are over %d samples from any valid one)\n", name, fill.filled, fill.voids, fill.ms,
+                fill.edge + fill.far, fill.edge, fill.far, o.fill_radius);
+    }
     double sx = o.has_sx ? o.sx : dem.sx, sy = o.has_sy ? o.sy : dem.sy;
-    double sz = (o.has_sz ? o.sz : dem.sz) * o.exaggeration;
+    double sz_file = o.has_sz ? o.sz : dem.sz;
+    if (!o.has_sz && o.dem && !dem.scale_from_file) {
+        /* No georeferencing: one unit per raw height step would make a needle. */
+        sz_file = tb_dem_scale_relief_sz(&dem, sx, sy);
+        fprintf(stderr, "terrabox: %s: no georeferencing: scales sx %.6g, sy %.6g, sz %.6g (the relief %g of the "
+                "larger horizontal extent; --sx --sy --sz override)\n", name, sx, sy, sz_file, TB_SCALE_RELIEF_FRACTION);
+    }
+    double sz = sz_file * o.exaggeration;
     /* The file's scales get the bounds the options have: outside them 1/s
      * overflows float32 in the kernels. */
     const double scale[3] = {sx, sy, sz};
@@ -278,12 +296,14 @@ static int cmd_render(int argc, char **argv)
                "\"march_step\": %g, \"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
                "\"hit_fraction\": %.6f, \"steps_mean\": %.3f, \"steps_max\": %u, \"frame_ms\": %.3f, "
                "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"mipmap_ms\": %.3f, "
-               "\"dem_mib\": %.1f, \"frame_mib\": %.1f, \"peak_rss_mib\": %.1f}\n",
+               "\"dem_mib\": %.1f, \"frame_mib\": %.1f, \"peak_rss_mib\": %.1f, \"voids_filled\": %zu, \"voids_left\": %zu, "
+               "\"fill_ms\": %.3f}\n",
                dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
                o.params.no_lod ? "true" : "false", o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.binned, st.split_passes,
                (double)hits / npix, sum / npix, smax, median(ms, o.frames), median(ms + o.frames, o.frames),
                median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames),
-               median(ms + 4 * o.frames, o.frames), r.mipmap_ms, dem_bytes / 1048576.0, frame_bytes / 1048576.0, peak_rss_mib());
+               median(ms + 4 * o.frames, o.frames), r.mipmap_ms, dem_bytes / 1048576.0, frame_bytes / 1048576.0, peak_rss_mib(),
+               fill.filled, dem.nodata_count, fill.ms);
     }
 done:
     if (s) rc = fail(&err);
