@@ -286,5 +286,77 @@ if [ -f "$data/pyhgtmap/N43E007.hgt" ]; then
     else fail=$((fail + 1)); echo "FAIL: render N43E006 N43E007: $(cat "$tmp/stdout")"; fi
 fi
 
+# --fill-voids: usage errors; a 3 x 3 block of constant tiles missing its
+# middle tile has 9 interior voids (the shared edges are the neighbours'),
+# all filled, with 100 m, the only height around; the missing corner tile of
+# tiles/ reaches the border and stays void.
+expect 2 "--fill-voids: '0' is not an integer"  -- render --fill-voids=0 $small -o "$tmp/out.png"
+expect 2 "--fill-smooth goes with --fill-voids" -- render --fill-smooth 2 $small -o "$tmp/out.png"
+expect 2 "--fill-smooth: '-1' is not an integer" -- render --fill-voids --fill-smooth -1 $small -o "$tmp/out.png"
+mkdir -p "$tmp/ring"
+for t in N10E000 N10E001 N10E002 N11E000 N11E002 N12E000 N12E001 N12E002; do hgt "$tmp/ring/$t.hgt" 5 '\000\144'; done
+expect 0 "filled 9 of 9 void samples .*0 left" -- render "$tmp/ring" --fill-voids $small --stats --depth "$tmp/ring.tif"
+if grep -q '"voids_filled": 9, "voids_left": 0' "$tmp/stdout"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --fill-voids on a mosaic with a hole: $(cat "$tmp/stdout")"; fi
+expect 0 "filled 0 of 16 void samples .*16 left: 16 reach the DEM's border" -- render "$tmp/tiles" --fill-voids $small --stats
+if grep -q '"voids_filled": 0, "voids_left": 16' "$tmp/stdout"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --fill-voids left the border voids of a mosaic: $(cat "$tmp/stdout")"; fi
+# The Everest GeoTIFF: 130953 voids (SOURCES.md); filled, the default view
+# hits the terrain on more pixels, and the fill's note and --stats agree.
+everest="$data/osgearth/mt_everest_90m.tif"
+if [ -f "$everest" ]; then
+    hits() { sed -n 's/.*"hit_fraction": \([0-9.]*\).*/\1/p' "$tmp/stdout"; }
+    expect 0 "" -- render "$everest" --size 320x180 --stats
+    h0=$(hits)
+    if grep -q '"voids_filled": 0, "voids_left": 130953' "$tmp/stdout"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: Everest's voids in --stats: $(cat "$tmp/stdout")"; fi
+    expect 0 "filled [0-9]+ of 130953 void samples" -- render "$everest" --size 320x180 --stats --fill-voids
+    h1=$(hits)
+    filled=$(sed -n 's/.*"voids_filled": \([0-9]*\), "voids_left": \([0-9]*\).*/\1/p' "$tmp/stdout")
+    left=$(sed -n 's/.*"voids_filled": \([0-9]*\), "voids_left": \([0-9]*\).*/\2/p' "$tmp/stdout")
+    # at least 2% more of the image is terrain (0.316 -> 0.339 when written)
+    if [ -n "$h0" ] && [ -n "$h1" ] && awk -v a="$h0" -v b="$h1" 'BEGIN { exit !(b > a + 0.02) }' &&
+       [ $((filled + left)) -eq 130953 ] && [ "$filled" -gt 50000 ] &&
+       grep -q "filled $filled of 130953 void samples .*($left left" "$tmp/stderr"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: --fill-voids on Everest: hits $h0 -> $h1, filled $filled, left $left"; fi
+else
+    echo "SKIP: $everest not found (set TERRABOX_DATA)"; fail=$((fail + 1))
+fi
+
+# A DEM without georeferencing: sx = sy = 1 and sz making the relief a
+# quarter of the larger extent, said once. ps_height_1k.png: 1025 x 1025,
+# 0 .. 43798 (SOURCES.md), so sz = 0.25 * 1024 / 43798; with --sx 2,
+# 0.25 * 2048 / 43798. --sz overrides: the hand-computed sz given as --sz
+# renders the same depth map, byte for byte, and --sz 1 another, both
+# silently; georeferenced DEMs keep their scales and say nothing.
+ps="$data/puget_sound/ps_height_1k.png"
+if [ -f "$ps" ]; then
+    scale_ok() { # WANT_SX WANT_SZ: the line on stderr, sz within 1e-5
+        local line; line=$(grep "no georeferencing: scales" "$tmp/stderr")
+        [ "$(grep -c "no georeferencing" "$tmp/stderr")" -eq 1 ] || return 1
+        echo "$line" | awk -v sx="$1" -v sz="$2" '{ for (i = 1; i < NF; i++) { if ($i == "sx") gx = $(i + 1) + 0;
+            if ($i == "sy") gy = $(i + 1) + 0; if ($i == "sz") gz = $(i + 1) + 0 } }
+            END { d = gz / sz - 1; exit !(gx == sx && gy == 1 && d < 1e-5 && d > -1e-5) }'
+    }
+    expect 0 "ps_height_1k.png: no georeferencing: scales sx 1, sy 1, sz " -- render "$ps" $small --depth "$tmp/ps_auto.tif"
+    if scale_ok 1 "$(awk 'BEGIN { printf "%.17g", 0.25 * 1024 / 43798 }')"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: the scales chosen for ps_height_1k.png: $(cat "$tmp/stderr")"; fi
+    expect 0 "" -- render "$ps" $small --sx 2
+    if scale_ok 2 "$(awk 'BEGIN { printf "%.17g", 0.25 * 2048 / 43798 }')"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: the scales chosen for ps_height_1k.png with --sx 2: $(cat "$tmp/stderr")"; fi
+    expect 0 "" -- render "$ps" $small --sz "$(awk 'BEGIN { printf "%.17g", 0.25 * 1024 / 43798 }')" --depth "$tmp/ps_sz.tif"
+    expect 0 "" -- render "$ps" $small --sz 1 --depth "$tmp/ps_1.tif"
+    if ! grep -q "no georeferencing" "$tmp/stderr" && cmp -s "$tmp/ps_auto.tif" "$tmp/ps_sz.tif" &&
+       ! cmp -s "$tmp/ps_auto.tif" "$tmp/ps_1.tif"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: --sz does not override the chosen scale of ps_height_1k.png"; fi
+else
+    echo "SKIP: $ps not found (set TERRABOX_DATA)"; fail=$((fail + 1))
+fi
+if [ -f "$data/pyhgtmap/N43E006.hgt" ]; then
+    expect 0 "" -- render "$data/pyhgtmap/N43E006.hgt" $small -o "$tmp/ok.png"
+    if ! grep -q "no georeferencing" "$tmp/stderr"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: a georeferenced DEM got chosen scales: $(cat "$tmp/stderr")"; fi
+fi
+
 echo "cli: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]
