@@ -20,12 +20,13 @@ static double now_ms(void)
 }
 
 /* Marks as EDGE every void reachable from a border void through 4-neighbour
- * voids (the nodata outside a coverage). Sample indices fit in uint32_t:
+ * voids (the nodata outside a coverage), counting them. Sample indices fit in uint32_t:
  * TB_DEM_MAX_SAMPLES is 2^31. The stack grows as needed: each void is pushed
  * at most once. */
-static tb_status mark_edge_voids(uint8_t *state, int w, int h, tb_error *err)
+static tb_status mark_edge_voids(uint8_t *state, int w, int h, size_t *marked, tb_error *err)
 {
     size_t cap = 1024, top = 0;
+    *marked = 0;
     uint32_t *stack = malloc(cap * sizeof *stack);
     if (!stack) return tb_fail(err, TB_ENOMEM, "--fill-voids: cannot allocate its work space");
     tb_status s = TB_OK;
@@ -34,6 +35,7 @@ static tb_status mark_edge_voids(uint8_t *state, int w, int h, tb_error *err)
         size_t i_ = (i);                                                                 \
         if (state[i_] != INTERIOR) break;                                                \
         state[i_] = EDGE;                                                                \
+        ++*marked;                                                                       \
         if (top == cap) {                                                                \
             uint32_t *more = realloc(stack, 2 * cap * sizeof *stack);                    \
             if (!more) {                                                                 \
@@ -149,28 +151,37 @@ tb_status tb_dem_fill_voids(tb_dem *dem, int radius, int smooth, tb_fill_report 
         return tb_fail(err, TB_EUSAGE, "--fill-smooth: %d is outside [0, %d] passes", smooth, TB_FILL_SMOOTH_MAX);
     const int w = dem->width, h = dem->height;
     const size_t n = (size_t)w * h;
-    size_t voids = 0;
-    for (size_t i = 0; i < n; i++) voids += isnan(dem->h[i]) != 0;
-    report->voids = voids;
-    if (voids == 0) {
-        report->ms = now_ms() - t0;
-        return TB_OK; /* not a bit changes */
-    }
-
     tb_status s = TB_OK;
     uint8_t *state = malloc(n);
     int *up = malloc((size_t)w * sizeof *up), *down = malloc((size_t)w * sizeof *down);
+    uint8_t *void_rows = malloc((size_t)h);
     uint32_t *filled = NULL;
     float *next = NULL;
-    if (!state || !up || !down) {
+    if (!state || !up || !down || !void_rows) {
         s = tb_fail(err, TB_ENOMEM, "--fill-voids: cannot allocate its work space for %d x %d samples", w, h);
         goto done;
     }
-    for (size_t i = 0; i < n; i++) state[i] = isnan(dem->h[i]) ? INTERIOR : VALID;
-    if ((s = mark_edge_voids(state, w, h, err))) goto done;
-    size_t interior = 0;
-    for (size_t i = 0; i < n; i++) interior += state[i] == INTERIOR;
-    report->edge = voids - interior;
+    /* One pass over the samples; the rest reads the bytes of state, and
+     * rows without voids (most, in a DEM with a few) cost nothing more. */
+    size_t voids = 0;
+    for (int y = 0; y < h; y++) {
+        const float *src = dem->h + (size_t)y * w;
+        uint8_t *dst = state + (size_t)y * w;
+        size_t row = 0;
+        for (int x = 0; x < w; x++) {
+            uint8_t v = src[x] != src[x]; /* NaN; branch-free so it vectorizes */
+            dst[x] = v; /* INTERIOR or VALID */
+            row += v;
+        }
+        void_rows[y] = row > 0;
+        voids += row;
+    }
+    report->voids = voids;
+    if (voids == 0) goto done; /* not a bit changes */
+    size_t edge;
+    if ((s = mark_edge_voids(state, w, h, &edge, err))) goto done;
+    const size_t interior = voids - edge;
+    report->edge = edge;
     if (interior > 0) {
         filled = malloc(interior * sizeof *filled);
         next = smooth > 0 ? malloc(interior * sizeof *next) : NULL;
@@ -184,12 +195,20 @@ tb_status tb_dem_fill_voids(tb_dem *dem, int radius, int smooth, tb_fill_report 
      * marked FILLED as they go, so they never serve as sources (the sources
      * are VALID samples, found through up and down). */
     size_t nfilled = 0;
+    /* up[x] is the last valid row at or above y in column x among rows with
+     * voids; full_row, the last row without any, stands in for the others. */
+    int full_row = -1;
     for (int x = 0; x < w; x++) up[x] = -1, down[x] = -1;
     for (int y = 0; y < h && interior > 0; y++) {
+        if (!void_rows[y]) {
+            full_row = y;
+            continue;
+        }
         const uint8_t *row = state + (size_t)y * w;
         int any = 0;
         for (int x = 0; x < w; x++) {
             if (row[x] == VALID) up[x] = y;
+            else if (up[x] < full_row) up[x] = full_row;
             any |= row[x] == INTERIOR;
         }
         if (!any) continue;
@@ -206,11 +225,19 @@ tb_status tb_dem_fill_voids(tb_dem *dem, int radius, int smooth, tb_fill_report 
     report->filled = nfilled;
     report->far = interior - nfilled;
     for (int p = 0; p < smooth && nfilled > 0; p++) smooth_pass(dem, state, filled, nfilled, next);
-    tb_dem_update_stats(dem);
+    /* Filled values are means of valid ones, but min and max are recomputed
+     * from them rather than trusted to float rounding. */
+    dem->nodata_count = voids - nfilled;
+    for (size_t k = 0; k < nfilled; k++) {
+        float v = dem->h[filled[k]];
+        if (isnan(dem->min) || v < dem->min) dem->min = v;
+        if (isnan(dem->max) || v > dem->max) dem->max = v;
+    }
 done:
     free(state);
     free(up);
     free(down);
+    free(void_rows);
     free(filled);
     free(next);
     report->ms = now_ms() - t0;
