@@ -144,6 +144,10 @@ static void check_against_ref(const tb_dem *src, int radius, int smooth, const c
     CHECK_INT_EQ(rep.edge, edge);
     CHECK_INT_EQ(rep.far, far);
     CHECK_INT_EQ(d.nodata_count, edge + far);
+    double lo = INFINITY, hi = -INFINITY; /* the header's range is the samples' */
+    for (size_t i = 0; i < n; i++)
+        if (!isnan(d.h[i])) lo = fmin(lo, d.h[i]), hi = fmax(hi, d.h[i]);
+    if (isfinite(lo)) CHECK(d.min == lo && d.max == hi);
     printf("%s, radius %d, %d passes: %zu filled, %zu at the edge, %zu beyond the radius: ok\n", what, radius, smooth,
            filled, edge, far);
     free(want);
