@@ -392,7 +392,8 @@ static int cmd_info(int argc, char **argv)
     printf("file: %s\nformat: %s\nsize: %d x %d\nsamples: %s\n", argv[1], info.format, info.width, info.height,
            info.sample_type);
     printf("scale: sx %.6g, sy %.6g, sz %.6g (%s)\n", info.sx, info.sy, info.sz,
-           info.scale_from_file ? "from the file" : "default; use --sx --sy --sz");
+           info.scale_from_file ? "from the file"
+           : "none in the file: render takes sx = sy = 1 and an sz from the relief, or --sx --sy --sz");
     if (info.bands > 1) printf("bands: %d (render one with --band N)\n", info.bands);
     if (info.has_nodata) printf("nodata: %g\n", info.nodata);
     else printf("nodata: none\n");
