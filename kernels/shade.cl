@@ -4,7 +4,15 @@
  * pixels of a row per work-item in float16 lanes, branch-free: PoCL left the
  * one-pixel form (normalize(), a branch on the hit) scalar, at 40 ms a frame
  * of 1600x900, more than a high view's whole ray cast. The view as in
- * common.h; surf as raycast.h describes it. */
+ * common.h; surf as raycast.h describes it.
+ * Options, each compiled only when given (host/stages/shade.c):
+ *   TB_RAMP_N  a colour ramp of that many entries replaces tb_ramp: ramp[i] =
+ *              (height above zref, r, g, b), sorted, then nv's colour;
+ *   TB_NV      a ray that misses but crosses z = zmin inside the footprint
+ *              went down a void: nv's colour there, unlit;
+ *   TB_WATER   the plane z = water_z inside the footprint, in front of the
+ *              terrain (or where the ray misses), and hits at or below it:
+ *              flat water, lit with the normal (0, 0, 1). */
 #include "common.h"
 
 /* The elevation ramp: green lowland, brown, rock, snow; e in [0, 1]. */
@@ -16,8 +24,56 @@ float16 tb_ramp(float16 e, float lo, float mid, float rock, float snow)
     return select(select(c, b, e < 0.75f), a, e < 0.4f);
 }
 
+#ifdef TB_RAMP_N
+/* Linear between entries, the end colours beyond them: each segment mixes
+ * towards its upper entry by the lane's place in it (0 below, 1 above), so
+ * after the last one every lane holds its own segment's colour. A segment of
+ * zero height is a step to its upper entry. */
+void tb_ramp_lookup(constant float4 *ramp, float16 z, float16 *R, float16 *G, float16 *B)
+{
+    float4 lo = ramp[0];
+    float16 r = (float16)(lo.y), g = (float16)(lo.z), b = (float16)(lo.w);
+    for (int i = 1; i < TB_RAMP_N; i++) {
+        float4 hi = ramp[i];
+        float span = hi.x - lo.x;
+        float16 t = span > 0.0f ? clamp((z - lo.x) / span, 0.0f, 1.0f)
+                                : select((float16)(0.0f), (float16)(1.0f), z >= hi.x);
+        r = mix(r, (float16)(hi.y), t);
+        g = mix(g, (float16)(hi.z), t);
+        b = mix(b, (float16)(hi.w), t);
+        lo = hi;
+    }
+    *R = r;
+    *G = g;
+    *B = b;
+}
+#endif
+
+#if defined(TB_NV) || defined(TB_WATER)
+/* Where the rays meet the plane z = zp: its distance from the eye in *dist
+ * (inf or NaN where they run along it), and a mask of those that meet it in
+ * front of the eye inside the footprint [0, umax] x [0, vmax]. */
+int16 tb_plane_hit(tb_rays16 r, float zp, float umax, float vmax, float16 *dist)
+{
+    float16 t = (zp - r.oz) / r.dz;
+    float16 u = r.ox + t * r.dx, v = r.oy + t * r.dy;
+    *dist = r.t0 + t;
+    return *dist > 0.0f && u >= 0.0f && u <= umax && v >= 0.0f && v <= vmax;
+}
+#endif
+
 kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax, float sx, float sy,
-                  global const float *depth, global const float *surf, global uchar *colour)
+                  global const float *depth, global const float *surf, global uchar *colour
+#ifdef TB_RAMP_N
+                  , constant float4 *ramp
+#endif
+#ifdef TB_WATER
+                  , float water_z
+#endif
+#if defined(TB_NV) || defined(TB_WATER)
+                  , float umax, float vmax
+#endif
+                  )
 {
     int px0 = 16 * (int)get_global_id(0), py = get_global_id(1);
     if (px0 >= w || py >= h) return;
@@ -63,9 +119,36 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
     float16 e = zmax > zmin ? clamp((zh - zmin) / (zmax - zmin), 0.0f, 1.0f) : (float16)(0.5f);
     float16 lit = 0.25f + 0.75f * lambert;
     float16 k = clamp(wz, 0.0f, 1.0f);
+#ifdef TB_RAMP_N
+    float16 tr, tg, tbl;
+    tb_ramp_lookup(ramp, zh, &tr, &tg, &tbl);
+    float16 R = select(mix((float16)(0.78f), (float16)(0.36f), k), tr * lit, hit);
+    float16 G = select(mix((float16)(0.86f), (float16)(0.55f), k), tg * lit, hit);
+    float16 B = select(mix((float16)(0.94f), (float16)(0.84f), k), tbl * lit, hit);
+#else
     float16 R = select(mix((float16)(0.78f), (float16)(0.36f), k), tb_ramp(e, 0.23f, 0.48f, 0.55f, 0.95f) * lit, hit);
     float16 G = select(mix((float16)(0.86f), (float16)(0.55f), k), tb_ramp(e, 0.38f, 0.42f, 0.53f, 0.95f) * lit, hit);
     float16 B = select(mix((float16)(0.94f), (float16)(0.84f), k), tb_ramp(e, 0.17f, 0.28f, 0.50f, 0.97f) * lit, hit);
+#endif
+#ifdef TB_NV
+    float16 dist_nv;
+    int16 nv = !hit && tb_plane_hit(r, zmin, umax, vmax, &dist_nv);
+    float4 nvc = ramp[TB_RAMP_N];
+    R = select(R, (float16)(nvc.y), nv);
+    G = select(G, (float16)(nvc.z), nv);
+    B = select(B, (float16)(nvc.w), nv);
+#endif
+#ifdef TB_WATER
+    /* The plane in front of the terrain hit (or of nothing), or a hit under
+     * it (an eye below the water sees the terrain there tinted as water). */
+    float16 dist_w;
+    int16 wet = (tb_plane_hit(r, water_z, umax, vmax, &dist_w) && dist_w < dep) || (hit && zh <= water_z);
+    /* Two-sided, as the terrain: seen from below, lit from below. */
+    float16 lit_w = 0.25f + 0.75f * fmax(select((float16)(sun.z), (float16)(-sun.z), wz > 0.0f), 0.0f);
+    R = select(R, 0.20f * lit_w, wet);
+    G = select(G, 0.42f * lit_w, wet);
+    B = select(B, 0.68f * lit_w, wet);
+#endif
     /* +0.5 and truncation: an explicit rounding mode (_rte) is slow on CPUs. */
     uchar cr[16], cg[16], cb[16];
     vstore16(convert_uchar16_sat(R * 255.0f + 0.5f), 0, cr);

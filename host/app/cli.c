@@ -72,6 +72,20 @@ void tb_cli_render_help(FILE *out)
           "  --sun-azimuth DEG    the sun's direction, clockwise from north (default 315)\n"
           "  --sun-altitude DEG   its height above the horizon, in [-90, 90] (default 45)\n"
           "\n"
+          "Colour:\n"
+          "  --color-ramp FILE|NAME  colours by height in gdaldem color-relief's format:\n"
+          "                       lines `elevation R G B [A]` (0-255; whitespace or commas;\n"
+          "                       '#' comments), elevation in world units or N% of the\n"
+          "                       DEM's height range, `nv R G B` for voids (drawn where a\n"
+          "                       ray falls through one to the DEM's lowest height);\n"
+          "                       linear between entries, the end colours beyond them;\n"
+          "                       A is read and ignored (the image is opaque). Lit by the\n"
+          "                       sun. Built-in NAMEs: terrain (the default look), gray,\n"
+          "                       elevation (hypsometric tints), bathy (blues below 0 m)\n"
+          "  --water-level Z      flat water at world height Z: the plane z = Z over the\n"
+          "                       DEM's footprint where it is in front of the terrain, and\n"
+          "                       hits at or below Z; depth maps stay the terrain's\n"
+          "\n"
           "Device:\n"
           "  --device N|NAME|all  index from `terrabox devices`, or a substring of a platform\n"
           "                       name (first) or a device name (`--device Intel` picks\n"
@@ -103,7 +117,8 @@ static tb_status parse_range(const char *text, int *first, int *last, tb_error *
 
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
-    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT
+    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT,
+    O_RAMP, O_WATER
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -123,6 +138,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"band", required_argument, 0, O_BAND}, {"loader", required_argument, 0, O_LOADER},
         {"frame-range", required_argument, 0, O_RANGE}, {"exaggeration", required_argument, 0, 'z'},
         {"sun-azimuth", required_argument, 0, O_SUN_AZ}, {"sun-altitude", required_argument, 0, O_SUN_ALT},
+        {"color-ramp", required_argument, 0, O_RAMP}, {"water-level", required_argument, 0, O_WATER},
         {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
     o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
@@ -165,6 +181,13 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
             s = tb_arg_double("--sun-altitude", optarg, &o->sun_altitude, err);
             if (!s && !(o->sun_altitude >= -90 && o->sun_altitude <= 90))
                 s = tb_fail(err, TB_EUSAGE, "--sun-altitude: %s is outside [-90, 90] degrees", optarg);
+            break;
+        case O_RAMP: o->color_ramp = optarg; break;
+        case O_WATER:
+            s = tb_arg_double("--water-level", optarg, &o->params.shade.water_level, err);
+            if (!s && !(fabs(o->params.shade.water_level) <= 1e12))
+                s = tb_fail(err, TB_EUSAGE, "--water-level: %s is outside [-1e12, 1e12]", optarg);
+            o->params.shade.water = 1;
             break;
         case O_RANGE: s = parse_range(optarg, &o->first, &o->last, err); o->has_range = 1; break;
         case O_METHOD:

@@ -22,6 +22,8 @@ typedef struct tb_render_opts {
     double sun_azimuth, sun_altitude;/* degrees, gdaldem's convention (default 315, 45) */
     int has_sx, has_sy, has_sz;
     const char *device;
+    const char *color_ramp;          /* --color-ramp FILE|NAME, loaded by the caller into
+                                        params.shade.ramp; NULL: the default colours */
     const char *path;                /* --path FILE: render a camera path */
     int no_output;                   /* --no-output: time the path only */
     int frames, has_frames;

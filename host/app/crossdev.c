@@ -37,7 +37,7 @@ static tb_status render_on(int dev, const tb_dem *dem, double sx, double sy, dou
     tb_status s = tb_cl_open(&cl, sel, err);
     if (s) return s;
     snprintf(name, name_n, "%s", cl.device_name);
-    s = tb_renderer_init(&r, &cl, dem, sx, sy, sz, err);
+    s = tb_renderer_init_with(&r, &cl, dem, sx, sy, sz, &p->shade, err);
     if (!s) {
         tb_frame_stats st;
         s = tb_renderer_frame(&r, cam, p, &st, err);

@@ -140,6 +140,16 @@ static tb_status check_heights(const tb_dem *dem, const char *name, double sz, t
     return TB_OK;
 }
 
+/* --color-ramp's ramp, on the heap (it holds TB_RAMP_MAX entries). */
+static tb_status load_ramp(const char *spec, tb_ramp **out, tb_error *err)
+{
+    tb_ramp *r = malloc(sizeof *r);
+    tb_status s = r ? tb_ramp_load(spec, r, err) : tb_fail(err, TB_ENOMEM, "--color-ramp %s: out of memory", spec);
+    if (s) free(r);
+    *out = s ? NULL : r;
+    return s;
+}
+
 static int cmd_render(int argc, char **argv)
 {
     tb_error err = {0};
@@ -154,8 +164,14 @@ static int cmd_render(int argc, char **argv)
     const char *outs[3] = {o.path ? NULL : o.out, o.depth, o.steps};
     for (int i = 0; i < 3; i++)
         if (outs[i] && tb_check_writable(outs[i], &err)) return fail(&err);
+    tb_ramp *ramp = NULL;
+    if (o.color_ramp && load_ramp(o.color_ramp, &ramp, &err)) return fail(&err);
+    o.params.shade.ramp = ramp;
     tb_path path = {0};
-    if (o.path && tb_path_load(o.path, &path, &err)) return fail(&err);
+    if (o.path && tb_path_load(o.path, &path, &err)) {
+        free(ramp);
+        return fail(&err);
+    }
 
     tb_dem dem = {0};
     tb_cl cl = {0};
@@ -203,7 +219,7 @@ static int cmd_render(int argc, char **argv)
     }
     if ((s = tb_cl_open(&cl, o.device, &err))) goto done;
     have_cl = 1;
-    if ((s = tb_renderer_init(&r, &cl, &dem, sx, sy, sz, &err))) goto done;
+    if ((s = tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &o.params.shade, &err))) goto done;
     have_r = 1;
     if (o.path) {
         tb_flight_opts fo = {.out_dir = o.no_output ? NULL : o.out, .nframes = o.frames, .first = o.first, .last = o.last,
@@ -296,6 +312,7 @@ done:
     if (have_cl) tb_cl_close(&cl);
     tb_dem_free(&dem);
     tb_path_free(&path);
+    free(ramp);
     return rc;
 }
 

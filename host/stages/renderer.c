@@ -35,6 +35,12 @@ static double now_ms(void)
 tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
                            tb_error *err)
 {
+    return tb_renderer_init_with(r, cl, dem, sx, sy, sz, NULL, err);
+}
+
+tb_status tb_renderer_init_with(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
+                                const tb_shade_opts *shade, tb_error *err)
+{
     memset(r, 0, sizeof *r);
     r->cl = cl;
     tb_status s = tb_terrain_upload(cl, dem, sx, sy, sz, &r->terrain, err);
@@ -43,7 +49,7 @@ tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double 
     if (!s) s = tb_split_init(cl, &r->split, err);
     if (!s) s = tb_raster_init(cl, &r->raster, err);
     if (!s) s = tb_raycast_init(cl, &r->raycast, err);
-    if (!s) s = tb_shade_init(cl, &r->shade, err);
+    if (!s) s = tb_shade_init(cl, &r->shade, &r->terrain, shade, err);
     if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY, sizeof(tb_frame_consts), NULL, &r->frame, STAGE, err);
     if (s) tb_renderer_release(r);
     return s;

@@ -33,6 +33,8 @@ typedef struct tb_render_params {
     int no_lod;
     double march_step;    /* texels between samples of method march */
     double sun[3];        /* unit vector towards the sun (world) */
+    tb_shade_opts shade;  /* colour ramp, water: compiled into the shade stage by
+                             tb_renderer_init_with, not read per frame */
 } tb_render_params;
 
 /* Timings of one frame: wall time from the first enqueue to the finished
@@ -57,9 +59,14 @@ typedef struct tb_renderer {
     int w, h;             /* size of the last frame */
 } tb_renderer;
 
-/* Uploads dem with scales sx, sy, sz, builds the mipmap and every program. */
+/* Uploads dem with scales sx, sy, sz, builds the mipmap and every program;
+ * the shade stage with the default colours. */
 tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
                            tb_error *err);
+
+/* tb_renderer_init with the shade stage built for shade (NULL: defaults). */
+tb_status tb_renderer_init_with(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
+                                const tb_shade_opts *shade, tb_error *err);
 
 /* Validates cam, packs the view for this terrain (with the sun for shading)
  * and uploads it for the next stages to run; tb_renderer_frame calls it. */

@@ -1,13 +1,46 @@
 #include "shade.h"
 
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 static const char *STAGE = "shade";
 
-tb_status tb_shade_init(tb_cl *cl, tb_shade *sh, tb_error *err)
+/* The ramp's entries at device heights (world - zref), then nv's colour:
+ * n + 1 float4 for the kernel's constant buffer. */
+static tb_status upload_ramp(tb_cl *cl, tb_shade *sh, const tb_terrain *t, const tb_ramp *ramp, tb_error *err)
+{
+    double zmin = isnan(t->zmin) ? 0 : t->zmin, zmax = isnan(t->zmax) ? 0 : t->zmax;
+    double z[TB_RAMP_MAX], rgb[TB_RAMP_MAX][3];
+    tb_ramp_resolve(ramp, zmin + t->zref, zmax + t->zref, z, rgb);
+    cl_float4 e[TB_RAMP_MAX + 1];
+    memset(e, 0, sizeof e);
+    for (int i = 0; i < ramp->n; i++) {
+        e[i].s[0] = (float)(z[i] - t->zref);
+        for (int k = 0; k < 3; k++) e[i].s[k + 1] = (float)rgb[i][k];
+    }
+    for (int k = 0; k < 3; k++) e[ramp->n].s[k + 1] = (float)(ramp->nv[k] / 255);
+    return tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, (size_t)(ramp->n + 1) * sizeof e[0], e,
+                        &sh->ramp, STAGE, err);
+}
+
+tb_status tb_shade_init(tb_cl *cl, tb_shade *sh, const tb_terrain *t, const tb_shade_opts *opts, tb_error *err)
 {
     memset(sh, 0, sizeof *sh);
-    tb_status s = tb_cl_build(cl, "shade", "", &sh->prog, err);
+    char defs[96] = "";
+    tb_status s = TB_OK;
+    if (opts && opts->ramp) {
+        snprintf(defs, sizeof defs, "-DTB_RAMP_N=%d%s", opts->ramp->n, opts->ramp->has_nv ? " -DTB_NV" : "");
+        sh->nv = opts->ramp->has_nv;
+        s = upload_ramp(cl, sh, t, opts->ramp, err);
+    }
+    if (opts && opts->water) {
+        sh->water = 1;
+        sh->water_z = (float)(opts->water_level - t->zref);
+        strcat(defs, " -DTB_WATER");
+    }
+    if (!s) s = tb_cl_build(cl, "shade", defs, &sh->prog, err);
     if (!s) s = tb_cl_kernel(sh->prog, "shade", STAGE, &sh->k, err);
     if (s) tb_shade_release(sh);
     return s;
@@ -24,9 +57,20 @@ tb_status tb_shade_run(tb_cl *cl, tb_shade *sh, const tb_terrain *t, cl_mem fram
     s = tb_cl_args(sh->k, STAGE, err, 10, sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h,
                    sizeof(float), &zmin, sizeof(float), &zmax, sizeof(float), &sx, sizeof(float), &sy,
                    sizeof(cl_mem), &depth, sizeof(cl_mem), &surf, sizeof(cl_mem), &sh->colour);
+    /* The options' arguments follow, in the kernel's order. */
+    cl_uint at = 10;
+    float umax = (float)(t->W - 1), vmax = (float)(t->H - 1);
+    if (!s && sh->ramp) TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(cl_mem), &sh->ramp), STAGE, err);
+    if (!s && sh->water) TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(float), &sh->water_z), STAGE, err);
+    if (!s && (sh->water || sh->nv)) {
+        TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(float), &umax), STAGE, err);
+        TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(float), &vmax), STAGE, err);
+    }
     size_t g[2] = {(size_t)(w + 15) / 16, (size_t)h}, want[2] = {8, 8}; /* 16 pixels per work-item */
     if (!s) s = tb_cl_run(cl, sh->k, 2, g, want, ms, STAGE, err);
     return s;
+fail:
+    return TB_ECL;
 }
 
 void tb_shade_release(tb_shade *sh)
@@ -34,5 +78,6 @@ void tb_shade_release(tb_shade *sh)
     if (sh->k) clReleaseKernel(sh->k);
     if (sh->prog) clReleaseProgram(sh->prog);
     if (sh->colour) clReleaseMemObject(sh->colour);
+    if (sh->ramp) clReleaseMemObject(sh->ramp);
     memset(sh, 0, sizeof *sh);
 }

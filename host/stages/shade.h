@@ -4,16 +4,31 @@
 #define TB_SHADE_H
 
 #include "clctx.h"
+#include "ramp.h"
 #include "terrain.h"
+
+/* What colours the surface, fixed when the stage is built: each option left
+ * out compiles no code for it. */
+typedef struct tb_shade_opts {
+    const tb_ramp *ramp; /* NULL: the fixed elevation ramp (the default look) */
+    int water;           /* flat water at water_level */
+    double water_level;  /* world height */
+} tb_shade_opts;
 
 typedef struct tb_shade {
     cl_program prog;
     cl_kernel k;
     cl_mem colour; /* RGBA8 per pixel */
     size_t colour_cap;
+    cl_mem ramp;   /* float4 (height - zref, r, g, b) per entry, then nv's colour */
+    int nv;        /* voids in nv's colour */
+    int water;
+    float water_z; /* water_level - zref */
 } tb_shade;
 
-tb_status tb_shade_init(tb_cl *cl, tb_shade *sh, tb_error *err);
+/* Builds the stage for terrain t with opts (NULL: the defaults): a ramp's
+ * percentages are taken of t's height range, and it is uploaded once. */
+tb_status tb_shade_init(tb_cl *cl, tb_shade *sh, const tb_terrain *t, const tb_shade_opts *opts, tb_error *err);
 
 /* Colours a w x h frame from depth (float, inf on a miss) and surf (three
  * planes of floats: the hit's height above zref and the gradient per grid
