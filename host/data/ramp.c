@@ -48,10 +48,10 @@ static int parse_line(char *line, tb_ramp *r, const char **why)
 {
     char *hash = strchr(line, '#');
     if (hash) *hash = '\0';
-    char *tok[6];
+    char *tok[5];
     int nt = 0;
     for (char *save = NULL, *t = strtok_r(line, " \t\r\n,", &save); t; t = strtok_r(NULL, " \t\r\n,", &save)) {
-        if (nt == 6) return *why = "more than 5 fields (elevation R G B [A])", 0;
+        if (nt == 5) return *why = "more than 5 fields (elevation R G B [A])", 0;
         tok[nt++] = t;
     }
     if (nt == 0) return 1;
