@@ -170,6 +170,28 @@ if cmp -s "$tmp/z1.tif" "$tmp/z2.tif" && cmp -s "$tmp/z1.png" "$tmp/z2.png" && c
    ! cmp -s "$tmp/z1.png" "$tmp/z3.png"; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: -z against --sz, or --sun-* changing the depth or not the colours"; fi
 
+# Colour: a ramp file's errors name the file and line; an unknown built-in
+# name and --water-level's value are usage errors; a ramp and water change
+# the colours and leave the depth map the terrain's, byte for byte.
+printf '# heights\n0 10 20 30\n50%% 40 50\n' >"$tmp/bad.ramp"
+printf '0%%, 0, 0, 90\n100%% 255 255 255 255\nnv 255 0 0\n' >"$tmp/ok.ramp"
+expect 1 "$tmp/bad.ramp:3: fewer than 4 fields" -- render --color-ramp "$tmp/bad.ramp" $small -o "$tmp/out.png"
+expect 2 "--color-ramp: 'rainbow' is neither a file nor a built-in ramp \(terrain, gray, elevation, bathy\)" \
+    -- render --color-ramp rainbow $small -o "$tmp/out.png"
+expect 1 "$tmp/none.ramp: cannot open colour ramp" -- render --color-ramp "$tmp/none.ramp" $small -o "$tmp/out.png"
+expect 2 "--water-level: 'deep' is not a finite number" -- render --water-level deep $small -o "$tmp/out.png"
+expect 2 "--water-level: 'nan' is not" -- render --water-level nan $small -o "$tmp/out.png"
+expect 2 "--water-level needs a value" -- render $small -o "$tmp/out.png" --water-level
+expect 2 "--color-ramp needs a value" -- render $small -o "$tmp/out.png" --color-ramp
+expect 0 "" -- render $small --depth "$tmp/c0.tif" -o "$tmp/c0.png"
+expect 0 "" -- render $small --color-ramp "$tmp/ok.ramp" --water-level 300 --depth "$tmp/c1.tif" -o "$tmp/c1.png"
+expect 0 "" -- render $small --color-ramp gray --depth "$tmp/c2.tif" -o "$tmp/c2.png"
+if cmp -s "$tmp/c0.tif" "$tmp/c1.tif" && cmp -s "$tmp/c0.tif" "$tmp/c2.tif" && ! cmp -s "$tmp/c0.png" "$tmp/c1.png" &&
+   ! cmp -s "$tmp/c0.png" "$tmp/c2.png" && ! cmp -s "$tmp/c1.png" "$tmp/c2.png"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --color-ramp/--water-level changing the depth or not the colours"; fi
+if "$tb" render --help | grep -q -- "--color-ramp" && "$tb" render --help | grep -q -- "--water-level"; then
+    pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --help lacks --color-ramp or --water-level"; fi
+
 # Loaders: --loader, and formats only GDAL reads (an ESRI ASCII grid), in a
 # build with GDAL and in one without it (the ASan pass of scripts/test.sh).
 printf 'ncols 4\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 30\nNODATA_value -9999\n1 2 3 4\n5 -9999 7 8\n9 10 11 12\n' \
