@@ -95,6 +95,23 @@ int main(int argc, char **argv)
             printf("camera %d %-6s boxes %4u hits %ld\n", c, tb_method_name(p.method), st.boxes, hits);
         }
     tb_renderer_release(&r);
+    /* The shade stage's options: a ramp with nv (its constant buffer read to
+     * the last entry) and water, one frame of B. */
+    if (argc == 1 || !strcmp(argv[1], "colour")) {
+        tb_ramp ramp = {.n = 3, .e = {{0, 1, {0, 0, 255}}, {50, 1, {0, 255, 0}}, {100, 1, {255, 0, 0}}},
+                        .has_nv = 1, .nv = {255, 0, 255}};
+        tb_shade_opts so = {.ramp = &ramp, .water = 1, .water_level = dem.min + 2};
+        tb_render_params p = {.method = TB_METHOD_PLAIN, .tau = 4, .lod_factor = 1, .march_step = 1, .sun = {0, 0, 1}};
+        tb_frame_stats st;
+        uint8_t rgba[40 * 23 * 4];
+        if (tb_renderer_init_with(&r, &cl, &dem, 1, 1, 1, &so, &err) || tb_renderer_frame(&r, &cams[0], &p, &st, &err) ||
+            tb_renderer_read(&r, rgba, NULL, NULL, &err)) {
+            fprintf(stderr, "%s\n", err.msg);
+            return 1;
+        }
+        printf("camera 0 plain  with a ramp, nv and water\n");
+        tb_renderer_release(&r);
+    }
     tb_dem_free(&dem);
     tb_cl_close(&cl);
     return 0;

@@ -107,6 +107,8 @@ static void test_errors(void)
     expect_error("elev.ramp", "high 1 2 3\n", TB_EFORMAT, needle);
     snprintf(needle, sizeof needle, "%s/pct.ramp:1: the elevation", dir);
     expect_error("pct.ramp", "10%% 1 2 3\n", TB_EFORMAT, needle);
+    snprintf(needle, sizeof needle, "%s/far.ramp:2: the elevation is outside", dir);
+    expect_error("far.ramp", "0 1 2 3\n-2e12 1 2 3\n", TB_EFORMAT, needle);
     snprintf(needle, sizeof needle, "%s/many.ramp:1: more than 5", dir);
     expect_error("many.ramp", "10 1 2 3 4 5\n", TB_EFORMAT, needle);
     snprintf(needle, sizeof needle, "%s/empty.ramp: no colour entries", dir);

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The host side of a render under Valgrind's memcheck: a frame of method A
-# (every stage: mipmap, split, scan, raster, ray cast) and the PNG, TIFF and
+# (every stage: mipmap, split, scan, raster, ray cast; shade with a ramp file
+# and water) and the PNG, TIFF and
 # steps outputs; zero errors and no definitely lost memory. Then the GDAL
 # loader's test files, where the build has GDAL.
 set -u
@@ -11,7 +12,9 @@ if ! command -v valgrind >/dev/null; then
 fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-args=(render --size 32x18 -o "$tmp/a.png" --depth "$tmp/a.tif" --steps "$tmp/s.png")
+printf '# a ramp\n0%% 0 0 255\n50%%, 0, 255, 0\n100%% 255 0 0 255\nnv 255 0 255\n' >"$tmp/r.ramp"
+args=(render --size 32x18 -o "$tmp/a.png" --depth "$tmp/a.tif" --steps "$tmp/s.png" --color-ramp "$tmp/r.ramp"
+      --water-level 100)
 # PoCL compiles for the CPU it sees, and Valgrind (no AVX-512) shows it
 # another one on CPUs that have AVX-512: then every kernel is compiled under
 # Valgrind, LLVM at memcheck's speed, which on a cold cache ran past this

@@ -67,6 +67,7 @@ static int parse_line(char *line, tb_ramp *r, const char **why)
     }
     tb_ramp_entry e = {0};
     if (!parse_number(tok[0], &e.z, &e.percent)) return *why = "the elevation is not a number, N% or nv", 0;
+    if (!(fabs(e.z) <= 1e12)) return *why = "the elevation is outside [-1e12, 1e12] (world heights' bound)", 0;
     if (r->n == TB_RAMP_MAX) return *why = "more than 256 entries", 0;
     memcpy(e.rgb, rgba, sizeof e.rgb); /* alpha is read and not used: the image is opaque */
     r->e[r->n++] = e;
