@@ -111,6 +111,13 @@ static void test_errors(void)
     expect_error("far.ramp", "0 1 2 3\n-2e12 1 2 3\n", TB_EFORMAT, needle);
     snprintf(needle, sizeof needle, "%s/many.ramp:1: more than 5", dir);
     expect_error("many.ramp", "10 1 2 3 4 5\n", TB_EFORMAT, needle);
+    snprintf(needle, sizeof needle, "%s/nul.ramp:2: a NUL byte", dir);
+    {
+        char path[512];
+        snprintf(path, sizeof path, "%s/nul.ramp", dir);
+        tb_test_write_bytes(path, "0 1 2 3\n\0\xff 1 2 3\n", 17);
+        expect_error(path, NULL, TB_EFORMAT, needle);
+    }
     snprintf(needle, sizeof needle, "%s/empty.ramp: no colour entries", dir);
     expect_error("empty.ramp", "# nothing\nnv 0 0 0\n", TB_EFORMAT, needle);
     char missing[512];

@@ -82,10 +82,12 @@ static tb_status parse_stream(FILE *f, const char *name, tb_ramp *r, tb_error *e
     size_t cap = 0;
     long lineno = 0;
     tb_status s = TB_OK;
-    while (!s && getline(&line, &cap, f) != -1) {
+    ssize_t len;
+    while (!s && (len = getline(&line, &cap, f)) != -1) {
         lineno++;
         const char *why = NULL;
-        if (strlen(line) > 4096) why = "longer than 4096 characters";
+        if ((size_t)len != strlen(line)) why = "a NUL byte: not a text file";
+        else if (len > 4096) why = "longer than 4096 characters";
         else parse_line(line, r, &why);
         if (why) s = tb_fail(err, TB_EFORMAT, "%s:%ld: %s", name, lineno, why);
     }
