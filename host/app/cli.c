@@ -88,6 +88,21 @@ void tb_cli_render_help(FILE *out)
           "  --sun-azimuth DEG    the sun's direction, clockwise from north (default 315)\n"
           "  --sun-altitude DEG   its height above the horizon, in [-90, 90] (default 45)\n"
           "\n"
+          "Colour:\n"
+          "  --color-ramp RAMP    colours by height: a file in gdaldem color-relief's\n"
+          "                       format, lines `elevation R G B [A]` (0-255; whitespace\n"
+          "                       or commas; '#' comments), elevation in world units or\n"
+          "                       N% of the DEM's height range, `nv R G B` for voids\n"
+          "                       (drawn where a ray falls through one to the DEM's\n"
+          "                       lowest height); linear between entries, the end colours\n"
+          "                       beyond them; A is read and ignored (the image is\n"
+          "                       opaque); lit by the sun. Or a built-in RAMP by name:\n"
+          "                       terrain (the default look), gray, elevation\n"
+          "                       (hypsometric tints), bathy (blues below 0 m, land above)\n"
+          "  --water-level Z      flat water at world height Z: the plane z = Z over the\n"
+          "                       DEM's footprint where it is in front of the terrain, and\n"
+          "                       hits at or below Z; depth maps stay the terrain's\n"
+          "\n"
           "Device:\n"
           "  --device N|NAME|all  index from `terrabox devices`, or a substring of a platform\n"
           "                       name (first) or a device name (`--device Intel` picks\n"
@@ -120,7 +135,7 @@ static tb_status parse_range(const char *text, int *first, int *last, tb_error *
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
     O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT,
-    O_HEIGHTS, O_FILL, O_FILL_SMOOTH
+    O_HEIGHTS, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -142,6 +157,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"sun-azimuth", required_argument, 0, O_SUN_AZ}, {"sun-altitude", required_argument, 0, O_SUN_ALT},
         {"heights", required_argument, 0, O_HEIGHTS},
         {"fill-voids", optional_argument, 0, O_FILL}, {"fill-smooth", required_argument, 0, O_FILL_SMOOTH},
+        {"color-ramp", required_argument, 0, O_RAMP}, {"water-level", required_argument, 0, O_WATER},
         {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
     o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
@@ -172,8 +188,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         case O_BAND: s = tb_arg_int("--band", optarg, 1, 65535, &o->band, err); break;
         case O_LOADER: s = tb_dem_loader_parse(optarg, &o->loader, err); break;
         case O_HEIGHTS:
-            if (!strcmp(optarg, "auto")) o->heights = TB_HEIGHTS_AUTO;
-            else if (!strcmp(optarg, "float32")) o->heights = TB_HEIGHTS_FLOAT;
+            if (!strcmp(optarg, "auto")) o->params.heights = TB_HEIGHTS_AUTO;
+            else if (!strcmp(optarg, "float32")) o->params.heights = TB_HEIGHTS_FLOAT;
             else s = tb_fail(err, TB_EUSAGE, "--heights: %s is neither auto nor float32", optarg);
             break;
         case 'z':
@@ -198,6 +214,13 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         case O_FILL_SMOOTH:
             s = tb_arg_int("--fill-smooth", optarg, 0, TB_FILL_SMOOTH_MAX, &o->fill_smooth, err);
             o->has_fill_smooth = 1;
+            break;
+        case O_RAMP: o->color_ramp = optarg; break;
+        case O_WATER:
+            s = tb_arg_double("--water-level", optarg, &o->params.shade.water_level, err);
+            if (!s && !(fabs(o->params.shade.water_level) <= 1e12))
+                s = tb_fail(err, TB_EUSAGE, "--water-level: %s is outside [-1e12, 1e12]", optarg);
+            o->params.shade.water = 1;
             break;
         case O_RANGE: s = parse_range(optarg, &o->first, &o->last, err); o->has_range = 1; break;
         case O_METHOD:

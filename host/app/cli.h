@@ -22,13 +22,14 @@ typedef struct tb_render_opts {
     double sun_azimuth, sun_altitude;/* degrees, gdaldem's convention (default 315, 45) */
     int has_sx, has_sy, has_sz;
     const char *device;
+    const char *color_ramp;          /* --color-ramp FILE|NAME, loaded by the caller into
+                                        params.shade.ramp; NULL: the default colours */
     const char *path;                /* --path FILE: render a camera path */
     int no_output;                   /* --no-output: time the path only */
     int frames, has_frames;
     int first, last, has_range;      /* --frame-range A:B of a --path (inclusive) */
     int band;                        /* --band N of a multi-band TIFF; 0 when not given */
     tb_dem_loader loader;            /* --loader auto|builtin|gdal */
-    tb_heights heights;              /* --heights auto|float32 */
     int fill_voids;                  /* --fill-voids[=RADIUS]: fill interior voids first */
     int fill_radius;                 /* its radius in samples (default 100, gdal_fillnodata's -md) */
     int fill_smooth, has_fill_smooth;/* --fill-smooth N: 3x3 passes over filled samples (default 0) */

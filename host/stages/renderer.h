@@ -33,6 +33,10 @@ typedef struct tb_render_params {
     int no_lod;
     double march_step;    /* texels between samples of method march */
     double sun[3];        /* unit vector towards the sun (world) */
+    tb_shade_opts shade;  /* colour ramp, water: compiled into the shade stage by
+                             tb_renderer_init_with, not read per frame */
+    tb_heights heights;   /* how the heights are stored (tb_terrain_upload): read by
+                             tb_renderer_init_with, not per frame */
 } tb_render_params;
 
 /* Timings of one frame: wall time from the first enqueue to the finished
@@ -58,12 +62,14 @@ typedef struct tb_renderer {
 } tb_renderer;
 
 /* Uploads dem with scales sx, sy, sz, builds the mipmap and every program;
- * the heights stored as TB_HEIGHTS_AUTO chooses (tb_terrain_upload). */
+ * the shade stage with the default colours, the heights stored as
+ * TB_HEIGHTS_AUTO chooses (tb_terrain_upload). */
 tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
                            tb_error *err);
-/* The same with the heights' storage chosen by the caller. */
-tb_status tb_renderer_init_heights(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
-                                   tb_heights heights, tb_error *err);
+/* tb_renderer_init with the shade stage built for shade (NULL: defaults)
+ * and the heights stored as `heights` asks. */
+tb_status tb_renderer_init_with(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
+                                const tb_shade_opts *shade, tb_heights heights, tb_error *err);
 
 /* Validates cam, packs the view for this terrain (with the sun for shading)
  * and uploads it for the next stages to run; tb_renderer_frame calls it. */
