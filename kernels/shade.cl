@@ -12,7 +12,14 @@
  *              went down a void: nv's colour there, unlit;
  *   TB_WATER   the plane z = water_z inside the footprint, in front of the
  *              terrain (or where the ray misses), and hits at or below it:
- *              flat water, lit with the normal (0, 0, 1). */
+ *              flat water, lit with the normal (0, 0, 1);
+ *   TB_SMOOTH  (the default look) the normal from Horn's gradients at the
+ *              cell's four samples, interpolated bilinearly at the hit,
+ *              instead of the patch's own gradient (hs, hq); reads the
+ *              heights, so built with tb_terrain_options;
+ *   TB_TEXTURE an RGB texture's bilinear colour replaces the ramp's;
+ *   TB_FOG     aerial perspective: the colour mixed into the sky's by
+ *              1 - 2^(-distance * fog_k). */
 #include "common.h"
 
 /* The elevation ramp: green lowland, brown, rock, snow; e in [0, 1]. */
@@ -62,6 +69,37 @@ int16 tb_plane_hit(tb_rays16 r, float zp, float umax, float vmax, float16 *dist)
 }
 #endif
 
+#ifdef TB_SMOOTH
+/* Horn's x and y gradients (per grid unit) at the samples of a 4x4 block
+ * z[row][col]: Horn's 3x3 weighted differences, (1, 2, 1) across, divided
+ * by the columns' (rows') index span, so that where the block was clamped at
+ * the DEM's edge (a repeated index, span 1) the difference is one-sided:
+ * the edge sample gets its edge cell's slope rather than half of it, as
+ * edge replication would give. Corner (a, b) of the cell sits at z[b+1][a+1];
+ * the four are interpolated at (fs, fq). A void in the block gives NaN. */
+void tb_horn_bilinear(float16 z[4][4], float16 spx0, float16 spx1, float16 spy0, float16 spy1, float16 fs,
+                      float16 fq, float16 *gs, float16 *gq)
+{
+    float16 gx[2][2], gy[2][2];
+    for (int b = 0; b < 2; b++)
+        for (int a = 0; a < 2; a++) {
+            float16 right = z[b][a + 2] + 2.0f * z[b + 1][a + 2] + z[b + 2][a + 2];
+            float16 left = z[b][a] + 2.0f * z[b + 1][a] + z[b + 2][a];
+            float16 up = z[b + 2][a] + 2.0f * z[b + 2][a + 1] + z[b + 2][a + 2];
+            float16 down = z[b][a] + 2.0f * z[b][a + 1] + z[b][a + 2];
+            gx[b][a] = (right - left) / (4.0f * (a ? spx1 : spx0));
+            gy[b][a] = (up - down) / (4.0f * (b ? spy1 : spy0));
+        }
+    *gs = mix(mix(gx[0][0], gx[0][1], fs), mix(gx[1][0], gx[1][1], fs), fq);
+    *gq = mix(mix(gy[0][0], gy[0][1], fs), mix(gy[1][0], gy[1][1], fs), fq);
+}
+#endif
+
+#ifdef TB_TEXTURE
+/* Channel k (0 r, 1 g, 2 b) of packed texels, in [0, 1]. */
+#define TB_TEXEL(p, k) (convert_float16(((p) >> (8 * (k))) & 0xffu) * (1.0f / 255.0f))
+#endif
+
 kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax, float sx, float sy,
                   global const float *depth, global const float *surf, global uchar *colour
 #ifdef TB_RAMP_N
@@ -72,6 +110,18 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
 #endif
 #if defined(TB_NV) || defined(TB_WATER)
                   , float umax, float vmax
+#endif
+#if defined(TB_SMOOTH) || defined(TB_TEXTURE)
+                  , int W, int H
+#endif
+#ifdef TB_SMOOTH
+                  , global const tb_zs *z, float zq
+#endif
+#ifdef TB_TEXTURE
+                  , global const uint *tex, int tex_w, int tex_h, float tex_off
+#endif
+#ifdef TB_FOG
+                  , float fog_k
 #endif
                   )
 {
@@ -101,6 +151,37 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
     }
     int16 hit = dep < INFINITY;
     tb_rays16 r = tb_pixel_rays16(frame, px0, py, w, h);
+#if defined(TB_SMOOTH) || defined(TB_TEXTURE)
+    /* The hit's grid position, from the pixel's ray and its depth (the ray
+     * starts t0 from the eye), and the cell holding it; misses take cell
+     * (0, 0) and are masked below. */
+    float16 th = select(dep - r.t0, (float16)(0.0f), !hit);
+    float16 hu = clamp(r.ox + th * r.dx, 0.0f, (float)(W - 1)), hv = clamp(r.oy + th * r.dy, 0.0f, (float)(H - 1));
+    int16 ci = convert_int16(fmin(floor(hu), (float)max(W - 2, 0)));
+    int16 cj = convert_int16(fmin(floor(hv), (float)max(H - 2, 0)));
+    float16 fs = clamp(hu - convert_float16(ci), 0.0f, 1.0f), fq = clamp(hv - convert_float16(cj), 0.0f, 1.0f);
+#endif
+#ifdef TB_SMOOTH
+    {
+        /* The 4x4 samples around the cell, indices clamped to the DEM. */
+        int16 col[4] = {max(ci - 1, 0), ci, min(ci + 1, W - 1), min(ci + 2, W - 1)};
+        int16 row[4] = {max(cj - 1, 0), cj, min(cj + 1, H - 1), min(cj + 2, H - 1)};
+        float16 zz[4][4];
+        for (int b = 0; b < 4; b++)
+            for (int a = 0; a < 4; a++) {
+                int16 idx = row[b] * W + col[a];
+                TB_CAT(tb_zs, 16) q = TB_GATHER16(tb_zs, z, idx);
+                zz[b][a] = TB_ZDECN(16, q, zq);
+            }
+        float16 gs, gq;
+        tb_horn_bilinear(zz, convert_float16(col[2] - col[0]), convert_float16(col[3] - col[1]),
+                         convert_float16(row[2] - row[0]), convert_float16(row[3] - row[1]), fs, fq, &gs, &gq);
+        /* A void in the stencil: the patch's own gradient. */
+        int16 vd = isnan(gs) || isnan(gq);
+        hs = select(gs, hs, vd);
+        hq = select(gq, hq, vd);
+    }
+#endif
     /* World direction of the ray and the surface normal. */
     float16 wx = r.dx * sx, wy = r.dy * sy, wz = r.dz;
     float16 il = rsqrt(wx * wx + wy * wy + wz * wz);
@@ -115,20 +196,45 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
     /* Two-sided: light the side we see. */
     float16 flip = select((float16)(1.0f), (float16)(-1.0f), nx * wx + ny * wy + nz * wz > 0.0f);
     float4 sun = frame->sun;
+    /* The direct light; a shadow term would scale it here. */
     float16 lambert = fmax(flip * (nx * sun.x + ny * sun.y + nz * sun.z), 0.0f);
     float16 e = zmax > zmin ? clamp((zh - zmin) / (zmax - zmin), 0.0f, 1.0f) : (float16)(0.5f);
     float16 lit = 0.25f + 0.75f * lambert;
     float16 k = clamp(wz, 0.0f, 1.0f);
-#ifdef TB_RAMP_N
-    float16 tr, tg, tbl;
-    tb_ramp_lookup(ramp, zh, &tr, &tg, &tbl);
-    float16 R = select(mix((float16)(0.78f), (float16)(0.36f), k), tr * lit, hit);
-    float16 G = select(mix((float16)(0.86f), (float16)(0.55f), k), tg * lit, hit);
-    float16 B = select(mix((float16)(0.94f), (float16)(0.84f), k), tbl * lit, hit);
+    /* The sky's gradient along this pixel's ray: a miss's colour, and fog's. */
+    float16 skyR = mix((float16)(0.78f), (float16)(0.36f), k);
+    float16 skyG = mix((float16)(0.86f), (float16)(0.55f), k);
+    float16 skyB = mix((float16)(0.94f), (float16)(0.84f), k);
+    /* The surface's own colour, unlit. */
+    float16 cR, cG, cB;
+#if defined(TB_TEXTURE)
+    {
+        /* Texel (c, j) is centred on grid point (c + tex_off, j + tex_off);
+         * clamped to the edge texels. */
+        float16 tu = clamp(hu - tex_off, 0.0f, (float)(tex_w - 1)), tv = clamp(hv - tex_off, 0.0f, (float)(tex_h - 1));
+        int16 ti = convert_int16(fmin(floor(tu), (float)max(tex_w - 2, 0)));
+        int16 tj = convert_int16(fmin(floor(tv), (float)max(tex_h - 2, 0)));
+        float16 ts = clamp(tu - convert_float16(ti), 0.0f, 1.0f), tq = clamp(tv - convert_float16(tj), 0.0f, 1.0f);
+        int16 i00 = tj * tex_w + ti;
+        int16 dx = (int16)(tex_w > 1), dy = (int16)(tex_h > 1) * tex_w;
+        uint16 p00 = TB_GATHER16(uint, tex, i00), p10 = TB_GATHER16(uint, tex, (i00 + dx));
+        uint16 p01 = TB_GATHER16(uint, tex, (i00 + dy)), p11 = TB_GATHER16(uint, tex, (i00 + dx + dy));
+        cR = mix(mix(TB_TEXEL(p00, 0), TB_TEXEL(p10, 0), ts), mix(TB_TEXEL(p01, 0), TB_TEXEL(p11, 0), ts), tq);
+        cG = mix(mix(TB_TEXEL(p00, 1), TB_TEXEL(p10, 1), ts), mix(TB_TEXEL(p01, 1), TB_TEXEL(p11, 1), ts), tq);
+        cB = mix(mix(TB_TEXEL(p00, 2), TB_TEXEL(p10, 2), ts), mix(TB_TEXEL(p01, 2), TB_TEXEL(p11, 2), ts), tq);
+    }
+#elif defined(TB_RAMP_N)
+    tb_ramp_lookup(ramp, zh, &cR, &cG, &cB);
 #else
-    float16 R = select(mix((float16)(0.78f), (float16)(0.36f), k), tb_ramp(e, 0.23f, 0.48f, 0.55f, 0.95f) * lit, hit);
-    float16 G = select(mix((float16)(0.86f), (float16)(0.55f), k), tb_ramp(e, 0.38f, 0.42f, 0.53f, 0.95f) * lit, hit);
-    float16 B = select(mix((float16)(0.94f), (float16)(0.84f), k), tb_ramp(e, 0.17f, 0.28f, 0.50f, 0.97f) * lit, hit);
+    cR = tb_ramp(e, 0.23f, 0.48f, 0.55f, 0.95f);
+    cG = tb_ramp(e, 0.38f, 0.42f, 0.53f, 0.95f);
+    cB = tb_ramp(e, 0.17f, 0.28f, 0.50f, 0.97f);
+#endif
+    float16 R = select(skyR, cR * lit, hit);
+    float16 G = select(skyG, cG * lit, hit);
+    float16 B = select(skyB, cB * lit, hit);
+#ifdef TB_FOG
+    float16 fog_d = dep; /* inf on a miss: all sky */
 #endif
 #ifdef TB_NV
     float16 dist_nv;
@@ -137,6 +243,9 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
     R = select(R, (float16)(nvc.y), nv);
     G = select(G, (float16)(nvc.z), nv);
     B = select(B, (float16)(nvc.w), nv);
+#ifdef TB_FOG
+    fog_d = select(fog_d, dist_nv, nv);
+#endif
 #endif
 #ifdef TB_WATER
     /* The plane in front of the terrain hit (or of nothing), or a hit under
@@ -148,6 +257,16 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
     R = select(R, 0.20f * lit_w, wet);
     G = select(G, 0.42f * lit_w, wet);
     B = select(B, 0.68f * lit_w, wet);
+#ifdef TB_FOG
+    fog_d = select(fog_d, dist_w, wet && dist_w > 0.0f && dist_w < fog_d);
+#endif
+#endif
+#ifdef TB_FOG
+    /* Aerial perspective: half the way to the sky's colour at 1 / fog_k. */
+    float16 f = 1.0f - exp2(-fog_d * fog_k);
+    R = mix(R, skyR, f);
+    G = mix(G, skyG, f);
+    B = mix(B, skyB, f);
 #endif
     /* +0.5 and truncation: an explicit rounding mode (_rte) is slow on CPUs. */
     uchar cr[16], cg[16], cb[16];

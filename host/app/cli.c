@@ -102,6 +102,16 @@ void tb_cli_render_help(FILE *out)
           "  --water-level Z      flat water at world height Z: the plane z = Z over the\n"
           "                       DEM's footprint where it is in front of the terrain, and\n"
           "                       hits at or below Z; depth maps stay the terrain's\n"
+          "  --shading S          smooth: normals from Horn's gradients at the samples (as\n"
+          "                       gdaldem hillshade), interpolated across each cell\n"
+          "                       (default); flat: each cell's own bilinear patch (facets)\n"
+          "  --texture FILE       drape an RGB PNG or TIFF over the DEM instead of the\n"
+          "                       ramp's colours, bilinear, still lit by the sun: the DEM's\n"
+          "                       size (a texel per sample) or one less each way (a texel\n"
+          "                       per cell), row 0 north; not with --color-ramp\n"
+          "  --fog DIST           aerial perspective: the colour mixed into the sky's by\n"
+          "                       1 - 2^(-distance / DIST), half at DIST world units (off\n"
+          "                       by default)\n"
           "\n"
           "Device:\n"
           "  --device N|NAME|all  index from `terrabox devices`, or a substring of a platform\n"
@@ -135,7 +145,7 @@ static tb_status parse_range(const char *text, int *first, int *last, tb_error *
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
     O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT,
-    O_HEIGHTS, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER
+    O_HEIGHTS, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER, O_SHADING, O_TEXTURE, O_FOG
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -158,6 +168,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"heights", required_argument, 0, O_HEIGHTS},
         {"fill-voids", optional_argument, 0, O_FILL}, {"fill-smooth", required_argument, 0, O_FILL_SMOOTH},
         {"color-ramp", required_argument, 0, O_RAMP}, {"water-level", required_argument, 0, O_WATER},
+        {"shading", required_argument, 0, O_SHADING}, {"texture", required_argument, 0, O_TEXTURE},
+        {"fog", required_argument, 0, O_FOG},
         {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
     o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
@@ -222,6 +234,17 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
                 s = tb_fail(err, TB_EUSAGE, "--water-level: %s is outside [-1e12, 1e12]", optarg);
             o->params.shade.water = 1;
             break;
+        case O_SHADING:
+            if (!strcmp(optarg, "smooth")) o->params.shade.shading = TB_SHADING_SMOOTH;
+            else if (!strcmp(optarg, "flat")) o->params.shade.shading = TB_SHADING_FLAT;
+            else s = tb_fail(err, TB_EUSAGE, "--shading: %s is neither smooth nor flat", optarg);
+            break;
+        case O_TEXTURE: o->texture = optarg; break;
+        case O_FOG:
+            s = tb_arg_double("--fog", optarg, &o->params.shade.fog, err);
+            if (!s && !(o->params.shade.fog > 0 && o->params.shade.fog <= 1e12))
+                s = tb_fail(err, TB_EUSAGE, "--fog: %s is outside (0, 1e12] world units", optarg);
+            break;
         case O_RANGE: s = parse_range(optarg, &o->first, &o->last, err); o->has_range = 1; break;
         case O_METHOD:
             o->params.method = tb_method_from_name(optarg);
@@ -276,6 +299,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     }
     if (o->ndem > 1 && o->band)
         return tb_fail(err, TB_EUSAGE, "--band %d: a mosaic of %d DEMs takes single-band tiles", o->band, o->ndem);
+    if (o->texture && o->color_ramp)
+        return tb_fail(err, TB_EUSAGE, "--texture and --color-ramp both colour the terrain: give one");
     if (o->has_fill_smooth && !o->fill_voids) return tb_fail(err, TB_EUSAGE, "--fill-smooth goes with --fill-voids");
     if (o->has_eye != o->has_at) return tb_fail(err, TB_EUSAGE, "--eye and --at go together");
     if (o->path) {

@@ -24,6 +24,8 @@ typedef struct tb_render_opts {
     const char *device;
     const char *color_ramp;          /* --color-ramp FILE|NAME, loaded by the caller into
                                         params.shade.ramp; NULL: the default colours */
+    const char *texture;             /* --texture FILE, loaded by the caller into
+                                        params.shade.texture; NULL: none */
     const char *path;                /* --path FILE: render a camera path */
     int no_output;                   /* --no-output: time the path only */
     int frames, has_frames;

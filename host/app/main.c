@@ -176,6 +176,7 @@ static int cmd_render(int argc, char **argv)
     }
 
     tb_dem dem = {0};
+    tb_texture texture = {0};
     tb_cl cl = {0};
     tb_renderer r = {0};
     int have_cl = 0, have_r = 0, rc = 0;
@@ -223,6 +224,12 @@ static int cmd_render(int argc, char **argv)
                         i == 0 ? "sx" : i == 1 ? "sy" : "sz");
     if (s) goto done;
     if ((s = check_heights(&dem, name, sz, &err))) goto done;
+    if (o.texture) {
+        if ((s = tb_texture_read(o.texture, &texture, &err)) ||
+            (s = tb_texture_fit(&texture, o.texture, dem.width, dem.height, &err)))
+            goto done;
+        o.params.shade.texture = &texture;
+    }
     if (!o.has_eye && o.path) {
         tb_path_camera(&path, 0, 1, &o.cam);
     } else if (!o.has_eye) {
@@ -331,6 +338,7 @@ done:
     if (have_r) tb_renderer_release(&r);
     if (have_cl) tb_cl_close(&cl);
     tb_dem_free(&dem);
+    tb_texture_free(&texture);
     tb_path_free(&path);
     free(ramp);
     return rc;

@@ -25,10 +25,30 @@ static tb_status upload_ramp(tb_cl *cl, tb_shade *sh, const tb_terrain *t, const
                         &sh->ramp, STAGE, err);
 }
 
+/* The texture with its rows flipped to the grid's (row 0 south), packed one
+ * uint per texel so that the kernel gathers it like the heights. */
+static tb_status upload_texture(tb_cl *cl, tb_shade *sh, const tb_texture *tex, tb_error *err)
+{
+    size_t n = (size_t)tex->w * tex->h;
+    cl_uint *p = malloc(n * sizeof *p);
+    if (!p) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate %zu bytes for the texture", STAGE, n * sizeof *p);
+    for (int r = 0; r < tex->h; r++)
+        for (int c = 0; c < tex->w; c++) {
+            const uint8_t *s = tex->rgb + 3 * ((size_t)r * tex->w + c);
+            p[(size_t)(tex->h - 1 - r) * tex->w + c] = s[0] | (cl_uint)s[1] << 8 | (cl_uint)s[2] << 16;
+        }
+    tb_status s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, n * sizeof *p, p, &sh->tex, STAGE, err);
+    free(p);
+    sh->tex_w = tex->w;
+    sh->tex_h = tex->h;
+    sh->tex_off = tex->cells ? 0.5f : 0.0f;
+    return s;
+}
+
 tb_status tb_shade_init(tb_cl *cl, tb_shade *sh, const tb_terrain *t, const tb_shade_opts *opts, tb_error *err)
 {
     memset(sh, 0, sizeof *sh);
-    char defs[96] = "";
+    char defs[160] = "";
     tb_status s = TB_OK;
     if (opts && opts->ramp) {
         snprintf(defs, sizeof defs, "-DTB_RAMP_N=%d%s", opts->ramp->n, opts->ramp->has_nv ? " -DTB_NV" : "");
@@ -39,6 +59,21 @@ tb_status tb_shade_init(tb_cl *cl, tb_shade *sh, const tb_terrain *t, const tb_s
         sh->water = 1;
         sh->water_z = (float)(opts->water_level - t->zref);
         strcat(defs, " -DTB_WATER");
+    }
+    sh->smooth = !opts || opts->shading == TB_SHADING_SMOOTH;
+    if (sh->smooth) strcat(defs, " -DTB_SMOOTH");
+    if (!s && opts && opts->texture) {
+        strcat(defs, " -DTB_TEXTURE");
+        s = upload_texture(cl, sh, opts->texture, err);
+    }
+    if (sh->smooth) {
+        strcat(defs, " ");
+        strcat(defs, tb_terrain_options(t));
+    }
+    if (opts && opts->fog > 0) {
+        sh->fog = 1;
+        sh->fog_k = (float)(1 / opts->fog);
+        strcat(defs, " -DTB_FOG");
     }
     if (!s) s = tb_cl_build(cl, "shade", defs, &sh->prog, err);
     if (!s) s = tb_cl_kernel(sh->prog, "shade", STAGE, &sh->k, err);
@@ -66,6 +101,21 @@ tb_status tb_shade_run(tb_cl *cl, tb_shade *sh, const tb_terrain *t, cl_mem fram
         TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(float), &umax), STAGE, err);
         TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(float), &vmax), STAGE, err);
     }
+    if (!s && (sh->smooth || sh->tex)) {
+        TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(int), &t->W), STAGE, err);
+        TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(int), &t->H), STAGE, err);
+    }
+    if (!s && sh->smooth) {
+        TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(cl_mem), &t->z), STAGE, err);
+        TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(float), &t->zq), STAGE, err);
+    }
+    if (!s && sh->tex) {
+        TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(cl_mem), &sh->tex), STAGE, err);
+        TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(int), &sh->tex_w), STAGE, err);
+        TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(int), &sh->tex_h), STAGE, err);
+        TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(float), &sh->tex_off), STAGE, err);
+    }
+    if (!s && sh->fog) TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(float), &sh->fog_k), STAGE, err);
     size_t g[2] = {(size_t)(w + 15) / 16, (size_t)h}, want[2] = {8, 8}; /* 16 pixels per work-item */
     if (!s) s = tb_cl_run(cl, sh->k, 2, g, want, ms, STAGE, err);
     return s;
@@ -79,5 +129,6 @@ void tb_shade_release(tb_shade *sh)
     if (sh->prog) clReleaseProgram(sh->prog);
     if (sh->colour) clReleaseMemObject(sh->colour);
     if (sh->ramp) clReleaseMemObject(sh->ramp);
+    if (sh->tex) clReleaseMemObject(sh->tex);
     memset(sh, 0, sizeof *sh);
 }

@@ -6,6 +6,12 @@
 #include "clctx.h"
 #include "ramp.h"
 #include "terrain.h"
+#include "texture.h"
+
+/* How the surface's normal is found: SMOOTH (the default) from Horn's
+ * gradients at the samples, interpolated across the cell at the hit; FLAT
+ * from the hit's own bilinear patch (each cell's facets show). */
+typedef enum { TB_SHADING_SMOOTH = 0, TB_SHADING_FLAT } tb_shading;
 
 /* What colours the surface, fixed when the stage is built: each option left
  * out compiles no code for it. */
@@ -13,6 +19,11 @@ typedef struct tb_shade_opts {
     const tb_ramp *ramp; /* NULL: the fixed elevation ramp (the default look) */
     int water;           /* flat water at water_level */
     double water_level;  /* world height */
+    tb_shading shading;
+    const tb_texture *texture; /* NULL: none; else its colours replace the ramp's
+                                  (tb_texture_fit has run for this DEM) */
+    double fog;          /* > 0: world distance at which the terrain is half mixed
+                            into the sky's colour; 0: no fog */
 } tb_shade_opts;
 
 typedef struct tb_shade {
@@ -24,6 +35,12 @@ typedef struct tb_shade {
     int nv;        /* voids in nv's colour */
     int water;
     float water_z; /* water_level - zref */
+    int smooth;    /* reads the heights (t->z) */
+    cl_mem tex;    /* texture: one uint r | g << 8 | b << 16 per texel, rows south first */
+    int tex_w, tex_h;
+    float tex_off; /* grid position of texel (0, 0)'s centre: 0 (per sample) or 0.5 (per cell) */
+    int fog;
+    float fog_k;   /* 1 / fog distance */
 } tb_shade;
 
 /* Builds the stage for terrain t with opts (NULL: the defaults): a ramp's
