@@ -203,6 +203,27 @@ else fail=$((fail + 1)); echo "FAIL: --color-ramp/--water-level changing the dep
 if "$tb" render --help | grep -q -- "--color-ramp" && "$tb" render --help | grep -q -- "--water-level"; then
     pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --help lacks --color-ramp or --water-level"; fi
 
+# The look: --shading, --fog and --texture change the colours, never the
+# depth map; their errors are usage errors, or name the texture file (and its
+# size against the DEM's).
+expect 2 "--shading: glossy is neither smooth nor flat" -- render --shading glossy $small -o "$tmp/out.png"
+expect 2 "--fog: 0 is outside" -- render --fog 0 $small -o "$tmp/out.png"
+expect 2 "--fog: 'far' is not a finite number" -- render --fog far $small -o "$tmp/out.png"
+expect 2 "--texture and --color-ramp both colour the terrain" -- render --texture "$tmp/c0.png" --color-ramp gray $small -o "$tmp/out.png"
+expect 1 "$tmp/none.png: cannot open the texture" -- render --texture "$tmp/none.png" $small -o "$tmp/out.png"
+expect 1 "$tmp/c0.png: texture is 64x36 pixels, the DEM 1025x1025 samples: it needs 1025x1025 \\(a texel per sample\\) or 1024x1024" \
+    -- render --texture "$tmp/c0.png" $small -o "$tmp/out.png"
+printf 'not an image' >"$tmp/junk.png"
+expect 1 "$tmp/junk.png: a texture is a PNG or TIFF image" -- render --texture "$tmp/junk.png" $small -o "$tmp/out.png"
+expect 0 "" -- render $small --shading flat --depth "$tmp/l1.tif" -o "$tmp/l1.png"
+expect 0 "" -- render $small --fog 3000 --depth "$tmp/l2.tif" -o "$tmp/l2.png"
+if cmp -s "$tmp/c0.tif" "$tmp/l1.tif" && cmp -s "$tmp/c0.tif" "$tmp/l2.tif" && ! cmp -s "$tmp/c0.png" "$tmp/l1.png" &&
+   ! cmp -s "$tmp/c0.png" "$tmp/l2.png"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --shading flat/--fog changing the depth or not the colours"; fi
+if "$tb" render --help | grep -q -- "--shading S" && "$tb" render --help | grep -q -- "--texture FILE" &&
+   "$tb" render --help | grep -q -- "--fog DIST"; then
+    pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --help lacks --shading, --texture or --fog"; fi
+
 # Loaders: --loader, and formats only GDAL reads (an ESRI ASCII grid), in a
 # build with GDAL and in one without it (the ASan pass of scripts/test.sh).
 printf 'ncols 4\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 30\nNODATA_value -9999\n1 2 3 4\n5 -9999 7 8\n9 10 11 12\n' \
@@ -382,6 +403,13 @@ if [ -f "$ps" ]; then
     if ! grep -q "no georeferencing" "$tmp/stderr" && cmp -s "$tmp/ps_auto.tif" "$tmp/ps_sz.tif" &&
        ! cmp -s "$tmp/ps_auto.tif" "$tmp/ps_1.tif"; then pass=$((pass + 1));
     else fail=$((fail + 1)); echo "FAIL: --sz does not override the chosen scale of ps_height_1k.png"; fi
+    # The Puget Sound texture (1024 x 1024, a texel per cell of the 1025 x
+    # 1025 DEM) drapes over it: other colours, the same depth map.
+    pst="$data/puget_sound/ps_texture_1k.png"
+    expect 0 "" -- render "$ps" $small --texture "$pst" --depth "$tmp/ps_tex.tif" -o "$tmp/ps_tex.png"
+    expect 0 "" -- render "$ps" $small -o "$tmp/ps_plain.png"
+    if [ -s "$tmp/ps_tex.png" ] && cmp -s "$tmp/ps_auto.tif" "$tmp/ps_tex.tif" && ! cmp -s "$tmp/ps_tex.png" "$tmp/ps_plain.png"; then
+        pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: the Puget Sound texture over its DEM"; fi
 else
     echo "SKIP: $ps not found (set TERRABOX_DATA)"; fail=$((fail + 1))
 fi

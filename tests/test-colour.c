@@ -14,7 +14,8 @@
  * pixels within a hair of a class boundary (a footprint edge, the plane
  * against the hit, a step) may take either side, and there must be few. The
  * built-in terrain ramp must give test-shade's formula of the default look,
- * and depth maps must stay the terrain's. */
+ * and depth maps must stay the terrain's. The colour checks run with
+ * --shading flat (surf's gradient); test-shade checks the smooth look. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -401,7 +402,7 @@ int main(void)
     tb_ramp ramp, terrain;
     CHECK(tb_ramp_load(write_ramp("scene.ramp", RAMP_TEXT), &ramp, &err) == TB_OK);
     CHECK(tb_ramp_load("terrain", &terrain, &err) == TB_OK);
-    tb_shade_opts so = {.ramp = &ramp, .water = 1, .water_level = sr.water};
+    tb_shade_opts so = {.ramp = &ramp, .water = 1, .water_level = sr.water, .shading = TB_SHADING_FLAT};
     tb_renderer r;
     CHECK(tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &so, TB_HEIGHTS_AUTO, &err) == TB_OK);
     struct { double az, el, dist; int w, h; const char *what; } views[] = {
@@ -429,7 +430,7 @@ int main(void)
     for (int k = 0; k < C_N; k++) CHECK_GE(classes[k], 20);
 
     tb_renderer rt, plain;
-    tb_shade_opts to = {.ramp = &terrain};
+    tb_shade_opts to = {.ramp = &terrain, .shading = TB_SHADING_FLAT};
     CHECK(tb_renderer_init_with(&rt, &cl, &dem, sx, sy, sz, &to, TB_HEIGHTS_AUTO, &err) == TB_OK);
     CHECK(tb_renderer_init(&plain, &cl, &dem, sx, sy, sz, &err) == TB_OK);
     tb_camera cam = tl_camera_orbit(&dem, sx, sy, sz, 30, 25, 0.6, 121, 67);
