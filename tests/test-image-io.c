@@ -3,6 +3,7 @@
 #define _POSIX_C_SOURCE 200809L
 
 #include "image_io.h"
+#include "texture.h"
 #include "test.h"
 #include "test_tmpdir.h"
 
@@ -335,6 +336,79 @@ static void test_check_writable(void)
         printf("  %s\n", err.msg);
 }
 
+/* ---- RGB textures (--texture) ---- */
+
+/* A hand-made 5x4 RGB texture in PNG (8-bit RGBA, alpha dropped) and in TIFF
+ * (8-bit RGB, written here with libtiff) reads back texel for texel, rows
+ * north (top) first; tb_texture_fit takes the DEM's size or one less each
+ * way and names both sizes otherwise. */
+static void test_texture(void)
+{
+    enum { W = 5, H = 4 };
+    uint8_t rgba[W * H * 4], rgb[W * H * 3];
+    for (int i = 0; i < W * H; i++)
+        for (int k = 0; k < 4; k++) {
+            uint8_t v = (uint8_t)(i * 41 + k * 97 + 3);
+            rgba[4 * i + k] = k == 3 ? (uint8_t)(i * 13) : v;
+            if (k < 3) rgb[3 * i + k] = v;
+        }
+    char png[512], tif[512], deep[512], none[512];
+    tmp_path(png, sizeof png, "tex.png");
+    tmp_path(tif, sizeof tif, "tex.tif");
+    tmp_path(deep, sizeof deep, "tex16.png");
+    tmp_path(none, sizeof none, "none.png");
+    tb_error err = {0};
+    CHECK_INT_EQ(tb_write_png_rgba(png, W, H, rgba, &err), TB_OK);
+    TIFF *t = TIFFOpen(tif, "w");
+    CHECK(t);
+    TIFFSetField(t, TIFFTAG_IMAGEWIDTH, W);
+    TIFFSetField(t, TIFFTAG_IMAGELENGTH, H);
+    TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 3);
+    TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 8);
+    TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_RGB);
+    TIFFSetField(t, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+    TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, 1);
+    for (int r = 0; r < H; r++) CHECK(TIFFWriteScanline(t, rgb + 3 * W * r, (uint32_t)r, 0) == 1);
+    TIFFClose(t);
+    const char *files[] = {png, tif};
+    for (int f = 0; f < 2; f++) {
+        tb_texture tx;
+        CHECK_INT_EQ(tb_texture_read(files[f], &tx, &err), TB_OK);
+        CHECK_INT_EQ(tx.w, W);
+        CHECK_INT_EQ(tx.h, H);
+        CHECK(memcmp(tx.rgb, rgb, sizeof rgb) == 0);
+        CHECK_INT_EQ(tb_texture_fit(&tx, files[f], W, H, &err), TB_OK);
+        CHECK_INT_EQ(tx.cells, 0);
+        CHECK_INT_EQ(tb_texture_fit(&tx, files[f], W + 1, H + 1, &err), TB_OK);
+        CHECK_INT_EQ(tx.cells, 1);
+        CHECK_INT_EQ(tb_texture_fit(&tx, files[f], W, H + 1, &err), TB_EFORMAT);
+        char want[1024];
+        snprintf(want, sizeof want, "%s: texture is 5x4 pixels, the DEM 5x5 samples: it needs 5x5 (a texel per sample) "
+                 "or 4x4 (a texel per cell)", files[f]);
+        CHECK(strcmp(err.msg, want) == 0);
+        tb_texture_free(&tx);
+    }
+    /* 16-bit PNG: refused, naming the file. */
+    png_image img;
+    memset(&img, 0, sizeof img);
+    img.version = PNG_IMAGE_VERSION;
+    img.width = W;
+    img.height = H;
+    img.format = PNG_FORMAT_LINEAR_RGB;
+    uint16_t px16[W * H * 3] = {0};
+    CHECK(png_image_write_to_file(&img, deep, 0, px16, 0, NULL));
+    tb_texture tx;
+    CHECK_INT_EQ(tb_texture_read(deep, &tx, &err), TB_EFORMAT);
+    CHECK(strstr(err.msg, deep) && strstr(err.msg, "16-bit"));
+    CHECK(tx.rgb == NULL);
+    CHECK_INT_EQ(tb_texture_read(none, &tx, &err), TB_EIO);
+    CHECK(strstr(err.msg, none) != NULL);
+    unlink(png);
+    unlink(tif);
+    unlink(deep);
+    printf("textures: PNG and TIFF read back, sizes fitted to the DEM\n");
+}
+
 int main(void)
 {
     tb_test_make_tmpdir(tmpdir, sizeof tmpdir, "image-io");
@@ -346,6 +420,7 @@ int main(void)
     test_write_failures();
     test_read_failures();
     test_check_writable();
+    test_texture();
     printf("image I/O tests passed\n");
     return 0;
 }

@@ -25,16 +25,31 @@ static tb_status read_png(const char *path, tb_texture *tex, tb_error *err)
         return tb_fail(err, TB_ELIMIT, "%s: texture of %ux%u pixels is outside 1..%d per side", path, img.width,
                        img.height, TEX_MAX_SIDE);
     }
-    img.format = PNG_FORMAT_RGB;
+    if (img.format & PNG_FORMAT_FLAG_LINEAR) {
+        /* The simplified API takes 16-bit data for linear light and would
+         * gamma-encode it: the colours would not be the file's. */
+        png_image_free(&img);
+        return tb_fail(err, TB_EFORMAT, "%s: a 16-bit PNG texture is not read: give an 8-bit one", path);
+    }
+    /* Read as RGBA, alpha then dropped: into RGB libpng would composite
+     * the colours over black by their alpha. */
+    img.format = PNG_FORMAT_RGBA;
     tex->w = (int)img.width;
     tex->h = (int)img.height;
-    tex->rgb = malloc(PNG_IMAGE_SIZE(img));
-    if (!tex->rgb) {
+    size_t n = (size_t)tex->w * tex->h;
+    uint8_t *rgba = malloc(PNG_IMAGE_SIZE(img));
+    tex->rgb = malloc(n * 3);
+    if (!rgba || !tex->rgb) {
+        free(rgba);
         png_image_free(&img);
         return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a %dx%d texture", path, tex->w, tex->h);
     }
-    if (!png_image_finish_read(&img, NULL, tex->rgb, 0, NULL))
+    if (!png_image_finish_read(&img, NULL, rgba, 0, NULL)) {
+        free(rgba);
         return tb_fail(err, TB_EFORMAT, "%s: cannot read the texture PNG: %s", path, img.message);
+    }
+    for (size_t i = 0; i < n; i++) memcpy(tex->rgb + 3 * i, rgba + 4 * i, 3);
+    free(rgba);
     return TB_OK;
 }
 
