@@ -381,6 +381,7 @@ static void test_texture(void)
         CHECK_INT_EQ(tx.cells, 0);
         CHECK_INT_EQ(tb_texture_fit(&tx, files[f], W + 1, H + 1, &err), TB_OK);
         CHECK_INT_EQ(tx.cells, 1);
+        CHECK_INT_EQ(tb_texture_fit(&tx, files[f], W + 1, H, &err), TB_EFORMAT); /* one way less only */
         CHECK_INT_EQ(tb_texture_fit(&tx, files[f], W, H + 1, &err), TB_EFORMAT);
         char want[1024];
         snprintf(want, sizeof want, "%s: texture is 5x4 pixels, the DEM 5x5 samples: it needs 5x5 (a texel per sample) "
