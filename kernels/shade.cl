@@ -251,14 +251,15 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
     /* The plane in front of the terrain hit (or of nothing), or a hit under
      * it (an eye below the water sees the terrain there tinted as water). */
     float16 dist_w;
-    int16 wet = (tb_plane_hit(r, water_z, umax, vmax, &dist_w) && dist_w < dep) || (hit && zh <= water_z);
+    int16 front_w = tb_plane_hit(r, water_z, umax, vmax, &dist_w) && dist_w < dep;
+    int16 wet = front_w || (hit && zh <= water_z);
     /* Two-sided, as the terrain: seen from below, lit from below. */
     float16 lit_w = 0.25f + 0.75f * fmax(select((float16)(sun.z), (float16)(-sun.z), wz > 0.0f), 0.0f);
     R = select(R, 0.20f * lit_w, wet);
     G = select(G, 0.42f * lit_w, wet);
     B = select(B, 0.68f * lit_w, wet);
 #ifdef TB_FOG
-    fog_d = select(fog_d, dist_w, wet && dist_w > 0.0f && dist_w < fog_d);
+    fog_d = select(fog_d, dist_w, front_w);
 #endif
 #endif
 #ifdef TB_FOG

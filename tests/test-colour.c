@@ -15,7 +15,9 @@
  * against the hit, a step) may take either side, and there must be few. The
  * built-in terrain ramp must give test-shade's formula of the default look,
  * and depth maps must stay the terrain's. The colour checks run with
- * --shading flat (surf's gradient); test-shade checks the smooth look. */
+ * --shading flat (surf's gradient); test-shade checks the smooth look.
+ * Fog over every class: the colour mixed into the sky's gradient by
+ * 1 - 2^(-d / fog), d the distance of what the pixel shows. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -213,6 +215,7 @@ typedef struct scene_ref {
     int n;
     double nv[3], water, zmin; /* zmin: the DEM's lowest world height, nv's plane */
     int has_water;
+    double fog;                /* > 0: --fog's distance */
 } scene_ref;
 
 static void check_frame(tb_renderer *r, const tb_dem *dem, const scene_ref *sr, const tb_camera *cam, tb_method m,
@@ -242,6 +245,11 @@ static void check_frame(tb_renderer *r, const tb_dem *dem, const scene_ref *sr, 
             ref_pixel_ray(&rc, t->sx, t->sy, px, py, o, d);
             double dw[3] = {d[0] * t->sx, d[1] * t->sy, d[2]};
             int hit = isfinite(depth[i]), edge = 0, cl;
+            double dist = depth[i], sky[3]; /* the distance fog sees, inf on a miss */
+            double ks = clamp01(dw[2]);
+            sky[0] = mixd(0.78, 0.36, ks);
+            sky[1] = mixd(0.86, 0.55, ks);
+            sky[2] = mixd(0.94, 0.84, ks);
             double zw = surf[i] + t->zref; /* world height of the hit */
             if (hit) {
                 double nrm[3] = {-surf[n + i] / t->sx, -surf[2 * n + i] / t->sy, 1};
@@ -264,6 +272,7 @@ static void check_frame(tb_renderer *r, const tb_dem *dem, const scene_ref *sr, 
                 if (sr->nv[0] >= 0 && plane_hit(o, d, sr->zmin, dem->width, dem->height, &tv, &edge)) {
                     memcpy(c, sr->nv, sizeof c);
                     cl = C_NV;
+                    dist = tv;
                 }
             }
             if (sr->has_water) {
@@ -277,6 +286,12 @@ static void check_frame(tb_renderer *r, const tb_dem *dem, const scene_ref *sr, 
                     c[2] = 0.68 * lit;
                     cl = front ? C_PLANE : C_SUNK;
                 }
+                if (front) dist = tw;
+            }
+            if (sr->fog > 0) {
+                /* Aerial perspective: half into the sky's colour at fog. */
+                double f = 1 - pow(2, -dist / sr->fog);
+                for (int k = 0; k < 3; k++) c[k] = mixd(c[k], sky[k], f);
             }
             int off = rgba[4 * i + 3] != 255;
             for (int k = 0; k < 3; k++) off |= abs((int)rgba[4 * i + k] - to_byte(c[k])) > 1;
@@ -428,6 +443,26 @@ int main(void)
     check_frame(&r, &dem, &sr, &under, TB_METHOD_MAXMIP, 0, classes, "under water, looking down");
     /* Every case of the formula was seen. */
     for (int k = 0; k < C_N; k++) CHECK_GE(classes[k], 20);
+    /* The same with fog at about the scene's distance: every class mixed
+     * into the sky by its own distance (the plane's for water in front and
+     * for nv, the terrain's otherwise). */
+    {
+        scene_ref sf = sr;
+        sf.fog = 0.5 * (dem.width - 1) * sx;
+        tb_shade_opts fo = so;
+        fo.fog = sf.fog;
+        tb_renderer rf;
+        CHECK(tb_renderer_init_with(&rf, &cl, &dem, sx, sy, sz, &fo, TB_HEIGHTS_AUTO, &err) == TB_OK);
+        long fc[C_N] = {0};
+        for (size_t v = 0; v < sizeof views / sizeof views[0]; v++) {
+            tb_camera cam = tl_camera_orbit(&dem, sx, sy, sz, views[v].az, views[v].el, views[v].dist, views[v].w,
+                                            views[v].h);
+            check_frame(&rf, &dem, &sf, &cam, TB_METHOD_BOXES, 0, fc, views[v].what);
+        }
+        check_frame(&rf, &dem, &sf, &under, TB_METHOD_MAXMIP, 0, fc, "under water, fog");
+        for (int k = 0; k < C_N; k++) CHECK_GE(fc[k], 20);
+        tb_renderer_release(&rf);
+    }
 
     tb_renderer rt, plain;
     tb_shade_opts to = {.ramp = &terrain, .shading = TB_SHADING_FLAT};
