@@ -163,19 +163,20 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
 #endif
 #ifdef TB_SMOOTH
     {
-        /* The 4x4 samples around the cell, indices clamped to the DEM. */
-        int16 col[4] = {max(ci - 1, 0), ci, min(ci + 1, W - 1), min(ci + 2, W - 1)};
-        int16 row[4] = {max(cj - 1, 0), cj, min(cj + 1, H - 1), min(cj + 2, H - 1)};
+        /* The 4x4 samples around the cell, indices clamped to the DEM.
+         * Vector bounds: Oclgrind 21.10's min(int16, int) fills two lanes. */
+        int16 zero = (int16)(0), wm = (int16)(W - 1), hm = (int16)(H - 1);
         float16 zz[4][4];
         for (int b = 0; b < 4; b++)
             for (int a = 0; a < 4; a++) {
-                int16 idx = row[b] * W + col[a];
+                int16 idx = clamp(cj + (b - 1), zero, hm) * W + clamp(ci + (a - 1), zero, wm);
                 TB_CAT(tb_zs, 16) q = TB_GATHER16(tb_zs, z, idx);
                 zz[b][a] = TB_ZDECN(16, q, zq);
             }
         float16 gs, gq;
-        tb_horn_bilinear(zz, convert_float16(col[2] - col[0]), convert_float16(col[3] - col[1]),
-                         convert_float16(row[2] - row[0]), convert_float16(row[3] - row[1]), fs, fq, &gs, &gq);
+        tb_horn_bilinear(zz, convert_float16(min(ci + 1, wm) - max(ci - 1, zero)),
+                         convert_float16(min(ci + 2, wm) - ci), convert_float16(min(cj + 1, hm) - max(cj - 1, zero)),
+                         convert_float16(min(cj + 2, hm) - cj), fs, fq, &gs, &gq);
         /* A void in the stencil: the patch's own gradient. */
         int16 vd = isnan(gs) || isnan(gq);
         hs = select(gs, hs, vd);

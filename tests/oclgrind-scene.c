@@ -112,6 +112,29 @@ int main(int argc, char **argv)
         printf("camera 0 plain  with a ramp, nv and water\n");
         tb_renderer_release(&r);
     }
+    /* The look: smooth shading (the heights' 4x4 block around each hit,
+     * clamped at the DEM's edges) under a texture of a texel per cell (its
+     * last row and column read) and fog, from the second camera; the heights
+     * rounded, so stored as int16. */
+    if (argc == 1 || !strcmp(argv[1], "colour")) {
+        for (size_t i = 0; i < (size_t)dem.width * dem.height; i++) dem.h[i] = rintf(dem.h[i]);
+        tb_dem_update_stats(&dem);
+        tb_texture tex = {.w = dem.width - 1, .h = dem.height - 1, .cells = 1};
+        static uint8_t rgb[40 * 32 * 3];
+        for (size_t i = 0; i < sizeof rgb; i++) rgb[i] = (uint8_t)(i * 7);
+        tex.rgb = rgb;
+        tb_shade_opts so = {.texture = &tex, .fog = 20};
+        tb_render_params p = {.method = TB_METHOD_PLAIN, .tau = 4, .lod_factor = 1, .march_step = 1, .sun = {0, 0, 1}};
+        tb_frame_stats st;
+        uint8_t rgba[40 * 23 * 4];
+        if (tb_renderer_init_with(&r, &cl, &dem, 1, 1, 1, &so, TB_HEIGHTS_AUTO, &err) || tb_renderer_frame(&r, &cams[1], &p, &st, &err) ||
+            tb_renderer_read(&r, rgba, NULL, NULL, &err)) {
+            fprintf(stderr, "%s\n", err.msg);
+            return 1;
+        }
+        printf("camera 1 plain  smooth, %s heights, a texture per cell and fog\n", tb_terrain_format(&r.terrain));
+        tb_renderer_release(&r);
+    }
     tb_dem_free(&dem);
     tb_cl_close(&cl);
     return 0;
