@@ -153,8 +153,8 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
     tb_rays16 r = tb_pixel_rays16(frame, px0, py, w, h);
 #if defined(TB_SMOOTH) || defined(TB_TEXTURE)
     /* The hit's grid position, from the pixel's ray and its depth (the ray
-     * starts t0 from the eye), and the cell holding it; misses take cell
-     * (0, 0) and are masked below. */
+     * starts t0 from the eye), and the cell holding it; misses take the
+     * ray's start, clamped to the grid, and are masked below. */
     float16 th = select(dep - r.t0, (float16)(0.0f), !hit);
     float16 hu = clamp(r.ox + th * r.dx, 0.0f, (float)(W - 1)), hv = clamp(r.oy + th * r.dy, 0.0f, (float)(H - 1));
     int16 ci = convert_int16(fmin(floor(hu), (float)max(W - 2, 0)));
@@ -162,7 +162,8 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
     float16 fs = clamp(hu - convert_float16(ci), 0.0f, 1.0f), fq = clamp(hv - convert_float16(cj), 0.0f, 1.0f);
 #endif
 #ifdef TB_SMOOTH
-    {
+    /* Whole groups of sky skip the stencil (uniform per work-item). */
+    if (any(hit)) {
         /* The 4x4 samples around the cell, indices clamped to the DEM.
          * Vector bounds: Oclgrind 21.10's min(int16, int) fills two lanes. */
         int16 zero = (int16)(0), wm = (int16)(W - 1), hm = (int16)(H - 1);
