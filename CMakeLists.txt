@@ -42,7 +42,7 @@ add_library(tbcore STATIC
   host/data/image_io.c host/data/tiff_log.c host/data/heatmap.c host/data/ramp.c
   host/stages/camera.c host/stages/terrain.c
   host/stages/scan.c host/stages/mipmap.c host/stages/split.c host/stages/raster.c host/stages/raycast.c
-  host/stages/shade.c host/stages/renderer.c
+  host/stages/shade.c host/stages/tilepool.c host/stages/renderer.c
   host/app/path.c host/app/flight.c host/app/crossdev.c
   ${TB_KERNEL_C})
 target_include_directories(tbcore PUBLIC ${CMAKE_SOURCE_DIR}/host/core ${CMAKE_SOURCE_DIR}/host/data

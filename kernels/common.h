@@ -134,10 +134,10 @@ TB_LANE_RAYS(16)
  * components, which LLVM turns into a gather instruction where the target
  * has one; through a private array it went by the stack, 1.5x slower. */
 #define TB_GATHER8(type, p, i) \
-    ((TB_CAT(type, 8))(p[i.s0], p[i.s1], p[i.s2], p[i.s3], p[i.s4], p[i.s5], p[i.s6], p[i.s7]))
+    ((TB_CAT(type, 8))(p[(i).s0], p[(i).s1], p[(i).s2], p[(i).s3], p[(i).s4], p[(i).s5], p[(i).s6], p[(i).s7]))
 #define TB_GATHER16(type, p, i)                                                                \
-    ((TB_CAT(type, 16))(p[i.s0], p[i.s1], p[i.s2], p[i.s3], p[i.s4], p[i.s5], p[i.s6], p[i.s7], p[i.s8], \
-                p[i.s9], p[i.sa], p[i.sb], p[i.sc], p[i.sd], p[i.se], p[i.sf]))
+    ((TB_CAT(type, 16))(p[(i).s0], p[(i).s1], p[(i).s2], p[(i).s3], p[(i).s4], p[(i).s5], p[(i).s6], p[(i).s7], p[(i).s8], \
+                p[(i).s9], p[(i).sa], p[(i).sb], p[(i).sc], p[(i).sd], p[(i).se], p[(i).sf]))
 /* The device's heights (host/stages/terrain.h). With TB_Z16 a sample is a
  * short q standing for z = q * zq, and -32768 for nodata: half the bytes of
  * float, for the integer DEMs most sources are; otherwise a float z, NaN for

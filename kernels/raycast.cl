@@ -258,6 +258,30 @@ __attribute__((always_inline)) lfloat tb_gather_z(global const tb_zs *z, float z
     return TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, z, i), zq);
 }
 
+#ifdef TB_PAGED
+/* The four corners of level-m cell (a, c) from a tile pool (host/stages/
+ * tilepool.h): the cell's tile through the page table, then its samples,
+ * all four in that tile thanks to its apron. plev holds per level the page
+ * table's offset and the tiles per row; page entry 0 is the void tile, so a
+ * lane outside `live` or in a region the frame skips reads nodata. */
+#define TB_TP ((1 << TB_TILE_LOG) + 1) /* a tile's row pitch, apron included */
+__attribute__((always_inline)) void tb_gather_cell(global const tb_zs *pool, float zq, global const int *page,
+                                                   global const int *plev, lint m, lint a, lint c, lint live,
+                                                   lfloat *h00, lfloat *h10, lfloat *h01, lfloat *h11)
+{
+    lint pofs = TB_CAT(TB_GATHER, TB_LANES)(int, plev, 2 * m), ptw = TB_CAT(TB_GATHER, TB_LANES)(int, plev, 2 * m + 1);
+    lint at = select((lint)(0), pofs + (c >> TB_TILE_LOG) * ptw + (a >> TB_TILE_LOG), live);
+    lint slot = TB_CAT(TB_GATHER, TB_LANES)(int, page, at);
+    lint tm = (1 << TB_TILE_LOG) - 1;
+    TB_CAT(long, TB_LANES) i = TB_CAT(convert_long, TB_LANES)(slot) * (TB_TP * TB_TP) +
+                               TB_CAT(convert_long, TB_LANES)((c & tm) * TB_TP + (a & tm));
+    *h00 = TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, pool, i), zq);
+    *h10 = TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, pool, i + 1), zq);
+    *h01 = TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, pool, i + TB_TP), zq);
+    *h11 = TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, pool, i + TB_TP + 1), zq);
+}
+#endif
+
 /* tb_start_cell, lane by lane. */
 __attribute__((always_inline)) lint tb_start_cell_l(lfloat x, lfloat dir, lint m, lint n)
 {
@@ -281,7 +305,7 @@ __attribute__((always_inline)) lint tb_map_level_l(global const int *levelmap, i
 }
 #endif
 
-kernel void raycast_lanes(global const tb_zs *z, float zq, int W, int H, constant tb_frame *frame, int w, int h,
+kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *page, global const int *plev, int W, int H, constant tb_frame *frame, int w, int h,
                           global const int *entry_box, global const float *entry_t,
                           global const int *levelmap, int map_w, int ltau,
                           global const tb_zs *mip, global const uint4 *levels, int nlev, float march_step,
@@ -357,8 +381,13 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, int W, int H, constan
         lint crossed = select(select(v0, v1, dy > 0.0f), select(u0, u1, dx > 0.0f), step_u);
 
         /* tb_cell_test: a hole breaks the carry; the min/max cull; the patch. */
+#ifdef TB_PAGED
+        lfloat h00, h10, h01, h11;
+        tb_gather_cell(z, zq, page, plev, m, a, c, walking, &h00, &h10, &h01, &h11);
+#else
         lfloat h00 = tb_gather_z(z, zq, W, u0, v0, walking), h10 = tb_gather_z(z, zq, W, u1, v0, walking);
         lfloat h01 = tb_gather_z(z, zq, W, u0, v1, walking), h11 = tb_gather_z(z, zq, W, u1, v1, walking);
+#endif
         lint hole = skip || isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11);
         have_prev = select(have_prev, (lint)(0), walking && hole);
         lfloat hmax = fmax(fmax(h00, h10), fmax(h01, h11)), hmin = fmin(fmin(h00, h10), fmin(h01, h11));
@@ -510,7 +539,7 @@ int tb_walk_march(tb_grid g, float step, float3 o, float3 d, float t_start, floa
 /* C and march: one ray per work-item. Writes the hit's distance from the eye
  * (inf on a miss), the surface there for the shade stage (height above zref,
  * gradient per grid unit) and the steps taken. */
-kernel void raycast(global const tb_zs *z, float zq, int W, int H, constant tb_frame *frame, int w, int h,
+kernel void raycast(global const tb_zs *z, float zq, global const int *page, global const int *plev, int W, int H, constant tb_frame *frame, int w, int h,
                     global const int *entry_box, global const float *entry_t,
                     global const int *levelmap, int map_w, int ltau,
                     global const tb_zs *mip, global const uint4 *levels, int nlev, float march_step,

@@ -104,7 +104,7 @@ int main(int argc, char **argv)
         tb_render_params p = {.method = TB_METHOD_PLAIN, .tau = 4, .lod_factor = 1, .march_step = 1, .sun = {0, 0, 1}};
         tb_frame_stats st;
         uint8_t rgba[40 * 23 * 4];
-        if (tb_renderer_init_with(&r, &cl, &dem, 1, 1, 1, &so, TB_HEIGHTS_AUTO, &err) || tb_renderer_frame(&r, &cams[0], &p, &st, &err) ||
+        if (tb_renderer_init_with(&r, &cl, &dem, 1, 1, 1, &(tb_renderer_opts){.shade = &so}, &err) || tb_renderer_frame(&r, &cams[0], &p, &st, &err) ||
             tb_renderer_read(&r, rgba, NULL, NULL, &err)) {
             fprintf(stderr, "%s\n", err.msg);
             return 1;

@@ -403,7 +403,7 @@ int main(void)
     CHECK(tb_ramp_load("terrain", &terrain, &err) == TB_OK);
     tb_shade_opts so = {.ramp = &ramp, .water = 1, .water_level = sr.water};
     tb_renderer r;
-    CHECK(tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &so, TB_HEIGHTS_AUTO, &err) == TB_OK);
+    CHECK(tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &(tb_renderer_opts){.shade = &so}, &err) == TB_OK);
     struct { double az, el, dist; int w, h; const char *what; } views[] = {
         {200, 55, 0.6, 150, 110, "steep, into the voids"},
         {20, 10, 0.7, 203, 97, "low, water in front"},
@@ -430,7 +430,7 @@ int main(void)
 
     tb_renderer rt, plain;
     tb_shade_opts to = {.ramp = &terrain};
-    CHECK(tb_renderer_init_with(&rt, &cl, &dem, sx, sy, sz, &to, TB_HEIGHTS_AUTO, &err) == TB_OK);
+    CHECK(tb_renderer_init_with(&rt, &cl, &dem, sx, sy, sz, &(tb_renderer_opts){.shade = &to}, &err) == TB_OK);
     CHECK(tb_renderer_init(&plain, &cl, &dem, sx, sy, sz, &err) == TB_OK);
     tb_camera cam = tl_camera_orbit(&dem, sx, sy, sz, 30, 25, 0.6, 121, 67);
     check_against_plain(&rt, &plain, &cam, 1);

@@ -52,6 +52,10 @@ void tb_cli_render_help(FILE *out)
           "  --heights H          auto: 16-bit heights on the device where every sample\n"
           "                       is an integer within a span of 65534 (default); float32:\n"
           "                       always float (twice the memory; for comparisons)\n"
+          "  --tile-pool MIB      read the heights from a device pool of 257x257-sample\n"
+          "                       tiles of every level, at most MIB MiB, holding only the\n"
+          "                       tiles the frame's boxes need (least recently used ones\n"
+          "                       evicted), instead of the whole DEM (method boxes, tau >= 2)\n"
           "\n"
           "Camera path:\n"
           "  --path FILE          render every frame of a camera path (docs/PATHS.md): --frames\n"
@@ -135,7 +139,7 @@ static tb_status parse_range(const char *text, int *first, int *last, tb_error *
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
     O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT,
-    O_HEIGHTS, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER
+    O_HEIGHTS, O_POOL, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -155,7 +159,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"band", required_argument, 0, O_BAND}, {"loader", required_argument, 0, O_LOADER},
         {"frame-range", required_argument, 0, O_RANGE}, {"exaggeration", required_argument, 0, 'z'},
         {"sun-azimuth", required_argument, 0, O_SUN_AZ}, {"sun-altitude", required_argument, 0, O_SUN_ALT},
-        {"heights", required_argument, 0, O_HEIGHTS},
+        {"heights", required_argument, 0, O_HEIGHTS}, {"tile-pool", required_argument, 0, O_POOL},
         {"fill-voids", optional_argument, 0, O_FILL}, {"fill-smooth", required_argument, 0, O_FILL_SMOOTH},
         {"color-ramp", required_argument, 0, O_RAMP}, {"water-level", required_argument, 0, O_WATER},
         {0, 0, 0, 0}};
@@ -187,6 +191,12 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         case O_NO_OUTPUT: o->no_output = 1; break;
         case O_BAND: s = tb_arg_int("--band", optarg, 1, 65535, &o->band, err); break;
         case O_LOADER: s = tb_dem_loader_parse(optarg, &o->loader, err); break;
+        case O_POOL: {
+            int mib;
+            s = tb_arg_int("--tile-pool", optarg, 1, 1 << 20, &mib, err);
+            o->params.pool_bytes = (size_t)mib << 20;
+            break;
+        }
         case O_HEIGHTS:
             if (!strcmp(optarg, "auto")) o->params.heights = TB_HEIGHTS_AUTO;
             else if (!strcmp(optarg, "float32")) o->params.heights = TB_HEIGHTS_FLOAT;

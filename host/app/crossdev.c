@@ -37,7 +37,8 @@ static tb_status render_on(int dev, const tb_dem *dem, double sx, double sy, dou
     tb_status s = tb_cl_open(&cl, sel, err);
     if (s) return s;
     snprintf(name, name_n, "%s", cl.device_name);
-    s = tb_renderer_init_with(&r, &cl, dem, sx, sy, sz, &p->shade, p->heights, err);
+    tb_renderer_opts ropts = tb_renderer_opts_of(p);
+    s = tb_renderer_init_with(&r, &cl, dem, sx, sy, sz, &ropts, err);
     if (!s) {
         tb_frame_stats st;
         s = tb_renderer_frame(&r, cam, p, &st, err);

@@ -237,7 +237,8 @@ static int cmd_render(int argc, char **argv)
     }
     if ((s = tb_cl_open(&cl, o.device, &err))) goto done;
     have_cl = 1;
-    if ((s = tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &o.params.shade, o.params.heights, &err))) goto done;
+    tb_renderer_opts ropts = tb_renderer_opts_of(&o.params);
+    if ((s = tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &ropts, &err))) goto done;
     have_r = 1;
     if (o.path) {
         tb_flight_opts fo = {.out_dir = o.no_output ? NULL : o.out, .nframes = o.frames, .first = o.first, .last = o.last,
@@ -269,8 +270,10 @@ static int cmd_render(int argc, char **argv)
         goto done;
     }
     tb_frame_stats st = {0};
+    unsigned tiles_loaded = 0; /* over all frames: the first one loads the most */
     for (int f = 0; f < o.frames && !s; f++) {
         s = tb_renderer_frame(&r, &o.cam, &o.params, &st, &err);
+        tiles_loaded += st.tiles_loaded;
         ms[f] = st.frame_ms;
         ms[o.frames + f] = st.split_ms;
         ms[2 * o.frames + f] = st.raster_ms;
@@ -313,13 +316,16 @@ static int cmd_render(int argc, char **argv)
                "\"hit_fraction\": %.6f, \"steps_mean\": %.3f, \"steps_max\": %u, \"frame_ms\": %.3f, "
                "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"mipmap_ms\": %.3f, "
                "\"dem_mib\": %.1f, \"frame_mib\": %.1f, \"heights\": \"%s\", \"peak_rss_mib\": %.1f, \"voids_filled\": %zu, \"voids_left\": %zu, "
-               "\"fill_ms\": %.3f}\n",
+               "\"fill_ms\": %.3f, \"tile_pool\": %s, \"tiles_needed\": %u, \"tiles_resident\": %u, \"tiles_loaded\": %u, "
+               "\"tiles_loaded_last\": %u, \"tile_load_ms_last\": %.3f}\n",
                dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
                o.params.no_lod ? "true" : "false", o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.binned, st.split_passes,
                (double)hits / npix, sum / npix, smax, median(ms, o.frames), median(ms + o.frames, o.frames),
                median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames),
                median(ms + 4 * o.frames, o.frames), r.mipmap_ms, dem_bytes / 1048576.0, frame_bytes / 1048576.0,
-               tb_terrain_format(&r.terrain), peak_rss_mib(), fill.filled, dem.nodata_count, fill.ms);
+               tb_terrain_format(&r.terrain), peak_rss_mib(), fill.filled, dem.nodata_count, fill.ms,
+               r.paged ? "true" : "false", st.tiles_needed, tb_tilepool_resident(&r.tiles), tiles_loaded, st.tiles_loaded,
+               st.tile_load_ms);
     }
 done:
     if (s) rc = fail(&err);

@@ -1,9 +1,14 @@
 #include "raycast.h"
 
+#include "tilepool.h"
+
 #include <stdio.h>
 #include <string.h>
 
 static const char *STAGE = "raycast";
+
+#define TB_STR_(x) #x
+#define TB_STR(x) TB_STR_(x)
 
 tb_status tb_raycast_init(tb_cl *cl, tb_raycast *rc, tb_error *err)
 {
@@ -21,20 +26,21 @@ static int tb_walk_lanes(tb_walk walk)
 
 /* Each walk is its own program variant, built the first time a frame needs
  * it: a render with one method compiles one. */
-static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, cl_kernel *k,
+static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, int paged, cl_kernel *k,
                              tb_error *err)
 {
-    if (rc->k[walk] && rc->z16[walk] != t->z16) { /* another terrain's format */
+    int variant = t->z16 + 2 * paged;
+    if (rc->k[walk] && rc->variant[walk] != variant) { /* another terrain's format, or a pool */
         clReleaseKernel(rc->k[walk]);
         clReleaseProgram(rc->prog[walk]);
         rc->k[walk] = NULL;
         rc->prog[walk] = NULL;
     }
     if (!rc->k[walk]) {
-        rc->z16[walk] = t->z16;
-        char opts[64];
-        snprintf(opts, sizeof opts, "-DTB_METHOD=%d -DTB_LANES=%d %s", (int)walk, TB_RAYCAST_LANES,
-                 tb_terrain_options(t));
+        rc->variant[walk] = variant;
+        char opts[96];
+        snprintf(opts, sizeof opts, "-DTB_METHOD=%d -DTB_LANES=%d %s%s", (int)walk, TB_RAYCAST_LANES,
+                 tb_terrain_options(t), paged ? " -DTB_PAGED -DTB_TILE_LOG=" TB_STR(TB_TILE_LOG) : "");
         tb_status s = tb_cl_build(cl, "raycast", opts, &rc->prog[walk], err);
         if (!s) s = tb_cl_kernel(rc->prog[walk], tb_walk_lanes(walk) ? "raycast_lanes" : "raycast", STAGE, &rc->k[walk], err);
         if (s) return s;
@@ -47,7 +53,10 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
                          const tb_raycast_inputs *in, double *ms, tb_error *err)
 {
     cl_kernel k;
-    tb_status s0 = walk_kernel(cl, rc, walk, t, &k, err);
+    int paged = in && in->pool;
+    if (paged && !tb_walk_lanes(walk))
+        return tb_fail(err, TB_EUSAGE, "%s: only the lane walks (A, B) read heights from a tile pool", STAGE);
+    tb_status s0 = walk_kernel(cl, rc, walk, t, paged, &k, err);
     if (s0) return s0;
     size_t npix = (size_t)w * h;
     tb_status s = tb_cl_reserve(cl, &rc->surf, &rc->surf_cap, 3 * npix * sizeof(cl_float), STAGE, err);
@@ -55,7 +64,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     if (!s) s = tb_cl_reserve(cl, &rc->steps, &rc->steps_cap, npix * sizeof(cl_uint), STAGE, err);
     if (s) return s;
     tb_raycast_inputs a = in ? *in : (tb_raycast_inputs){0};
-    cl_mem *bufs[] = {&a.entry_box, &a.entry_t, &a.levelmap, &a.mip, &a.levels};
+    cl_mem *bufs[] = {&a.entry_box, &a.entry_t, &a.levelmap, &a.mip, &a.levels, &a.page, &a.plev};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (!*bufs[i]) *bufs[i] = rc->dummy;
     if (a.map_w < 1) a.map_w = 1;
@@ -63,7 +72,9 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     tb_terrain_zrange(t, &zmin, &zmax);
     int W = t->W, H = t->H;
     if (t->zmin != t->zmin) W = H = 0;
-    s = tb_cl_args(k, STAGE, err, 21, sizeof(cl_mem), &t->z, sizeof(float), &t->zq, sizeof(int), &W, sizeof(int), &H,
+    cl_mem heights = paged ? a.pool : t->z;
+    s = tb_cl_args(k, STAGE, err, 23, sizeof(cl_mem), &heights, sizeof(float), &t->zq, sizeof(cl_mem), &a.page,
+                   sizeof(cl_mem), &a.plev, sizeof(int), &W, sizeof(int), &H,
                    sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem), &a.entry_box,
                    sizeof(cl_mem), &a.entry_t, sizeof(cl_mem), &a.levelmap, sizeof(int), &a.map_w,
                    sizeof(int), &a.ltau, sizeof(cl_mem), &a.mip, sizeof(cl_mem), &a.levels, sizeof(int), &a.nlevels,

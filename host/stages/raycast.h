@@ -16,7 +16,7 @@ typedef enum { TB_WALK_BOXES = 0, TB_WALK_PLAIN = 1, TB_WALK_MAXMIP = 2, TB_WALK
 typedef struct tb_raycast {
     cl_program prog[TB_WALK_COUNT];  /* built on first use, with -DTB_METHOD and the heights' format */
     cl_kernel k[TB_WALK_COUNT];
-    int z16[TB_WALK_COUNT];          /* the format each was built for (tb_terrain.z16) */
+    int variant[TB_WALK_COUNT];      /* what each was built for: tb_terrain.z16, + 2 for a tile pool */
     /* surf: three planes of w x h floats, the hit's height above zref and the
      * surface gradient per grid unit in u and in v (the shade stage's input). */
     cl_mem surf, depth, steps, dummy;
@@ -36,6 +36,10 @@ typedef struct tb_raycast_inputs {
     cl_mem mip, levels;
     int nlevels;
     float march_step;
+    /* A tile pool (tilepool.h) to read the heights from instead of the
+     * terrain's buffer, with its page table and per-level offsets; NULL:
+     * the terrain's buffer. Only the lane walks (A, B) read a pool. */
+    cl_mem pool, page, plev;
 } tb_raycast_inputs;
 
 /* Casts every pixel with the given walk; frame: the view (tb_renderer_view).

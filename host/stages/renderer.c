@@ -2,6 +2,7 @@
 #include "renderer.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
@@ -35,16 +36,38 @@ static double now_ms(void)
 tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
                            tb_error *err)
 {
-    return tb_renderer_init_with(r, cl, dem, sx, sy, sz, NULL, TB_HEIGHTS_AUTO, err);
+    return tb_renderer_init_with(r, cl, dem, sx, sy, sz, NULL, err);
+}
+
+tb_renderer_opts tb_renderer_opts_of(const tb_render_params *p)
+{
+    return (tb_renderer_opts){.shade = &p->shade, .heights = p->heights, .pool_bytes = p->pool_bytes};
 }
 
 tb_status tb_renderer_init_with(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
-                                const tb_shade_opts *shade, tb_heights heights, tb_error *err)
+                                const tb_renderer_opts *o, tb_error *err)
 {
     memset(r, 0, sizeof *r);
     r->cl = cl;
-    tb_status s = tb_terrain_upload(cl, dem, sx, sy, sz, heights, &r->terrain, err);
+    tb_renderer_opts def = {0};
+    if (!o) o = &def;
+    const tb_shade_opts *shade = o->shade;
+    tb_status s = tb_terrain_upload(cl, dem, sx, sy, sz, o->heights, &r->terrain, err);
     if (!s) s = tb_mipmap_build(cl, &r->terrain, 0, &r->mip, &r->mipmap_ms, err);
+    if (!s && o->pool_bytes) {
+        /* The mipmap is built from the heights in one buffer, which then goes:
+         * the frames read the pool. (A source that never holds the whole DEM,
+         * a pyramid file, would build the mipmap from its tiles.) */
+        void *src;
+        size_t bytes;
+        tb_terrain enc;
+        s = tb_terrain_encode(dem, sx, sy, sz, o->heights, &enc, &src, &bytes, err);
+        if (!s) s = tb_tilepool_init(cl, &r->terrain, src, r->mip.nlevels, o->pool_bytes, &r->tiles, err);
+        if (!s) {
+            r->paged = 1;
+            tb_terrain_release(&r->terrain);
+        }
+    }
     if (!s) s = tb_scan_init(cl, &r->scan, err);
     if (!s) s = tb_split_init(cl, &r->terrain, &r->split, err);
     if (!s) s = tb_raster_init(cl, &r->raster, err);
@@ -79,8 +102,32 @@ tb_status tb_renderer_mipmap_for(tb_renderer *r, int tau, tb_error *err)
 {
     /* Only a split at tau = 1 reads mipmap level 0: built then, once. */
     if (tau > 1 || r->mip.first == 0) return TB_OK;
+    if (r->paged) /* the heights' buffer, which level 0 is built from, is gone */
+        return tb_fail(err, TB_EUSAGE, "%s: tau 1 reads mipmap level 0, which a tile pool's mipmap does not store", STAGE);
     tb_mipmap_release(&r->mip);
     return tb_mipmap_build(r->cl, &r->terrain, 1, &r->mip, &r->mipmap_ms, err);
+}
+
+/* Makes the tiles the split's leaves read resident, for the ray cast. */
+static tb_status tiles_for_frame(tb_renderer *r, tb_raycast_inputs *in, tb_frame_stats *st, tb_error *err)
+{
+    size_t n = r->split.nboxes;
+    cl_int4 *leaves = n ? malloc(n * sizeof *leaves) : NULL;
+    if (n && !leaves) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate %zu leaves", STAGE, n);
+    tb_status s = TB_OK;
+    cl_int e = n ? clEnqueueReadBuffer(r->cl->queue, r->split.leaves, CL_TRUE, 0, n * sizeof *leaves, leaves, 0, NULL,
+                                       NULL)
+                 : CL_SUCCESS;
+    if (e != CL_SUCCESS) s = tb_fail(err, TB_ECL, "%s: reading the leaves failed: %s", STAGE, tb_cl_error_name(e));
+    if (!s) s = tb_tilepool_frame(r->cl, &r->tiles, leaves, n, err);
+    free(leaves);
+    in->pool = r->tiles.pool;
+    in->page = r->tiles.page;
+    in->plev = r->tiles.plev;
+    st->tiles_needed = r->tiles.needed;
+    st->tiles_loaded = r->tiles.loaded;
+    st->tile_load_ms = r->tiles.load_ms;
+    return s;
 }
 
 tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_render_params *p, tb_frame_stats *st,
@@ -93,6 +140,9 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
     tb_split_params sp = {.frame = r->frame, .w = cam->w, .h = cam->h, .tau = p->tau, .lod_factor = p->lod_factor,
                           .no_lod = p->no_lod};
     int uses_split = p->method == TB_METHOD_BOXES || p->method == TB_METHOD_MAXMIP;
+    if (r->paged && p->method != TB_METHOD_BOXES)
+        return tb_fail(err, TB_EUSAGE, "%s: a tile pool serves method boxes only, not %s", STAGE,
+                       tb_method_name(p->method));
     if (uses_split && (s = tb_renderer_mipmap_for(r, p->tau, err))) return s;
     tb_raycast_inputs in = {.mip = r->mip.buf, .levels = r->mip.levels, .nlevels = r->mip.nlevels,
                             .march_step = (float)p->march_step};
@@ -111,6 +161,7 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
         in.entry_t = r->raster.entry_t;
         st->binned = r->raster.binned;
     }
+    if (!s && r->paged) s = tiles_for_frame(r, &in, st, err);
     /* The walks are numbered like the methods (raycast.h). */
     if (!s) s = tb_raycast_run(r->cl, &r->raycast, (tb_walk)p->method, &r->terrain, r->frame, cam->w, cam->h, &in,
                                &st->raycast_ms, err);
@@ -146,7 +197,8 @@ static size_t mem_size(cl_mem m)
 
 void tb_renderer_device_bytes(const tb_renderer *r, size_t *per_dem, size_t *per_frame)
 {
-    *per_dem = mem_size(r->terrain.z) + mem_size(r->mip.buf) + mem_size(r->mip.levels);
+    *per_dem = mem_size(r->terrain.z) + mem_size(r->mip.buf) + mem_size(r->mip.levels) + mem_size(r->tiles.pool) +
+               mem_size(r->tiles.page) + mem_size(r->tiles.plev);
     const tb_split *sp = &r->split;
     const tb_raster *ra = &r->raster;
     const tb_raycast *rc = &r->raycast;
@@ -170,4 +222,5 @@ void tb_renderer_release(tb_renderer *r)
     tb_scan_release(&r->scan);
     tb_mipmap_release(&r->mip);
     tb_terrain_release(&r->terrain);
+    tb_tilepool_release(&r->tiles);
 }

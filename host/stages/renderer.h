@@ -16,6 +16,7 @@
 #include "shade.h"
 #include "split.h"
 #include "terrain.h"
+#include "tilepool.h"
 
 /* A: subdivided bounding boxes (the paper). B: plain per-texel ray casting.
  * C: per-ray maximum-mipmap traversal with A's LOD rule. march: fixed steps. */
@@ -37,6 +38,7 @@ typedef struct tb_render_params {
                              tb_renderer_init_with, not read per frame */
     tb_heights heights;   /* how the heights are stored (tb_terrain_upload): read by
                              tb_renderer_init_with, not per frame */
+    size_t pool_bytes;    /* > 0: a tile pool of this many bytes (tb_renderer_opts) */
 } tb_render_params;
 
 /* Timings of one frame: wall time from the first enqueue to the finished
@@ -45,6 +47,8 @@ typedef struct tb_frame_stats {
     double frame_ms, split_ms, raster_ms, raycast_ms, shade_ms;
     unsigned boxes, binned;
     int split_passes;
+    unsigned tiles_needed, tiles_loaded; /* with a tile pool: tiles the frame read, and loaded */
+    double tile_load_ms;                 /* host time of those loads */
 } tb_frame_stats;
 
 typedef struct tb_renderer {
@@ -56,6 +60,8 @@ typedef struct tb_renderer {
     tb_raster raster;
     tb_raycast raycast;
     tb_shade shade;
+    tb_tilepool tiles;    /* with pool_bytes: the heights (tilepool.h); terrain.z is then NULL */
+    int paged;
     cl_mem frame;         /* the view's tb_frame_consts, set by tb_renderer_view */
     double mipmap_ms;     /* device time of the mipmap build (once per DEM) */
     int w, h;             /* size of the last frame */
@@ -66,10 +72,20 @@ typedef struct tb_renderer {
  * TB_HEIGHTS_AUTO chooses (tb_terrain_upload). */
 tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
                            tb_error *err);
-/* tb_renderer_init with the shade stage built for shade (NULL: defaults)
- * and the heights stored as `heights` asks. */
+/* What tb_renderer_init_with sets up once per DEM. */
+typedef struct tb_renderer_opts {
+    const tb_shade_opts *shade; /* the shade stage's options; NULL: the default colours */
+    tb_heights heights;         /* how the heights are stored (tb_terrain_upload) */
+    size_t pool_bytes;          /* > 0: the heights in a tile pool of at most this many bytes
+                                   (tilepool.h; method boxes only), else in one buffer */
+} tb_renderer_opts;
+
+/* tb_renderer_init with the options o (NULL: tb_renderer_init's). */
 tb_status tb_renderer_init_with(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
-                                const tb_shade_opts *shade, tb_heights heights, tb_error *err);
+                                const tb_renderer_opts *o, tb_error *err);
+
+/* The options a render's parameters ask for (their shade, heights, pool). */
+tb_renderer_opts tb_renderer_opts_of(const tb_render_params *p);
 
 /* Validates cam, packs the view for this terrain (with the sun for shading)
  * and uploads it for the next stages to run; tb_renderer_frame calls it. */

@@ -70,22 +70,15 @@ static int fits_int16(const tb_dem *dem, double *hmin, double *hmax)
     return integral && lo <= hi && hi - lo <= 65534;
 }
 
-tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, tb_heights heights,
-                            tb_terrain *t, tb_error *err)
+tb_status tb_terrain_encode(const tb_dem *dem, double sx, double sy, double sz, tb_heights heights, tb_terrain *t,
+                            void **samples, size_t *nbytes, tb_error *err)
 {
     memset(t, 0, sizeof *t);
+    *samples = NULL;
     size_t n = (size_t)dem->width * (size_t)dem->height;
-    double hmin, hmax;
+    double hmin = 0, hmax = 0;
     int z16 = heights == TB_HEIGHTS_AUTO && fits_int16(dem, &hmin, &hmax);
     size_t bytes = n * (z16 ? sizeof(cl_short) : sizeof(cl_float));
-    /* Heights plus a max mipmap of about a third of a float per sample must fit. */
-    size_t need = bytes + n * sizeof(cl_float) / 2;
-    if (bytes > cl->max_alloc || need > cl->global_mem)
-        return tb_fail(err, TB_ELIMIT,
-                       "terrain: a %dx%d DEM needs %zu MiB of device memory for its heights; %s allows %llu MiB "
-                       "per buffer and %llu MiB in all",
-                       dem->width, dem->height, bytes >> 20, cl->device_name,
-                       (unsigned long long)(cl->max_alloc >> 20), (unsigned long long)(cl->global_mem >> 20));
     void *buf = malloc(bytes);
     if (!buf) return tb_fail(err, TB_ENOMEM, "terrain: cannot allocate %zu bytes", bytes);
     double med = 0, zref = 0;
@@ -130,9 +123,6 @@ tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, 
         t->zmin = wmin <= wmax ? (float)(wmin - zref) : NAN;
         t->zmax = wmin <= wmax ? (float)(wmax - zref) : NAN;
     }
-    s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, buf, &t->z, "terrain", err);
-    free(buf);
-    if (s) return s;
     t->z16 = z16;
     t->W = dem->width;
     t->H = dem->height;
@@ -140,7 +130,29 @@ tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, 
     t->sy = sy;
     t->sz = sz;
     t->zref = zref;
+    *samples = buf;
+    *nbytes = bytes;
     return TB_OK;
+}
+
+tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, tb_heights heights,
+                            tb_terrain *t, tb_error *err)
+{
+    void *buf;
+    size_t bytes;
+    tb_status s = tb_terrain_encode(dem, sx, sy, sz, heights, t, &buf, &bytes, err);
+    if (s) return s;
+    /* Heights plus a max mipmap of about a third of a float per sample must fit. */
+    size_t n = (size_t)dem->width * (size_t)dem->height, need = bytes + n * sizeof(cl_float) / 2;
+    if (bytes > cl->max_alloc || need > cl->global_mem)
+        s = tb_fail(err, TB_ELIMIT,
+                    "terrain: a %dx%d DEM needs %zu MiB of device memory for its heights; %s allows %llu MiB "
+                    "per buffer and %llu MiB in all",
+                    dem->width, dem->height, bytes >> 20, cl->device_name,
+                    (unsigned long long)(cl->max_alloc >> 20), (unsigned long long)(cl->global_mem >> 20));
+    if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, buf, &t->z, "terrain", err);
+    free(buf);
+    return s;
 }
 
 const char *tb_terrain_options(const tb_terrain *t)

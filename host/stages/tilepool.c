@@ -1,0 +1,212 @@
+#define _POSIX_C_SOURCE 200809L
+#include "tilepool.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+static const char *STAGE = "tile pool";
+
+#define TB_TILE (1 << TB_TILE_LOG)
+#define TB_PITCH (TB_TILE + 1)
+
+static double now_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+size_t tb_tilepool_tile_bytes(const tb_tilepool *tp)
+{
+    return (size_t)TB_PITCH * TB_PITCH * (tp->z16 ? sizeof(cl_short) : sizeof(cl_float));
+}
+
+/* Fills the staging tile with page p's samples (level m, tile tx, ty). */
+static void cut_tile(tb_tilepool *tp, int m, int tx, int ty)
+{
+    int cw0 = tp->W - 1, ch0 = tp->H - 1;
+    int last_x = tp->cells_w[m], last_y = tp->cells_h[m]; /* the level's last sample */
+    for (int y = 0; y < TB_PITCH; y++) {
+        int ly = ty * TB_TILE + y;
+        long v = ly <= last_y ? (long)ly << m : -1;
+        if (v > ch0) v = ch0;
+        for (int x = 0; x < TB_PITCH; x++) {
+            int lx = tx * TB_TILE + x;
+            long u = lx <= last_x ? (long)lx << m : -1;
+            if (u > cw0) u = cw0;
+            size_t at = (size_t)y * TB_PITCH + x;
+            int in = u >= 0 && v >= 0;
+            if (tp->z16) {
+                const cl_short *s = tp->src;
+                ((cl_short *)tp->staging)[at] = in ? s[(size_t)v * tp->W + u] : (cl_short)-32768;
+            } else {
+                const cl_float *s = tp->src;
+                ((cl_float *)tp->staging)[at] = in ? s[(size_t)v * tp->W + u] : NAN;
+            }
+        }
+    }
+}
+
+tb_status tb_tilepool_init(tb_cl *cl, const tb_terrain *t, void *src, int nlevels, size_t pool_bytes,
+                           tb_tilepool *tp, tb_error *err)
+{
+    memset(tp, 0, sizeof *tp);
+    tp->W = t->W;
+    tp->H = t->H;
+    tp->z16 = t->z16;
+    tp->src = src;
+    if (nlevels < 1 || nlevels > TB_TILE_MAX_LEVELS || t->W < 2 || t->H < 2) {
+        free(src);
+        tp->src = NULL;
+        return tb_fail(err, TB_EUSAGE, "%s: a %dx%d DEM has no cells to tile", STAGE, t->W, t->H);
+    }
+    tp->nlevels = nlevels;
+    int cw0 = t->W - 1, ch0 = t->H - 1;
+    for (int m = 0; m < nlevels; m++) {
+        tp->cells_w[m] = ((cw0 - 1) >> m) + 1;
+        tp->cells_h[m] = ((ch0 - 1) >> m) + 1;
+        tp->tiles_w[m] = ((tp->cells_w[m] - 1) >> TB_TILE_LOG) + 1;
+        tp->tiles_h[m] = ((tp->cells_h[m] - 1) >> TB_TILE_LOG) + 1;
+        tp->page_off[m] = tp->npages;
+        tp->npages += tp->tiles_w[m] * tp->tiles_h[m];
+    }
+    size_t tb = tb_tilepool_tile_bytes(tp), most = pool_bytes / tb;
+    /* No more slots than pages (plus the void tile), and no more than one buffer holds. */
+    if (most > (size_t)tp->npages + 1) most = (size_t)tp->npages + 1;
+    if (most > cl->max_alloc / tb) most = cl->max_alloc / tb;
+    tb_status s = TB_OK;
+    if (most < 2)
+        s = tb_fail(err, TB_EUSAGE, "%s: %zu bytes hold no tile besides the void one (a tile is %zu bytes)", STAGE,
+                    pool_bytes, tb);
+    tp->nslots = (int)most;
+    tp->page_slot = calloc((size_t)tp->npages, sizeof *tp->page_slot);
+    tp->page_stamp = calloc((size_t)tp->npages, sizeof *tp->page_stamp);
+    tp->slot_page = malloc((size_t)tp->nslots * sizeof *tp->slot_page);
+    tp->slot_stamp = calloc((size_t)tp->nslots, sizeof *tp->slot_stamp);
+    tp->staging = malloc(tb);
+    if (!s && !(tp->page_slot && tp->page_stamp && tp->slot_page && tp->slot_stamp && tp->staging))
+        s = tb_fail(err, TB_ENOMEM, "%s: cannot allocate the page table of %d pages", STAGE, tp->npages);
+    if (!s) {
+        for (int i = 0; i < tp->nslots; i++) tp->slot_page[i] = -1;
+        s = tb_cl_buffer(cl, CL_MEM_READ_ONLY, (size_t)tp->nslots * tb, NULL, &tp->pool, STAGE, err);
+    }
+    if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, (size_t)tp->npages * sizeof(cl_int),
+                             tp->page_slot, &tp->page, STAGE, err);
+    if (!s) {
+        cl_int plev[2 * TB_TILE_MAX_LEVELS];
+        for (int m = 0; m < nlevels; m++) {
+            plev[2 * m] = tp->page_off[m];
+            plev[2 * m + 1] = tp->tiles_w[m];
+        }
+        s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, 2 * (size_t)nlevels * sizeof(cl_int), plev,
+                         &tp->plev, STAGE, err);
+    }
+    if (!s) { /* the void tile in slot 0 */
+        cut_tile(tp, 0, tp->tiles_w[0] + 1, 0); /* a tile past the level's samples: all nodata */
+        TB_CL_TRY(clEnqueueWriteBuffer(cl->queue, tp->pool, CL_TRUE, 0, tb, tp->staging, 0, NULL, NULL), STAGE, err);
+    }
+    if (s) tb_tilepool_release(tp);
+    return s;
+fail:
+    tb_tilepool_release(tp);
+    return TB_ECL;
+}
+
+/* The slot for a page about to be loaded: a free one, else the least
+ * recently used one this frame does not need; 0 when none is left. */
+static int take_slot(tb_tilepool *tp)
+{
+    int best = 0;
+    for (int i = 1; i < tp->nslots; i++) {
+        if (tp->slot_page[i] < 0) return i;
+        if (tp->slot_stamp[i] != tp->frame && (!best || tp->slot_stamp[i] < tp->slot_stamp[best])) best = i;
+    }
+    return best;
+}
+
+tb_status tb_tilepool_frame(tb_cl *cl, tb_tilepool *tp, const cl_int4 *leaves, size_t n, tb_error *err)
+{
+    double t0 = now_ms();
+    tp->frame++;
+    tp->needed = tp->loaded = tp->evicted = 0;
+    int cw0 = tp->W - 1, ch0 = tp->H - 1, changed = 0;
+    /* The tiles each leaf's cells lie in, at the leaf's cast level. */
+    for (size_t l = 0; l < n; l++) {
+        int k = leaves[l].s[0], i = leaves[l].s[1], j = leaves[l].s[2], m = leaves[l].s[3];
+        if (m < 0 || m >= tp->nlevels || k < m)
+            return tb_fail(err, TB_EUSAGE, "%s: leaf (%d, %d, %d) casts at level %d, outside the pool's %d levels",
+                           STAGE, k, i, j, m, tp->nlevels);
+        long u0 = (long)i << k, u1 = ((long)(i + 1) << k) < cw0 ? (long)(i + 1) << k : cw0;
+        long v0 = (long)j << k, v1 = ((long)(j + 1) << k) < ch0 ? (long)(j + 1) << k : ch0;
+        int tx0 = (int)((u0 >> m) >> TB_TILE_LOG), tx1 = (int)(((u1 - 1) >> m) >> TB_TILE_LOG);
+        int ty0 = (int)((v0 >> m) >> TB_TILE_LOG), ty1 = (int)(((v1 - 1) >> m) >> TB_TILE_LOG);
+        for (int ty = ty0; ty <= ty1; ty++)
+            for (int tx = tx0; tx <= tx1; tx++) {
+                int p = tp->page_off[m] + ty * tp->tiles_w[m] + tx;
+                if (tp->page_stamp[p] == tp->frame) continue;
+                tp->page_stamp[p] = tp->frame;
+                tp->needed++;
+                int slot = tp->page_slot[p];
+                if (slot) {
+                    tp->slot_stamp[slot] = tp->frame;
+                    continue;
+                }
+                slot = take_slot(tp);
+                if (!slot)
+                    return tb_fail(err, TB_ELIMIT,
+                                   "%s: the frame needs more than the pool's %d tiles of %dx%d samples (%zu MiB); "
+                                   "give it more with --tile-pool", STAGE, tp->nslots - 1, TB_PITCH, TB_PITCH,
+                                   ((size_t)tp->nslots * tb_tilepool_tile_bytes(tp)) >> 20);
+                if (tp->slot_page[slot] >= 0) { /* evicted */
+                    tp->page_slot[tp->slot_page[slot]] = 0;
+                    tp->evicted++;
+                }
+                tp->slot_page[slot] = p;
+                tp->slot_stamp[slot] = tp->frame;
+                tp->page_slot[p] = slot;
+                cut_tile(tp, m, tx, ty);
+                size_t tb = tb_tilepool_tile_bytes(tp);
+                /* Blocking: the staging tile is refilled for the next one. */
+                TB_CL_TRY(clEnqueueWriteBuffer(cl->queue, tp->pool, CL_TRUE, (size_t)slot * tb, tb, tp->staging, 0,
+                                               NULL, NULL), STAGE, err);
+                tp->loaded++;
+                changed = 1;
+            }
+    }
+    if (changed)
+        TB_CL_TRY(clEnqueueWriteBuffer(cl->queue, tp->page, CL_TRUE, 0, (size_t)tp->npages * sizeof(cl_int),
+                                       tp->page_slot, 0, NULL, NULL), STAGE, err);
+    tp->load_ms = now_ms() - t0;
+    return TB_OK;
+fail:
+    return TB_ECL;
+}
+
+size_t tb_tilepool_device_bytes(const tb_tilepool *tp)
+{
+    return (size_t)tp->nslots * tb_tilepool_tile_bytes(tp) + (size_t)tp->npages * sizeof(cl_int) +
+           2 * (size_t)tp->nlevels * sizeof(cl_int);
+}
+
+unsigned tb_tilepool_resident(const tb_tilepool *tp)
+{
+    unsigned n = 0;
+    for (int i = 1; i < tp->nslots; i++) n += tp->slot_page[i] >= 0;
+    return n;
+}
+
+void tb_tilepool_release(tb_tilepool *tp)
+{
+    if (tp->pool) clReleaseMemObject(tp->pool);
+    if (tp->page) clReleaseMemObject(tp->page);
+    if (tp->plev) clReleaseMemObject(tp->plev);
+    free((void *)tp->src);
+    free(tp->page_slot);
+    free(tp->page_stamp);
+    free(tp->slot_page);
+    free(tp->slot_stamp);
+    free(tp->staging);
+    memset(tp, 0, sizeof *tp);
+}

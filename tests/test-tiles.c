@@ -1,0 +1,194 @@
+/* The tile pool (host/stages/tilepool.h): a render that reads its heights
+ * from the pool gives the in-core render's depth and colour bit for bit, with
+ * and without LOD, for both height formats, also while a small pool evicts
+ * tiles along a camera path; every resident tile holds the level-m samples
+ * the rule of tilepool.h gives, computed here from the DEM; a pool too small
+ * for a frame fails, saying so, instead of rendering holes. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "test.h"
+#include "testlib.h"
+
+enum { IMG_W = 160, IMG_H = 90 };
+
+/* Level-m sample (x, y) of dem as the device stores it (tl_device_grid's
+ * row order: v = 0 south), or NaN past the level's last sample. */
+static float level_sample(const float *grid, int W, int H, int m, long x, long y)
+{
+    long last_x = ((long)(W - 2) >> m) + 1, last_y = ((long)(H - 2) >> m) + 1;
+    if (x > last_x || y > last_y) return NAN;
+    long u = x << m, v = y << m;
+    if (u > W - 1) u = W - 1;
+    if (v > H - 1) v = H - 1;
+    return grid[(size_t)v * W + u];
+}
+
+/* Every resident tile against level_sample, through the host's page table. */
+static void check_pool_contents(tb_renderer *r, const tb_dem *dem, const char *what)
+{
+    const tb_tilepool *tp = &r->tiles;
+    float *grid = tl_device_grid(dem, &r->terrain);
+    int T = 1 << TB_TILE_LOG, P = T + 1;
+    size_t tb = tb_tilepool_tile_bytes(tp);
+    unsigned char *tile = malloc(tb);
+    CHECK(tile != NULL);
+    long checked = 0;
+    for (int m = 0; m < tp->nlevels; m++)
+        for (int ty = 0; ty < tp->tiles_h[m]; ty++)
+            for (int tx = 0; tx < tp->tiles_w[m]; tx++) {
+                int slot = tp->page_slot[tp->page_off[m] + ty * tp->tiles_w[m] + tx];
+                if (!slot) continue;
+                CHECK(clEnqueueReadBuffer(r->cl->queue, tp->pool, CL_TRUE, (size_t)slot * tb, tb, tile, 0, NULL,
+                                          NULL) == CL_SUCCESS);
+                for (int y = 0; y < P; y++)
+                    for (int x = 0; x < P; x++) {
+                        float want = level_sample(grid, dem->width, dem->height, m, (long)tx * T + x,
+                                                  (long)ty * T + y);
+                        float got;
+                        if (r->terrain.z16) {
+                            cl_short q = ((cl_short *)tile)[y * P + x];
+                            got = q == -32768 ? NAN : (float)q * r->terrain.zq;
+                        } else {
+                            got = ((float *)tile)[y * P + x];
+                        }
+                        if (!(got == want || (isnan(got) && isnan(want)))) {
+                            fprintf(stderr, "%s: level %d tile (%d, %d) sample (%d, %d): pool %.9g, DEM %.9g\n", what,
+                                    m, tx, ty, x, y, got, want);
+                            exit(1);
+                        }
+                    }
+                checked++;
+            }
+    CHECK_GE(checked, 1);
+    free(tile);
+    free(grid);
+}
+
+/* One frame of r and of the in-core renderer ref; 1 when depth and colour agree bit for bit. */
+static int same_frame(tb_renderer *ref, tb_renderer *r, const tb_camera *cam, const tb_render_params *p,
+                      tb_frame_stats *st, const char *what)
+{
+    tb_error err = {0};
+    size_t n = (size_t)cam->w * cam->h;
+    float *d0 = malloc(n * sizeof *d0), *d1 = malloc(n * sizeof *d1);
+    uint8_t *c0 = malloc(n * 4), *c1 = malloc(n * 4);
+    CHECK(d0 && d1 && c0 && c1);
+    tb_frame_stats st0;
+    if (tb_renderer_frame(ref, cam, p, &st0, &err) || tb_renderer_read(ref, c0, d0, NULL, &err) ||
+        tb_renderer_frame(r, cam, p, st, &err) || tb_renderer_read(r, c1, d1, NULL, &err)) {
+        fprintf(stderr, "%s: %s\n", what, err.msg);
+        exit(1);
+    }
+    long bad = 0, hits = 0;
+    for (size_t i = 0; i < n; i++) {
+        bad += memcmp(&d0[i], &d1[i], sizeof *d0) != 0 || memcmp(c0 + 4 * i, c1 + 4 * i, 4) != 0;
+        hits += isfinite(d0[i]) != 0;
+    }
+    printf("%-52s %s boxes %5u tiles needed %4u loaded %4u resident %4u: %ld of %zu pixels differ (%ld hits)\n", what,
+           p->no_lod ? "exact" : "lod  ", st->boxes, st->tiles_needed, st->tiles_loaded,
+           tb_tilepool_resident(&r->tiles), bad, n, hits);
+    free(d0);
+    free(d1);
+    free(c0);
+    free(c1);
+    return bad == 0 && hits > 0;
+}
+
+static void check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, const char *name)
+{
+    tb_error err = {0};
+    tb_renderer ref, r;
+    CHECK(tb_renderer_init(&ref, cl, dem, sx, sy, sz, &err) == TB_OK);
+    tb_renderer_opts o = {.pool_bytes = (size_t)1 << 30};
+    CHECK(tb_renderer_init_with(&r, cl, dem, sx, sy, sz, &o, &err) == TB_OK);
+    CHECK(r.paged && r.terrain.z == NULL);
+    struct { double az, el, dist; } views[] = {{0, 25, 0.9}, {30, 4, 0.6}, {200, 70, 0.5}, {90, 2, 0.08}, {300, 12, 0.3}};
+    char what[128];
+    for (size_t v = 0; v < sizeof views / sizeof views[0]; v++) {
+        tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, views[v].az, views[v].el, views[v].dist, IMG_W, IMG_H);
+        for (int exact = 0; exact < 2; exact++) {
+            tb_render_params p = {.method = TB_METHOD_BOXES, .tau = exact ? 4 : 16, .lod_factor = 4, .no_lod = exact,
+                                  .sun = {0.3, 0.4, 0.866}};
+            tb_frame_stats st;
+            snprintf(what, sizeof what, "%s (%s): view %zu", name, tb_terrain_format(&ref.terrain), v);
+            CHECK(same_frame(&ref, &r, &cam, &p, &st, what));
+        }
+    }
+    /* tau 512: leaves wider than a tile, each reading several. */
+    {
+        tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, 20, 30, 0.7, IMG_W, IMG_H);
+        tb_render_params p = {.method = TB_METHOD_BOXES, .tau = 512, .lod_factor = 4, .sun = {0.3, 0.4, 0.866}};
+        tb_frame_stats st;
+        snprintf(what, sizeof what, "%s (%s): tau 512", name, tb_terrain_format(&ref.terrain));
+        CHECK(same_frame(&ref, &r, &cam, &p, &st, what));
+    }
+    check_pool_contents(&r, dem, name);
+    tb_renderer_release(&r);
+
+    /* A pool of a few tiles along an orbit: tiles are evicted and reloaded,
+     * the frames stay the in-core ones. */
+    tb_render_params p = {.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4, .sun = {0.3, 0.4, 0.866}};
+    unsigned most = 0, evicted = 0;
+    size_t tile = (size_t)((1 << TB_TILE_LOG) + 1) * ((1 << TB_TILE_LOG) + 1) * (ref.terrain.z16 ? 2 : 4);
+    o.pool_bytes = 0;
+    for (int pass = 0; pass < 2; pass++) {
+        /* First with a roomy pool, to learn the most tiles a frame needs;
+         * then with just that many, so that the orbit must evict. */
+        if (pass) o.pool_bytes = (most + 1) * tile;
+        else o.pool_bytes = (size_t)1 << 30;
+        CHECK(tb_renderer_init_with(&r, cl, dem, sx, sy, sz, &o, &err) == TB_OK);
+        for (int f = 0; f < 8; f++) {
+            tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, 45.0 * f, 8, 0.25, IMG_W, IMG_H);
+            tb_frame_stats st;
+            snprintf(what, sizeof what, "%s: orbit frame %d, pool of %d tiles", name, f, r.tiles.nslots - 1);
+            CHECK(same_frame(&ref, &r, &cam, &p, &st, what));
+            if (!pass && st.tiles_needed > most) most = st.tiles_needed;
+            if (pass) evicted += r.tiles.evicted;
+            CHECK(tb_tilepool_resident(&r.tiles) <= (unsigned)r.tiles.nslots - 1);
+        }
+        if (pass) check_pool_contents(&r, dem, name);
+        tb_renderer_release(&r);
+    }
+    printf("%s: %u evictions in the small pool's orbit\n", name, evicted);
+    CHECK_GE(evicted, 1);
+
+    /* Too small for a frame: an error that says so, not a picture with holes. */
+    tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, 0, 25, 0.9, IMG_W, IMG_H);
+    tb_render_params pe = p;
+    pe.no_lod = 1;
+    pe.tau = 4;
+    o.pool_bytes = 3 * tile; /* the void tile and two */
+    CHECK(tb_renderer_init_with(&r, cl, dem, sx, sy, sz, &o, &err) == TB_OK);
+    tb_frame_stats st;
+    CHECK_INT_EQ(tb_renderer_frame(&r, &cam, &pe, &st, &err), TB_ELIMIT);
+    CHECK(strstr(err.msg, "the frame needs more than the pool's 2 tiles") != NULL);
+    printf("%s: a pool of 2 tiles: %s\n", name, err.msg);
+    /* Methods other than A are refused with a pool. */
+    pe.method = TB_METHOD_PLAIN;
+    CHECK_INT_EQ(tb_renderer_frame(&r, &cam, &pe, &st, &err), TB_EUSAGE);
+    tb_renderer_release(&r);
+    tb_renderer_release(&ref);
+}
+
+int main(void)
+{
+    tb_cl cl;
+    tl_open_device(&cl);
+    tb_dem dem;
+    /* Float heights with voids, several tiles per level 0 row (and an odd size). */
+    tl_dem_hills(&dem, 701, 523, 60, 9, 21);
+    check_dem(&cl, &dem, 10, 12, 1, "hills 701x523 with voids");
+    /* Integer heights (16-bit on the device), sz not a power of two. */
+    for (size_t k = 0; k < (size_t)dem.width * dem.height; k++) dem.h[k] = rintf(dem.h[k] * 10);
+    tb_dem_update_stats(&dem);
+    check_dem(&cl, &dem, 10, 12, 0.1, "integer hills 701x523");
+    tb_dem_free(&dem);
+    if (tl_dem_shared(&dem, "pyhgtmap/N43E006.hgt")) {
+        check_dem(&cl, &dem, dem.sx, dem.sy, 1, "N43E006.hgt");
+        tb_dem_free(&dem);
+    }
+    tb_cl_close(&cl);
+    return 0;
+}
