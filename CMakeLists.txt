@@ -38,12 +38,12 @@ add_custom_command(
 add_library(tbcore STATIC
   host/core/status.c host/core/args.c host/core/clctx.c
   host/data/dem.c host/data/dem_tiff.c host/data/dem_hgt.c host/data/dem_png.c host/data/dem_procedural.c
-  host/data/dem_mosaic.c host/data/pyramid.c
+  host/data/dem_mosaic.c host/data/pyramid.c host/data/georef.c
   host/data/image_io.c host/data/tiff_log.c host/data/heatmap.c
   host/stages/camera.c host/stages/terrain.c
   host/stages/scan.c host/stages/mipmap.c host/stages/split.c host/stages/raster.c host/stages/raycast.c
   host/stages/shade.c host/stages/renderer.c
-  host/app/path.c host/app/flight.c host/app/crossdev.c
+  host/app/path.c host/app/gpx.c host/app/flight.c host/app/y4m.c host/app/crossdev.c
   ${TB_KERNEL_C})
 target_include_directories(tbcore PUBLIC ${CMAKE_SOURCE_DIR}/host/core ${CMAKE_SOURCE_DIR}/host/data
                            ${CMAKE_SOURCE_DIR}/host/stages ${CMAKE_SOURCE_DIR}/host/app)

@@ -1,6 +1,7 @@
 #include "cli.h"
 
 #include "args.h"
+#include "gpx.h"
 
 #include <errno.h>
 #include <getopt.h>
@@ -51,10 +52,23 @@ void tb_cli_render_help(FILE *out)
           "\n"
           "Camera path:\n"
           "  --path FILE          render every frame of a camera path (docs/PATHS.md): --frames\n"
-          "                       frames (default 240) to numbered PNGs in -o DIR, or timing\n"
-          "                       only with --no-output; prints mean, median and max fps, and\n"
-          "                       with --stats one JSON line per frame and a summary line\n"
+          "                       frames (default 240) to numbered PNGs in -o DIR, a y4m stream\n"
+          "                       with --pipe, or timing only with --no-output; prints mean,\n"
+          "                       median and max fps, and with --stats one JSON line per frame\n"
+          "                       and a summary line. Keyframes may be in lon/lat ('lonlat'\n"
+          "                       lines) for a geographic DEM. FILE.gpx: a GPX track, the\n"
+          "                       camera --gpx-height above it looking --gpx-ahead along it\n"
+          "  --gpx-height M       metres above the track's ele, or above the terrain where a\n"
+          "                       point has none (default 300; scaled by -z as heights are)\n"
+          "  --gpx-ahead D        the look-at point, D world units further along the track\n"
+          "                       (metres at a geographic DEM's own scales; default 1000)\n"
           "  --no-output          with --path: write no images\n"
+          "  --resume             with --path -o DIR: skip frames whose file exists (files are\n"
+          "                       written whole and renamed, so an existing one is complete)\n"
+          "  --pipe               with --path: the frames as a YUV4MPEG2 stream on stdout\n"
+          "                       (C444, BT.601 full range; README), e.g. | ffmpeg -i - out.mp4\n"
+          "  --fps N              the y4m stream's frame rate (default 30)\n"
+          "  -q, --quiet          no progress, notes or summary on stderr (errors still)\n"
           "  --frame-range A:B    with --path: frames A to B (from 0, B included; A: to\n"
           "                       the end) of the --frames-frame path, each with its number\n"
           "                       and pixels in the whole run, to spread one path over\n"
@@ -62,6 +76,12 @@ void tb_cli_render_help(FILE *out)
           "\n"
           "Camera (world units, SCENE.md; default: the whole DEM from the south, low oblique):\n"
           "  --eye X,Y,Z  --at X,Y,Z  --up X,Y,Z (default 0,0,1)\n"
+          "  --eye-lonlat LON,LAT,ALT  --at-lonlat LON,LAT,ALT\n"
+          "                       eye or look-at in degrees and metres above the datum, for a\n"
+          "                       DEM with geographic georeferencing (SRTM .hgt, a lon/lat\n"
+          "                       GeoTIFF): placed by the DEM's origin and scales, as the\n"
+          "                       loader places its samples; ALT is scaled by -z as heights\n"
+          "                       are. Mixes with --eye/--at (terrabox info shows both boxes)\n"
           "  --fov DEG            vertical field of view, in (0, 180) (default 45)\n"
           "  --size WxH           image size (default 1600x900)\n"
           "  --sx S --sy S --sz S world units per column, per row, per raw height unit\n"
@@ -103,7 +123,8 @@ static tb_status parse_range(const char *text, int *first, int *last, tb_error *
 
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
-    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT
+    O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT,
+    O_EYE_LL, O_AT_LL, O_GPX_HEIGHT, O_GPX_AHEAD, O_RESUME, O_PIPE, O_FPS
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -123,6 +144,10 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"band", required_argument, 0, O_BAND}, {"loader", required_argument, 0, O_LOADER},
         {"frame-range", required_argument, 0, O_RANGE}, {"exaggeration", required_argument, 0, 'z'},
         {"sun-azimuth", required_argument, 0, O_SUN_AZ}, {"sun-altitude", required_argument, 0, O_SUN_ALT},
+        {"eye-lonlat", required_argument, 0, O_EYE_LL}, {"at-lonlat", required_argument, 0, O_AT_LL},
+        {"gpx-height", required_argument, 0, O_GPX_HEIGHT}, {"gpx-ahead", required_argument, 0, O_GPX_AHEAD},
+        {"resume", no_argument, 0, O_RESUME}, {"pipe", no_argument, 0, O_PIPE},
+        {"fps", required_argument, 0, O_FPS}, {"quiet", no_argument, 0, 'q'},
         {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
     o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
@@ -132,11 +157,15 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     o->exaggeration = 1;
     o->sun_azimuth = 315;
     o->sun_altitude = 45;
+    o->fps = 30;
+    o->gpx_height = 300;
+    o->gpx_ahead = 1000;
+    int eye_world = 0, at_world = 0;
     optind = 1;
     opterr = 0;
     tb_status s = TB_OK;
     int c;
-    while (!s && (c = getopt_long(argc, argv, ":ho:z:", opts, NULL)) != -1) {
+    while (!s && (c = getopt_long(argc, argv, ":ho:z:q", opts, NULL)) != -1) {
         switch (c) {
         case 'h': o->help = 1; return TB_OK;
         case 'o': o->out = optarg; break;
@@ -188,8 +217,25 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
                 s = tb_fail(err, TB_EUSAGE, "--lod-factor: %s must be positive", optarg);
             break;
         case O_NOLOD: o->params.no_lod = 1; break;
-        case O_EYE: s = tb_arg_vec3("--eye", optarg, o->cam.eye, err); o->has_eye = 1; break;
-        case O_AT: s = tb_arg_vec3("--at", optarg, o->cam.at, err); o->has_at = 1; break;
+        case O_EYE: s = tb_arg_vec3("--eye", optarg, o->cam.eye, err); o->has_eye = eye_world = 1; break;
+        case O_AT: s = tb_arg_vec3("--at", optarg, o->cam.at, err); o->has_at = at_world = 1; break;
+        case O_EYE_LL: s = tb_arg_vec3("--eye-lonlat", optarg, o->cam.eye, err); o->has_eye = o->eye_lonlat = 1; break;
+        case O_AT_LL: s = tb_arg_vec3("--at-lonlat", optarg, o->cam.at, err); o->has_at = o->at_lonlat = 1; break;
+        case O_GPX_HEIGHT: case O_GPX_AHEAD: {
+            const char *name = c == O_GPX_HEIGHT ? "--gpx-height" : "--gpx-ahead";
+            double *v = c == O_GPX_HEIGHT ? &o->gpx_height : &o->gpx_ahead;
+            s = tb_arg_double(name, optarg, v, err);
+            if (!s && c == O_GPX_HEIGHT && !(fabs(*v) <= 1e7))
+                s = tb_fail(err, TB_EUSAGE, "%s: %s is outside [-1e7, 1e7] metres", name, optarg);
+            if (!s && c == O_GPX_AHEAD && !(*v > 0 && *v <= 1e9))
+                s = tb_fail(err, TB_EUSAGE, "%s: %s is outside (0, 1e9] world units", name, optarg);
+            o->has_gpx_opts = 1;
+            break;
+        }
+        case O_RESUME: o->resume = 1; break;
+        case O_PIPE: o->pipe = 1; break;
+        case O_FPS: s = tb_arg_int("--fps", optarg, 1, 1000, &o->fps, err); break;
+        case 'q': o->quiet = 1; break;
         case O_UP: s = tb_arg_vec3("--up", optarg, o->cam.up, err); break;
         case O_FOV:
             s = tb_arg_double("--fov", optarg, &o->cam.fov, err);
@@ -220,12 +266,18 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     }
     if (o->ndem > 1 && o->band)
         return tb_fail(err, TB_EUSAGE, "--band %d: a mosaic of %d DEMs takes single-band tiles", o->band, o->ndem);
-    if (o->has_eye != o->has_at) return tb_fail(err, TB_EUSAGE, "--eye and --at go together");
+    if ((eye_world && o->eye_lonlat) || (at_world && o->at_lonlat))
+        return tb_fail(err, TB_EUSAGE, "%s given twice (in world units and in lon/lat)", eye_world && o->eye_lonlat ? "the eye" : "the look-at");
+    if (o->has_eye != o->has_at) return tb_fail(err, TB_EUSAGE, "--eye and --at go together (either form, world or lon/lat)");
     if (o->path) {
         if (o->has_eye) return tb_fail(err, TB_EUSAGE, "--path sets the camera: no --eye/--at with it");
         if (o->depth || o->steps) return tb_fail(err, TB_EUSAGE, "--path writes colour frames only: no --depth/--steps");
-        if (!o->out == !o->no_output)
-            return tb_fail(err, TB_EUSAGE, "--path needs either -o DIR (numbered PNGs) or --no-output");
+        if ((o->out != NULL) + o->no_output + o->pipe != 1)
+            return tb_fail(err, TB_EUSAGE, "--path needs one of -o DIR (numbered PNGs), --pipe (y4m on stdout) or --no-output");
+        if (o->has_gpx_opts && !tb_gpx_is_gpx_name(o->path))
+            return tb_fail(err, TB_EUSAGE, "--gpx-height/--gpx-ahead go with a GPX track (--path FILE.gpx), not %s", o->path);
+        if (o->resume && !o->out) return tb_fail(err, TB_EUSAGE, "--resume goes with --path -o DIR (it skips frames that exist there)");
+        if (o->pipe && o->stats) return tb_fail(err, TB_EUSAGE, "--pipe writes the video to stdout: no --stats with it");
         if (!o->has_frames) o->frames = 240;
         if (!o->has_range) o->first = 0, o->last = o->frames - 1;
         if (o->last < 0) o->last = o->frames - 1;
@@ -236,6 +288,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         return TB_OK;
     }
     if (o->no_output) return tb_fail(err, TB_EUSAGE, "--no-output goes with --path");
+    if (o->resume || o->pipe) return tb_fail(err, TB_EUSAGE, "%s goes with --path", o->resume ? "--resume" : "--pipe");
+    if (o->has_gpx_opts) return tb_fail(err, TB_EUSAGE, "--gpx-height/--gpx-ahead go with --path FILE.gpx");
     if (o->has_range) return tb_fail(err, TB_EUSAGE, "--frame-range goes with --path");
     if (!o->out && !o->depth && !o->steps && !o->stats) o->out = "terrabox.png";
     return TB_OK;

@@ -16,7 +16,8 @@ typedef struct tb_render_opts {
     const char *out, *depth, *steps; /* output files, NULL when not asked for */
     tb_render_params params;
     tb_camera cam;                   /* eye/at valid only when has_eye/has_at */
-    int has_eye, has_at;
+    int has_eye, has_at;             /* either form: --eye or --eye-lonlat */
+    int eye_lonlat, at_lonlat;       /* cam.eye / cam.at hold lon, lat, alt (metres) until placed */
     double sx, sy, sz;               /* overrides, when has_s* */
     double exaggeration;             /* -z: heights times this (default 1) */
     double sun_azimuth, sun_altitude;/* degrees, gdaldem's convention (default 315, 45) */
@@ -24,6 +25,12 @@ typedef struct tb_render_opts {
     const char *device;
     const char *path;                /* --path FILE: render a camera path */
     int no_output;                   /* --no-output: time the path only */
+    int resume;                      /* --resume: skip frames that exist */
+    int pipe;                        /* --pipe: the frames as y4m on stdout */
+    int fps;                         /* --fps of the y4m stream (default 30) */
+    double gpx_height, gpx_ahead;    /* --gpx-height (metres), --gpx-ahead (world units) */
+    int has_gpx_opts;
+    int quiet;                       /* -q: no progress, notes or summary on stderr */
     int frames, has_frames;
     int first, last, has_range;      /* --frame-range A:B of a --path (inclusive) */
     int band;                        /* --band N of a multi-band TIFF; 0 when not given */

@@ -5,11 +5,24 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "image_io.h"
+#include "y4m.h"
 
 static const char *STAGE = "path";
+
+/* A run shorter than this prints no progress lines when stderr is not a
+ * terminal (logs of short runs stay clean). */
+static const double PROGRESS_QUIET_S = 3.0;
+
+static double now_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec + 1e-9 * t.tv_nsec;
+}
 
 static int cmp_d(const void *a, const void *b)
 {
@@ -28,18 +41,28 @@ static tb_status make_dir(const char *dir, tb_error *err)
     return TB_OK;
 }
 
-static void progress(FILE *f, int done, int total, double ms)
+/* done of total frames after elapsed seconds of wall time (rendering and
+ * writing); the ETA assumes the rest go at the mean pace so far. */
+static void progress(FILE *f, int done, int total, double ms, double elapsed)
 {
     if (!f) return;
+    double eta = done ? elapsed / done * (total - done) : 0;
     if (isatty(fileno(f))) {
         int width = 40, fill = total ? done * width / total : width;
-        fprintf(f, "\r[%.*s%*s] %d/%d  %.1f fps", fill, "########################################", width - fill, "",
-                done, total, ms > 0 ? 1e3 / ms : 0.0);
+        fprintf(f, "\r[%.*s%*s] %d/%d  %.1f fps  ETA %.0f s  ", fill, "########################################",
+                width - fill, "", done, total, ms > 0 ? 1e3 / ms : 0.0, eta);
         if (done == total) fputc('\n', f);
-    } else if (done == total || done % (total / 20 > 0 ? total / 20 : 1) == 0) {
-        fprintf(f, "frame %d/%d: %.2f ms\n", done, total, ms);
+    } else if (elapsed >= PROGRESS_QUIET_S && (done == total || done % (total / 20 > 0 ? total / 20 : 1) == 0)) {
+        fprintf(f, "frame %d/%d: %.2f ms, %.0f s elapsed, ETA %.0f s\n", done, total, ms, elapsed, eta);
     }
     fflush(f);
+}
+
+/* A frame file --resume may keep: a regular, non-empty file. */
+static int frame_exists(const char *file)
+{
+    struct stat st;
+    return stat(file, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0;
 }
 
 tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *size, const tb_render_params *p,
@@ -54,38 +77,53 @@ tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *si
     tb_status s = fo->out_dir ? make_dir(fo->out_dir, err) : TB_OK;
     if (s) return s;
     size_t npix = (size_t)size->w * size->h;
+    int images = fo->out_dir || fo->pipe;
     double *ms = malloc((size_t)n * sizeof *ms);
-    uint8_t *rgba = fo->out_dir ? malloc(npix * 4) : NULL;
+    uint8_t *rgba = images ? malloc(npix * 4) : NULL, *planes = fo->pipe ? malloc(npix * 3) : NULL;
     size_t plen = fo->out_dir ? strlen(fo->out_dir) + 32 : 0;
     char *file = fo->out_dir ? malloc(plen) : NULL;
-    if (!ms || (fo->out_dir && (!rgba || !file))) {
+    if (!ms || (images && !rgba) || (fo->out_dir && !file) || (fo->pipe && !planes)) {
         s = tb_fail(err, TB_ENOMEM, "%s: cannot allocate buffers for %d frames", STAGE, n);
         goto done;
     }
-    double total = 0;
+    if (fo->pipe && (s = tb_y4m_header(fo->pipe, "stdout", size->w, size->h, fo->fps, err))) goto done;
+    /* --resume: the frames still to render, counted first so the progress
+     * and its ETA are about them. */
+    int todo = n;
+    if (fo->resume && fo->out_dir)
+        for (int i = 0; i < n; i++) {
+            snprintf(file, plen, "%s/frame_%05d.png", fo->out_dir, fo->first + i);
+            if (frame_exists(file)) sum->skipped++, todo--;
+        }
+    if (sum->skipped && fo->progress)
+        fprintf(fo->progress, "terrabox: --resume: %d of %d frames exist in %s, rendering %d\n", sum->skipped, n,
+                fo->out_dir, todo);
+    double total = 0, start = now_s();
+    int done_frames = 0;
     for (int i = 0; i < n && !s; i++) {
         int f = fo->first + i;
+        if (fo->out_dir) snprintf(file, plen, "%s/frame_%05d.png", fo->out_dir, f);
+        if (sum->skipped && frame_exists(file)) continue;
         tb_camera cam = *size;
         tb_path_camera(path, f, total_frames, &cam);
         tb_frame_stats st;
         s = tb_renderer_frame(r, &cam, p, &st, err);
         if (s) break;
-        ms[i] = st.frame_ms;
+        ms[done_frames++] = st.frame_ms;
         total += st.frame_ms;
-        if (fo->out_dir) {
-            snprintf(file, plen, "%s/frame_%05d.png", fo->out_dir, f);
-            s = tb_renderer_read(r, rgba, NULL, NULL, err);
-            if (!s) s = tb_write_png_rgba(file, cam.w, cam.h, rgba, err);
-        }
+        if (images) s = tb_renderer_read(r, rgba, NULL, NULL, err);
+        if (!s && fo->out_dir) s = tb_write_png_rgba(file, cam.w, cam.h, rgba, err);
+        if (!s && fo->pipe) s = tb_y4m_frame(fo->pipe, "stdout", cam.w, cam.h, rgba, planes, err);
         if (fo->stats)
             fprintf(fo->stats,
                     "{\"frame\": %d, \"frame_ms\": %.3f, \"split_ms\": %.3f, \"raster_ms\": %.3f, "
                     "\"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"boxes\": %u, \"eye\": [%.3f, %.3f, %.3f], \"at\": [%.3f, %.3f, %.3f]}\n",
                     f, st.frame_ms, st.split_ms, st.raster_ms, st.raycast_ms, st.shade_ms, st.boxes, cam.eye[0], cam.eye[1],
                     cam.eye[2], cam.at[0], cam.at[1], cam.at[2]);
-        progress(fo->progress, i + 1, n, st.frame_ms);
+        progress(fo->progress, done_frames, todo, st.frame_ms, now_s() - start);
     }
-    if (!s) {
+    n = done_frames;
+    if (!s && n > 0) {
         sum->frames = n;
         sum->mean_fps = total > 0 ? 1e3 * n / total : 0;
         qsort(ms, (size_t)n, sizeof *ms, cmp_d);
@@ -97,6 +135,7 @@ tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *si
 done:
     free(ms);
     free(rgba);
+    free(planes);
     free(file);
     return s;
 }

@@ -1,5 +1,5 @@
 /* Rendering a camera path frame by frame (`terrabox render --path`): numbered
- * PNGs or timing only, progress on stderr, fps at the end. */
+ * PNGs, a y4m stream or timing only, progress on stderr, fps at the end. */
 #ifndef TB_FLIGHT_H
 #define TB_FLIGHT_H
 
@@ -13,13 +13,19 @@ typedef struct tb_flight_opts {
     int nframes;          /* frames of the whole path */
     int first, last;      /* the slice rendered: frames first..last of nframes (0 and nframes - 1: all) */
     FILE *stats;          /* one JSON line per frame and a summary line; NULL: none */
-    FILE *progress;       /* a bar when it is a terminal, plain lines otherwise; NULL: none */
+    FILE *progress;       /* a bar with an ETA when it is a terminal; otherwise plain lines
+                             (every 5%) once the run has taken PROGRESS_QUIET_S; NULL: none */
+    int resume;           /* skip frames whose file exists in out_dir (files are renamed
+                             into place whole, so an existing one is complete) */
+    FILE *pipe;           /* the frames as a y4m stream here (y4m.h), instead of files; NULL: none */
+    int fps;              /* the y4m stream's frame rate */
 } tb_flight_opts;
 
 /* The rates a flight achieved: mean = frames / total time, median and max
  * from the per-frame times (max fps = the fastest frame). */
 typedef struct tb_flight_summary {
-    int frames;
+    int frames;           /* rendered */
+    int skipped;          /* existing frames --resume left alone */
     double mean_fps, median_fps, max_fps, min_fps;
 } tb_flight_summary;
 

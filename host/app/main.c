@@ -14,6 +14,8 @@
 #include "dem.h"
 #include "dem_mosaic.h"
 #include "flight.h"
+#include "georef.h"
+#include "gpx.h"
 #include "heatmap.h"
 #include "image_io.h"
 #include "pyramid.h"
@@ -140,6 +142,42 @@ static tb_status check_heights(const tb_dem *dem, const char *name, double sz, t
     return TB_OK;
 }
 
+/* Everything given in lon/lat, in world coordinates through the DEM's
+ * georeferencing (georef.h): --eye-lonlat, --at-lonlat, a path's lonlat
+ * keyframes, a GPX track (which becomes the path). Warnings for points far
+ * outside the DEM go to stderr unless -q. */
+static tb_status place_lonlat(tb_render_opts *o, const tb_dem *dem, const char *name, double sx, double sy, double sz,
+                              tb_path *path, const tb_gpx *gpx, int is_gpx, tb_error *err)
+{
+    if (!o->eye_lonlat && !o->at_lonlat && !path->lonlat && !is_gpx) return TB_OK;
+    const char *what = o->eye_lonlat ? "--eye-lonlat" : o->at_lonlat ? "--at-lonlat" : o->path;
+    tb_georef g;
+    tb_error gerr = {0};
+    int have_g = tb_georef_from_dem(dem, name, what, sx, sy, o->exaggeration, &g, &gerr) == TB_OK;
+    char warn[512];
+    tb_status s = TB_OK;
+    if (!have_g && (o->eye_lonlat || o->at_lonlat || is_gpx)) {
+        *err = gerr;
+        return err->status;
+    }
+    for (int i = 0; i < 2 && !s; i++) {
+        if (!(i ? o->at_lonlat : o->eye_lonlat)) continue;
+        double *p = i ? o->cam.at : o->cam.eye;
+        s = tb_georef_check(&g, p[0], p[1], i ? "--at-lonlat" : "--eye-lonlat", warn, sizeof warn, err);
+        if (!s && warn[0] && !o->quiet) fprintf(stderr, "terrabox: warning: %s\n", warn);
+        if (!s) tb_georef_to_world(&g, p[0], p[1], p[2], p);
+    }
+    if (!s && path->lonlat) {
+        s = tb_path_georef(path, have_g ? &g : NULL, o->path, warn, sizeof warn, err);
+        if (!s && warn[0] && !o->quiet) fprintf(stderr, "terrabox: warning: %s\n", warn);
+    }
+    if (!s && is_gpx) {
+        tb_gpx_camera c = {o->gpx_height, o->gpx_ahead, o->cam.fov};
+        s = tb_gpx_path(gpx, o->path, &g, dem, sz, &c, path, err);
+    }
+    return s;
+}
+
 static int cmd_render(int argc, char **argv)
 {
     tb_error err = {0};
@@ -155,7 +193,15 @@ static int cmd_render(int argc, char **argv)
     for (int i = 0; i < 3; i++)
         if (outs[i] && tb_check_writable(outs[i], &err)) return fail(&err);
     tb_path path = {0};
-    if (o.path && tb_path_load(o.path, &path, &err)) return fail(&err);
+    tb_gpx gpx = {0};
+    int is_gpx = o.path && tb_gpx_is_gpx_name(o.path);
+    if (o.path && (is_gpx ? tb_gpx_load(o.path, &gpx, &err) : tb_path_load(o.path, &path, &err))) return fail(&err);
+    if (o.pipe && isatty(fileno(stdout))) {
+        tb_fail(&err, TB_EUSAGE, "--pipe writes a y4m video to stdout, which is a terminal: pipe it into ffmpeg");
+        tb_path_free(&path);
+        tb_gpx_free(&gpx);
+        return fail(&err);
+    }
 
     tb_dem dem = {0};
     tb_cl cl = {0};
@@ -176,7 +222,7 @@ static int cmd_render(int argc, char **argv)
         s = o.dem ? tb_dem_load_with(o.dem, o.band, o.loader, &dem, &err) : tb_dem_procedural(1025, 1025, 1, &dem, &err);
     if (!s && !o.dem && o.band > 1) s = tb_fail(&err, TB_EUSAGE, "--band %d: the built-in terrain has one band", o.band);
     if (s) goto done;
-    if (dem.note[0]) fprintf(stderr, "terrabox: %s: %s\n", name, dem.note);
+    if (dem.note[0] && !o.quiet) fprintf(stderr, "terrabox: %s: %s\n", name, dem.note);
     double sx = o.has_sx ? o.sx : dem.sx, sy = o.has_sy ? o.sy : dem.sy;
     double sz = (o.has_sz ? o.sz : dem.sz) * o.exaggeration;
     /* The file's scales get the bounds the options have: outside them 1/s
@@ -189,6 +235,7 @@ static int cmd_render(int argc, char **argv)
                         i == 0 ? "sx" : i == 1 ? "sy" : "sz");
     if (s) goto done;
     if ((s = check_heights(&dem, name, sz, &err))) goto done;
+    if ((s = place_lonlat(&o, &dem, name, sx, sy, sz, &path, &gpx, is_gpx, &err))) goto done;
     if (!o.has_eye && o.path) {
         tb_path_camera(&path, 0, 1, &o.cam);
     } else if (!o.has_eye) {
@@ -206,11 +253,12 @@ static int cmd_render(int argc, char **argv)
     if ((s = tb_renderer_init(&r, &cl, &dem, sx, sy, sz, &err))) goto done;
     have_r = 1;
     if (o.path) {
-        tb_flight_opts fo = {.out_dir = o.no_output ? NULL : o.out, .nframes = o.frames, .first = o.first, .last = o.last,
-                             .stats = o.stats ? stdout : NULL, .progress = stderr};
+        tb_flight_opts fo = {.out_dir = o.no_output || o.pipe ? NULL : o.out, .nframes = o.frames, .first = o.first,
+                             .last = o.last, .stats = o.stats ? stdout : NULL, .progress = o.quiet ? NULL : stderr,
+                             .resume = o.resume, .pipe = o.pipe ? stdout : NULL, .fps = o.fps};
         tb_flight_summary sum;
         if ((s = tb_flight_run(&r, &path, &o.cam, &o.params, &fo, &sum, &err))) goto done;
-        fprintf(stderr, "terrabox: %d frames (%s, %s): mean %.2f fps, median %.2f fps, max %.2f fps, min %.2f fps\n",
+        if (!o.quiet) fprintf(stderr, "terrabox: %d frames (%s, %s): mean %.2f fps, median %.2f fps, max %.2f fps, min %.2f fps\n",
                 sum.frames, tb_method_name(o.params.method), cl.device_name, sum.mean_fps, sum.median_fps,
                 sum.max_fps, sum.min_fps);
         if (o.stats) {
@@ -251,7 +299,7 @@ static int cmd_render(int argc, char **argv)
         tb_heatmap_steps(steps, npix, rgba);
         if ((s = tb_write_png_rgba(o.steps, o.cam.w, o.cam.h, rgba, &err))) goto done;
     }
-    if (o.frames > 1 && !o.stats) {
+    if (o.frames > 1 && !o.stats && !o.quiet) {
         /* medians sort their input: take the frame times last */
         double med = median(ms, o.frames);
         fprintf(stderr, "terrabox: %d frames, median %.2f ms per frame (%s, %s)\n", o.frames, med,
@@ -296,7 +344,33 @@ done:
     if (have_cl) tb_cl_close(&cl);
     tb_dem_free(&dem);
     tb_path_free(&path);
+    tb_gpx_free(&gpx);
     return rc;
+}
+
+/* The world box (SCENE.md: x east, y north, sample (0, H-1) at the origin)
+ * and, for a geographic DEM, its corners in lon/lat through the mapping
+ * --eye-lonlat uses; a projected one's in map units. */
+static void print_world_box(const tb_dem *d)
+{
+    double xe = (d->width - 1) * d->sx, yn = (d->height - 1) * d->sy;
+    printf("world box: x 0 to %.10g, y 0 to %.10g (world units at the file's scales; sample row 0 is y %.10g)\n", xe,
+           yn, yn);
+    if (!d->has_origin) return;
+    if (d->geographic) {
+        tb_georef g;
+        tb_error err = {0};
+        tb_georef_from_dem(d, "", "info", d->sx, d->sy, 1, &g, &err);
+        double lon[4], lat[4];
+        const double cx[4] = {0, xe, 0, xe}, cy[4] = {0, 0, yn, yn};
+        for (int i = 0; i < 4; i++) tb_georef_to_lonlat(&g, cx[i], cy[i], &lon[i], &lat[i]);
+        printf("world box in lon/lat: (x 0, y 0) = lon %.10g, lat %.10g (south-west); (%.10g, %.10g) = lon %.10g, "
+               "lat %.10g (north-east); sample centres, degrees\n", lon[0], lat[0], xe, yn, lon[3], lat[3]);
+    } else {
+        printf("world box in map units: (x 0, y 0) = %.10g, %.10g (south-west); (%.10g, %.10g) = %.10g, %.10g "
+               "(north-east); sample centres\n", d->x0, d->y0 - (d->height - 1) * d->dy, xe, yn,
+               d->x0 + (d->width - 1) * d->dx, d->y0);
+    }
 }
 
 /* info on several DEMs or a directory: the mosaic's placement, from the headers. */
@@ -327,6 +401,9 @@ static int info_mosaic(char *const *dems, int n)
     printf("voids: %llu samples no tile covers\n", (unsigned long long)m.void_samples);
     printf("scale: sx %.6g, sy %.6g, sz %.6g (from the tiles%s)\n", m.sx, m.sy, m.sz,
            m.geographic ? ", east-west at the centre latitude" : "");
+    tb_dem head = {0};
+    tb_mosaic_describe(&m, &head);
+    print_world_box(&head);
     if (m.has_nodata) printf("nodata: %g\n", m.nodata);
     else printf("nodata: none\n");
     tb_mosaic_close(&m);
@@ -373,6 +450,7 @@ static int cmd_info(int argc, char **argv)
            info.sample_type);
     printf("scale: sx %.6g, sy %.6g, sz %.6g (%s)\n", info.sx, info.sy, info.sz,
            info.scale_from_file ? "from the file" : "default; use --sx --sy --sz");
+    print_world_box(&info);
     if (info.bands > 1) printf("bands: %d (render one with --band N)\n", info.bands);
     if (info.has_nodata) printf("nodata: %g\n", info.nodata);
     else printf("nodata: none\n");

@@ -202,18 +202,46 @@ static tb_status push_key(parser *ps, const tb_path_key *k)
     return TB_OK;
 }
 
-static tb_status parse_key(parser *ps, char *s)
+/* lon/lat keyframes are checked for being places on Earth here, and as
+ * cameras once tb_path_georef has placed them. */
+static tb_status check_lonlat(parser *ps, const tb_path_key *k)
+{
+    if (!(k->fov > 0 && k->fov < 180))
+        return tb_fail(ps->err, TB_EFORMAT, "%s:%ld: fov %g is outside (0, 180)", ps->name,
+                       ps->line, k->fov);
+    const double *pt[2] = {k->eye, k->at};
+    for (int i = 0; i < 2; i++) {
+        if (!(fabs(pt[i][0]) <= 360 && fabs(pt[i][1]) <= 90))
+            return tb_fail(ps->err, TB_EFORMAT,
+                           "%s:%ld: lonlat: %s longitude %g, latitude %g is not a place on Earth (|lat| <= 90, "
+                           "|lon| <= 360; the order is LON LAT ALT)", ps->name, ps->line, i ? "look-at" : "eye",
+                           pt[i][0], pt[i][1]);
+        tb_status st = check_coord(ps, pt[i][2]);
+        if (st != TB_OK) return st;
+    }
+    return TB_OK;
+}
+
+static tb_status parse_key(parser *ps, char *s, int lonlat)
 {
     double v[7];
     long got;
     tb_status st = parse_numbers(ps, s, v, 7, &got);
     if (st != TB_OK) return st;
     if (got != 7)
-        return tb_fail(ps->err, TB_EFORMAT, "%s:%ld: expected 7 numbers, got %ld", ps->name,
-                       ps->line, got);
-    tb_path_key k = {{v[0], v[1], v[2]}, {v[3], v[4], v[5]}, v[6], ps->line};
-    if ((st = check_key(ps, &k)) != TB_OK) return st;
+        return tb_fail(ps->err, TB_EFORMAT, "%s:%ld: %sexpected 7 numbers, got %ld", ps->name,
+                       ps->line, lonlat ? "lonlat: " : "", got);
+    tb_path_key k = {{v[0], v[1], v[2]}, {v[3], v[4], v[5]}, v[6], ps->line, lonlat};
+    if ((st = lonlat ? check_lonlat(ps, &k) : check_key(ps, &k)) != TB_OK) return st;
+    ps->path->lonlat |= lonlat;
     return push_key(ps, &k);
+}
+
+/* A keyword as a whole word: "upx" or "up3" stays a (bad) number. */
+static int keyword(const char *s, const char *word)
+{
+    size_t n = strlen(word);
+    return strncmp(s, word, n) == 0 && (s[n] == '\0' || strchr(SEPARATORS, s[n]));
 }
 
 /* One line, NUL-terminated, without its '\n'. */
@@ -223,10 +251,9 @@ static tb_status parse_line(parser *ps, char *s)
     if (hash) *hash = '\0';
     char *rest = s + strspn(s, SEPARATORS);
     if (*rest == '\0') return TB_OK; /* blank or comment only */
-    /* "up" as a whole word: "upx" or "up3" stays a (bad) number. */
-    if (strncmp(rest, "up", 2) == 0 && (rest[2] == '\0' || strchr(SEPARATORS, rest[2])))
-        return parse_up(ps, rest + 2);
-    return parse_key(ps, rest);
+    if (keyword(rest, "up")) return parse_up(ps, rest + 2);
+    if (keyword(rest, "lonlat")) return parse_key(ps, rest + 6, 1);
+    return parse_key(ps, rest, 0);
 }
 
 /* Every keyframe against the final up vector, each error at its own line. */
@@ -235,6 +262,7 @@ static tb_status check_views(parser *ps)
     const tb_path *p = ps->path;
     for (int i = 0; i < p->n; i++) {
         const tb_path_key *k = &p->keys[i];
+        if (k->lonlat) continue; /* tb_path_georef checks it once placed */
         if (!sine_ok(k->eye, k->at, p->up))
             return tb_fail(ps->err, TB_EFORMAT, "%s:%ld: view direction is parallel to up (%g %g %g)",
                            ps->name, k->line, p->up[0], p->up[1], p->up[2]);
@@ -275,6 +303,7 @@ static void path_init(tb_path *path)
     path->n = 0;
     path->up[0] = path->up[1] = 0;
     path->up[2] = 1;
+    path->lonlat = 0;
 }
 
 tb_status tb_path_parse(const char *text, const char *name, tb_path *path, tb_error *err)
@@ -292,7 +321,7 @@ tb_status tb_path_parse(const char *text, const char *name, tb_path *path, tb_er
 
 /* The whole file in a malloc'd buffer with one spare byte. A loop of fread
  * rather than ftell, so pipes and /dev/stdin work as well. */
-static tb_status read_all(const char *file, char **out, size_t *out_len, tb_error *err)
+tb_status tb_path_read_text(const char *file, char **out, size_t *out_len, tb_error *err)
 {
     FILE *f = fopen(file, "rb");
     if (!f) return tb_fail(err, TB_EIO, "%s: cannot open: %s", file, strerror(errno));
@@ -338,7 +367,7 @@ tb_status tb_path_load(const char *file, tb_path *path, tb_error *err)
     path_init(path);
     char *buf = NULL;
     size_t len = 0;
-    tb_status st = read_all(file, &buf, &len, err);
+    tb_status st = tb_path_read_text(file, &buf, &len, err);
     if (st != TB_OK) return st;
     st = parse_buffer(buf, len, file, path, err);
     free(buf);
@@ -349,6 +378,44 @@ void tb_path_free(tb_path *path)
 {
     free(path->keys);
     path_init(path);
+}
+
+tb_status tb_path_georef(tb_path *path, const tb_georef *g, const char *name, char *warn, size_t nwarn,
+                         tb_error *err)
+{
+    if (nwarn) warn[0] = '\0';
+    if (!path->lonlat) return TB_OK;
+    parser ps = {name ? name : "path", 0, path, 0, 0, err};
+    for (int i = 0; i < path->n; i++) {
+        tb_path_key *k = &path->keys[i];
+        if (!k->lonlat) continue;
+        ps.line = k->line;
+        if (!g)
+            return tb_fail(err, TB_EUSAGE,
+                           "%s:%ld: a lonlat keyframe needs a DEM with geographic (longitude/latitude) "
+                           "georeferencing", ps.name, k->line);
+        char what[64], w[512];
+        snprintf(what, sizeof what, "%s:%ld", ps.name, k->line);
+        for (int j = 0; j < 2; j++) {
+            double *pt = j ? k->at : k->eye;
+            tb_status st = tb_georef_check(g, pt[0], pt[1], what, w, sizeof w, err);
+            if (st != TB_OK) {
+                char msg[sizeof err->msg];
+                snprintf(msg, sizeof msg, "%s", err->msg);
+                return tb_fail(err, TB_EFORMAT, "%s", msg); /* a file's content: a format error */
+            }
+            if (w[0] && nwarn && !warn[0]) snprintf(warn, nwarn, "%s", w);
+            tb_georef_to_world(g, pt[0], pt[1], pt[2], pt);
+        }
+        k->lonlat = 0;
+        tb_status st = check_key(&ps, k);
+        if (st == TB_OK && !sine_ok(k->eye, k->at, path->up))
+            st = tb_fail(err, TB_EFORMAT, "%s:%ld: view direction is parallel to up (%g %g %g)", ps.name, k->line,
+                         path->up[0], path->up[1], path->up[2]);
+        if (st != TB_OK) return st;
+    }
+    path->lonlat = 0;
+    return TB_OK;
 }
 
 /* ---- interpolation ---- */

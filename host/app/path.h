@@ -10,6 +10,9 @@
  *     comment-only lines are ignored; CRLF line endings are accepted.
  *   - `up X Y Z` (at most once, anywhere in the file) sets the up vector of
  *     the whole path; the default is `0 0 1`.
+ *   - `lonlat LON LAT ALT  LON LAT ALT  fov_deg`: a keyframe in degrees and
+ *     metres (eye, then look-at) for a geographic DEM, placed by
+ *     tb_path_georef once the DEM is known (georef.h); the two forms mix.
  *   - 1 to TB_PATH_MAX_KEYS keyframes. One keyframe is a still camera.
  *   - Each keyframe must be a valid camera on its own: finite numbers with
  *     |value| <= TB_PATH_MAX_COORD, fov in (0, 180), look-at distinct from eye
@@ -39,6 +42,7 @@
 #define TB_PATH_H
 
 #include "camera.h"
+#include "georef.h"
 #include "status.h"
 
 #define TB_PATH_MAX_KEYS  100000
@@ -55,12 +59,14 @@ typedef struct tb_path_key {
     double eye[3], at[3];
     double fov;  /* degrees */
     long line;   /* its line in the file, for messages */
+    int lonlat;  /* eye and at are (lon, lat, alt) until tb_path_georef */
 } tb_path_key;
 
 typedef struct tb_path {
     tb_path_key *keys; /* n keyframes, owned; tb_path_free */
     int n;
     double up[3];      /* the whole path's up vector */
+    int lonlat;        /* keyframes still in lon/lat (tb_path_georef converts them) */
 } tb_path;
 
 /* Parses NUL-terminated text; name is what messages call it (NULL: "path").
@@ -82,6 +88,20 @@ tb_status tb_path_load(const char *file, tb_path *path, tb_error *err);
  * cam untouched. For a valid path and size every camera passes tb_camera_view. */
 void tb_path_camera(const tb_path *path, int frame, int nframes, tb_camera *cam);
 
+/* Places every `lonlat` keyframe in world coordinates through g (NULL:
+ * the DEM has no geographic georeferencing, an error for such a path) and
+ * checks it as the parser checks world keyframes; name is the file, for
+ * "NAME:LINE: problem" messages (TB_EFORMAT; TB_EUSAGE without g). Far
+ * outside the DEM is legal: the first such keyframe's warning goes to warn
+ * (warn[0] = 0 if none). A path without lonlat keyframes is left as it is. */
+tb_status tb_path_georef(tb_path *path, const tb_georef *g, const char *name, char *warn, size_t nwarn,
+                         tb_error *err);
+
 void tb_path_free(tb_path *path);
+
+/* A text file read whole into a malloc'd buffer with one spare byte past
+ * *len (for a terminator), up to TB_PATH_MAX_FILE bytes (TB_ELIMIT beyond,
+ * TB_EIO when unreadable); shared with the GPX reader. */
+tb_status tb_path_read_text(const char *file, char **out, size_t *len, tb_error *err);
 
 #endif

@@ -60,6 +60,12 @@ static void hgt_scale(const char *path, int n, tb_dem *dem)
     /* A tile spans one degree, n samples including both edges. */
     tb_dem_geographic_scale(1.0 / (n - 1), 1.0 / (n - 1), lat + 0.5, &dem->sx, &dem->sy);
     dem->scale_from_file = 1;
+    /* The first sample is the tile's north-west corner, whole degrees (what
+     * --eye-lonlat and `info` place points by). */
+    dem->has_origin = dem->geographic = 1;
+    dem->x0 = lon;
+    dem->y0 = lat + 1;
+    dem->dx = dem->dy = 1.0 / (n - 1);
 }
 
 static tb_status hgt_samples(FILE *f, const char *path, tb_dem *dem, tb_error *err)
