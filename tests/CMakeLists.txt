@@ -28,6 +28,7 @@ tb_test(dem)
 tb_test(mosaic)
 tb_test(pyramid)
 tb_test(path)
+tb_test(geo)
 tb_test(image-io)
 tb_test(reference REF)
 if(GDAL_FOUND)
@@ -80,6 +81,9 @@ endforeach()
 add_test(NAME cli COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:terrabox>
          TB_TEST_DIR=${CMAKE_CURRENT_SOURCE_DIR} bash ${CMAKE_CURRENT_SOURCE_DIR}/test-cli.sh)
 set_tests_properties(cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+# A path's frames through the binary: --pipe's y4m against the PNGs, --resume.
+tb_test(frames)
+set_tests_properties(frames PROPERTIES ENVIRONMENT "TERRABOX=$<TARGET_FILE:terrabox>")
 
 # Every kernel under Oclgrind's memory, uninitialised-value and data-race checks.
 add_executable(oclgrind-scene oclgrind-scene.c)
