@@ -80,7 +80,29 @@ printf '# two keyframes over the default terrain\n15000,-20000,9000  15000,15000
 printf '15000,-20000,9000 15000,15000,500 45\n1 2 3 4 5\n' > "$tmp/bad.path"
 expect 1 "$tmp/missing.path"          -- render --path "$tmp/missing.path" --no-output
 expect 1 "$tmp/bad.path:2: expected 7 numbers, got 5" -- render --path "$tmp/bad.path" --no-output $small
-expect 2 "needs either -o DIR"        -- render --path "$tmp/ok.path" $small
+expect 2 "needs one of -o DIR"        -- render --path "$tmp/ok.path" $small
+expect 2 "needs one of -o DIR"        -- render --path "$tmp/ok.path" --pipe -o "$tmp/frames" $small
+expect 2 "--resume goes with --path -o DIR" -- render --path "$tmp/ok.path" --no-output --resume
+expect 2 "--resume goes with --path"  -- render --resume $small -o "$tmp/out.png"
+expect 2 "--pipe goes with --path"    -- render --pipe $small
+expect 2 "no --stats with it"         -- render --path "$tmp/ok.path" --pipe --stats
+expect 2 "--fps"                      -- render --path "$tmp/ok.path" --pipe --fps 0
+expect 2 "--gpx-height/--gpx-ahead go with a GPX track" -- render --path "$tmp/ok.path" --no-output --gpx-height 10
+expect 2 "--gpx-ahead: 0 is outside"  -- render --path "$tmp/t.gpx" --no-output --gpx-ahead 0
+expect 2 "--gpx-height/--gpx-ahead go with --path" -- render --gpx-height 10 $small -o "$tmp/out.png"
+# Cameras in lon/lat need a geographic DEM (the built-in terrain has none).
+expect 2 "--eye-lonlat: procedural has no geographic" -- render --eye-lonlat 6,43,100 --at-lonlat 6.1,43.1,0 -o "$tmp/out.png"
+expect 2 "the eye given twice"        -- render --eye 1,2,3 --eye-lonlat 6,43,100 --at 0,0,0 -o "$tmp/out.png"
+expect 2 "--eye and --at go together" -- render --eye-lonlat 6,43,100 -o "$tmp/out.png"
+printf 'lonlat 6.2 43.2 3000 6.5 43.5 1000 50\n' > "$tmp/ll.path"
+expect 2 "ll.path:1: a lonlat keyframe needs a DEM with geographic" -- render --path "$tmp/ll.path" --no-output $small
+printf '<gpx><trk><trkseg>\n<trkpt lat="43.2" lon="6.3"><ele>1500</ele></trkpt>\n<trkpt lat="43.6" lon="6.6"/>\n</trkseg></trk></gpx>\n' > "$tmp/t.gpx"
+printf '<gpx>\n<trk/>\n</gpx>\n' > "$tmp/none.gpx"
+printf '<gpx>\n\n<trkpt lat="4,3" lon="6.6"/>\n</gpx>\n' > "$tmp/bad.gpx"
+expect 2 "t.gpx has no geographic|procedural has no geographic" -- render --path "$tmp/t.gpx" --no-output $small
+expect 1 "$tmp/none.gpx: no track points" -- render --path "$tmp/none.gpx" --no-output $small
+expect 1 "$tmp/bad.gpx:3: trkpt lat: not a number: '4,3'" -- render --path "$tmp/bad.gpx" --no-output $small
+expect 1 "$tmp/missing.gpx: cannot open" -- render --path "$tmp/missing.gpx" --no-output $small
 expect 2 "no --eye/--at"              -- render --path "$tmp/ok.path" --no-output --eye 1,2,3 --at 0,0,0
 expect 2 "no --depth/--steps"         -- render --path "$tmp/ok.path" -o "$tmp/frames" --depth "$tmp/d.tif"
 expect 2 "--no-output goes with --path" -- render --no-output
@@ -156,7 +178,39 @@ expect 0 "" -- info --help
 if [ -f "$data/pyhgtmap/N43E006.hgt" ]; then
     expect 0 "" -- info "$data/pyhgtmap/N43E006.hgt"
     if grep -q "1201 x 1201" "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: info size"; fi
+    # The world box both ways: the tile's corners, from its name.
+    if grep -q "world box in lon/lat: (x 0, y 0) = lon 6, lat 43 (south-west); (80748.30562, 111319.4908) = lon 7, lat 44 (north-east)" "$tmp/stdout"
+    then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: info world box: $(cat "$tmp/stdout")"; fi
     expect 0 "" -- render "$data/pyhgtmap/N43E006.hgt" $small -o "$tmp/ok.png"
+    # --eye-lonlat/--at-lonlat land where SCENE.md puts those lon/lat (computed
+    # here by awk, in double): the same depth map as --eye/--at given in world units.
+    world() { awk -v lon="$1" -v lat="$2" -v alt="$3" -v z="${4:-1}" 'BEGIN { pi = atan2(0, -1); R = 6378137;
+        sx = pi / 180 * R * cos(43.5 * pi / 180) / 1200; sy = pi / 180 * R / 1200;
+        printf "%.17g,%.17g,%.17g", (lon - 6) * 1200 * sx, (1200 - (44 - lat) * 1200) * sy, alt * z }'; }
+    hgt="$data/pyhgtmap/N43E006.hgt"
+    expect 0 "" -- render "$hgt" $small --eye-lonlat 6.3,43.2,2500 --at-lonlat 6.5,43.5,800 --depth "$tmp/ll1.tif"
+    expect 0 "" -- render "$hgt" $small --eye "$(world 6.3 43.2 2500)" --at "$(world 6.5 43.5 800)" --depth "$tmp/ll2.tif"
+    expect 0 "" -- render "$hgt" $small -z 2 --eye-lonlat 6.3,43.2,2500 --at "$(world 6.5 43.5 800 2)" --depth "$tmp/ll3.tif"
+    expect 0 "" -- render "$hgt" $small -z 2 --eye "$(world 6.3 43.2 2500 2)" --at "$(world 6.5 43.5 800 2)" --depth "$tmp/ll4.tif"
+    if cmp -s "$tmp/ll1.tif" "$tmp/ll2.tif" && cmp -s "$tmp/ll3.tif" "$tmp/ll4.tif" && ! cmp -s "$tmp/ll1.tif" "$tmp/ll3.tif"
+    then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --eye-lonlat/--at-lonlat against world coordinates"; fi
+    expect 2 "--eye-lonlat: longitude 6.3, latitude 95 is not a place on Earth" -- render "$hgt" $small --eye-lonlat 6.3,95,2500 --at-lonlat 6.5,43.5,800 -o "$tmp/out.png"
+    expect 0 "warning: --at-lonlat: longitude 20.000000, latitude 43.500000 is 13 degrees east-west" -- render "$hgt" $small --eye-lonlat 6.3,43.2,2500 --at-lonlat 20,43.5,800 -o "$tmp/ll.png"
+    expect 0 "" -- render "$hgt" $small -q --eye-lonlat 6.3,43.2,2500 --at-lonlat 20,43.5,800 -o "$tmp/ll.png"
+    if [ ! -s "$tmp/stderr" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: -q printed: $(cat "$tmp/stderr")"; fi
+    # A lonlat path keyframe and a GPX track: the cameras --stats reports.
+    expect 0 "" -- render "$hgt" $small --path "$tmp/ll.path" --frames 1 --no-output --stats
+    want="$(world 6.2 43.2 3000) $(world 6.5 43.5 1000)"
+    got=$(sed -n 's/.*"eye": \[\(.*\)\], "at": \[\(.*\)\]}/\1,\2/p' "$tmp/stdout" | head -1)
+    near() { awk -v a="$1" -v b="$2" 'BEGIN { n = split(a, x, /[, ]+/); split(b, y, /[, ]+/); if (n != 6) exit 1;
+        for (i = 1; i <= 6; i++) if ((x[i] - y[i]) > 0.002 || (y[i] - x[i]) > 0.002) exit 1 }'; }
+    if near "$got" "$want"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: lonlat path: $got, want $want"; fi
+    expect 0 "" -- render "$hgt" $small --path "$tmp/t.gpx" --frames 2 --no-output --stats --gpx-height 200 --gpx-ahead 100000
+    # Frame 0: 200 m over the first point's ele; the look-at 100 km on, past
+    # the end, along the last segment at the last point's surface height.
+    got=$(sed -n 's/.*"eye": \[\(.*\)\], "at".*/\1/p' "$tmp/stdout" | head -1)
+    want=$(world 6.3 43.2 1700)
+    if near "$got,0,0,0" "$want,0,0,0"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: GPX eye: $got, want $want"; fi
 else
     echo "SKIP: $data/pyhgtmap/N43E006.hgt not found (set TERRABOX_DATA)"
 fi
