@@ -415,7 +415,9 @@ static int cmd_info(int argc, char **argv)
     if (argc == 2 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"))) {
         puts("usage: terrabox info [--loader auto|builtin|gdal] DEM\n       terrabox info DEM... | DIR\n\n"
              "Prints the DEM's size, sample type, scale and nodata value from its header,\n"
-             "without decoding the samples (--loader as for render). Several DEMs, or a\n"
+             "without decoding the samples (--loader as for render), and its world box\n"
+             "(SCENE.md) with the box's corners in lon/lat (geographic DEMs, the mapping\n"
+             "render --eye-lonlat uses) or map units (projected ones). Several DEMs, or a\n"
              "directory (its *.hgt, *.tif and *.tiff files), are described as the mosaic\n"
              "`render` makes of them: the tile count and size, the mosaic's size in samples,\n"
              "its extent, missing tiles and voids, scale.");
