@@ -194,9 +194,11 @@ static void test_path_lonlat(void)
     CHECK_INT_EQ(tb_path_parse("\n\nlonlat 6.5 43.5 100 6.5 43.5 100 40\n", "t.path", &p, &err), TB_OK);
     CHECK_INT_EQ(tb_path_georef(&p, &g, "t.path", warn, sizeof warn, &err), TB_EFORMAT);
     CHECK_HAS(err.msg, "t.path:3: eye equals look-at");
+    tb_path_free(&p); /* a failed placement leaves the path to its owner */
     CHECK_INT_EQ(tb_path_parse("1 1 1 2 2 2 40\nlonlat 6.5 43.5 900 6.5 43.5 100 40\n", "t.path", &p, &err), TB_OK);
     CHECK_INT_EQ(tb_path_georef(&p, &g, "t.path", warn, sizeof warn, &err), TB_EFORMAT);
     CHECK_HAS(err.msg, "t.path:2: view direction is parallel to up");
+    tb_path_free(&p);
     CHECK_INT_EQ(tb_path_parse("1 1 1 2 2 2 40\nlonlat 6.5 43.5 900 6.6 43.5 100 40\n", "t.path", &p, &err), TB_OK);
     CHECK_INT_EQ(tb_path_georef(&p, NULL, "t.path", warn, sizeof warn, &err), TB_EUSAGE);
     CHECK_HAS(err.msg, "t.path:2: a lonlat keyframe needs a DEM with geographic");

@@ -93,7 +93,8 @@ void tb_path_camera(const tb_path *path, int frame, int nframes, tb_camera *cam)
  * checks it as the parser checks world keyframes; name is the file, for
  * "NAME:LINE: problem" messages (TB_EFORMAT; TB_EUSAGE without g). Far
  * outside the DEM is legal: the first such keyframe's warning goes to warn
- * (warn[0] = 0 if none). A path without lonlat keyframes is left as it is. */
+ * (warn[0] = 0 if none). A path without lonlat keyframes is left as it is;
+ * on failure the path is still the caller's to tb_path_free. */
 tb_status tb_path_georef(tb_path *path, const tb_georef *g, const char *name, char *warn, size_t nwarn,
                          tb_error *err);
 
