@@ -6,13 +6,13 @@
 # crashes land in build-fuzz/findings-<target>/; minimise one, fix the bug, and
 # copy the input into tests/fuzz/corpus/<target>/ so that ctest replays it
 # from then on.
-#   usage: scripts/fuzz.sh [target ...]    (targets: tiff hgt png path pyramid)
+#   usage: scripts/fuzz.sh [target ...]    (targets: tiff hgt png path pyramid gpx)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${SECONDS_EACH:-600}
 data=${TERRABOX_DATA:-$PWD/../shared/data}
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(tiff hgt png path pyramid)
+[ ${#targets[@]} -gt 0 ] || targets=(tiff hgt png path pyramid gpx)
 out=build-fuzz
 mkdir -p "$out"
 # FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION: the pyramid reader skips its
@@ -24,7 +24,7 @@ cmake -S . -B "$out/lib" -DCMAKE_C_COMPILER=clang -DCMAKE_BUILD_TYPE=Debug -DTER
       -DCMAKE_C_FLAGS="$flags" >/dev/null
 cmake --build "$out/lib" -j2 --target tbcore
 libs="$out/lib/libtbcore.a -lOpenCL -ltiff -lpng -lm"
-declare -A num=([tiff]=1 [hgt]=2 [png]=3 [path]=4 [pyramid]=5)
+declare -A num=([tiff]=1 [hgt]=2 [png]=3 [path]=4 [pyramid]=5 [gpx]=6)
 # The seed folders per target, from the list the ctest replay reads too.
 declare -A seeds=()
 while read -r t dirs; do
@@ -39,6 +39,7 @@ run() {
     cp -n tests/fuzz/corpus/$t/* "$corpus"/ 2>/dev/null || true
     local names=(-name '*.tif' -o -name '*.tiff' -o -name '*.hgt' -o -name '*.png' -o -name '*.tbpyr')
     [ "$t" = path ] && names=(-name '*.path')
+    [ "$t" = gpx ] && names=(-name '*.gpx')
     for s in ${seeds[$t]:-}; do
         local dir=$data/$s
         [[ $s == ./* ]] && dir=$s

@@ -108,8 +108,8 @@ set_tests_properties(valgrind PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
 # stored findings and the seeds scripts/fuzz.sh fuzzes from (fuzz/seeds.list:
 # the project's own and the shared data's); it fails on zero inputs and skips
 # (77, after replaying the rest) where the shared data is missing.
-set(TB_FUZZ_TARGETS tiff hgt png path pyramid)
-foreach(i RANGE 1 5)
+set(TB_FUZZ_TARGETS tiff hgt png path pyramid gpx)
+foreach(i RANGE 1 6)
   math(EXPR idx "${i} - 1")
   list(GET TB_FUZZ_TARGETS ${idx} name)
   add_executable(replay-${name} fuzz/fuzz-load.c fuzz/replay.c)

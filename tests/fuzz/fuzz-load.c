@@ -4,11 +4,14 @@
  *     tb_dem_load run on it;
  *   4 camera path: tb_path_parse on the bytes as text, then a few cameras;
  *   5 pyramid file (.tbpyr): as 1-3, then tb_pyramid_open, every tile and
- *     every level's whole window.
+ *     every level's whole window;
+ *   6 GPX track: tb_gpx_parse on the bytes, then its camera path over a small
+ *     geographic DEM, and a few cameras.
  * Built for fuzzing by scripts/fuzz.sh (clang -fsanitize=fuzzer), and without
  * libFuzzer by tests/CMakeLists.txt, where tests/fuzz/replay.c feeds it the
  * stored findings in tests/fuzz/corpus/ as a regression test. */
 #define _POSIX_C_SOURCE 200809L
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -16,14 +19,16 @@
 #include <unistd.h>
 
 #include "dem.h"
+#include "georef.h"
+#include "gpx.h"
 #include "path.h"
 #include "pyramid.h"
 
 #ifndef TB_FUZZ_TARGET
-#error "define TB_FUZZ_TARGET (1 tiff, 2 hgt, 3 png, 4 path, 5 pyramid)"
+#error "define TB_FUZZ_TARGET (1 tiff, 2 hgt, 3 png, 4 path, 5 pyramid, 6 gpx)"
 #endif
 
-#if TB_FUZZ_TARGET != 4
+#if TB_FUZZ_TARGET != 4 && TB_FUZZ_TARGET != 6
 static const char *const EXT[] = {"", "tif", "hgt", "png", "", "tbpyr"};
 #endif
 
@@ -44,6 +49,25 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     tb_path_free(&path);
     free(text);
+#elif TB_FUZZ_TARGET == 6
+    tb_gpx gpx;
+    if (tb_gpx_parse((const char *)data, size, "fuzz.gpx", &gpx, &err) == TB_OK) {
+        /* 3 x 3 samples, one a void, 0.1 degree apart from (10 E, 45 N). */
+        float h[9] = {1, 2, 3, 4, NAN, 6, 7, 8, 9};
+        tb_dem dem = {.width = 3, .height = 3, .h = h, .has_origin = 1, .geographic = 1, .x0 = 10, .y0 = 45,
+                      .dx = 0.1, .dy = 0.1, .min = 1, .max = 9};
+        tb_dem_geographic_scale(0.1, 0.1, 44.9, &dem.sx, &dem.sy);
+        tb_georef g;
+        tb_path path = {0};
+        tb_gpx_camera c = {300, 1000, 45};
+        if (tb_georef_from_dem(&dem, "fuzz", "fuzz", dem.sx, dem.sy, 1, &g, &err) == TB_OK &&
+            tb_gpx_path(&gpx, "fuzz.gpx", &g, &dem, 1, &c, &path, &err) == TB_OK) {
+            tb_camera cam = {.w = 16, .h = 9};
+            for (int f = 0; f < 5; f++) tb_path_camera(&path, f, 5, &cam);
+        }
+        tb_path_free(&path);
+        tb_gpx_free(&gpx);
+    }
 #else
     /* Memory-backed and per process, so parallel fuzzers do not collide. */
     char file[96];

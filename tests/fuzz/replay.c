@@ -9,7 +9,7 @@
  * all replayed. --seeds: also the seed folders LIST names for this target;
  * "./x" is SOURCE_DIR/x, any other folder is in $TERRABOX_DATA (default
  * TB_DEFAULT_DATA_DIR). Of a seed folder, files smaller than SEED_MAX named
- * *.path (target path) or *.tif *.tiff *.hgt *.png *.tbpyr (the others) are
+ * *.path (target path), *.gpx (target gpx) or *.tif *.tiff *.hgt *.png *.tbpyr (the others) are
  * replayed whole, and those longer than
  * MAX_LEN also as their first MAX_LEN bytes, which is what libFuzzer runs
  * (scripts/fuzz.sh passes -max_len=MAX_LEN, and libFuzzer truncates longer
@@ -29,7 +29,7 @@
 #define SEED_MAX (4L << 20) /* scripts/fuzz.sh: find -size -4194304c */
 #define MAX_LEN (1L << 20)  /* scripts/fuzz.sh: -max_len=1048576 */
 
-static const char *const NAME[] = {"", "tiff", "hgt", "png", "path", "pyramid"};
+static const char *const NAME[] = {"", "tiff", "hgt", "png", "path", "pyramid", "gpx"};
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
@@ -43,9 +43,10 @@ typedef struct tally {
  * paths on the other formats are worth running too). */
 static int seed_name(const char *name)
 {
-    static const char *const ext[] = {".tif", ".tiff", ".hgt", ".png", ".tbpyr", ".path"};
+    static const char *const ext[] = {".tif", ".tiff", ".hgt", ".png", ".tbpyr", ".path", ".gpx"};
     size_t n = strlen(name);
-    for (size_t i = TB_FUZZ_TARGET == 4 ? 5 : 0; i < (TB_FUZZ_TARGET == 4 ? 6 : 5); i++) {
+    size_t lo = TB_FUZZ_TARGET == 4 ? 5 : TB_FUZZ_TARGET == 6 ? 6 : 0, hi = TB_FUZZ_TARGET >= 4 && TB_FUZZ_TARGET != 5 ? lo + 1 : 5;
+    for (size_t i = lo; i < hi; i++) {
         size_t e = strlen(ext[i]);
         if (n > e && strcmp(name + n - e, ext[i]) == 0)
             return 1;
