@@ -20,13 +20,19 @@ int tb_gpx_is_gpx_name(const char *file)
 typedef struct scan {
     const char *text, *end, *name;
     tb_error *err;
+    const char *mark; /* a place whose line is known, so that counting */
+    long mark_line;   /* lines for every point stays linear in the file */
 } scan;
 
-static long line_at(const scan *sc, const char *p)
+static long line_at(scan *sc, const char *p)
 {
-    long line = 1;
-    for (const char *q = sc->text; q < p; q++) line += *q == '\n';
-    return line;
+    if (!sc->mark || p < sc->mark) {
+        sc->mark = sc->text;
+        sc->mark_line = 1;
+    }
+    for (const char *q = sc->mark; q < p; q++) sc->mark_line += *q == '\n';
+    sc->mark = p;
+    return sc->mark_line;
 }
 
 /* "abc" as the message shows it: at most 24 printable characters. */
@@ -75,7 +81,7 @@ static int attribute(const char *tag, const char *close, const char *attr, const
     return 0;
 }
 
-static tb_status coordinate(const scan *sc, const char *tag, const char *close, const char *attr, double *v)
+static tb_status coordinate(scan *sc, const char *tag, const char *close, const char *attr, double *v)
 {
     const char *val;
     size_t n;
@@ -104,7 +110,7 @@ static const char *find(const char *p, const char *end, const char *s)
 }
 
 /* One <trkpt ...> at tag (just past "<trkpt"); *next is where scanning goes on. */
-static tb_status point(const scan *sc, const char *tag, tb_gpx_point *pt, const char **next)
+static tb_status point(scan *sc, const char *tag, tb_gpx_point *pt, const char **next)
 {
     const char *close = memchr(tag, '>', (size_t)(sc->end - tag));
     if (!close)
@@ -139,7 +145,7 @@ static tb_status point(const scan *sc, const char *tag, tb_gpx_point *pt, const 
 tb_status tb_gpx_parse(const char *text, size_t len, const char *name, tb_gpx *gpx, tb_error *err)
 {
     memset(gpx, 0, sizeof *gpx);
-    scan sc = {text, text + len, name ? name : "gpx", err};
+    scan sc = {text, text + len, name ? name : "gpx", err, NULL, 0};
     const char *nul = memchr(text, '\0', len);
     if (nul) return tb_fail(err, TB_EFORMAT, "%s:%ld: NUL byte (not a text file?)", sc.name, line_at(&sc, nul));
     int cap = 0;
