@@ -38,6 +38,7 @@ expect 2 "--tau: 3 is not a power of two" -- render --tau 3 -o "$tmp/out.png"
 expect 2 "--tau"                      -- render --tau 0 -o "$tmp/out.png"
 expect 2 "--method: 'fast' is not boxes, plain, maxmip or march" -- render --method fast -o "$tmp/out.png"
 expect 2 "--eye: '1,2' is not three"  -- render --eye 1,2 --at 0,0,0 -o "$tmp/out.png"
+expect 2 "--heights: int8 is neither auto nor float32" -- render --heights int8 -o "$tmp/out.png"
 expect 2 "--eye: .* not three"        -- render --eye 1,2,3,4 --at 0,0,0 -o "$tmp/out.png"
 expect 2 "--at: .* not three"         -- render --eye 1,2,3 --at a,b,c -o "$tmp/out.png"
 expect 2 "--eye and --at go together" -- render --eye 1,2,3 -o "$tmp/out.png"
@@ -211,6 +212,16 @@ if [ -f "$data/pyhgtmap/N43E006.hgt" ]; then
     got=$(sed -n 's/.*"eye": \[\(.*\)\], "at".*/\1/p' "$tmp/stdout" | head -1)
     want=$(world 6.3 43.2 1700)
     if near "$got,0,0,0" "$want,0,0,0"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: GPX eye: $got, want $want"; fi
+    # Integer heights go to the device in 16 bits; at sz = 1 that is the
+    # float32 surface exactly: the same depth and colours, byte for byte.
+    for h in auto float32; do
+        expect 0 "" -- render "$data/pyhgtmap/N43E006.hgt" --heights $h $small --stats --depth "$tmp/h_$h.tif" -o "$tmp/h_$h.png"
+        cp "$tmp/stdout" "$tmp/h_$h.json"
+    done
+    if grep -q '"heights": "int16"' "$tmp/h_auto.json" && grep -q '"heights": "float32"' "$tmp/h_float32.json" &&
+       cmp -s "$tmp/h_auto.tif" "$tmp/h_float32.tif" && cmp -s "$tmp/h_auto.png" "$tmp/h_float32.png"; then
+        pass=$((pass + 1))
+    else fail=$((fail + 1)); echo "FAIL: --heights auto (int16) against float32 on N43E006.hgt"; fi
 else
     echo "SKIP: $data/pyhgtmap/N43E006.hgt not found (set TERRABOX_DATA)"
 fi
@@ -223,6 +234,28 @@ expect 0 "" -- render $small -z 2.5 --sun-azimuth 90 --sun-altitude 5 --depth "$
 if cmp -s "$tmp/z1.tif" "$tmp/z2.tif" && cmp -s "$tmp/z1.png" "$tmp/z2.png" && cmp -s "$tmp/z1.tif" "$tmp/z3.tif" &&
    ! cmp -s "$tmp/z1.png" "$tmp/z3.png"; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: -z against --sz, or --sun-* changing the depth or not the colours"; fi
+
+# Colour: a ramp file's errors name the file and line; an unknown built-in
+# name and --water-level's value are usage errors; a ramp and water change
+# the colours and leave the depth map the terrain's, byte for byte.
+printf '# heights\n0 10 20 30\n50%% 40 50\n' >"$tmp/bad.ramp"
+printf '0%%, 0, 0, 90\n100%% 255 255 255 255\nnv 255 0 0\n' >"$tmp/ok.ramp"
+expect 1 "$tmp/bad.ramp:3: fewer than 4 fields" -- render --color-ramp "$tmp/bad.ramp" $small -o "$tmp/out.png"
+expect 2 "--color-ramp: 'rainbow' is neither a file nor a built-in ramp \(terrain, gray, elevation, bathy\)" \
+    -- render --color-ramp rainbow $small -o "$tmp/out.png"
+expect 1 "$tmp/none.ramp: cannot open colour ramp" -- render --color-ramp "$tmp/none.ramp" $small -o "$tmp/out.png"
+expect 2 "--water-level: 'deep' is not a finite number" -- render --water-level deep $small -o "$tmp/out.png"
+expect 2 "--water-level: 'nan' is not" -- render --water-level nan $small -o "$tmp/out.png"
+expect 2 "--water-level needs a value" -- render $small -o "$tmp/out.png" --water-level
+expect 2 "--color-ramp needs a value" -- render $small -o "$tmp/out.png" --color-ramp
+expect 0 "" -- render $small --depth "$tmp/c0.tif" -o "$tmp/c0.png"
+expect 0 "" -- render $small --color-ramp "$tmp/ok.ramp" --water-level 300 --depth "$tmp/c1.tif" -o "$tmp/c1.png"
+expect 0 "" -- render $small --color-ramp gray --depth "$tmp/c2.tif" -o "$tmp/c2.png"
+if cmp -s "$tmp/c0.tif" "$tmp/c1.tif" && cmp -s "$tmp/c0.tif" "$tmp/c2.tif" && ! cmp -s "$tmp/c0.png" "$tmp/c1.png" &&
+   ! cmp -s "$tmp/c0.png" "$tmp/c2.png" && ! cmp -s "$tmp/c1.png" "$tmp/c2.png"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --color-ramp/--water-level changing the depth or not the colours"; fi
+if "$tb" render --help | grep -q -- "--color-ramp" && "$tb" render --help | grep -q -- "--water-level"; then
+    pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --help lacks --color-ramp or --water-level"; fi
 
 # Loaders: --loader, and formats only GDAL reads (an ESRI ASCII grid), in a
 # build with GDAL and in one without it (the ASan pass of scripts/test.sh).
@@ -338,6 +371,78 @@ if [ -f "$data/pyhgtmap/N43E007.hgt" ]; then
     expect 0 "" -- render "$data/pyhgtmap/N43E006.hgt" "$data/pyhgtmap/N43E007.hgt" $small --stats -o "$tmp/nice.png"
     if grep -q '"dem_size": "2401x1201"' "$tmp/stdout" && [ -s "$tmp/nice.png" ]; then pass=$((pass + 1));
     else fail=$((fail + 1)); echo "FAIL: render N43E006 N43E007: $(cat "$tmp/stdout")"; fi
+fi
+
+# --fill-voids: usage errors; a 3 x 3 block of constant tiles missing its
+# middle tile has 9 interior voids (the shared edges are the neighbours'),
+# all filled, with 100 m, the only height around; the missing corner tile of
+# tiles/ reaches the border and stays void.
+expect 2 "--fill-voids: '0' is not an integer"  -- render --fill-voids=0 $small -o "$tmp/out.png"
+expect 2 "--fill-smooth goes with --fill-voids" -- render --fill-smooth 2 $small -o "$tmp/out.png"
+expect 2 "--fill-smooth: '-1' is not an integer" -- render --fill-voids --fill-smooth -1 $small -o "$tmp/out.png"
+mkdir -p "$tmp/ring"
+for t in N10E000 N10E001 N10E002 N11E000 N11E002 N12E000 N12E001 N12E002; do hgt "$tmp/ring/$t.hgt" 5 '\000\144'; done
+expect 0 "filled 9 of 9 void samples .*0 left" -- render "$tmp/ring" --fill-voids $small --stats --depth "$tmp/ring.tif"
+if grep -q '"voids_filled": 9, "voids_left": 0' "$tmp/stdout"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --fill-voids on a mosaic with a hole: $(cat "$tmp/stdout")"; fi
+expect 0 "filled 0 of 16 void samples .*16 left: 16 reach the DEM's border" -- render "$tmp/tiles" --fill-voids $small --stats
+if grep -q '"voids_filled": 0, "voids_left": 16' "$tmp/stdout"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --fill-voids left the border voids of a mosaic: $(cat "$tmp/stdout")"; fi
+# The Everest GeoTIFF: 130953 voids (SOURCES.md); filled, the default view
+# hits the terrain on more pixels, and the fill's note and --stats agree.
+everest="$data/osgearth/mt_everest_90m.tif"
+if [ -f "$everest" ]; then
+    hits() { sed -n 's/.*"hit_fraction": \([0-9.]*\).*/\1/p' "$tmp/stdout"; }
+    expect 0 "" -- render "$everest" --size 320x180 --stats
+    h0=$(hits)
+    if grep -q '"voids_filled": 0, "voids_left": 130953' "$tmp/stdout"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: Everest's voids in --stats: $(cat "$tmp/stdout")"; fi
+    expect 0 "filled [0-9]+ of 130953 void samples" -- render "$everest" --size 320x180 --stats --fill-voids
+    h1=$(hits)
+    filled=$(sed -n 's/.*"voids_filled": \([0-9]*\), "voids_left": \([0-9]*\).*/\1/p' "$tmp/stdout")
+    left=$(sed -n 's/.*"voids_filled": \([0-9]*\), "voids_left": \([0-9]*\).*/\2/p' "$tmp/stdout")
+    # at least 2% more of the image is terrain (0.316 -> 0.339 when written)
+    if [ -n "$h0" ] && [ -n "$h1" ] && awk -v a="$h0" -v b="$h1" 'BEGIN { exit !(b > a + 0.02) }' &&
+       [ $((filled + left)) -eq 130953 ] && [ "$filled" -gt 50000 ] &&
+       grep -q "filled $filled of 130953 void samples .*($left left" "$tmp/stderr"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: --fill-voids on Everest: hits $h0 -> $h1, filled $filled, left $left"; fi
+else
+    echo "SKIP: $everest not found (set TERRABOX_DATA)"; fail=$((fail + 1))
+fi
+
+# A DEM without georeferencing: sx = sy = 1 and sz making the relief a
+# quarter of the larger extent, said once. ps_height_1k.png: 1025 x 1025,
+# 0 .. 43798 (SOURCES.md), so sz = 0.25 * 1024 / 43798; with --sx 2,
+# 0.25 * 2048 / 43798. --sz overrides: the hand-computed sz given as --sz
+# renders the same depth map, byte for byte, and --sz 1 another, both
+# silently; georeferenced DEMs keep their scales and say nothing.
+ps="$data/puget_sound/ps_height_1k.png"
+if [ -f "$ps" ]; then
+    scale_ok() { # WANT_SX WANT_SZ: the line on stderr, sz within 1e-5
+        local line; line=$(grep "no georeferencing: scales" "$tmp/stderr")
+        [ "$(grep -c "no georeferencing" "$tmp/stderr")" -eq 1 ] || return 1
+        echo "$line" | awk -v sx="$1" -v sz="$2" '{ for (i = 1; i < NF; i++) { if ($i == "sx") gx = $(i + 1) + 0;
+            if ($i == "sy") gy = $(i + 1) + 0; if ($i == "sz") gz = $(i + 1) + 0 } }
+            END { d = gz / sz - 1; exit !(gx == sx && gy == 1 && d < 1e-5 && d > -1e-5) }'
+    }
+    expect 0 "ps_height_1k.png: no georeferencing: scales sx 1, sy 1, sz " -- render "$ps" $small --depth "$tmp/ps_auto.tif"
+    if scale_ok 1 "$(awk 'BEGIN { printf "%.17g", 0.25 * 1024 / 43798 }')"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: the scales chosen for ps_height_1k.png: $(cat "$tmp/stderr")"; fi
+    expect 0 "" -- render "$ps" $small --sx 2
+    if scale_ok 2 "$(awk 'BEGIN { printf "%.17g", 0.25 * 2048 / 43798 }')"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: the scales chosen for ps_height_1k.png with --sx 2: $(cat "$tmp/stderr")"; fi
+    expect 0 "" -- render "$ps" $small --sz "$(awk 'BEGIN { printf "%.17g", 0.25 * 1024 / 43798 }')" --depth "$tmp/ps_sz.tif"
+    expect 0 "" -- render "$ps" $small --sz 1 --depth "$tmp/ps_1.tif"
+    if ! grep -q "no georeferencing" "$tmp/stderr" && cmp -s "$tmp/ps_auto.tif" "$tmp/ps_sz.tif" &&
+       ! cmp -s "$tmp/ps_auto.tif" "$tmp/ps_1.tif"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: --sz does not override the chosen scale of ps_height_1k.png"; fi
+else
+    echo "SKIP: $ps not found (set TERRABOX_DATA)"; fail=$((fail + 1))
+fi
+if [ -f "$data/pyhgtmap/N43E006.hgt" ]; then
+    expect 0 "" -- render "$data/pyhgtmap/N43E006.hgt" $small -o "$tmp/ok.png"
+    if ! grep -q "no georeferencing" "$tmp/stderr"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: a georeferenced DEM got chosen scales: $(cat "$tmp/stderr")"; fi
 fi
 
 echo "cli: $pass passed, $fail failed"

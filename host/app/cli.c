@@ -2,6 +2,7 @@
 
 #include "args.h"
 #include "gpx.h"
+#include "dem_fill.h"
 
 #include <errno.h>
 #include <getopt.h>
@@ -49,6 +50,9 @@ void tb_cli_render_help(FILE *out)
           "                       F * tau^2 pixels (default 4)\n"
           "  --no-lod             boxes of tau x tau texels of the full-resolution DEM\n"
           "                       everywhere: the exact image\n"
+          "  --heights H          auto: 16-bit heights on the device where every sample\n"
+          "                       is an integer within a span of 65534 (default); float32:\n"
+          "                       always float (twice the memory; for comparisons)\n"
           "\n"
           "Camera path:\n"
           "  --path FILE          render every frame of a camera path (docs/PATHS.md): --frames\n"
@@ -85,12 +89,39 @@ void tb_cli_render_help(FILE *out)
           "  --fov DEG            vertical field of view, in (0, 180) (default 45)\n"
           "  --size WxH           image size (default 1600x900)\n"
           "  --sx S --sy S --sz S world units per column, per row, per raw height unit\n"
-          "                       (default: from the file's georeferencing, else 1)\n"
+          "                       (default: from the file's georeferencing; without it\n"
+          "                       sx = sy = 1 and sz makes the relief a quarter of the\n"
+          "                       larger horizontal extent, said on stderr)\n"
           "  -z, --exaggeration F heights times F, as gdaldem's -z (default 1)\n"
+          "\n"
+          "Voids (nodata samples are holes unless filled):\n"
+          "  --fill-voids[=R]     before rendering, give each void not connected to the\n"
+          "                       DEM's outer border the inverse-distance (1/d^2) mean of\n"
+          "                       the nearest valid sample in each quadrant within R\n"
+          "                       samples (default 100), as gdal_fillnodata; voids farther\n"
+          "                       from any, and those reaching the border, stay holes.\n"
+          "                       The radius needs '=': --fill-voids=50\n"
+          "  --fill-smooth N      then N passes of a 3x3 mean over the filled samples, as\n"
+          "                       gdal_fillnodata's -si (default 0)\n"
           "\n"
           "Light (gdaldem's conventions):\n"
           "  --sun-azimuth DEG    the sun's direction, clockwise from north (default 315)\n"
           "  --sun-altitude DEG   its height above the horizon, in [-90, 90] (default 45)\n"
+          "\n"
+          "Colour:\n"
+          "  --color-ramp RAMP    colours by height: a file in gdaldem color-relief's\n"
+          "                       format, lines `elevation R G B [A]` (0-255; whitespace\n"
+          "                       or commas; '#' comments), elevation in world units or\n"
+          "                       N% of the DEM's height range, `nv R G B` for voids\n"
+          "                       (drawn where a ray falls through one to the DEM's\n"
+          "                       lowest height); linear between entries, the end colours\n"
+          "                       beyond them; A is read and ignored (the image is\n"
+          "                       opaque); lit by the sun. Or a built-in RAMP by name:\n"
+          "                       terrain (the default look), gray, elevation\n"
+          "                       (hypsometric tints), bathy (blues below 0 m, land above)\n"
+          "  --water-level Z      flat water at world height Z: the plane z = Z over the\n"
+          "                       DEM's footprint where it is in front of the terrain, and\n"
+          "                       hits at or below Z; depth maps stay the terrain's\n"
           "\n"
           "Device:\n"
           "  --device N|NAME|all  index from `terrabox devices`, or a substring of a platform\n"
@@ -124,7 +155,8 @@ static tb_status parse_range(const char *text, int *first, int *last, tb_error *
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
     O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT,
-    O_EYE_LL, O_AT_LL, O_GPX_HEIGHT, O_GPX_AHEAD, O_RESUME, O_PIPE, O_FPS
+    O_EYE_LL, O_AT_LL, O_GPX_HEIGHT, O_GPX_AHEAD, O_RESUME, O_PIPE, O_FPS,
+    O_HEIGHTS, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -148,6 +180,9 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"gpx-height", required_argument, 0, O_GPX_HEIGHT}, {"gpx-ahead", required_argument, 0, O_GPX_AHEAD},
         {"resume", no_argument, 0, O_RESUME}, {"pipe", no_argument, 0, O_PIPE},
         {"fps", required_argument, 0, O_FPS}, {"quiet", no_argument, 0, 'q'},
+        {"heights", required_argument, 0, O_HEIGHTS},
+        {"fill-voids", optional_argument, 0, O_FILL}, {"fill-smooth", required_argument, 0, O_FILL_SMOOTH},
+        {"color-ramp", required_argument, 0, O_RAMP}, {"water-level", required_argument, 0, O_WATER},
         {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
     o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
@@ -161,6 +196,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     o->gpx_height = 300;
     o->gpx_ahead = 1000;
     int eye_world = 0, at_world = 0;
+    o->fill_radius = TB_FILL_RADIUS_DEFAULT;
     optind = 1;
     opterr = 0;
     tb_status s = TB_OK;
@@ -180,6 +216,11 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         case O_NO_OUTPUT: o->no_output = 1; break;
         case O_BAND: s = tb_arg_int("--band", optarg, 1, 65535, &o->band, err); break;
         case O_LOADER: s = tb_dem_loader_parse(optarg, &o->loader, err); break;
+        case O_HEIGHTS:
+            if (!strcmp(optarg, "auto")) o->params.heights = TB_HEIGHTS_AUTO;
+            else if (!strcmp(optarg, "float32")) o->params.heights = TB_HEIGHTS_FLOAT;
+            else s = tb_fail(err, TB_EUSAGE, "--heights: %s is neither auto nor float32", optarg);
+            break;
         case 'z':
             s = tb_arg_double("--exaggeration", optarg, &o->exaggeration, err);
             if (!s && !(o->exaggeration > 0 && o->exaggeration <= 1e6))
@@ -194,6 +235,21 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
             s = tb_arg_double("--sun-altitude", optarg, &o->sun_altitude, err);
             if (!s && !(o->sun_altitude >= -90 && o->sun_altitude <= 90))
                 s = tb_fail(err, TB_EUSAGE, "--sun-altitude: %s is outside [-90, 90] degrees", optarg);
+            break;
+        case O_FILL:
+            o->fill_voids = 1;
+            if (optarg) s = tb_arg_int("--fill-voids", optarg, 1, TB_FILL_RADIUS_MAX, &o->fill_radius, err);
+            break;
+        case O_FILL_SMOOTH:
+            s = tb_arg_int("--fill-smooth", optarg, 0, TB_FILL_SMOOTH_MAX, &o->fill_smooth, err);
+            o->has_fill_smooth = 1;
+            break;
+        case O_RAMP: o->color_ramp = optarg; break;
+        case O_WATER:
+            s = tb_arg_double("--water-level", optarg, &o->params.shade.water_level, err);
+            if (!s && !(fabs(o->params.shade.water_level) <= 1e12))
+                s = tb_fail(err, TB_EUSAGE, "--water-level: %s is outside [-1e12, 1e12]", optarg);
+            o->params.shade.water = 1;
             break;
         case O_RANGE: s = parse_range(optarg, &o->first, &o->last, err); o->has_range = 1; break;
         case O_METHOD:
@@ -266,6 +322,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     }
     if (o->ndem > 1 && o->band)
         return tb_fail(err, TB_EUSAGE, "--band %d: a mosaic of %d DEMs takes single-band tiles", o->band, o->ndem);
+    if (o->has_fill_smooth && !o->fill_voids) return tb_fail(err, TB_EUSAGE, "--fill-smooth goes with --fill-voids");
     if ((eye_world && o->eye_lonlat) || (at_world && o->at_lonlat))
         return tb_fail(err, TB_EUSAGE, "%s given twice (in world units and in lon/lat)", eye_world && o->eye_lonlat ? "the eye" : "the look-at");
     if (o->has_eye != o->has_at) return tb_fail(err, TB_EUSAGE, "--eye and --at go together (either form, world or lon/lat)");

@@ -12,6 +12,8 @@
 #include "crossdev.h"
 #include "clctx.h"
 #include "dem.h"
+#include "dem_fill.h"
+#include "dem_scale.h"
 #include "dem_mosaic.h"
 #include "flight.h"
 #include "georef.h"
@@ -178,6 +180,16 @@ static tb_status place_lonlat(tb_render_opts *o, const tb_dem *dem, const char *
     return s;
 }
 
+/* --color-ramp's ramp, on the heap (it holds TB_RAMP_MAX entries). */
+static tb_status load_ramp(const char *spec, tb_ramp **out, tb_error *err)
+{
+    tb_ramp *r = malloc(sizeof *r);
+    tb_status s = r ? tb_ramp_load(spec, r, err) : tb_fail(err, TB_ENOMEM, "--color-ramp %s: out of memory", spec);
+    if (s) free(r);
+    *out = s ? NULL : r;
+    return s;
+}
+
 static int cmd_render(int argc, char **argv)
 {
     tb_error err = {0};
@@ -192,14 +204,21 @@ static int cmd_render(int argc, char **argv)
     const char *outs[3] = {o.path ? NULL : o.out, o.depth, o.steps};
     for (int i = 0; i < 3; i++)
         if (outs[i] && tb_check_writable(outs[i], &err)) return fail(&err);
+    tb_ramp *ramp = NULL;
+    if (o.color_ramp && load_ramp(o.color_ramp, &ramp, &err)) return fail(&err);
+    o.params.shade.ramp = ramp;
     tb_path path = {0};
     tb_gpx gpx = {0};
     int is_gpx = o.path && tb_gpx_is_gpx_name(o.path);
-    if (o.path && (is_gpx ? tb_gpx_load(o.path, &gpx, &err) : tb_path_load(o.path, &path, &err))) return fail(&err);
+    if (o.path && (is_gpx ? tb_gpx_load(o.path, &gpx, &err) : tb_path_load(o.path, &path, &err))) {
+        free(ramp);
+        return fail(&err);
+    }
     if (o.pipe && isatty(fileno(stdout))) {
         tb_fail(&err, TB_EUSAGE, "--pipe writes a y4m video to stdout, which is a terminal: pipe it into ffmpeg");
         tb_path_free(&path);
         tb_gpx_free(&gpx);
+        free(ramp);
         return fail(&err);
     }
 
@@ -223,8 +242,25 @@ static int cmd_render(int argc, char **argv)
     if (!s && !o.dem && o.band > 1) s = tb_fail(&err, TB_EUSAGE, "--band %d: the built-in terrain has one band", o.band);
     if (s) goto done;
     if (dem.note[0] && !o.quiet) fprintf(stderr, "terrabox: %s: %s\n", name, dem.note);
+    /* Filled on the host, so the terrain upload and the mipmap see no difference
+     * between a filled sample and a read one. */
+    tb_fill_report fill = {0};
+    if (o.fill_voids) {
+        if ((s = tb_dem_fill_voids(&dem, o.fill_radius, o.fill_smooth, &fill, &err))) goto done;
+        if (!o.quiet)
+            fprintf(stderr, "terrabox: %s: --fill-voids filled %zu of %zu void samples in %.1f ms (%zu left: %zu reach the "
+                "DEM's border, %zu are over %d samples from any valid one)\n", name, fill.filled, fill.voids, fill.ms,
+                fill.edge + fill.far, fill.edge, fill.far, o.fill_radius);
+    }
     double sx = o.has_sx ? o.sx : dem.sx, sy = o.has_sy ? o.sy : dem.sy;
-    double sz = (o.has_sz ? o.sz : dem.sz) * o.exaggeration;
+    double sz_file = o.has_sz ? o.sz : dem.sz;
+    if (!o.has_sz && o.dem && !dem.scale_from_file) {
+        /* No georeferencing: one unit per raw height step would make a needle. */
+        sz_file = tb_dem_scale_relief_sz(&dem, sx, sy);
+        if (!o.quiet) fprintf(stderr, "terrabox: %s: no georeferencing: scales sx %.6g, sy %.6g, sz %.6g (the relief %g of the "
+                "larger horizontal extent; --sx --sy --sz override)\n", name, sx, sy, sz_file, TB_SCALE_RELIEF_FRACTION);
+    }
+    double sz = sz_file * o.exaggeration;
     /* The file's scales get the bounds the options have: outside them 1/s
      * overflows float32 in the kernels. */
     const double scale[3] = {sx, sy, sz};
@@ -250,7 +286,7 @@ static int cmd_render(int argc, char **argv)
     }
     if ((s = tb_cl_open(&cl, o.device, &err))) goto done;
     have_cl = 1;
-    if ((s = tb_renderer_init(&r, &cl, &dem, sx, sy, sz, &err))) goto done;
+    if ((s = tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &o.params.shade, o.params.heights, &err))) goto done;
     have_r = 1;
     if (o.path) {
         tb_flight_opts fo = {.out_dir = o.no_output || o.pipe ? NULL : o.out, .nframes = o.frames, .first = o.first,
@@ -326,12 +362,14 @@ static int cmd_render(int argc, char **argv)
                "\"march_step\": %g, \"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
                "\"hit_fraction\": %.6f, \"steps_mean\": %.3f, \"steps_max\": %u, \"frame_ms\": %.3f, "
                "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"mipmap_ms\": %.3f, "
-               "\"dem_mib\": %.1f, \"frame_mib\": %.1f, \"peak_rss_mib\": %.1f}\n",
+               "\"dem_mib\": %.1f, \"frame_mib\": %.1f, \"heights\": \"%s\", \"peak_rss_mib\": %.1f, \"voids_filled\": %zu, \"voids_left\": %zu, "
+               "\"fill_ms\": %.3f}\n",
                dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
                o.params.no_lod ? "true" : "false", o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.binned, st.split_passes,
                (double)hits / npix, sum / npix, smax, median(ms, o.frames), median(ms + o.frames, o.frames),
                median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames),
-               median(ms + 4 * o.frames, o.frames), r.mipmap_ms, dem_bytes / 1048576.0, frame_bytes / 1048576.0, peak_rss_mib());
+               median(ms + 4 * o.frames, o.frames), r.mipmap_ms, dem_bytes / 1048576.0, frame_bytes / 1048576.0,
+               tb_terrain_format(&r.terrain), peak_rss_mib(), fill.filled, dem.nodata_count, fill.ms);
     }
 done:
     if (s) rc = fail(&err);
@@ -345,6 +383,7 @@ done:
     tb_dem_free(&dem);
     tb_path_free(&path);
     tb_gpx_free(&gpx);
+    free(ramp);
     return rc;
 }
 
@@ -451,7 +490,8 @@ static int cmd_info(int argc, char **argv)
     printf("file: %s\nformat: %s\nsize: %d x %d\nsamples: %s\n", argv[1], info.format, info.width, info.height,
            info.sample_type);
     printf("scale: sx %.6g, sy %.6g, sz %.6g (%s)\n", info.sx, info.sy, info.sz,
-           info.scale_from_file ? "from the file" : "default; use --sx --sy --sz");
+           info.scale_from_file ? "from the file"
+           : "none in the file: render takes sx = sy = 1 and an sz from the relief, or --sx --sy --sz");
     print_world_box(&info);
     if (info.bands > 1) printf("bands: %d (render one with --band N)\n", info.bands);
     if (info.has_nodata) printf("nodata: %g\n", info.nodata);
