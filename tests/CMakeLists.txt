@@ -28,6 +28,7 @@ tb_test(dem)
 tb_test(mosaic)
 tb_test(pyramid)
 tb_test(path)
+tb_test(geo)
 tb_test(fill)
 tb_test(image-io)
 tb_test(reference REF)
@@ -83,6 +84,9 @@ endforeach()
 add_test(NAME cli COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:terrabox>
          TB_TEST_DIR=${CMAKE_CURRENT_SOURCE_DIR} bash ${CMAKE_CURRENT_SOURCE_DIR}/test-cli.sh)
 set_tests_properties(cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+# A path's frames through the binary: --pipe's y4m against the PNGs, --resume.
+tb_test(frames)
+set_tests_properties(frames PROPERTIES ENVIRONMENT "TERRABOX=$<TARGET_FILE:terrabox>")
 
 # Every kernel under Oclgrind's memory, uninitialised-value and data-race checks.
 add_executable(oclgrind-scene oclgrind-scene.c)
@@ -107,8 +111,8 @@ set_tests_properties(valgrind PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
 # stored findings and the seeds scripts/fuzz.sh fuzzes from (fuzz/seeds.list:
 # the project's own and the shared data's); it fails on zero inputs and skips
 # (77, after replaying the rest) where the shared data is missing.
-set(TB_FUZZ_TARGETS tiff hgt png path pyramid)
-foreach(i RANGE 1 5)
+set(TB_FUZZ_TARGETS tiff hgt png path pyramid gpx)
+foreach(i RANGE 1 6)
   math(EXPR idx "${i} - 1")
   list(GET TB_FUZZ_TARGETS ${idx} name)
   add_executable(replay-${name} fuzz/fuzz-load.c fuzz/replay.c)

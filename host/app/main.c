@@ -16,6 +16,8 @@
 #include "dem_scale.h"
 #include "dem_mosaic.h"
 #include "flight.h"
+#include "georef.h"
+#include "gpx.h"
 #include "heatmap.h"
 #include "image_io.h"
 #include "pyramid.h"
@@ -142,6 +144,42 @@ static tb_status check_heights(const tb_dem *dem, const char *name, double sz, t
     return TB_OK;
 }
 
+/* Everything given in lon/lat, in world coordinates through the DEM's
+ * georeferencing (georef.h): --eye-lonlat, --at-lonlat, a path's lonlat
+ * keyframes, a GPX track (which becomes the path). Warnings for points far
+ * outside the DEM go to stderr unless -q. */
+static tb_status place_lonlat(tb_render_opts *o, const tb_dem *dem, const char *name, double sx, double sy, double sz,
+                              tb_path *path, const tb_gpx *gpx, int is_gpx, tb_error *err)
+{
+    if (!o->eye_lonlat && !o->at_lonlat && !path->lonlat && !is_gpx) return TB_OK;
+    const char *what = o->eye_lonlat ? "--eye-lonlat" : o->at_lonlat ? "--at-lonlat" : o->path;
+    tb_georef g;
+    tb_error gerr = {0};
+    int have_g = tb_georef_from_dem(dem, name, what, sx, sy, o->exaggeration, &g, &gerr) == TB_OK;
+    char warn[512];
+    tb_status s = TB_OK;
+    if (!have_g && (o->eye_lonlat || o->at_lonlat || is_gpx)) {
+        *err = gerr;
+        return err->status;
+    }
+    for (int i = 0; i < 2 && !s; i++) {
+        if (!(i ? o->at_lonlat : o->eye_lonlat)) continue;
+        double *p = i ? o->cam.at : o->cam.eye;
+        s = tb_georef_check(&g, p[0], p[1], i ? "--at-lonlat" : "--eye-lonlat", warn, sizeof warn, err);
+        if (!s && warn[0] && !o->quiet) fprintf(stderr, "terrabox: warning: %s\n", warn);
+        if (!s) tb_georef_to_world(&g, p[0], p[1], p[2], p);
+    }
+    if (!s && path->lonlat) {
+        s = tb_path_georef(path, have_g ? &g : NULL, o->path, warn, sizeof warn, err);
+        if (!s && warn[0] && !o->quiet) fprintf(stderr, "terrabox: warning: %s\n", warn);
+    }
+    if (!s && is_gpx) {
+        tb_gpx_camera c = {o->gpx_height, o->gpx_ahead, o->cam.fov};
+        s = tb_gpx_path(gpx, o->path, &g, dem, sz, &c, path, err);
+    }
+    return s;
+}
+
 /* --color-ramp's ramp, on the heap (it holds TB_RAMP_MAX entries). */
 static tb_status load_ramp(const char *spec, tb_ramp **out, tb_error *err)
 {
@@ -170,7 +208,16 @@ static int cmd_render(int argc, char **argv)
     if (o.color_ramp && load_ramp(o.color_ramp, &ramp, &err)) return fail(&err);
     o.params.shade.ramp = ramp;
     tb_path path = {0};
-    if (o.path && tb_path_load(o.path, &path, &err)) {
+    tb_gpx gpx = {0};
+    int is_gpx = o.path && tb_gpx_is_gpx_name(o.path);
+    if (o.path && (is_gpx ? tb_gpx_load(o.path, &gpx, &err) : tb_path_load(o.path, &path, &err))) {
+        free(ramp);
+        return fail(&err);
+    }
+    if (o.pipe && isatty(fileno(stdout))) {
+        tb_fail(&err, TB_EUSAGE, "--pipe writes a y4m video to stdout, which is a terminal: pipe it into ffmpeg");
+        tb_path_free(&path);
+        tb_gpx_free(&gpx);
         free(ramp);
         return fail(&err);
     }
@@ -194,13 +241,14 @@ static int cmd_render(int argc, char **argv)
         s = o.dem ? tb_dem_load_with(o.dem, o.band, o.loader, &dem, &err) : tb_dem_procedural(1025, 1025, 1, &dem, &err);
     if (!s && !o.dem && o.band > 1) s = tb_fail(&err, TB_EUSAGE, "--band %d: the built-in terrain has one band", o.band);
     if (s) goto done;
-    if (dem.note[0]) fprintf(stderr, "terrabox: %s: %s\n", name, dem.note);
+    if (dem.note[0] && !o.quiet) fprintf(stderr, "terrabox: %s: %s\n", name, dem.note);
     /* Filled on the host, so the terrain upload and the mipmap see no difference
      * between a filled sample and a read one. */
     tb_fill_report fill = {0};
     if (o.fill_voids) {
         if ((s = tb_dem_fill_voids(&dem, o.fill_radius, o.fill_smooth, &fill, &err))) goto done;
-        fprintf(stderr, "terrabox: %s: --fill-voids filled %zu of %zu void samples in %.1f ms (%zu left: %zu reach the "
+        if (!o.quiet)
+            fprintf(stderr, "terrabox: %s: --fill-voids filled %zu of %zu void samples in %.1f ms (%zu left: %zu reach the "
                 "DEM's border, %zu are over %d samples from any valid one)\n", name, fill.filled, fill.voids, fill.ms,
                 fill.edge + fill.far, fill.edge, fill.far, o.fill_radius);
     }
@@ -209,7 +257,7 @@ static int cmd_render(int argc, char **argv)
     if (!o.has_sz && o.dem && !dem.scale_from_file) {
         /* No georeferencing: one unit per raw height step would make a needle. */
         sz_file = tb_dem_scale_relief_sz(&dem, sx, sy);
-        fprintf(stderr, "terrabox: %s: no georeferencing: scales sx %.6g, sy %.6g, sz %.6g (the relief %g of the "
+        if (!o.quiet) fprintf(stderr, "terrabox: %s: no georeferencing: scales sx %.6g, sy %.6g, sz %.6g (the relief %g of the "
                 "larger horizontal extent; --sx --sy --sz override)\n", name, sx, sy, sz_file, TB_SCALE_RELIEF_FRACTION);
     }
     double sz = sz_file * o.exaggeration;
@@ -223,6 +271,7 @@ static int cmd_render(int argc, char **argv)
                         i == 0 ? "sx" : i == 1 ? "sy" : "sz");
     if (s) goto done;
     if ((s = check_heights(&dem, name, sz, &err))) goto done;
+    if ((s = place_lonlat(&o, &dem, name, sx, sy, sz, &path, &gpx, is_gpx, &err))) goto done;
     if (!o.has_eye && o.path) {
         tb_path_camera(&path, 0, 1, &o.cam);
     } else if (!o.has_eye) {
@@ -241,11 +290,12 @@ static int cmd_render(int argc, char **argv)
     if ((s = tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &ropts, &err))) goto done;
     have_r = 1;
     if (o.path) {
-        tb_flight_opts fo = {.out_dir = o.no_output ? NULL : o.out, .nframes = o.frames, .first = o.first, .last = o.last,
-                             .stats = o.stats ? stdout : NULL, .progress = stderr};
+        tb_flight_opts fo = {.out_dir = o.no_output || o.pipe ? NULL : o.out, .nframes = o.frames, .first = o.first,
+                             .last = o.last, .stats = o.stats ? stdout : NULL, .progress = o.quiet ? NULL : stderr,
+                             .resume = o.resume, .pipe = o.pipe ? stdout : NULL, .fps = o.fps};
         tb_flight_summary sum;
         if ((s = tb_flight_run(&r, &path, &o.cam, &o.params, &fo, &sum, &err))) goto done;
-        fprintf(stderr, "terrabox: %d frames (%s, %s): mean %.2f fps, median %.2f fps, max %.2f fps, min %.2f fps\n",
+        if (!o.quiet) fprintf(stderr, "terrabox: %d frames (%s, %s): mean %.2f fps, median %.2f fps, max %.2f fps, min %.2f fps\n",
                 sum.frames, tb_method_name(o.params.method), cl.device_name, sum.mean_fps, sum.median_fps,
                 sum.max_fps, sum.min_fps);
         if (o.stats) {
@@ -288,7 +338,7 @@ static int cmd_render(int argc, char **argv)
         tb_heatmap_steps(steps, npix, rgba);
         if ((s = tb_write_png_rgba(o.steps, o.cam.w, o.cam.h, rgba, &err))) goto done;
     }
-    if (o.frames > 1 && !o.stats) {
+    if (o.frames > 1 && !o.stats && !o.quiet) {
         /* medians sort their input: take the frame times last */
         double med = median(ms, o.frames);
         fprintf(stderr, "terrabox: %d frames, median %.2f ms per frame (%s, %s)\n", o.frames, med,
@@ -338,8 +388,34 @@ done:
     if (have_cl) tb_cl_close(&cl);
     tb_dem_free(&dem);
     tb_path_free(&path);
+    tb_gpx_free(&gpx);
     free(ramp);
     return rc;
+}
+
+/* The world box (SCENE.md: x east, y north, sample (0, H-1) at the origin)
+ * and, for a geographic DEM, its corners in lon/lat through the mapping
+ * --eye-lonlat uses; a projected one's in map units. */
+static void print_world_box(const tb_dem *d)
+{
+    double xe = (d->width - 1) * d->sx, yn = (d->height - 1) * d->sy;
+    printf("world box: x 0 to %.10g, y 0 to %.10g (world units at the file's scales; sample row 0 is y %.10g)\n", xe,
+           yn, yn);
+    if (!d->has_origin) return;
+    if (d->geographic) {
+        tb_georef g;
+        tb_error err = {0};
+        tb_georef_from_dem(d, "", "info", d->sx, d->sy, 1, &g, &err);
+        double lon[4], lat[4];
+        const double cx[4] = {0, xe, 0, xe}, cy[4] = {0, 0, yn, yn};
+        for (int i = 0; i < 4; i++) tb_georef_to_lonlat(&g, cx[i], cy[i], &lon[i], &lat[i]);
+        printf("world box in lon/lat: (x 0, y 0) = lon %.10g, lat %.10g (south-west); (%.10g, %.10g) = lon %.10g, "
+               "lat %.10g (north-east); sample centres, degrees\n", lon[0], lat[0], xe, yn, lon[3], lat[3]);
+    } else {
+        printf("world box in map units: (x 0, y 0) = %.10g, %.10g (south-west); (%.10g, %.10g) = %.10g, %.10g "
+               "(north-east); sample centres\n", d->x0, d->y0 - (d->height - 1) * d->dy, xe, yn,
+               d->x0 + (d->width - 1) * d->dx, d->y0);
+    }
 }
 
 /* info on several DEMs or a directory: the mosaic's placement, from the headers. */
@@ -370,6 +446,9 @@ static int info_mosaic(char *const *dems, int n)
     printf("voids: %llu samples no tile covers\n", (unsigned long long)m.void_samples);
     printf("scale: sx %.6g, sy %.6g, sz %.6g (from the tiles%s)\n", m.sx, m.sy, m.sz,
            m.geographic ? ", east-west at the centre latitude" : "");
+    tb_dem head = {0};
+    tb_mosaic_describe(&m, &head);
+    print_world_box(&head);
     if (m.has_nodata) printf("nodata: %g\n", m.nodata);
     else printf("nodata: none\n");
     tb_mosaic_close(&m);
@@ -381,7 +460,9 @@ static int cmd_info(int argc, char **argv)
     if (argc == 2 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"))) {
         puts("usage: terrabox info [--loader auto|builtin|gdal] DEM\n       terrabox info DEM... | DIR\n\n"
              "Prints the DEM's size, sample type, scale and nodata value from its header,\n"
-             "without decoding the samples (--loader as for render). Several DEMs, or a\n"
+             "without decoding the samples (--loader as for render), and its world box\n"
+             "(SCENE.md) with the box's corners in lon/lat (geographic DEMs, the mapping\n"
+             "render --eye-lonlat uses) or map units (projected ones). Several DEMs, or a\n"
              "directory (its *.hgt, *.tif and *.tiff files), are described as the mosaic\n"
              "`render` makes of them: the tile count and size, the mosaic's size in samples,\n"
              "its extent, missing tiles and voids, scale.");
@@ -417,6 +498,7 @@ static int cmd_info(int argc, char **argv)
     printf("scale: sx %.6g, sy %.6g, sz %.6g (%s)\n", info.sx, info.sy, info.sz,
            info.scale_from_file ? "from the file"
            : "none in the file: render takes sx = sy = 1 and an sz from the relief, or --sx --sy --sz");
+    print_world_box(&info);
     if (info.bands > 1) printf("bands: %d (render one with --band N)\n", info.bands);
     if (info.has_nodata) printf("nodata: %g\n", info.nodata);
     else printf("nodata: none\n");
