@@ -72,7 +72,7 @@ else
 fi
 echo "## Pyramid build against reading its source (California, 36 tiles)"
 ROUNDS=$rounds "$here/pyramid.sh" "$build"
-echo "## The tile pool against the heights in one buffer (sierra_4096, every view)"
+echo "## Heights: 16-bit, float32 and the tile pool (sierra_4096, every view)"
 ROUNDS=$rounds "$here/tiles.sh" "$build"
 echo "## Kernel microbenchmarks"
 "$build/bench/tb-micro" --paper --json "$here/micro.json"
