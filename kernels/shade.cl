@@ -12,7 +12,10 @@
  *              went down a void: nv's colour there, unlit;
  *   TB_WATER   the plane z = water_z inside the footprint, in front of the
  *              terrain (or where the ray misses), and hits at or below it:
- *              flat water, lit with the normal (0, 0, 1). */
+ *              flat water, lit with the normal (0, 0, 1);
+ *   TB_SHADOWS shadow[i]: the shadow stage's mask (kernels/shadow.cl), 1 lit,
+ *              0 in shadow: the direct light times it, so shadowed terrain
+ *              keeps the ambient term alone. */
 #include "common.h"
 
 /* The elevation ramp: green lowland, brown, rock, snow; e in [0, 1]. */
@@ -73,6 +76,9 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
 #if defined(TB_NV) || defined(TB_WATER)
                   , float umax, float vmax
 #endif
+#ifdef TB_SHADOWS
+                  , global const float *shadow
+#endif
                   )
 {
     int px0 = 16 * (int)get_global_id(0), py = get_global_id(1);
@@ -116,6 +122,17 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
     float16 flip = select((float16)(1.0f), (float16)(-1.0f), nx * wx + ny * wy + nz * wz > 0.0f);
     float4 sun = frame->sun;
     float16 lambert = fmax(flip * (nx * sun.x + ny * sun.y + nz * sun.z), 0.0f);
+#ifdef TB_SHADOWS
+    /* Cast shadows: the direct light times the mask (NaN on a miss, whose
+     * lanes take the sky). */
+    if (nlive == 16) {
+        lambert *= vload16(0, shadow + at);
+    } else {
+        float m[16];
+        for (int i = 0; i < 16; i++) m[i] = i < nlive ? shadow[at + i] : 1.0f;
+        lambert *= vload16(0, m);
+    }
+#endif
     float16 e = zmax > zmin ? clamp((zh - zmin) / (zmax - zmin), 0.0f, 1.0f) : (float16)(0.5f);
     float16 lit = 0.25f + 0.75f * lambert;
     float16 k = clamp(wz, 0.0f, 1.0f);

@@ -34,6 +34,8 @@ void tb_cli_render_help(FILE *out)
           "                       or --stats is asked for)\n"
           "  --depth FILE.tif     float32 depth: distance from the eye, +inf on a miss\n"
           "  --steps FILE.png     heat map of cells visited per ray (log scale, 1..4096)\n"
+          "  --shadow FILE.tif    float32 shadow mask: 1 lit, 0 in shadow, NaN on a miss\n"
+          "                       (implies --shadows)\n"
           "  --stats              print one JSON object with timings on stdout\n"
           "  --frames N           render N times and report the median frame time\n"
           "                       (on stderr, or in the --stats JSON) (default 1)\n"
@@ -87,6 +89,10 @@ void tb_cli_render_help(FILE *out)
           "Light (gdaldem's conventions):\n"
           "  --sun-azimuth DEG    the sun's direction, clockwise from north (default 315)\n"
           "  --sun-altitude DEG   its height above the horizon, in [-90, 90] (default 45)\n"
+          "  --shadows            cast shadows: a hit the sun does not see (the surface in\n"
+          "                       the way, or its patch facing away) keeps only the\n"
+          "                       ambient light; a sun at or below the horizon shadows\n"
+          "                       everything (said on stderr)\n"
           "\n"
           "Colour:\n"
           "  --color-ramp RAMP    colours by height: a file in gdaldem color-relief's\n"
@@ -135,7 +141,7 @@ static tb_status parse_range(const char *text, int *first, int *last, tb_error *
 enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
     O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT,
-    O_HEIGHTS, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER
+    O_HEIGHTS, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER, O_SHADOWS, O_SHADOW
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -158,6 +164,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"heights", required_argument, 0, O_HEIGHTS},
         {"fill-voids", optional_argument, 0, O_FILL}, {"fill-smooth", required_argument, 0, O_FILL_SMOOTH},
         {"color-ramp", required_argument, 0, O_RAMP}, {"water-level", required_argument, 0, O_WATER},
+        {"shadows", no_argument, 0, O_SHADOWS}, {"shadow", required_argument, 0, O_SHADOW},
         {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
     o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
@@ -178,6 +185,11 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         case 'o': o->out = optarg; break;
         case O_DEPTH: o->depth = optarg; break;
         case O_STEPS: o->steps = optarg; break;
+        case O_SHADOWS: o->params.shade.shadows = 1; break;
+        case O_SHADOW: /* the mask is the shadows' own: asking for it asks for them */
+            o->shadow = optarg;
+            o->params.shade.shadows = 1;
+            break;
         case O_STATS: o->stats = 1; break;
         case O_FRAMES:
             s = tb_arg_int("--frames", optarg, 1, 100000, &o->frames, err);
@@ -280,7 +292,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     if (o->has_eye != o->has_at) return tb_fail(err, TB_EUSAGE, "--eye and --at go together");
     if (o->path) {
         if (o->has_eye) return tb_fail(err, TB_EUSAGE, "--path sets the camera: no --eye/--at with it");
-        if (o->depth || o->steps) return tb_fail(err, TB_EUSAGE, "--path writes colour frames only: no --depth/--steps");
+        if (o->depth || o->steps || o->shadow)
+            return tb_fail(err, TB_EUSAGE, "--path writes colour frames only: no --depth/--steps/--shadow");
         if (!o->out == !o->no_output)
             return tb_fail(err, TB_EUSAGE, "--path needs either -o DIR (numbered PNGs) or --no-output");
         if (!o->has_frames) o->frames = 240;
@@ -294,6 +307,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     }
     if (o->no_output) return tb_fail(err, TB_EUSAGE, "--no-output goes with --path");
     if (o->has_range) return tb_fail(err, TB_EUSAGE, "--frame-range goes with --path");
-    if (!o->out && !o->depth && !o->steps && !o->stats) o->out = "terrabox.png";
+    if (o->shadow && o->device && !strcmp(o->device, "all"))
+        return tb_fail(err, TB_EUSAGE, "--shadow: --device all compares depth maps only");
+    if (!o->out && !o->depth && !o->steps && !o->shadow && !o->stats) o->out = "terrabox.png";
     return TB_OK;
 }

@@ -14,6 +14,7 @@ typedef struct tb_render_opts {
                                         files or one directory make a mosaic */
     int ndem;
     const char *out, *depth, *steps; /* output files, NULL when not asked for */
+    const char *shadow;              /* --shadow FILE.tif (sets params.shade.shadows) */
     tb_render_params params;
     tb_camera cam;                   /* eye/at valid only when has_eye/has_at */
     int has_eye, has_at;

@@ -163,8 +163,8 @@ static int cmd_render(int argc, char **argv)
     }
     /* Outputs are checked before any work, so a bad path fails fast (a
      * --path output directory is made when the frames start). */
-    const char *outs[3] = {o.path ? NULL : o.out, o.depth, o.steps};
-    for (int i = 0; i < 3; i++)
+    const char *outs[4] = {o.path ? NULL : o.out, o.depth, o.steps, o.shadow};
+    for (int i = 0; i < 4; i++)
         if (outs[i] && tb_check_writable(outs[i], &err)) return fail(&err);
     tb_ramp *ramp = NULL;
     if (o.color_ramp && load_ramp(o.color_ramp, &ramp, &err)) return fail(&err);
@@ -239,6 +239,9 @@ static int cmd_render(int argc, char **argv)
     have_cl = 1;
     if ((s = tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &o.params.shade, o.params.heights, &err))) goto done;
     have_r = 1;
+    if (o.params.shade.shadows && !(o.params.sun[2] > 0))
+        fprintf(stderr, "terrabox: note: the sun is at or below the horizon (altitude %g): everything is in shadow\n",
+                o.sun_altitude);
     if (o.path) {
         tb_flight_opts fo = {.out_dir = o.no_output ? NULL : o.out, .nframes = o.frames, .first = o.first, .last = o.last,
                              .stats = o.stats ? stdout : NULL, .progress = stderr};
@@ -259,7 +262,7 @@ static int cmd_render(int argc, char **argv)
     }
 
     size_t npix = (size_t)o.cam.w * o.cam.h;
-    ms = calloc((size_t)o.frames * 5, sizeof *ms);
+    ms = calloc((size_t)o.frames * 6, sizeof *ms);
     rgba = malloc(npix * 4);
     depth = malloc(npix * sizeof *depth);
     steps = malloc(npix * sizeof *steps);
@@ -276,11 +279,20 @@ static int cmd_render(int argc, char **argv)
         ms[2 * o.frames + f] = st.raster_ms;
         ms[3 * o.frames + f] = st.raycast_ms;
         ms[4 * o.frames + f] = st.shade_ms;
+        ms[5 * o.frames + f] = st.shadow_ms;
     }
     if (s || (s = tb_renderer_read(&r, rgba, depth, steps, &err))) goto done;
 
     if (o.out && (s = tb_write_png_rgba(o.out, o.cam.w, o.cam.h, rgba, &err))) goto done;
     if (o.depth && (s = tb_write_tiff_float(o.depth, o.cam.w, o.cam.h, depth, &err))) goto done;
+    if (o.shadow) {
+        float *mask = malloc(npix * sizeof *mask);
+        s = !mask ? tb_fail(&err, TB_ENOMEM, "render: cannot allocate a %dx%d shadow mask", o.cam.w, o.cam.h)
+                  : tb_renderer_read_shadow(&r, mask, &err);
+        if (!s) s = tb_write_tiff_float(o.shadow, o.cam.w, o.cam.h, mask, &err);
+        free(mask);
+        if (s) goto done;
+    }
     if (o.steps) {
         tb_heatmap_steps(steps, npix, rgba);
         if ((s = tb_write_png_rgba(o.steps, o.cam.w, o.cam.h, rgba, &err))) goto done;
@@ -311,14 +323,14 @@ static int cmd_render(int argc, char **argv)
         printf(", \"dem_size\": \"%dx%d\", \"method\": \"%s\", \"tau\": %d, \"lod_factor\": %g, \"no_lod\": %s, "
                "\"march_step\": %g, \"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
                "\"hit_fraction\": %.6f, \"steps_mean\": %.3f, \"steps_max\": %u, \"frame_ms\": %.3f, "
-               "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"mipmap_ms\": %.3f, "
+               "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"shadow_ms\": %.3f, \"mipmap_ms\": %.3f, "
                "\"dem_mib\": %.1f, \"frame_mib\": %.1f, \"heights\": \"%s\", \"peak_rss_mib\": %.1f, \"voids_filled\": %zu, \"voids_left\": %zu, "
                "\"fill_ms\": %.3f}\n",
                dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
                o.params.no_lod ? "true" : "false", o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.binned, st.split_passes,
                (double)hits / npix, sum / npix, smax, median(ms, o.frames), median(ms + o.frames, o.frames),
                median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames),
-               median(ms + 4 * o.frames, o.frames), r.mipmap_ms, dem_bytes / 1048576.0, frame_bytes / 1048576.0,
+               median(ms + 4 * o.frames, o.frames), median(ms + 5 * o.frames, o.frames), r.mipmap_ms, dem_bytes / 1048576.0, frame_bytes / 1048576.0,
                tb_terrain_format(&r.terrain), peak_rss_mib(), fill.filled, dem.nodata_count, fill.ms);
     }
 done:

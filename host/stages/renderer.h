@@ -14,11 +14,14 @@
 #include "raycast.h"
 #include "scan.h"
 #include "shade.h"
+#include "shadow.h"
 #include "split.h"
 #include "terrain.h"
 
 /* A: subdivided bounding boxes (the paper). B: plain per-texel ray casting.
- * C: per-ray maximum-mipmap traversal with A's LOD rule. march: fixed steps. */
+ * C: per-ray maximum-mipmap traversal with A's LOD rule. march: fixed steps.
+ * With shadows (tb_shade_opts.shadows) every method runs the shadow stage
+ * after the ray cast. */
 typedef enum { TB_METHOD_BOXES = 0, TB_METHOD_PLAIN, TB_METHOD_MAXMIP, TB_METHOD_MARCH, TB_METHOD_COUNT } tb_method;
 
 /* Method names as the command line spells them ("boxes", "plain", "maxmip",
@@ -33,7 +36,7 @@ typedef struct tb_render_params {
     int no_lod;
     double march_step;    /* texels between samples of method march */
     double sun[3];        /* unit vector towards the sun (world) */
-    tb_shade_opts shade;  /* colour ramp, water: compiled into the shade stage by
+    tb_shade_opts shade;  /* colour ramp, water, shadows: compiled into the shade stage by
                              tb_renderer_init_with, not read per frame */
     tb_heights heights;   /* how the heights are stored (tb_terrain_upload): read by
                              tb_renderer_init_with, not per frame */
@@ -43,6 +46,7 @@ typedef struct tb_render_params {
  * image in device memory, and device time of each stage's kernels. */
 typedef struct tb_frame_stats {
     double frame_ms, split_ms, raster_ms, raycast_ms, shade_ms;
+    double shadow_ms;     /* 0 without shadows */
     unsigned boxes, binned;
     int split_passes;
 } tb_frame_stats;
@@ -56,6 +60,7 @@ typedef struct tb_renderer {
     tb_raster raster;
     tb_raycast raycast;
     tb_shade shade;
+    tb_shadow shadow;     /* built (k set) only with shade.shadows */
     cl_mem frame;         /* the view's tb_frame_consts, set by tb_renderer_view */
     double mipmap_ms;     /* device time of the mipmap build (once per DEM) */
     int w, h;             /* size of the last frame */
@@ -87,6 +92,10 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
 /* Copies the last frame's colour (RGBA8), depth (float) and steps (uint32)
  * to host memory; any pointer may be NULL. */
 tb_status tb_renderer_read(tb_renderer *r, uint8_t *rgba, float *depth, uint32_t *steps, tb_error *err);
+
+/* Copies the last frame's shadow mask (float: 1 lit, 0 in shadow, NaN where
+ * the ray missed) to host memory; TB_EUSAGE when built without shadows. */
+tb_status tb_renderer_read_shadow(tb_renderer *r, float *mask, tb_error *err);
 
 /* Device memory held: for the DEM (heights, max mipmap) and for frames of
  * the sizes rendered so far (boxes, tile lists, per-pixel buffers). */

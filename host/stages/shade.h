@@ -13,6 +13,8 @@ typedef struct tb_shade_opts {
     const tb_ramp *ramp; /* NULL: the fixed elevation ramp (the default look) */
     int water;           /* flat water at water_level */
     double water_level;  /* world height */
+    int shadows;         /* cast shadows: the direct light times the shadow
+                            stage's mask (host/stages/shadow.h) */
 } tb_shade_opts;
 
 typedef struct tb_shade {
@@ -24,6 +26,7 @@ typedef struct tb_shade {
     int nv;        /* voids in nv's colour */
     int water;
     float water_z; /* water_level - zref */
+    int shadows;   /* built with TB_SHADOWS: tb_shade_run takes the mask */
 } tb_shade;
 
 /* Builds the stage for terrain t with opts (NULL: the defaults): a ramp's
@@ -32,10 +35,11 @@ tb_status tb_shade_init(tb_cl *cl, tb_shade *sh, const tb_terrain *t, const tb_s
 
 /* Colours a w x h frame from depth (float, inf on a miss) and surf (three
  * planes of floats: the hit's height above zref and the gradient per grid
- * unit, raycast.h);
+ * unit, raycast.h); shadow: the shadow stage's mask when built with
+ * shadows, else unused (NULL);
  * frame: the view and the sun. Adds device time to *ms. */
 tb_status tb_shade_run(tb_cl *cl, tb_shade *sh, const tb_terrain *t, cl_mem frame, int w, int h, cl_mem depth,
-                       cl_mem surf, double *ms, tb_error *err);
+                       cl_mem surf, cl_mem shadow, double *ms, tb_error *err);
 
 void tb_shade_release(tb_shade *sh);
 
