@@ -2,18 +2,20 @@
  * the hit. Built only for --shadows (host/stages/shadow.c). Writes a float
  * mask: 1 lit, 0 in shadow, NaN where the primary ray missed. In shadow:
  *   - the sun at or below the horizon (sun.z <= 0): every hit;
- *   - the exact patch at the hit facing away from it: n . sun <= 0 with the
- *     upward normal (-hs/sx, -hq/sy, 1) of the ray cast's gradient;
+ *   - the exact (level-0) patch at the hit facing away from it: n . sun <= 0
+ *     with its upward normal (-hs/sx, -hq/sy, 1) there (the ray cast's
+ *     surf gradient, up to rounding, when it hit level 0);
  *   - otherwise, the secondary ray from the hit towards the sun meeting the
  *     bilinear surface: an "any hit" walk of the max mipmap (levels from 1 up,
  *     as stored), each level-0 cell tested exactly.
- * Self-shadowing (docs/PRECISION.md): the secondary ray starts eps above the
- * hit, eps = 1e-5 (max|z| + |o.z| + t (1 + |grad h|)) in world units (t the
- * hit's distance from its ray's start o, grad h the slope there): some 80
- * float ulps of what the hit point's rounding scales with, so the hit's own
- * patch (and a neighbour across an edge it lies on) never shadows it by
- * rounding. A ray that, so lifted, touches or goes below the surface is
- * blocked. One ray per work-item, like the C walk (kernels/raycast.cl). */
+ * The secondary ray starts at the hit's (u, v) on the exact, level-0 surface
+ * (a hit on a coarser LOD level may lie below it) and eps above it
+ * (docs/PRECISION.md, "Shadows"): eps = 1e-5 (max|z| + R (1 + |grad h|)) in
+ * world units, R = t + |o.x| sx + |o.y| sy (t the hit's distance from its
+ * ray's start o, grad h the world slope there): some 80 float ulps of what
+ * the hit point's rounding scales with, so the hit's own patch (and a
+ * neighbour across an edge it lies on) never shadows it by rounding. A ray
+ * that, so lifted, touches or goes below the surface is blocked. One ray per work-item, like the C walk (kernels/raycast.cl). */
 #include "common.h"
 
 #define TB_Z(u, v) tb_zdec(z[(size_t)(v) * W + (u)], zq)
@@ -117,21 +119,34 @@ kernel void shadow(global const tb_zs *z, float zq, int W, int H, constant tb_fr
     }
     float4 sun = frame->sun;
     float isx = frame->cam.sb, isy = frame->cam.sf; /* 1/sx, 1/sy */
-    float hs = surf[npix + pix], hq = surf[2 * npix + pix];
-    float gx = hs * isx, gy = hq * isy; /* world slope */
-    int lit = sun.z > 0.0f && sun.z - gx * sun.x - gy * sun.y > 0.0f;
-    int cw0 = W - 1, ch0 = H - 1;
+    int cw0 = W - 1, ch0 = H - 1, lit = sun.z > 0.0f;
     if (lit && cw0 > 0 && ch0 > 0 && nlev > 0) {
         tb_ray r = tb_pixel_ray(frame, px, py, w, h);
         float th = dep - r.t0;
-        float eps = 1e-5f * (fmax(fabs(zmin), fabs(zmax)) + fabs(r.o.z) + fabs(th) * (1.0f + sqrt(gx * gx + gy * gy)));
-        float3 o = (float3)(clamp(r.o.x + th * r.d.x, 0.0f, (float)cw0), clamp(r.o.y + th * r.d.y, 0.0f, (float)ch0),
-                            surf[pix] + eps);
+        float u = clamp(r.o.x + th * r.d.x, 0.0f, (float)cw0), v = clamp(r.o.y + th * r.d.y, 0.0f, (float)ch0);
+        /* The start and its normal on the exact (level-0) surface: a hit on
+         * a coarser LOD level can lie below it, and would shadow itself. */
+        int a = min((int)u, cw0 - 1), c = min((int)v, ch0 - 1);
+        float s = u - (float)a, q = v - (float)c;
+        float h00 = TB_Z(a, c), h10 = TB_Z(a + 1, c), h01 = TB_Z(a, c + 1), h11 = TB_Z(a + 1, c + 1);
+        float z0 = (h00 * (1.0f - s) + h10 * s) * (1.0f - q) + (h01 * (1.0f - s) + h11 * s) * q;
+        float hs = (h10 - h00) * (1.0f - q) + (h11 - h01) * q, hq = (h01 - h00) * (1.0f - s) + (h11 - h10) * s;
+        if (isnan(z0)) { /* an LOD hit over a void cell: the hit's own surface */
+            z0 = surf[pix];
+            hs = surf[npix + pix];
+            hq = surf[2 * npix + pix];
+        }
+        float gx = hs * isx, gy = hq * isy; /* world slope */
+        lit = sun.z - gx * sun.x - gy * sun.y > 0.0f; /* n . sun > 0, n = (-gx, -gy, 1) unnormalised */
+        float reach = fabs(th) + fabs(r.o.x) / isx + fabs(r.o.y) / isy; /* what the hit's rounding scales with */
+        float eps = 1e-5f * (fmax(fabs(zmin), fabs(zmax)) + reach * (1.0f + sqrt(gx * gx + gy * gy)));
+        float3 o = (float3)(u, v, z0 + eps);
         float3 d = (float3)(sun.x * isx, sun.y * isy, sun.z);
         /* Where the ray leaves the terrain box: above zmax nothing blocks it. */
         float tb0, tb1;
-        if (o.z <= zmax && tb_ray_box(o, tb_inv_dir(d), (float3)(0.0f, 0.0f, zmin),
-                                      (float3)((float)cw0, (float)ch0, zmax), &tb0, &tb1))
+        if (lit && o.z <= zmax &&
+            tb_ray_box(o, tb_inv_dir(d), (float3)(0.0f, 0.0f, zmin), (float3)((float)cw0, (float)ch0, zmax), &tb0,
+                       &tb1))
             lit = !tb_sun_blocked(z, zq, W, cw0, ch0, mip, levels, nlev, o, d, tb1);
     }
     mask[pix] = lit ? 1.0f : 0.0f;

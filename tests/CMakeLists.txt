@@ -41,6 +41,7 @@ tb_test(raster REF)
 tb_test(raycast REF)
 tb_test(shade REF)
 tb_test(colour REF)
+tb_test(shadow REF)
 tb_test(methods REF TIMEOUT 600)
 tb_test(stiff REF TIMEOUT 600)
 tb_test(lod REF TIMEOUT 600)
@@ -69,7 +70,7 @@ set_tests_properties(portability PROPERTIES ENVIRONMENT
                      "POCL_DEVICES=pthread basic;${TB_INTEL_ENV};TB_REQUIRE_DEVICES=basic,Intel")
 # The kernel tests once more on PoCL's `basic` driver (one thread per device)
 # and on Intel's runtime.
-foreach(t mipmap split raster raycast shade colour methods stiff lod)
+foreach(t mipmap split raster raycast shade colour shadow methods stiff lod)
   add_test(NAME ${t}-basic COMMAND test-${t})
   set_tests_properties(${t}-basic PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
                        ENVIRONMENT "POCL_DEVICES=pthread basic;TERRABOX_DEVICE=basic")
