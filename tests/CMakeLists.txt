@@ -80,7 +80,10 @@ foreach(t mipmap split raster raycast shade colour shadow methods stiff lod)
 endforeach()
 
 # The command line: exit statuses, messages, no partial output.
+add_executable(shadow-mask-check shadow-mask-check.c)
+target_link_libraries(shadow-mask-check PRIVATE tbcore)
 add_test(NAME cli COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:terrabox>
+         SHADOW_MASK_CHECK=$<TARGET_FILE:shadow-mask-check>
          TB_TEST_DIR=${CMAKE_CURRENT_SOURCE_DIR} bash ${CMAKE_CURRENT_SOURCE_DIR}/test-cli.sh)
 set_tests_properties(cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 

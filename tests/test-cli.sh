@@ -203,6 +203,34 @@ else fail=$((fail + 1)); echo "FAIL: --color-ramp/--water-level changing the dep
 if "$tb" render --help | grep -q -- "--color-ramp" && "$tb" render --help | grep -q -- "--water-level"; then
     pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --help lacks --color-ramp or --water-level"; fi
 
+# Shadows: --shadow FILE implies --shadows and writes float32 0 / 1 / NaN,
+# NaN exactly where the depth is +inf (shadow-mask-check); shadows change
+# the colours, not the depth; without them the image is the default's, byte
+# for byte. A sun at or below the horizon is a note, not an error. --shadow
+# goes with neither --path nor --device all.
+mc=${SHADOW_MASK_CHECK:?SHADOW_MASK_CHECK must name tests/shadow-mask-check}
+expect 0 "" -- render $small --sun-altitude 10 --shadow "$tmp/sh.tif" --depth "$tmp/sh_d.tif" -o "$tmp/sh.png"
+if "$mc" "$tmp/sh.tif" "$tmp/sh_d.tif" >"$tmp/mc.out" && grep -Eq ": [1-9][0-9]* lit, [1-9][0-9]* shadow, [1-9][0-9]* NaN" "$tmp/mc.out" &&
+   cmp -s "$tmp/sh_d.tif" "$tmp/c0.tif" && ! cmp -s "$tmp/sh.png" "$tmp/c0.png"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --shadow mask: $(cat "$tmp/mc.out")"; fi
+expect 0 "" -- render $small --sun-altitude 10 --shadows -o "$tmp/sh2.png"
+expect 0 "" -- render $small --sun-altitude 10 -o "$tmp/sh3.png"
+if cmp -s "$tmp/sh.png" "$tmp/sh2.png" && ! cmp -s "$tmp/sh2.png" "$tmp/sh3.png"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --shadow FILE does not render as --shadows does"; fi
+expect 0 "note: the sun is at or below the horizon" -- render $small --sun-altitude -3 --shadow "$tmp/low.tif" --depth "$tmp/low_d.tif"
+if [ "$(grep -c "horizon" "$tmp/stderr")" -eq 1 ] && "$mc" "$tmp/low.tif" "$tmp/low_d.tif" >"$tmp/mc.out" &&
+   grep -Eq ": 0 lit, [1-9][0-9]* shadow" "$tmp/mc.out"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: a sun below the horizon: $(cat "$tmp/mc.out")"; fi
+expect 0 "" -- render $small --sun-altitude -3 -o "$tmp/low.png"
+if ! grep -q "horizon" "$tmp/stderr"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: the horizon note without --shadows"; fi
+expect 1 "$tmp/nodir/s.tif" -- render $small -o "$tmp/out.png" --shadow "$tmp/nodir/s.tif"
+expect 2 "no --depth/--steps/--shadow" -- render --path "$tmp/ok.path" -o "$tmp/frames" --shadow "$tmp/s.tif"
+expect 2 "--shadow: --device all" -- render $small --device all --shadow "$tmp/out.tif"
+expect 2 "--shadow needs a value" -- render $small -o "$tmp/out.png" --shadow
+if "$tb" render --help | grep -q -- "--shadows" && "$tb" render --help | grep -q -- "--shadow FILE"; then
+    pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --help lacks --shadows or --shadow"; fi
+
 # Loaders: --loader, and formats only GDAL reads (an ESRI ASCII grid), in a
 # build with GDAL and in one without it (the ASan pass of scripts/test.sh).
 printf 'ncols 4\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 30\nNODATA_value -9999\n1 2 3 4\n5 -9999 7 8\n9 10 11 12\n' \
