@@ -112,6 +112,29 @@ int main(int argc, char **argv)
         printf("camera 0 plain  with a ramp, nv and water\n");
         tb_renderer_release(&r);
     }
+    /* Shadows: the shadow stage's walk over the mipmap and the shade stage's
+     * mask (a partial last lane group: 40 = 16 + 16 + 8), a low sun, A and C. */
+    if (argc == 1 || !strcmp(argv[1], "shadows")) {
+        tb_shade_opts so = {.shadows = 1};
+        if (tb_renderer_init_with(&r, &cl, &dem, 1, 1, 1, &so, TB_HEIGHTS_AUTO, &err)) {
+            fprintf(stderr, "%s\n", err.msg);
+            return 1;
+        }
+        for (int m = TB_METHOD_BOXES; m <= TB_METHOD_MAXMIP; m += TB_METHOD_MAXMIP - TB_METHOD_BOXES) {
+            tb_render_params p = {.method = (tb_method)m, .tau = 4, .lod_factor = 1, .march_step = 1};
+            tb_sun_direction(135, 10, p.sun);
+            tb_frame_stats st;
+            float mask[40 * 23];
+            if (tb_renderer_frame(&r, &cams[1], &p, &st, &err) || tb_renderer_read_shadow(&r, mask, &err)) {
+                fprintf(stderr, "%s\n", err.msg);
+                return 1;
+            }
+            long lit = 0, dark = 0;
+            for (int i = 0; i < 40 * 23; i++) lit += mask[i] == 1, dark += mask[i] == 0;
+            printf("camera 1 %-6s with shadows: %ld lit, %ld in shadow\n", tb_method_name(p.method), lit, dark);
+        }
+        tb_renderer_release(&r);
+    }
     tb_dem_free(&dem);
     tb_cl_close(&cl);
     return 0;
