@@ -231,6 +231,9 @@ static int cmd_render(int argc, char **argv)
     }
     tb_view view;
     if ((s = tb_camera_view(&o.cam, &view, &err))) goto done;
+    if (o.params.shade.shadows && !(o.params.sun[2] > 0))
+        fprintf(stderr, "terrabox: note: the sun is at or below the horizon (altitude %g): everything is in shadow\n",
+                o.sun_altitude);
     if (o.device && !strcmp(o.device, "all")) {
         rc = render_all_devices(&o, &dem, sx, sy, sz, &err);
         goto done;
@@ -239,9 +242,6 @@ static int cmd_render(int argc, char **argv)
     have_cl = 1;
     if ((s = tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &o.params.shade, o.params.heights, &err))) goto done;
     have_r = 1;
-    if (o.params.shade.shadows && !(o.params.sun[2] > 0))
-        fprintf(stderr, "terrabox: note: the sun is at or below the horizon (altitude %g): everything is in shadow\n",
-                o.sun_altitude);
     if (o.path) {
         tb_flight_opts fo = {.out_dir = o.no_output ? NULL : o.out, .nframes = o.frames, .first = o.first, .last = o.last,
                              .stats = o.stats ? stdout : NULL, .progress = stderr};
