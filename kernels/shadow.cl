@@ -66,7 +66,9 @@ __attribute__((always_inline)) int tb_cell_blocks(global const tb_zs *z, float z
 int tb_sun_blocked(global const tb_zs *z, float zq, int W, int cw0, int ch0, global const tb_zs *mip,
                    global const uint4 *levels, int nlev, float3 o, float3 d, float t_end)
 {
-    int top = nlev - 1, k = top;
+    /* From level 0: the ray starts on the surface, where a descent from the
+     * root would reach level 0 anyway; it climbs as it leaves nodes. */
+    int top = nlev - 1, k = 0;
     float iu = 1.0f / d.x, iv = 1.0f / d.y;
     float t = 0.0f, px = o.x, py = o.y;
     uint max_steps = (uint)((cw0 + ch0 + 4) * (top + 2));
