@@ -42,6 +42,7 @@ tb_test(raster REF)
 tb_test(raycast REF)
 tb_test(shade REF)
 tb_test(colour REF)
+tb_test(shadow REF)
 tb_test(methods REF TIMEOUT 600)
 tb_test(tiles REF TIMEOUT 600)
 tb_test(stiff REF TIMEOUT 600)
@@ -71,7 +72,7 @@ set_tests_properties(portability PROPERTIES ENVIRONMENT
                      "POCL_DEVICES=pthread basic;${TB_INTEL_ENV};TB_REQUIRE_DEVICES=basic,Intel")
 # The kernel tests once more on PoCL's `basic` driver (one thread per device)
 # and on Intel's runtime.
-foreach(t mipmap split raster raycast shade colour methods stiff lod tiles)
+foreach(t mipmap split raster raycast shade colour shadow methods stiff lod tiles)
   add_test(NAME ${t}-basic COMMAND test-${t})
   set_tests_properties(${t}-basic PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
                        ENVIRONMENT "POCL_DEVICES=pthread basic;TERRABOX_DEVICE=basic")
@@ -81,7 +82,10 @@ foreach(t mipmap split raster raycast shade colour methods stiff lod tiles)
 endforeach()
 
 # The command line: exit statuses, messages, no partial output.
+add_executable(shadow-mask-check shadow-mask-check.c)
+target_link_libraries(shadow-mask-check PRIVATE tbcore)
 add_test(NAME cli COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:terrabox>
+         SHADOW_MASK_CHECK=$<TARGET_FILE:shadow-mask-check>
          TB_TEST_DIR=${CMAKE_CURRENT_SOURCE_DIR} bash ${CMAKE_CURRENT_SOURCE_DIR}/test-cli.sh)
 set_tests_properties(cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 # A path's frames through the binary: --pipe's y4m against the PNGs, --resume.
