@@ -72,5 +72,9 @@ else
 fi
 echo "## Pyramid build against reading its source (California, 36 tiles)"
 ROUNDS=$rounds "$here/pyramid.sh" "$build"
+echo "## Heights: 16-bit, float32 and the tile pool (sierra_4096, every view)"
+ROUNDS=$rounds "$here/tiles.sh" "$build"
+echo "## Gallery: each picture option on and off (docs/gallery/, 640x360)"
+ROUNDS=$rounds FRAMES=$frames "$here/gallery.sh" "$build"
 echo "## Kernel microbenchmarks"
 "$build/bench/tb-micro" --paper --json "$here/micro.json"

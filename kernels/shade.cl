@@ -19,7 +19,10 @@
  *              heights, so built with tb_terrain_options;
  *   TB_TEXTURE an RGB texture's bilinear colour replaces the ramp's;
  *   TB_FOG     aerial perspective: the colour mixed into the sky's by
- *              1 - 2^(-distance * fog_k). */
+ *              1 - 2^(-distance * fog_k);
+ *   TB_SHADOWS shadow[i]: the shadow stage's mask (kernels/shadow.cl), 1 lit,
+ *              0 in shadow: the direct light times it, so shadowed terrain
+ *              keeps the ambient term alone. */
 #include "common.h"
 
 /* The elevation ramp: green lowland, brown, rock, snow; e in [0, 1]. */
@@ -123,6 +126,9 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
 #ifdef TB_FOG
                   , float fog_k
 #endif
+#ifdef TB_SHADOWS
+                  , global const float *shadow
+#endif
                   )
 {
     int px0 = 16 * (int)get_global_id(0), py = get_global_id(1);
@@ -200,6 +206,17 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
     float4 sun = frame->sun;
     /* The direct light; a shadow term would scale it here. */
     float16 lambert = fmax(flip * (nx * sun.x + ny * sun.y + nz * sun.z), 0.0f);
+#ifdef TB_SHADOWS
+    /* Cast shadows: the direct light times the mask (NaN on a miss, whose
+     * lanes take the sky). */
+    if (nlive == 16) {
+        lambert *= vload16(0, shadow + at);
+    } else {
+        float m[16];
+        for (int i = 0; i < 16; i++) m[i] = i < nlive ? shadow[at + i] : 1.0f;
+        lambert *= vload16(0, m);
+    }
+#endif
     float16 e = zmax > zmin ? clamp((zh - zmin) / (zmax - zmin), 0.0f, 1.0f) : (float16)(0.5f);
     float16 lit = 0.25f + 0.75f * lambert;
     float16 k = clamp(wz, 0.0f, 1.0f);

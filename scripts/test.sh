@@ -38,5 +38,8 @@ run_pass build release || status=1
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DTERRABOX_GDAL=OFF \
       -DCMAKE_C_FLAGS="-O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" >/dev/null
 cmake --build build-asan -j2
-run_pass build-asan asan -E '^(oclgrind|valgrind)$' || status=1
+# The -basic repeats of the kernel tests run the same host code as their
+# pthread runs, only on another PoCL driver, so they tell ASan nothing more:
+# the Release pass runs them (that saves about 2 of the suite's 15 minutes).
+run_pass build-asan asan -E '^(oclgrind|valgrind|.*-basic)$' || status=1
 exit $status

@@ -28,6 +28,7 @@ tb_test(dem)
 tb_test(mosaic)
 tb_test(pyramid)
 tb_test(path)
+tb_test(geo)
 tb_test(fill)
 tb_test(image-io)
 tb_test(reference REF)
@@ -41,7 +42,9 @@ tb_test(raster REF)
 tb_test(raycast REF)
 tb_test(shade REF)
 tb_test(colour REF)
+tb_test(shadow REF)
 tb_test(methods REF TIMEOUT 600)
+tb_test(tiles REF TIMEOUT 600)
 tb_test(stiff REF TIMEOUT 600)
 tb_test(lod REF TIMEOUT 600)
 
@@ -69,7 +72,7 @@ set_tests_properties(portability PROPERTIES ENVIRONMENT
                      "POCL_DEVICES=pthread basic;${TB_INTEL_ENV};TB_REQUIRE_DEVICES=basic,Intel")
 # The kernel tests once more on PoCL's `basic` driver (one thread per device)
 # and on Intel's runtime.
-foreach(t mipmap split raster raycast shade colour methods stiff lod)
+foreach(t mipmap split raster raycast shade colour shadow methods stiff lod tiles)
   add_test(NAME ${t}-basic COMMAND test-${t})
   set_tests_properties(${t}-basic PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
                        ENVIRONMENT "POCL_DEVICES=pthread basic;TERRABOX_DEVICE=basic")
@@ -79,9 +82,15 @@ foreach(t mipmap split raster raycast shade colour methods stiff lod)
 endforeach()
 
 # The command line: exit statuses, messages, no partial output.
+add_executable(shadow-mask-check shadow-mask-check.c)
+target_link_libraries(shadow-mask-check PRIVATE tbcore)
 add_test(NAME cli COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:terrabox>
+         SHADOW_MASK_CHECK=$<TARGET_FILE:shadow-mask-check>
          TB_TEST_DIR=${CMAKE_CURRENT_SOURCE_DIR} bash ${CMAKE_CURRENT_SOURCE_DIR}/test-cli.sh)
 set_tests_properties(cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+# A path's frames through the binary: --pipe's y4m against the PNGs, --resume.
+tb_test(frames)
+set_tests_properties(frames PROPERTIES ENVIRONMENT "TERRABOX=$<TARGET_FILE:terrabox>")
 
 # Every kernel under Oclgrind's memory, uninitialised-value and data-race checks.
 add_executable(oclgrind-scene oclgrind-scene.c)
@@ -106,8 +115,8 @@ set_tests_properties(valgrind PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
 # stored findings and the seeds scripts/fuzz.sh fuzzes from (fuzz/seeds.list:
 # the project's own and the shared data's); it fails on zero inputs and skips
 # (77, after replaying the rest) where the shared data is missing.
-set(TB_FUZZ_TARGETS tiff hgt png path pyramid)
-foreach(i RANGE 1 5)
+set(TB_FUZZ_TARGETS tiff hgt png path pyramid gpx)
+foreach(i RANGE 1 6)
   math(EXPR idx "${i} - 1")
   list(GET TB_FUZZ_TARGETS ${idx} name)
   add_executable(replay-${name} fuzz/fuzz-load.c fuzz/replay.c)

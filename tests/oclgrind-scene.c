@@ -104,7 +104,7 @@ int main(int argc, char **argv)
         tb_render_params p = {.method = TB_METHOD_PLAIN, .tau = 4, .lod_factor = 1, .march_step = 1, .sun = {0, 0, 1}};
         tb_frame_stats st;
         uint8_t rgba[40 * 23 * 4];
-        if (tb_renderer_init_with(&r, &cl, &dem, 1, 1, 1, &so, TB_HEIGHTS_AUTO, &err) || tb_renderer_frame(&r, &cams[0], &p, &st, &err) ||
+        if (tb_renderer_init_with(&r, &cl, &dem, 1, 1, 1, &(tb_renderer_opts){.shade = &so}, &err) || tb_renderer_frame(&r, &cams[0], &p, &st, &err) ||
             tb_renderer_read(&r, rgba, NULL, NULL, &err)) {
             fprintf(stderr, "%s\n", err.msg);
             return 1;
@@ -127,12 +127,35 @@ int main(int argc, char **argv)
         tb_render_params p = {.method = TB_METHOD_PLAIN, .tau = 4, .lod_factor = 1, .march_step = 1, .sun = {0, 0, 1}};
         tb_frame_stats st;
         uint8_t rgba[40 * 23 * 4];
-        if (tb_renderer_init_with(&r, &cl, &dem, 1, 1, 1, &so, TB_HEIGHTS_AUTO, &err) || tb_renderer_frame(&r, &cams[1], &p, &st, &err) ||
+        if (tb_renderer_init_with(&r, &cl, &dem, 1, 1, 1, &(tb_renderer_opts){.shade = &so}, &err) || tb_renderer_frame(&r, &cams[1], &p, &st, &err) ||
             tb_renderer_read(&r, rgba, NULL, NULL, &err)) {
             fprintf(stderr, "%s\n", err.msg);
             return 1;
         }
         printf("camera 1 plain  smooth, %s heights, a texture per cell and fog\n", tb_terrain_format(&r.terrain));
+        tb_renderer_release(&r);
+    }
+    /* Shadows: the shadow stage's walk over the mipmap and the shade stage's
+     * mask (a partial last lane group: 40 = 16 + 16 + 8), a low sun, A and C. */
+    if (argc == 1 || !strcmp(argv[1], "shadows")) {
+        tb_shade_opts so = {.shadows = 1};
+        if (tb_renderer_init_with(&r, &cl, &dem, 1, 1, 1, &(tb_renderer_opts){.shade = &so}, &err)) {
+            fprintf(stderr, "%s\n", err.msg);
+            return 1;
+        }
+        for (int m = TB_METHOD_BOXES; m <= TB_METHOD_MAXMIP; m += TB_METHOD_MAXMIP - TB_METHOD_BOXES) {
+            tb_render_params p = {.method = (tb_method)m, .tau = 4, .lod_factor = 1, .march_step = 1};
+            tb_sun_direction(135, 10, p.sun);
+            tb_frame_stats st;
+            float mask[40 * 23];
+            if (tb_renderer_frame(&r, &cams[1], &p, &st, &err) || tb_renderer_read_shadow(&r, mask, &err)) {
+                fprintf(stderr, "%s\n", err.msg);
+                return 1;
+            }
+            long lit = 0, dark = 0;
+            for (int i = 0; i < 40 * 23; i++) lit += mask[i] == 1, dark += mask[i] == 0;
+            printf("camera 1 %-6s with shadows: %ld lit, %ld in shadow\n", tb_method_name(p.method), lit, dark);
+        }
         tb_renderer_release(&r);
     }
     tb_dem_free(&dem);

@@ -419,7 +419,7 @@ int main(void)
     CHECK(tb_ramp_load("terrain", &terrain, &err) == TB_OK);
     tb_shade_opts so = {.ramp = &ramp, .water = 1, .water_level = sr.water, .shading = TB_SHADING_FLAT};
     tb_renderer r;
-    CHECK(tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &so, TB_HEIGHTS_AUTO, &err) == TB_OK);
+    CHECK(tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &(tb_renderer_opts){.shade = &so}, &err) == TB_OK);
     struct { double az, el, dist; int w, h; const char *what; } views[] = {
         {200, 55, 0.6, 150, 110, "steep, into the voids"},
         {20, 10, 0.7, 203, 97, "low, water in front"},
@@ -452,7 +452,7 @@ int main(void)
         tb_shade_opts fo = so;
         fo.fog = sf.fog;
         tb_renderer rf;
-        CHECK(tb_renderer_init_with(&rf, &cl, &dem, sx, sy, sz, &fo, TB_HEIGHTS_AUTO, &err) == TB_OK);
+        CHECK(tb_renderer_init_with(&rf, &cl, &dem, sx, sy, sz, &(tb_renderer_opts){.shade = &fo}, &err) == TB_OK);
         long fc[C_N] = {0};
         for (size_t v = 0; v < sizeof views / sizeof views[0]; v++) {
             tb_camera cam = tl_camera_orbit(&dem, sx, sy, sz, views[v].az, views[v].el, views[v].dist, views[v].w,
@@ -466,7 +466,7 @@ int main(void)
 
     tb_renderer rt, plain;
     tb_shade_opts to = {.ramp = &terrain, .shading = TB_SHADING_FLAT};
-    CHECK(tb_renderer_init_with(&rt, &cl, &dem, sx, sy, sz, &to, TB_HEIGHTS_AUTO, &err) == TB_OK);
+    CHECK(tb_renderer_init_with(&rt, &cl, &dem, sx, sy, sz, &(tb_renderer_opts){.shade = &to}, &err) == TB_OK);
     CHECK(tb_renderer_init(&plain, &cl, &dem, sx, sy, sz, &err) == TB_OK);
     tb_camera cam = tl_camera_orbit(&dem, sx, sy, sz, 30, 25, 0.6, 121, 67);
     check_against_plain(&rt, &plain, &cam, 1);

@@ -316,7 +316,7 @@ static void check_look(tb_cl *cl, const tb_dem *dem, double sz, const look *lk, 
     tb_shade_opts so = {.shading = lk->smooth ? TB_SHADING_SMOOTH : TB_SHADING_FLAT, .texture = lk->tex,
                         .fog = lk->fog};
     tb_renderer r;
-    CHECK(tb_renderer_init_with(&r, cl, dem, 30, 30, sz, &so, TB_HEIGHTS_AUTO, &err) == TB_OK);
+    CHECK(tb_renderer_init_with(&r, cl, dem, 30, 30, sz, &(tb_renderer_opts){.shade = &so}, &err) == TB_OK);
     CHECK_INT_EQ(r.terrain.z16, want_z16);
     for (int v = 0; v < nviews; v++) {
         tb_camera cam = tl_camera_orbit(dem, 30, 30, sz, VIEWS[v].az, VIEWS[v].el, VIEWS[v].dist, VIEWS[v].w, VIEWS[v].h);

@@ -16,6 +16,8 @@
 #include "dem_scale.h"
 #include "dem_mosaic.h"
 #include "flight.h"
+#include "georef.h"
+#include "gpx.h"
 #include "heatmap.h"
 #include "image_io.h"
 #include "pyramid.h"
@@ -142,6 +144,42 @@ static tb_status check_heights(const tb_dem *dem, const char *name, double sz, t
     return TB_OK;
 }
 
+/* Everything given in lon/lat, in world coordinates through the DEM's
+ * georeferencing (georef.h): --eye-lonlat, --at-lonlat, a path's lonlat
+ * keyframes, a GPX track (which becomes the path). Warnings for points far
+ * outside the DEM go to stderr unless -q. */
+static tb_status place_lonlat(tb_render_opts *o, const tb_dem *dem, const char *name, double sx, double sy, double sz,
+                              tb_path *path, const tb_gpx *gpx, int is_gpx, tb_error *err)
+{
+    if (!o->eye_lonlat && !o->at_lonlat && !path->lonlat && !is_gpx) return TB_OK;
+    const char *what = o->eye_lonlat ? "--eye-lonlat" : o->at_lonlat ? "--at-lonlat" : o->path;
+    tb_georef g;
+    tb_error gerr = {0};
+    int have_g = tb_georef_from_dem(dem, name, what, sx, sy, o->exaggeration, &g, &gerr) == TB_OK;
+    char warn[512];
+    tb_status s = TB_OK;
+    if (!have_g && (o->eye_lonlat || o->at_lonlat || is_gpx)) {
+        *err = gerr;
+        return err->status;
+    }
+    for (int i = 0; i < 2 && !s; i++) {
+        if (!(i ? o->at_lonlat : o->eye_lonlat)) continue;
+        double *p = i ? o->cam.at : o->cam.eye;
+        s = tb_georef_check(&g, p[0], p[1], i ? "--at-lonlat" : "--eye-lonlat", warn, sizeof warn, err);
+        if (!s && warn[0] && !o->quiet) fprintf(stderr, "terrabox: warning: %s\n", warn);
+        if (!s) tb_georef_to_world(&g, p[0], p[1], p[2], p);
+    }
+    if (!s && path->lonlat) {
+        s = tb_path_georef(path, have_g ? &g : NULL, o->path, warn, sizeof warn, err);
+        if (!s && warn[0] && !o->quiet) fprintf(stderr, "terrabox: warning: %s\n", warn);
+    }
+    if (!s && is_gpx) {
+        tb_gpx_camera c = {o->gpx_height, o->gpx_ahead, o->cam.fov};
+        s = tb_gpx_path(gpx, o->path, &g, dem, sz, &c, path, err);
+    }
+    return s;
+}
+
 /* --color-ramp's ramp, on the heap (it holds TB_RAMP_MAX entries). */
 static tb_status load_ramp(const char *spec, tb_ramp **out, tb_error *err)
 {
@@ -163,14 +201,23 @@ static int cmd_render(int argc, char **argv)
     }
     /* Outputs are checked before any work, so a bad path fails fast (a
      * --path output directory is made when the frames start). */
-    const char *outs[3] = {o.path ? NULL : o.out, o.depth, o.steps};
-    for (int i = 0; i < 3; i++)
+    const char *outs[4] = {o.path ? NULL : o.out, o.depth, o.steps, o.shadow};
+    for (int i = 0; i < 4; i++)
         if (outs[i] && tb_check_writable(outs[i], &err)) return fail(&err);
     tb_ramp *ramp = NULL;
     if (o.color_ramp && load_ramp(o.color_ramp, &ramp, &err)) return fail(&err);
     o.params.shade.ramp = ramp;
     tb_path path = {0};
-    if (o.path && tb_path_load(o.path, &path, &err)) {
+    tb_gpx gpx = {0};
+    int is_gpx = o.path && tb_gpx_is_gpx_name(o.path);
+    if (o.path && (is_gpx ? tb_gpx_load(o.path, &gpx, &err) : tb_path_load(o.path, &path, &err))) {
+        free(ramp);
+        return fail(&err);
+    }
+    if (o.pipe && isatty(fileno(stdout))) {
+        tb_fail(&err, TB_EUSAGE, "--pipe writes a y4m video to stdout, which is a terminal: pipe it into ffmpeg");
+        tb_path_free(&path);
+        tb_gpx_free(&gpx);
         free(ramp);
         return fail(&err);
     }
@@ -195,13 +242,14 @@ static int cmd_render(int argc, char **argv)
         s = o.dem ? tb_dem_load_with(o.dem, o.band, o.loader, &dem, &err) : tb_dem_procedural(1025, 1025, 1, &dem, &err);
     if (!s && !o.dem && o.band > 1) s = tb_fail(&err, TB_EUSAGE, "--band %d: the built-in terrain has one band", o.band);
     if (s) goto done;
-    if (dem.note[0]) fprintf(stderr, "terrabox: %s: %s\n", name, dem.note);
+    if (dem.note[0] && !o.quiet) fprintf(stderr, "terrabox: %s: %s\n", name, dem.note);
     /* Filled on the host, so the terrain upload and the mipmap see no difference
      * between a filled sample and a read one. */
     tb_fill_report fill = {0};
     if (o.fill_voids) {
         if ((s = tb_dem_fill_voids(&dem, o.fill_radius, o.fill_smooth, &fill, &err))) goto done;
-        fprintf(stderr, "terrabox: %s: --fill-voids filled %zu of %zu void samples in %.1f ms (%zu left: %zu reach the "
+        if (!o.quiet)
+            fprintf(stderr, "terrabox: %s: --fill-voids filled %zu of %zu void samples in %.1f ms (%zu left: %zu reach the "
                 "DEM's border, %zu are over %d samples from any valid one)\n", name, fill.filled, fill.voids, fill.ms,
                 fill.edge + fill.far, fill.edge, fill.far, o.fill_radius);
     }
@@ -210,7 +258,7 @@ static int cmd_render(int argc, char **argv)
     if (!o.has_sz && o.dem && !dem.scale_from_file) {
         /* No georeferencing: one unit per raw height step would make a needle. */
         sz_file = tb_dem_scale_relief_sz(&dem, sx, sy);
-        fprintf(stderr, "terrabox: %s: no georeferencing: scales sx %.6g, sy %.6g, sz %.6g (the relief %g of the "
+        if (!o.quiet) fprintf(stderr, "terrabox: %s: no georeferencing: scales sx %.6g, sy %.6g, sz %.6g (the relief %g of the "
                 "larger horizontal extent; --sx --sy --sz override)\n", name, sx, sy, sz_file, TB_SCALE_RELIEF_FRACTION);
     }
     double sz = sz_file * o.exaggeration;
@@ -224,6 +272,7 @@ static int cmd_render(int argc, char **argv)
                         i == 0 ? "sx" : i == 1 ? "sy" : "sz");
     if (s) goto done;
     if ((s = check_heights(&dem, name, sz, &err))) goto done;
+    if ((s = place_lonlat(&o, &dem, name, sx, sy, sz, &path, &gpx, is_gpx, &err))) goto done;
     if (o.texture) {
         if ((s = tb_texture_read(o.texture, &texture, &err)) ||
             (s = tb_texture_fit(&texture, o.texture, dem.width, dem.height, &err)))
@@ -238,20 +287,25 @@ static int cmd_render(int argc, char **argv)
     }
     tb_view view;
     if ((s = tb_camera_view(&o.cam, &view, &err))) goto done;
+    if (o.params.shade.shadows && !(o.params.sun[2] > 0))
+        fprintf(stderr, "terrabox: note: the sun is at or below the horizon (altitude %g): everything is in shadow\n",
+                o.sun_altitude);
     if (o.device && !strcmp(o.device, "all")) {
         rc = render_all_devices(&o, &dem, sx, sy, sz, &err);
         goto done;
     }
     if ((s = tb_cl_open(&cl, o.device, &err))) goto done;
     have_cl = 1;
-    if ((s = tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &o.params.shade, o.params.heights, &err))) goto done;
+    tb_renderer_opts ropts = tb_renderer_opts_of(&o.params);
+    if ((s = tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &ropts, &err))) goto done;
     have_r = 1;
     if (o.path) {
-        tb_flight_opts fo = {.out_dir = o.no_output ? NULL : o.out, .nframes = o.frames, .first = o.first, .last = o.last,
-                             .stats = o.stats ? stdout : NULL, .progress = stderr};
+        tb_flight_opts fo = {.out_dir = o.no_output || o.pipe ? NULL : o.out, .nframes = o.frames, .first = o.first,
+                             .last = o.last, .stats = o.stats ? stdout : NULL, .progress = o.quiet ? NULL : stderr,
+                             .resume = o.resume, .pipe = o.pipe ? stdout : NULL, .fps = o.fps};
         tb_flight_summary sum;
         if ((s = tb_flight_run(&r, &path, &o.cam, &o.params, &fo, &sum, &err))) goto done;
-        fprintf(stderr, "terrabox: %d frames (%s, %s): mean %.2f fps, median %.2f fps, max %.2f fps, min %.2f fps\n",
+        if (!o.quiet) fprintf(stderr, "terrabox: %d frames (%s, %s): mean %.2f fps, median %.2f fps, max %.2f fps, min %.2f fps\n",
                 sum.frames, tb_method_name(o.params.method), cl.device_name, sum.mean_fps, sum.median_fps,
                 sum.max_fps, sum.min_fps);
         if (o.stats) {
@@ -266,7 +320,7 @@ static int cmd_render(int argc, char **argv)
     }
 
     size_t npix = (size_t)o.cam.w * o.cam.h;
-    ms = calloc((size_t)o.frames * 5, sizeof *ms);
+    ms = calloc((size_t)o.frames * 6, sizeof *ms);
     rgba = malloc(npix * 4);
     depth = malloc(npix * sizeof *depth);
     steps = malloc(npix * sizeof *steps);
@@ -276,23 +330,34 @@ static int cmd_render(int argc, char **argv)
         goto done;
     }
     tb_frame_stats st = {0};
+    unsigned tiles_loaded = 0; /* over all frames: the first one loads the most */
     for (int f = 0; f < o.frames && !s; f++) {
         s = tb_renderer_frame(&r, &o.cam, &o.params, &st, &err);
+        tiles_loaded += st.tiles_loaded;
         ms[f] = st.frame_ms;
         ms[o.frames + f] = st.split_ms;
         ms[2 * o.frames + f] = st.raster_ms;
         ms[3 * o.frames + f] = st.raycast_ms;
         ms[4 * o.frames + f] = st.shade_ms;
+        ms[5 * o.frames + f] = st.shadow_ms;
     }
     if (s || (s = tb_renderer_read(&r, rgba, depth, steps, &err))) goto done;
 
     if (o.out && (s = tb_write_png_rgba(o.out, o.cam.w, o.cam.h, rgba, &err))) goto done;
     if (o.depth && (s = tb_write_tiff_float(o.depth, o.cam.w, o.cam.h, depth, &err))) goto done;
+    if (o.shadow) {
+        float *mask = malloc(npix * sizeof *mask);
+        s = !mask ? tb_fail(&err, TB_ENOMEM, "render: cannot allocate a %dx%d shadow mask", o.cam.w, o.cam.h)
+                  : tb_renderer_read_shadow(&r, mask, &err);
+        if (!s) s = tb_write_tiff_float(o.shadow, o.cam.w, o.cam.h, mask, &err);
+        free(mask);
+        if (s) goto done;
+    }
     if (o.steps) {
         tb_heatmap_steps(steps, npix, rgba);
         if ((s = tb_write_png_rgba(o.steps, o.cam.w, o.cam.h, rgba, &err))) goto done;
     }
-    if (o.frames > 1 && !o.stats) {
+    if (o.frames > 1 && !o.stats && !o.quiet) {
         /* medians sort their input: take the frame times last */
         double med = median(ms, o.frames);
         fprintf(stderr, "terrabox: %d frames, median %.2f ms per frame (%s, %s)\n", o.frames, med,
@@ -318,15 +383,19 @@ static int cmd_render(int argc, char **argv)
         printf(", \"dem_size\": \"%dx%d\", \"method\": \"%s\", \"tau\": %d, \"lod_factor\": %g, \"no_lod\": %s, "
                "\"march_step\": %g, \"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
                "\"hit_fraction\": %.6f, \"steps_mean\": %.3f, \"steps_max\": %u, \"frame_ms\": %.3f, "
-               "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"mipmap_ms\": %.3f, "
+               "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"shadow_ms\": %.3f, \"mipmap_ms\": %.3f, "
                "\"dem_mib\": %.1f, \"frame_mib\": %.1f, \"heights\": \"%s\", \"peak_rss_mib\": %.1f, \"voids_filled\": %zu, \"voids_left\": %zu, "
-               "\"fill_ms\": %.3f}\n",
+               "\"fill_ms\": %.3f, \"tile_pool\": %s, \"tiles_needed\": %u, \"tiles_resident\": %u, \"tiles_loaded\": %u, "
+               "\"tiles_loaded_last\": %u, \"tile_load_ms_last\": %.3f}\n",
                dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
                o.params.no_lod ? "true" : "false", o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.binned, st.split_passes,
                (double)hits / npix, sum / npix, smax, median(ms, o.frames), median(ms + o.frames, o.frames),
                median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames),
-               median(ms + 4 * o.frames, o.frames), r.mipmap_ms, dem_bytes / 1048576.0, frame_bytes / 1048576.0,
-               tb_terrain_format(&r.terrain), peak_rss_mib(), fill.filled, dem.nodata_count, fill.ms);
+               median(ms + 4 * o.frames, o.frames), median(ms + 5 * o.frames, o.frames), r.mipmap_ms,
+               dem_bytes / 1048576.0, frame_bytes / 1048576.0,
+               tb_terrain_format(&r.terrain), peak_rss_mib(), fill.filled, dem.nodata_count, fill.ms,
+               r.paged ? "true" : "false", st.tiles_needed, tb_tilepool_resident(&r.tiles), tiles_loaded, st.tiles_loaded,
+               st.tile_load_ms);
     }
 done:
     if (s) rc = fail(&err);
@@ -340,8 +409,34 @@ done:
     tb_dem_free(&dem);
     tb_texture_free(&texture);
     tb_path_free(&path);
+    tb_gpx_free(&gpx);
     free(ramp);
     return rc;
+}
+
+/* The world box (SCENE.md: x east, y north, sample (0, H-1) at the origin)
+ * and, for a geographic DEM, its corners in lon/lat through the mapping
+ * --eye-lonlat uses; a projected one's in map units. */
+static void print_world_box(const tb_dem *d)
+{
+    double xe = (d->width - 1) * d->sx, yn = (d->height - 1) * d->sy;
+    printf("world box: x 0 to %.10g, y 0 to %.10g (world units at the file's scales; sample row 0 is y %.10g)\n", xe,
+           yn, yn);
+    if (!d->has_origin) return;
+    if (d->geographic) {
+        tb_georef g;
+        tb_error err = {0};
+        tb_georef_from_dem(d, "", "info", d->sx, d->sy, 1, &g, &err);
+        double lon[4], lat[4];
+        const double cx[4] = {0, xe, 0, xe}, cy[4] = {0, 0, yn, yn};
+        for (int i = 0; i < 4; i++) tb_georef_to_lonlat(&g, cx[i], cy[i], &lon[i], &lat[i]);
+        printf("world box in lon/lat: (x 0, y 0) = lon %.10g, lat %.10g (south-west); (%.10g, %.10g) = lon %.10g, "
+               "lat %.10g (north-east); sample centres, degrees\n", lon[0], lat[0], xe, yn, lon[3], lat[3]);
+    } else {
+        printf("world box in map units: (x 0, y 0) = %.10g, %.10g (south-west); (%.10g, %.10g) = %.10g, %.10g "
+               "(north-east); sample centres\n", d->x0, d->y0 - (d->height - 1) * d->dy, xe, yn,
+               d->x0 + (d->width - 1) * d->dx, d->y0);
+    }
 }
 
 /* info on several DEMs or a directory: the mosaic's placement, from the headers. */
@@ -372,6 +467,9 @@ static int info_mosaic(char *const *dems, int n)
     printf("voids: %llu samples no tile covers\n", (unsigned long long)m.void_samples);
     printf("scale: sx %.6g, sy %.6g, sz %.6g (from the tiles%s)\n", m.sx, m.sy, m.sz,
            m.geographic ? ", east-west at the centre latitude" : "");
+    tb_dem head = {0};
+    tb_mosaic_describe(&m, &head);
+    print_world_box(&head);
     if (m.has_nodata) printf("nodata: %g\n", m.nodata);
     else printf("nodata: none\n");
     tb_mosaic_close(&m);
@@ -383,7 +481,9 @@ static int cmd_info(int argc, char **argv)
     if (argc == 2 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"))) {
         puts("usage: terrabox info [--loader auto|builtin|gdal] DEM\n       terrabox info DEM... | DIR\n\n"
              "Prints the DEM's size, sample type, scale and nodata value from its header,\n"
-             "without decoding the samples (--loader as for render). Several DEMs, or a\n"
+             "without decoding the samples (--loader as for render), and its world box\n"
+             "(SCENE.md) with the box's corners in lon/lat (geographic DEMs, the mapping\n"
+             "render --eye-lonlat uses) or map units (projected ones). Several DEMs, or a\n"
              "directory (its *.hgt, *.tif and *.tiff files), are described as the mosaic\n"
              "`render` makes of them: the tile count and size, the mosaic's size in samples,\n"
              "its extent, missing tiles and voids, scale.");
@@ -419,6 +519,7 @@ static int cmd_info(int argc, char **argv)
     printf("scale: sx %.6g, sy %.6g, sz %.6g (%s)\n", info.sx, info.sy, info.sz,
            info.scale_from_file ? "from the file"
            : "none in the file: render takes sx = sy = 1 and an sz from the relief, or --sx --sy --sz");
+    print_world_box(&info);
     if (info.bands > 1) printf("bands: %d (render one with --band N)\n", info.bands);
     if (info.has_nodata) printf("nodata: %g\n", info.nodata);
     else printf("nodata: none\n");

@@ -24,6 +24,8 @@ typedef struct tb_shade_opts {
                                   (tb_texture_fit has run for this DEM) */
     double fog;          /* > 0: world distance at which the terrain is half mixed
                             into the sky's colour; 0: no fog */
+    int shadows;         /* cast shadows: the direct light times the shadow
+                            stage's mask (host/stages/shadow.h) */
 } tb_shade_opts;
 
 typedef struct tb_shade {
@@ -41,6 +43,7 @@ typedef struct tb_shade {
     float tex_off; /* grid position of texel (0, 0)'s centre: 0 (per sample) or 0.5 (per cell) */
     int fog;
     float fog_k;   /* 1 / fog distance */
+    int shadows;   /* built with TB_SHADOWS: tb_shade_run takes the mask */
 } tb_shade;
 
 /* Builds the stage for terrain t with opts (NULL: the defaults): a ramp's
@@ -49,10 +52,11 @@ tb_status tb_shade_init(tb_cl *cl, tb_shade *sh, const tb_terrain *t, const tb_s
 
 /* Colours a w x h frame from depth (float, inf on a miss) and surf (three
  * planes of floats: the hit's height above zref and the gradient per grid
- * unit, raycast.h);
+ * unit, raycast.h); shadow: the shadow stage's mask when built with
+ * shadows, else unused (NULL);
  * frame: the view and the sun. Adds device time to *ms. */
 tb_status tb_shade_run(tb_cl *cl, tb_shade *sh, const tb_terrain *t, cl_mem frame, int w, int h, cl_mem depth,
-                       cl_mem surf, double *ms, tb_error *err);
+                       cl_mem surf, cl_mem shadow, double *ms, tb_error *err);
 
 void tb_shade_release(tb_shade *sh);
 
