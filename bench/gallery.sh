@@ -43,7 +43,8 @@ for e in "${entries[@]}"; do
     done
     off=$(median < "$tmp/off"); on=$(median < "$tmp/on")
     shown=${base//$data/..\/shared\/data}
-    awk -v n="$name" -v w="$what" -v b="$shown" -v o="$opt" -v f="$off" -v g="$on" 'BEGIN {
+    opt_shown=${opt//$data/..\/shared\/data}
+    awk -v n="$name" -v w="$what" -v b="$shown" -v o="$opt_shown" -v f="$off" -v g="$on" 'BEGIN {
         printf "| %s (`%s-off.png`, `%s-on.png`) | `terrabox render %s --size 640x360` **`%s`** | %.1f | %.1f | %.2f |\n",
                w, n, n, b, o, f, g, g / f }'
 done

@@ -621,8 +621,9 @@ static tb_status run_classify(micro *m, int k, double *dev, tb_error *err)
     cl_uint off_c = (cl_uint)mm->offset[kc];
     float zmin = m->r.terrain.zmin, area = (float)(p->lod_factor * p->tau * p->tau);
     size_t g = m->c_n;
-    tb_status s = tb_cl_args(m->r.split.k_classify, "split", err, 20, sizeof(cl_mem), &m->c_nodes, sizeof(cl_uint),
-                             &m->c_n, sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(cl_uint), &off_k, sizeof(int),
+    tb_status s = tb_cl_args(m->r.split.k_classify, "split", err, 21, sizeof(cl_mem), &m->c_nodes, sizeof(cl_uint),
+                             &m->c_n, sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(float), &m->r.terrain.zq,
+                             sizeof(cl_uint), &off_k, sizeof(int),
                              &mm->cw[k], sizeof(cl_uint), &off_c, sizeof(int), &mm->cw[kc], sizeof(int), &mm->ch[kc],
                              sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin, sizeof(cl_mem), &p->frame,
                              sizeof(int), &p->w, sizeof(int), &p->h, sizeof(float),

@@ -6,7 +6,10 @@
 # 16-bit), in turn, ROUNDS rounds of FRAMES frames each. A round's figure is
 # its median frame; the table gives the median over the rounds, the ratios
 # to the default (so 1.3 means 30% slower), the tiles the pool's last frame
-# read and the device bytes. The pool is warm after
+# read and the device bytes. Every render shades flat (`--shading flat`):
+# the smooth look reads the heights in one buffer, so a pool renders flat,
+# and the comparison must not charge in-core renders for smooth shading.
+# The pool is warm after
 # the first frame (a fixed camera loads nothing more), which is what the
 # issue's "warm pool within 1.3x of in-core" measures.
 #   usage: bench/tiles.sh [BUILD_DIR]   (env: TERRABOX_DATA, ROUNDS=3, FRAMES=5)
@@ -35,7 +38,8 @@ for v in "${view_names[@]}"; do
                 [ $mode = pool ] && extra="--tile-pool 1024"
                 [ $mode = float ] && extra="--heights float32"
                 # shellcheck disable=SC2086
-                "$build/terrabox" render "$dem" $scale ${view[$v]} $lod $extra --frames "$frames" --stats > "$tmp/$mode.json"
+                "$build/terrabox" render "$dem" $scale ${view[$v]} $lod $extra --shading flat --frames "$frames" --stats \
+                    > "$tmp/$mode.json"
                 field frame_ms < "$tmp/$mode.json" >> "$tmp/$mode"
                 echo "$v ${lod:-lod} $mode round $i: $(field frame_ms < "$tmp/$mode.json") ms" >&2
             done
