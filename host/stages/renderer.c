@@ -58,17 +58,16 @@ tb_status tb_renderer_init_with(tb_renderer *r, tb_cl *cl, const tb_dem *dem, do
     if (o->pool_bytes && (!shade || shade->shading == TB_SHADING_SMOOTH)) /* it reads the heights in one buffer */
         return tb_fail(err, TB_EUSAGE, "%s: smooth shading reads the heights in one buffer: flat shading with a tile pool",
                        STAGE);
-    tb_status s = tb_terrain_upload(cl, dem, sx, sy, sz, o->heights, &r->terrain, err);
+    /* With a pool, the mipmap is built from the heights in one buffer, which
+     * then goes: the frames read the pool, cut from the same encoded samples.
+     * (A source that never holds the whole DEM, a pyramid file, would build
+     * the mipmap from its tiles.) */
+    void *src = NULL;
+    tb_status s = tb_terrain_upload_keep(cl, dem, sx, sy, sz, o->heights, &r->terrain, o->pool_bytes ? &src : NULL, err);
     if (!s) s = tb_mipmap_build(cl, &r->terrain, 0, &r->mip, &r->mipmap_ms, err);
+    if (s) free(src);
     if (!s && o->pool_bytes) {
-        /* The mipmap is built from the heights in one buffer, which then goes:
-         * the frames read the pool. (A source that never holds the whole DEM,
-         * a pyramid file, would build the mipmap from its tiles.) */
-        void *src;
-        size_t bytes;
-        tb_terrain enc;
-        s = tb_terrain_encode(dem, sx, sy, sz, o->heights, &enc, &src, &bytes, err);
-        if (!s) s = tb_tilepool_init(cl, &r->terrain, src, r->mip.nlevels, o->pool_bytes, &r->tiles, err);
+        s = tb_tilepool_init(cl, &r->terrain, src, r->mip.nlevels, o->pool_bytes, &r->tiles, err);
         if (!s) {
             r->paged = 1;
             tb_terrain_release(&r->terrain);

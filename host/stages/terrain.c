@@ -70,8 +70,10 @@ static int fits_int16(const tb_dem *dem, double *hmin, double *hmax)
     return integral && lo <= hi && hi - lo <= 65534;
 }
 
-tb_status tb_terrain_encode(const tb_dem *dem, double sx, double sy, double sz, tb_heights heights, tb_terrain *t,
-                            void **samples, size_t *nbytes, tb_error *err)
+/* The samples as tb_terrain_upload stores them (malloc'd, in *samples, of
+ * *nbytes), and every field of t but the buffer z. */
+static tb_status tb_terrain_encode(const tb_dem *dem, double sx, double sy, double sz, tb_heights heights, tb_terrain *t,
+                                   void **samples, size_t *nbytes, tb_error *err)
 {
     memset(t, 0, sizeof *t);
     *samples = NULL;
@@ -138,6 +140,12 @@ tb_status tb_terrain_encode(const tb_dem *dem, double sx, double sy, double sz, 
 tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, tb_heights heights,
                             tb_terrain *t, tb_error *err)
 {
+    return tb_terrain_upload_keep(cl, dem, sx, sy, sz, heights, t, NULL, err);
+}
+
+tb_status tb_terrain_upload_keep(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, tb_heights heights,
+                                 tb_terrain *t, void **keep, tb_error *err)
+{
     void *buf;
     size_t bytes;
     tb_status s = tb_terrain_encode(dem, sx, sy, sz, heights, t, &buf, &bytes, err);
@@ -151,7 +159,8 @@ tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, 
                     dem->width, dem->height, bytes >> 20, cl->device_name,
                     (unsigned long long)(cl->max_alloc >> 20), (unsigned long long)(cl->global_mem >> 20));
     if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, buf, &t->z, "terrain", err);
-    free(buf);
+    if (keep && !s) *keep = buf;
+    else free(buf);
     return s;
 }
 

@@ -33,10 +33,10 @@ typedef struct tb_terrain {
  * device's max allocation or memory. */
 tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, tb_heights heights,
                             tb_terrain *t, tb_error *err);
-/* The samples as tb_terrain_upload stores them (malloc'd, in *samples, of
- * *nbytes), and every field of t but the buffer z. */
-tb_status tb_terrain_encode(const tb_dem *dem, double sx, double sy, double sz, tb_heights heights, tb_terrain *t,
-                            void **samples, size_t *nbytes, tb_error *err);
+/* tb_terrain_upload that also hands back (in *keep, malloc'd, on success)
+ * the samples as it stored them, for a tile pool to cut its tiles from. */
+tb_status tb_terrain_upload_keep(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, tb_heights heights,
+                                 tb_terrain *t, void **keep, tb_error *err);
 /* zmin and zmax as the kernels take them: 0 for an all-void terrain (NaN
  * bounds), where no ray can hit anything anyway. */
 void tb_terrain_zrange(const tb_terrain *t, float *zmin, float *zmax);

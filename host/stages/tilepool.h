@@ -28,7 +28,7 @@
 
 typedef struct tb_tilepool {
     int W, H, z16;
-    const void *src;        /* the encoded level-0 samples, row v = 0 south (tb_terrain_encode), owned */
+    const void *src;        /* the encoded level-0 samples, row v = 0 south (tb_terrain_upload_keep), owned */
     int nlevels;
     int cells_w[TB_TILE_MAX_LEVELS], cells_h[TB_TILE_MAX_LEVELS];
     int tiles_w[TB_TILE_MAX_LEVELS], tiles_h[TB_TILE_MAX_LEVELS];
