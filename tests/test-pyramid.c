@@ -68,12 +68,76 @@ static int ref_side(int n, int m)
     return k + 1;
 }
 
+/* Sample (x, y) of level m in grid order: column x, row y counted from the
+ * DEM's south row (d holds row 0 north). */
 static float ref_sample(const tb_dem *d, int m, int x, int y)
 {
     int64_t sx = (int64_t)x << m, sy = (int64_t)y << m;
     if (sx > d->width - 1) sx = d->width - 1;
     if (sy > d->height - 1) sy = d->height - 1;
-    return d->h[(size_t)sy * d->width + sx];
+    return d->h[(size_t)(d->height - 1 - sy) * d->width + sx];
+}
+
+static int cmp_float(const void *a, const void *b)
+{
+    float x = *(const float *)a, y = *(const float *)b;
+    return (x > y) - (x < y);
+}
+
+/* The max mipmap p stores against brute force over d's samples (node (k, i, j)
+ * covers grid columns i 2^k .. min((i+1) 2^k, W-1), rows likewise), and the
+ * median and integer flag against the rule terrain.c states. */
+static void check_mip_and_median(tb_pyramid *p, const tb_dem *d)
+{
+    tb_error err = {0};
+    int W = d->width, H = d->height;
+    int levels = 0, cw = W - 1, ch = H - 1;
+    if (W >= 2 && H >= 2)
+        for (;;) {
+            CHECK_INT_EQ(p->mip_cw[levels], cw);
+            CHECK_INT_EQ(p->mip_ch[levels], ch);
+            levels++;
+            if (cw == 1 && ch == 1) break;
+            cw = (cw + 1) / 2;
+            ch = (ch + 1) / 2;
+        }
+    CHECK_INT_EQ(p->mip_levels, levels);
+    CHECK_INT_EQ(p->mip_first, levels ? (levels - 1 < 2 ? levels - 1 : 2) : 0);
+    for (int k = p->mip_first; k < p->mip_levels; k++) {
+        const float *v;
+        CHECK_INT_EQ(tb_pyramid_mip_get(p, k, &v, &err), TB_OK);
+        for (int j = 0; j < p->mip_ch[k]; j++)
+            for (int i = 0; i < p->mip_cw[k]; i++) {
+                float want = -INFINITY;
+                for (int64_t y = (int64_t)j << k; y <= ((int64_t)(j + 1) << k) && y <= H - 1; y++)
+                    for (int64_t x = (int64_t)i << k; x <= ((int64_t)(i + 1) << k) && x <= W - 1; x++) {
+                        float s = d->h[(size_t)(H - 1 - y) * W + x];
+                        if (!isnan(s) && s > want) want = s;
+                    }
+                if (v[(size_t)j * p->mip_cw[k] + i] != want) {
+                    fprintf(stderr, "mipmap level %d node (%d, %d): %g, want %g\n", k, i, j,
+                            v[(size_t)j * p->mip_cw[k] + i], want);
+                    exit(1);
+                }
+            }
+    }
+    if (p->mip_levels) CHECK_INT_EQ(tb_pyramid_mip_get(p, p->mip_first - 1, &(const float *){0}, &err), TB_EUSAGE);
+    size_t n = (size_t)W * H, stride = n > (1u << 20) ? n / (1u << 20) : 1, m = 0;
+    float *pick = malloc(sizeof *pick * (n / stride + 1));
+    CHECK(pick);
+    int integral = 1;
+    float first = NAN;
+    for (size_t i = 0; i < n; i++) {
+        if (isnan(d->h[i])) continue;
+        if (isnan(first)) first = d->h[i];
+        if (d->h[i] != floorf(d->h[i])) integral = 0;
+        if (i % stride == 0) pick[m++] = d->h[i];
+    }
+    qsort(pick, m, sizeof *pick, cmp_float);
+    double want = m ? pick[(m - 1) / 2] : isnan(first) ? 0 : first;
+    free(pick);
+    CHECK(p->median == want);
+    CHECK_INT_EQ(p->integral, integral);
 }
 
 /* Every level of p against the subsampled DEM d: sides, windows, tiles (their
@@ -168,11 +232,12 @@ static void check_against(tb_pyramid *p, const tb_dem *d, int t)
     CHECK(same_sample(p->meta.min, d->min) && same_sample(p->meta.max, d->max));
     CHECK_INT_EQ(p->meta.nodata_count, d->nodata_count);
     tb_dem_free(&l0);
+    check_mip_and_median(p, d);
 }
 
 /* A w x h DEM of scattered values (a few exactly equal), voids where
  * void_every divides the index (0: none). */
-static void synth_dem(tb_dem *d, int w, int h, int void_every)
+static void synth_dem_as(tb_dem *d, int w, int h, int void_every, int integral)
 {
     tb_error err = {0};
     memset(d, 0, sizeof *d);
@@ -180,7 +245,7 @@ static void synth_dem(tb_dem *d, int w, int h, int void_every)
     uint32_t s = 12345u + (uint32_t)w * 31u + (uint32_t)h;
     for (size_t i = 0; i < (size_t)w * h; i++) {
         s = s * 1664525u + 1013904223u;
-        d->h[i] = (float)((int)(s >> 20) - 2048) * 0.25f;
+        d->h[i] = (float)((int)(s >> 20) - 2048) * (integral ? 1.0f : 0.25f);
         if (void_every && i % (size_t)void_every == 0) d->h[i] = NAN;
     }
     d->sx = 30.5;
@@ -188,6 +253,11 @@ static void synth_dem(tb_dem *d, int w, int h, int void_every)
     d->sz = 0.1;
     snprintf(d->format, sizeof d->format, "synthetic");
     tb_dem_update_stats(d);
+}
+
+static void synth_dem(tb_dem *d, int w, int h, int void_every)
+{
+    synth_dem_as(d, w, h, void_every, 0);
 }
 
 static void build_dem(const tb_dem *d, const char *path, int t, tb_pyramid_build_stats *stats)
@@ -203,15 +273,19 @@ static void build_dem(const tb_dem *d, const char *path, int t, tb_pyramid_build
 
 static void test_synthetic(void)
 {
-    static const struct { int w, h, t, void_every; } cases[] = {
-        {1, 1, 256, 0}, {2, 2, 256, 0}, {257, 257, 256, 0}, {258, 257, 256, 5}, {300, 77, 256, 7},
-        {100, 50, 16, 3}, {100, 50, 16, 0}, {33, 17, 16, 0}, {5, 3, 1, 2}, {4, 4, 2, 1}, {1, 70, 4, 0},
+    /* Odd and even sides, one tile and many, voids, a DEM of voids only (4 x
+     * 4, every sample), integer heights, and over 2^20 samples (the median's
+     * stride > 1). */
+    static const struct { int w, h, t, void_every, integral; } cases[] = {
+        {1, 1, 256, 0, 0}, {2, 2, 256, 0, 0}, {257, 257, 256, 0, 1}, {258, 257, 256, 5, 0}, {300, 77, 256, 7, 1},
+        {100, 50, 16, 3, 0}, {100, 50, 16, 0, 0}, {33, 17, 16, 0, 0}, {5, 3, 1, 2, 0}, {4, 4, 2, 1, 0},
+        {1, 70, 4, 0, 0}, {1100, 1001, 256, 11, 1},
     };
     char path[128];
     snprintf(path, sizeof path, "%s/synth.tbpyr", tmpdir);
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         tb_dem d;
-        synth_dem(&d, cases[i].w, cases[i].h, cases[i].void_every);
+        synth_dem_as(&d, cases[i].w, cases[i].h, cases[i].void_every, cases[i].integral);
         tb_pyramid_build_stats bs;
         build_dem(&d, path, cases[i].t, &bs);
         tb_pyramid p;
@@ -243,9 +317,9 @@ static void test_synthetic(void)
     CHECK(p.levels[3].width == 14 && p.levels[3].height == 8);
     float v;
     CHECK_INT_EQ(tb_pyramid_read_window(&p, 2, 25, 13, 1, 1, &v, &err), TB_OK);
-    CHECK(v == d.h[49 * 100 + 99]);
+    CHECK(v == d.h[0 * 100 + 99]); /* grid row 49, the DEM's north row */
     CHECK_INT_EQ(tb_pyramid_read_window(&p, 2, 24, 12, 1, 1, &v, &err), TB_OK);
-    CHECK(v == d.h[48 * 100 + 96]);
+    CHECK(v == d.h[1 * 100 + 96]); /* grid row 48 */
     tb_pyramid_close(&p);
     tb_dem_free(&d);
     printf("synthetic DEMs: every level, tile, max and min as subsampled here\n");
@@ -306,14 +380,20 @@ static void test_mosaic_source(void)
     CHECK_INT_EQ(st, TB_OK);
     /* Bands of T + 1 rows, one per level (their widths halving), a buffer of
      * (levels - 2) T source rows, and one tile record: (T+1) W levels floats
-     * and a record at most, far below the whole raster. */
+     * and a record at most, far below the whole raster; then a row per max
+     * mipmap level (at most 2 W / 4 floats in all, from level 2) and a
+     * little-endian copy of the first, and the median's samples, which are
+     * every sample of a raster under 2^20 samples, 2^20 + 1 floats (4 MiB)
+     * at most of any larger one. */
     CHECK_INT_EQ(bs.levels, 6); /* 193 x 129 .. 7 x 5 */
+    size_t n = (size_t)m.width * m.height, med = sizeof(float) * (n / (n > (1u << 20) ? n / (1u << 20) : 1) + 1);
+    size_t mip = sizeof(float) * (size_t)(m.width - 1) / 4 * 2 + 8 * (size_t)((m.width - 1 + 3) / 4) + 64;
     size_t bound = (size_t)(t + 1) * m.width * sizeof(float) * bs.levels + 16 + sizeof(float) * (t + 1) * (t + 1) + 64;
-    printf("mosaic %d x %d, T %d: builder buffers %zu bytes (bound %zu, raster %zu)\n", m.width, m.height, t,
-           bs.buffer_bytes, bound, (size_t)m.width * m.height * sizeof(float));
-    CHECK(bs.buffer_bytes > 0);
-    CHECK_LE(bs.buffer_bytes, bound);
-    CHECK_LE(bs.buffer_bytes, (size_t)m.width * m.height * sizeof(float) / 2);
+    printf("mosaic %d x %d, T %d: builder buffers %zu bytes (bound %zu + mipmap rows %zu + median %zu, raster %zu)\n",
+           m.width, m.height, t, bs.buffer_bytes, bound, mip, med, n * sizeof(float));
+    CHECK(bs.buffer_bytes > med);
+    CHECK_LE(bs.buffer_bytes, bound + mip + med);
+    CHECK_LE(bs.buffer_bytes - med, n * sizeof(float) / 2);
 
     tb_pyramid p;
     CHECK_INT_EQ(tb_pyramid_open(path, &p, &err), TB_OK);
@@ -433,11 +513,27 @@ static void test_corruption(void)
         f[i] ^= 0x40;
     }
     /* A wrong version, with a checksum that matches. */
-    set_le32(f + 8, 2);
+    set_le32(f + 8, 3);
     fix_checksum(f);
     tb_test_write_bytes(bad, f, n);
-    expect_bad(bad, "format version 2");
-    set_le32(f + 8, 1);
+    expect_bad(bad, "format version 3");
+    set_le32(f + 8, 1); /* the first format, before grid order and the mipmap */
+    fix_checksum(f);
+    tb_test_write_bytes(bad, f, n);
+    expect_bad(bad, "format version 1");
+    set_le32(f + 8, 2);
+    /* The max mipmap's place or levels moved, with a checksum that matches. */
+    uint64_t mip_at = le64(f + 224);
+    set_le64(f + 224, mip_at + 64);
+    fix_checksum(f);
+    tb_test_write_bytes(bad, f, n);
+    expect_bad(bad, "max mipmap");
+    set_le64(f + 224, mip_at);
+    set_le32(f + 216, 1);
+    fix_checksum(f);
+    tb_test_write_bytes(bad, f, n);
+    expect_bad(bad, "max mipmap");
+    set_le32(f + 216, 2);
     /* A tile offset beyond the file. */
     uint64_t off = le64(f + dir + 8);
     set_le64(f + dir + 8, n + 4096);
@@ -464,6 +560,39 @@ static void test_corruption(void)
     tb_error err = {0};
     CHECK_INT_EQ(tb_pyramid_open(bad, &p, &err), TB_OK); /* the fix-ups restore it */
     tb_pyramid_close(&p);
+    /* A max mipmap level: a flipped byte (checked at first use), and a NaN
+     * whose checksum matches (the split's bounds would break on it). */
+    {
+        CHECK_INT_EQ(tb_pyramid_open(good, &p, &err), TB_OK);
+        uint64_t lvl = mip_at + p.mip_off[3];
+        tb_pyramid_close(&p);
+        f[lvl + 8 + 5] ^= 0x10;
+        tb_test_write_bytes(bad, f, n);
+        f[lvl + 8 + 5] ^= 0x10;
+        const float *v;
+        CHECK_INT_EQ(tb_pyramid_open(bad, &p, &err), TB_OK);
+        CHECK_INT_EQ(tb_pyramid_mip_get(&p, 2, &v, &err), TB_OK);
+        CHECK_INT_EQ(tb_pyramid_mip_get(&p, 3, &v, &err), TB_EFORMAT);
+        CHECK(strstr(err.msg, bad) && strstr(err.msg, "corrupt"));
+        tb_pyramid_close(&p);
+        unsigned char keep[4];
+        memcpy(keep, f + lvl + 8, 4);
+        uint32_t old_sum = le32(f + lvl);
+        set_le32(f + lvl + 8, 0x7fc00000u); /* NaN */
+        uint32_t sum = 2166136261u;
+        CHECK_INT_EQ(tb_pyramid_open(good, &p, &err), TB_OK);
+        size_t nodes = (size_t)p.mip_cw[3] * p.mip_ch[3];
+        tb_pyramid_close(&p);
+        for (size_t i = 0; i < nodes; i++) sum = (sum ^ le32(f + lvl + 8 + 4 * i)) * 16777619u;
+        set_le32(f + lvl, sum);
+        tb_test_write_bytes(bad, f, n);
+        CHECK_INT_EQ(tb_pyramid_open(bad, &p, &err), TB_OK);
+        CHECK_INT_EQ(tb_pyramid_mip_get(&p, 3, &v, &err), TB_EFORMAT);
+        CHECK(strstr(err.msg, bad) && strstr(err.msg, "nan"));
+        tb_pyramid_close(&p);
+        memcpy(f + lvl + 8, keep, 4);
+        set_le32(f + lvl, old_sum);
+    }
     /* Tile data: opening succeeds (tiles are checked when first used), the
      * flipped tile is TB_EFORMAT naming the file, its neighbours are fine. */
     uint64_t t1 = le64(f + dir + 8); /* level 0, tile (1, 0) */
@@ -568,7 +697,7 @@ static int test_real_california(void)
     printf("california: built in %.2f s, %.1f M samples/s, %llu bytes (%.1f MiB), %d levels, %llu tiles, "
            "buffers %.1f MiB\n", bs.seconds, bs.samples / bs.seconds / 1e6, (unsigned long long)bs.file_bytes,
            bs.file_bytes / 1048576.0, bs.levels, (unsigned long long)bs.tiles, bs.buffer_bytes / 1048576.0);
-    CHECK_LE(bs.buffer_bytes, (size_t)257 * 10801 * 4 * 7 + 300000);
+    CHECK_LE(bs.buffer_bytes, (size_t)257 * 10801 * 4 * 7 + 300000 + 4 * ((1u << 20) + 2)); /* and the median's samples */
     double t0 = now_s();
     tb_pyramid p;
     CHECK_INT_EQ(tb_pyramid_open(path, &p, &err), TB_OK);

@@ -286,3 +286,34 @@ tb_status tb_dem_loader_parse(const char *name, tb_dem_loader *loader, tb_error 
         }
     return tb_fail(err, TB_EUSAGE, "--loader: '%s' is not auto, builtin or gdal", name);
 }
+
+size_t tb_dem_median_stride(size_t n)
+{
+    return n > (1u << 20) ? n / (1u << 20) : 1;
+}
+
+/* Hoare's selection. */
+float tb_dem_select_kth(float *v, size_t n, size_t k)
+{
+    size_t lo = 0, hi = n - 1;
+    while (lo < hi) {
+        float pivot = v[lo + (hi - lo) / 2];
+        size_t i = lo, j = hi;
+        while (i <= j) {
+            while (v[i] < pivot) i++;
+            while (v[j] > pivot) j--;
+            if (i <= j) {
+                float t = v[i];
+                v[i] = v[j];
+                v[j] = t;
+                i++;
+                if (j == 0) break;
+                j--;
+            }
+        }
+        if (k <= j) hi = j;
+        else if (k >= i) lo = i;
+        else break;
+    }
+    return v[k];
+}

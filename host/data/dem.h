@@ -81,6 +81,15 @@ void tb_dem_update_stats(tb_dem *dem);
 
 void tb_dem_free(tb_dem *dem);
 
+/* The median of a raster's heights as the terrain takes it (terrain.c):
+ * of its samples at flat indices 0, stride, 2 stride, ... (row-major, row 0
+ * north) that are not nodata, stride tb_dem_median_stride(width * height),
+ * so at most 2^20 of them; a pyramid's builder takes the same ones while it
+ * streams (pyramid.c), so both give the same median. */
+size_t tb_dem_median_stride(size_t n);
+/* The k-th smallest of v[0..n) (v is reordered); n >= 1, k < n. */
+float tb_dem_select_kth(float *v, size_t n, size_t k);
+
 /* Checks width x height against TB_DEM_MAX_SIDE and TB_DEM_MAX_SAMPLES
  * (TB_ELIMIT, or TB_EFORMAT for a side < 1) without allocating, so header-only
  * readers reject the same sizes tb_dem_alloc does. */

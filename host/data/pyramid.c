@@ -1,5 +1,6 @@
 /* Tile pyramids on disk: the streaming builder, the checked reader, the cache path. */
 #define _XOPEN_SOURCE 700 /* realpath, mkstemp */
+#define _DEFAULT_SOURCE  /* madvise (posix_madvise ignores DONTNEED on glibc) */
 
 #include "pyramid.h"
 
@@ -21,9 +22,12 @@ enum {
     H_MAGIC = 0, H_VERSION = 8, H_TILE = 12, H_WIDTH = 16, H_HEIGHT = 20, H_LEVELS = 24, H_NFILES = 28,
     H_NTILES = 32, H_DIR = 40, H_DATA = 48, H_FILE_SIZE = 56, H_RECORD = 64, H_SX = 72, H_SY = 80, H_SZ = 88,
     H_FLAGS = 96, H_CHECKSUM = 100, H_NODATA = 104, H_X0 = 112, H_Y0 = 120, H_DX = 128, H_DY = 136,
-    H_NODATA_COUNT = 144, H_MIN = 152, H_MAX = 156, H_FORMAT = 160, H_SAMPLE_TYPE = 192, H_BYTES = 256
+    H_NODATA_COUNT = 144, H_MIN = 152, H_MAX = 156, H_FORMAT = 160, H_SAMPLE_TYPE = 192, H_MEDIAN = 208,
+    H_MIP_FIRST = 216, H_MIP_LEVELS = 220, H_MIP_DATA = 224, H_BYTES = 256
 };
-enum { F_NODATA = 1, F_ORIGIN = 2, F_GEOGRAPHIC = 4, F_SCALE_FROM_FILE = 8, F_ALL = 15 };
+enum { F_NODATA = 1, F_ORIGIN = 2, F_GEOGRAPHIC = 4, F_SCALE_FROM_FILE = 8, F_INTEGRAL = 16, F_ALL = 31 };
+/* A max-mipmap level record: checksum, zero, then cw x ch f32; padded to RECORD_ALIGN. */
+enum { M_CHECKSUM = 0, M_VALUES = 8 };
 /* A tile record: checksum, zero, max, min, then (T+1)^2 samples; padded to RECORD_ALIGN. */
 enum { R_CHECKSUM = 0, R_MAX = 8, R_MIN = 12, R_SAMPLES = 16, RECORD_ALIGN = 64 };
 #define DATA_ALIGN 4096 /* tile data starts on a page: a later pager maps or reads whole pages */
@@ -139,6 +143,32 @@ static int plan_levels(int w, int h, int t, tb_pyramid_level *lv, uint64_t *ntil
     }
     *ntiles = total;
     return m + 1;
+}
+
+/* The max mipmap's levels (tb_mipmap's: level k has ceil(cw0 / 2^k) x
+ * ceil(ch0 / 2^k) nodes, up to the 1 x 1 root), those from mip_first stored;
+ * offsets from the start of the mipmap's section. Returns its bytes. */
+static uint64_t plan_mip(int w, int h, tb_pyramid *p)
+{
+    p->mip_levels = p->mip_first = 0;
+    if (w < 2 || h < 2) return 0; /* no cells */
+    int cw = w - 1, ch = h - 1;
+    for (int k = 0;; k++) {
+        p->mip_cw[k] = cw;
+        p->mip_ch[k] = ch;
+        p->mip_levels = k + 1;
+        if (cw == 1 && ch == 1) break;
+        cw = (cw + 1) / 2;
+        ch = (ch + 1) / 2;
+    }
+    p->mip_first = p->mip_levels - 1 < TB_PYRAMID_MIP_FIRST ? p->mip_levels - 1 : TB_PYRAMID_MIP_FIRST;
+    uint64_t at = 0;
+    for (int k = p->mip_first; k < p->mip_levels; k++) {
+        p->mip_off[k] = at;
+        uint64_t n = M_VALUES + 4 * (uint64_t)p->mip_cw[k] * p->mip_ch[k];
+        at += (n + RECORD_ALIGN - 1) / RECORD_ALIGN * RECORD_ALIGN;
+    }
+    return at;
 }
 
 static uint64_t record_bytes(int t)
@@ -285,7 +315,8 @@ void tb_pyramid_source_free(tb_pyramid_source *src)
  * a level holds the band of its current tile row (T + 1 rows, sharing its
  * first with the band above). Row r of level m is also row (r + 1) / 2 of
  * level m + 1 when r is even or the last (pyramid.h's rule), its columns
- * min(2x, n_m - 1). A band is written as tiles when its last row arrives. */
+ * min(2x, n_m - 1). A band is written as tiles when its last row arrives.
+ * Rows are grid rows (0 south): the source is read bottom-up. */
 
 typedef struct build_level {
     float *band;         /* (T+1) x width */
@@ -299,11 +330,26 @@ typedef struct builder {
     int t, nlevels;
     tb_pyramid_level lv[TB_PYRAMID_MAX_LEVELS];
     build_level bl[TB_PYRAMID_MAX_LEVELS];
-    uint64_t ntiles, record, data_offset, dir_offset;
+    uint64_t ntiles, record, data_offset, dir_offset, mip_bytes;
     unsigned char *rec;  /* one tile record */
     size_t buffer_bytes;
     float min, max;      /* level 0 */
     uint64_t nodata_count;
+    int integral;        /* every non-NaN sample so far is an integer */
+    /* The median's samples (tb_dem_median_stride's), and the first finite
+     * sample in row-major order (north first) for when none of them is. */
+    float *med;
+    size_t nmed, med_stride;
+    uint64_t first_finite_at;
+    float first_finite;
+    /* The max mipmap (levels mip.mip_first ..), a row per level being
+     * accumulated, written to mip_data as each row completes. */
+    tb_pyramid mip;
+    uint64_t mip_data;
+    float *macc[TB_PYRAMID_MAX_LEVELS], *mrow;
+    unsigned char *mle;  /* a row of level mip_first, little-endian */
+    int mj[TB_PYRAMID_MAX_LEVELS];
+    uint32_t msum[TB_PYRAMID_MAX_LEVELS];
 } builder;
 
 static uint64_t tile_offset(const builder *b, int m, int tx, int ty)
@@ -386,6 +432,97 @@ static tb_status row_arrived(builder *b, int m, int r, tb_error *err)
     return TB_OK;
 }
 
+/* Row mj[k] of mipmap level k is complete: write it, fold it into level
+ * k + 1's row (a node's max is its children's), and start the next. */
+static tb_status mip_emit(builder *b, int k, tb_error *err)
+{
+    const tb_pyramid *mp = &b->mip;
+    int cw = mp->mip_cw[k], j = b->mj[k];
+    float *acc = b->macc[k];
+    unsigned char *le = b->mle;
+    for (int i = 0; i < cw; i++) put_f32(le + 4 * (size_t)i, acc[i]);
+    for (int i = 0; i < cw; i++) b->msum[k] = (b->msum[k] ^ get_u32(le + 4 * (size_t)i)) * 16777619u;
+    tb_status st = write_at(b, le, 4 * (size_t)cw,
+                            b->mip_data + mp->mip_off[k] + M_VALUES + 4 * (uint64_t)j * cw, err);
+    if (st != TB_OK) return st;
+    if (k + 1 < mp->mip_levels) {
+        float *up = b->macc[k + 1];
+        for (int i = 0; i < mp->mip_cw[k + 1]; i++) {
+            float a = acc[2 * i], c = acc[2 * i + 1 < cw ? 2 * i + 1 : cw - 1];
+            if (a > up[i]) up[i] = a; /* NaN never: -inf marks a void node */
+            if (c > up[i]) up[i] = c;
+        }
+    }
+    for (int i = 0; i < cw; i++) acc[i] = -INFINITY;
+    b->mj[k]++;
+    if (k + 1 < mp->mip_levels && (j % 2 == 1 || j == mp->mip_ch[k] - 1)) return mip_emit(b, k + 1, err);
+    return TB_OK;
+}
+
+/* Level-0 grid row r into the first stored level: node (i, j) of level f
+ * holds the samples of columns i 2^f .. min((i+1) 2^f, cw0) and rows
+ * j 2^f .. min((j+1) 2^f, ch0), so a row on a multiple of 2^f belongs to
+ * two node rows (mip_base in kernels/mipmap.cl). */
+static tb_status mip_row_arrived(builder *b, int r, const float *row, tb_error *err)
+{
+    const tb_pyramid *mp = &b->mip;
+    if (!mp->mip_levels) return TB_OK;
+    int f = mp->mip_first, s = 1 << f, cw0 = b->src->width - 1, ch0 = b->src->height - 1, cw = mp->mip_cw[f];
+    float *rm = b->mrow, *acc = b->macc[f];
+    for (int i = 0; i < cw; i++) {
+        int x0 = i * s, x1 = x0 + s < cw0 ? x0 + s : cw0;
+        float m = -INFINITY;
+        for (int x = x0; x <= x1; x++)
+            if (row[x] > m) m = row[x]; /* NaN compares false */
+        rm[i] = m;
+    }
+    tb_status st = TB_OK;
+    if (r % s == 0 && r > 0) { /* the last row of node row r / s - 1 */
+        for (int i = 0; i < cw; i++)
+            if (rm[i] > acc[i]) acc[i] = rm[i];
+        st = mip_emit(b, f, err);
+    }
+    if (st == TB_OK && (r >> f) < mp->mip_ch[f]) {
+        for (int i = 0; i < cw; i++)
+            if (rm[i] > acc[i]) acc[i] = rm[i];
+        if (r == ch0) st = mip_emit(b, f, err); /* ch0 not a multiple of 2^f: a narrower last row */
+    }
+    return st;
+}
+
+/* The level records' checksums, once every row is written. */
+static tb_status mip_finish(builder *b, tb_error *err)
+{
+    for (int k = b->mip.mip_first; k < b->mip.mip_levels; k++) {
+        unsigned char h[8] = {0};
+        put_u32(h + M_CHECKSUM, b->msum[k]);
+        tb_status st = write_at(b, h, 8, b->mip_data + b->mip.mip_off[k], err);
+        if (st != TB_OK) return st;
+    }
+    /* The last record's padding, never written, is part of the file. */
+    if (ftruncate(b->fd, (off_t)(b->mip_data + b->mip_bytes)) != 0)
+        return tb_fail(err, TB_EIO, "%s: cannot set its size: %s", b->out, strerror(errno));
+    return TB_OK;
+}
+
+/* A source row y (north first) for the median: the strided flat indices in it. */
+static void median_row(builder *b, int y, const float *row)
+{
+    int w = b->src->width;
+    uint64_t base = (uint64_t)y * w, stride = b->med_stride;
+    for (uint64_t i = (base + stride - 1) / stride * stride; i < base + (uint64_t)w; i += stride)
+        if (!isnan(row[i - base])) b->med[b->nmed++] = row[i - base];
+    if (b->first_finite_at > base)
+        for (int x = 0; x < w; x++)
+            if (!isnan(row[x])) {
+                if (base + (uint64_t)x < b->first_finite_at) {
+                    b->first_finite_at = base + (uint64_t)x;
+                    b->first_finite = row[x];
+                }
+                break;
+            }
+}
+
 /* Header, sources and directory in one buffer of data_offset bytes. */
 static tb_status write_header(builder *b, tb_error *err)
 {
@@ -403,13 +540,20 @@ static tb_status write_header(builder *b, tb_error *err)
     put_u64(h + H_NTILES, b->ntiles);
     put_u64(h + H_DIR, b->dir_offset);
     put_u64(h + H_DATA, b->data_offset);
-    put_u64(h + H_FILE_SIZE, b->data_offset + b->ntiles * b->record);
+    put_u64(h + H_FILE_SIZE, b->mip_data + b->mip_bytes);
     put_u64(h + H_RECORD, b->record);
     put_f64(h + H_SX, d->sx);
     put_f64(h + H_SY, d->sy);
     put_f64(h + H_SZ, d->sz);
     put_u32(h + H_FLAGS, (d->has_nodata ? F_NODATA : 0) | (d->has_origin ? F_ORIGIN : 0) |
-                         (d->geographic ? F_GEOGRAPHIC : 0) | (d->scale_from_file ? F_SCALE_FROM_FILE : 0));
+                         (d->geographic ? F_GEOGRAPHIC : 0) | (d->scale_from_file ? F_SCALE_FROM_FILE : 0) |
+                         (b->integral ? F_INTEGRAL : 0));
+    double median = b->nmed ? tb_dem_select_kth(b->med, b->nmed, (b->nmed - 1) / 2)
+                    : b->first_finite_at != UINT64_MAX ? b->first_finite : 0;
+    put_f64(h + H_MEDIAN, median);
+    put_u32(h + H_MIP_FIRST, (uint32_t)b->mip.mip_first);
+    put_u32(h + H_MIP_LEVELS, (uint32_t)b->mip.mip_levels);
+    put_u64(h + H_MIP_DATA, b->mip_data);
     put_f64(h + H_NODATA, d->has_nodata ? d->nodata : 0);
     put_f64(h + H_X0, d->x0);
     put_f64(h + H_Y0, d->y0);
@@ -454,47 +598,64 @@ static tb_status build(builder *b, FILE *progress, tb_error *err)
     b->rec = malloc(b->record);
     if (!b->rec) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a tile", b->out);
     b->buffer_bytes += b->record;
+    const tb_pyramid *mp = &b->mip;
+    for (int k = mp->mip_first; k < mp->mip_levels; k++) {
+        b->macc[k] = malloc(sizeof(float) * (size_t)mp->mip_cw[k]);
+        if (!b->macc[k]) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a mipmap row", b->out);
+        for (int i = 0; i < mp->mip_cw[k]; i++) b->macc[k][i] = -INFINITY;
+        b->msum[k] = FNV_INIT;
+        b->buffer_bytes += sizeof(float) * (size_t)mp->mip_cw[k];
+    }
+    if (mp->mip_levels) {
+        size_t n = (size_t)mp->mip_cw[mp->mip_first];
+        b->mrow = malloc(sizeof(float) * n);
+        b->mle = malloc(4 * n);
+        if (!b->mrow || !b->mle) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a mipmap row", b->out);
+        b->buffer_bytes += 8 * n;
+    }
+    uint64_t n_all = (uint64_t)w * hgt;
+    b->med_stride = tb_dem_median_stride((size_t)n_all);
+    b->med = malloc(sizeof(float) * (size_t)(n_all / b->med_stride + 1));
+    if (!b->med) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate the median's samples", b->out);
+    b->buffer_bytes += sizeof(float) * (size_t)(n_all / b->med_stride + 1);
+    b->first_finite_at = UINT64_MAX;
+    b->integral = 1;
     b->min = INFINITY;
     b->max = -INFINITY;
-    /* Reads of more rows than a band cost fewer passes over a mosaic's
-     * tiles (each read loads every tile it touches): with more than three
-     * levels the source is read (levels - 2) T rows at a time, which keeps
-     * all buffers under (T+1) W levels floats. */
+    /* Levels are in grid order (row 0 south, docs/PYRAMID.md), so the
+     * source is read from its last row up, in chunks: reads of more rows
+     * than a band cost fewer passes over a mosaic's tiles (each read loads
+     * every tile it touches). With more than three levels a chunk is
+     * (levels - 2) T rows, which keeps all buffers under (T+1) W levels
+     * floats; else T. */
     int chunk = b->nlevels > 3 ? (b->nlevels - 2) * t : t;
     if (chunk > hgt) chunk = hgt;
-    float *rows = NULL;
-    if (chunk > t) {
-        rows = malloc(sizeof *rows * (size_t)chunk * (size_t)w);
-        if (rows) b->buffer_bytes += sizeof *rows * (size_t)chunk * (size_t)w;
-        else chunk = t; /* reading band by band needs no more */
-    }
+    float *rows = malloc(sizeof *rows * (size_t)chunk * (size_t)w);
+    if (!rows && chunk > t) rows = malloc(sizeof *rows * (size_t)(chunk = t < hgt ? t : hgt) * (size_t)w);
+    if (!rows) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate %d rows of %d samples", b->out, chunk, w);
+    b->buffer_bytes += sizeof *rows * (size_t)chunk * (size_t)w;
     double t0 = now_s();
     int decile = 0;
     tb_status st = TB_OK;
     for (int first = 0; first < hgt && st == TB_OK;) {
-        /* Without the chunk buffer, band k (rows k T .. k T + T) is read
-         * straight into level 0's band: its first row, the last of the band
-         * before, is in slot 0 already but for k = 0. */
-        int k = b->bl[0].tile_row, last;
-        if (rows) {
-            last = first + chunk - 1 < hgt - 1 ? first + chunk - 1 : hgt - 1;
-            st = src->read(src, 0, first, w, last - first + 1, rows, err);
-        } else {
-            last = k * t + t < hgt - 1 ? k * t + t : hgt - 1;
-            st = src->read(src, 0, first, w, last - first + 1, b->bl[0].band + (size_t)(first - k * t) * w, err);
-        }
+        int last = first + chunk - 1 < hgt - 1 ? first + chunk - 1 : hgt - 1;
+        /* Grid rows first..last are source rows hgt-1-last .. hgt-1-first. */
+        st = src->read(src, 0, hgt - 1 - last, w, last - first + 1, rows, err);
         for (int r = first; r <= last && st == TB_OK; r++) {
             float *row = b->bl[0].band + (size_t)(r - b->bl[0].tile_row * t) * w;
-            if (rows) memcpy(row, rows + (size_t)(r - first) * w, sizeof *row * (size_t)w);
+            memcpy(row, rows + (size_t)(last - r) * w, sizeof *row * (size_t)w);
             for (int x = 0; x < w; x++) {
                 float v = row[x];
                 if (isnan(v)) b->nodata_count++;
                 else {
                     if (v < b->min) b->min = v;
                     if (v > b->max) b->max = v;
+                    b->integral &= v == floorf(v);
                 }
             }
-            st = row_arrived(b, 0, r, err);
+            median_row(b, hgt - 1 - r, row);
+            st = mip_row_arrived(b, r, row, err);
+            if (st == TB_OK) st = row_arrived(b, 0, r, err);
         }
         first = last + 1;
         if (st == TB_OK && progress && 10 * (int64_t)first / hgt > decile) {
@@ -505,6 +666,7 @@ static tb_status build(builder *b, FILE *progress, tb_error *err)
         }
     }
     free(rows);
+    if (st == TB_OK) st = mip_finish(b, err);
     if (st != TB_OK) return st;
     return write_header(b, err);
 }
@@ -536,6 +698,8 @@ tb_status tb_pyramid_build(const tb_pyramid_source *src, const char *out_path, i
         return tb_fail(err, TB_ELIMIT, "%s: %d files (the limit is %d)", src->name, src->nfiles, MAX_FILES);
     b.dir_offset = H_BYTES + files_bytes;
     b.data_offset = align_up(b.dir_offset + 8 * b.ntiles, DATA_ALIGN);
+    b.mip_data = b.data_offset + b.ntiles * b.record;
+    b.mip_bytes = plan_mip(src->width, src->height, &b.mip);
     if (b.data_offset > SIZE_MAX / 2)
         return tb_fail(err, TB_ELIMIT, "%s: a directory of %llu tiles", src->name, (unsigned long long)b.ntiles);
 
@@ -558,11 +722,15 @@ tb_status tb_pyramid_build(const tb_pyramid_source *src, const char *out_path, i
     if (st != TB_OK) unlink(tmp);
     free(tmp);
     for (int m = 0; m < b.nlevels; m++) free(b.bl[m].band);
+    for (int k = 0; k < TB_PYRAMID_MAX_LEVELS; k++) free(b.macc[k]);
+    free(b.mrow);
+    free(b.mle);
+    free(b.med);
     free(b.rec);
     if (st == TB_OK && stats) {
         stats->levels = b.nlevels;
         stats->tiles = b.ntiles;
-        stats->file_bytes = b.data_offset + b.ntiles * b.record;
+        stats->file_bytes = b.mip_data + b.mip_bytes;
         stats->samples = (uint64_t)src->width * src->height;
         stats->buffer_bytes = b.buffer_bytes;
         stats->seconds = now_s() - t0;
@@ -617,6 +785,12 @@ static tb_status parse(tb_pyramid *p, tb_error *err)
         return bad(err, path, "level or tile count inconsistent with its size");
     uint64_t record = get_u64(h + H_RECORD);
     if (record != record_bytes(p->tile_size)) return bad(err, path, "tile record size inconsistent with the tile size");
+    uint64_t mip_bytes = plan_mip(p->width, p->height, p), mip_data = get_u64(h + H_MIP_DATA);
+    if (get_u32(h + H_MIP_FIRST) != (uint32_t)p->mip_first || get_u32(h + H_MIP_LEVELS) != (uint32_t)p->mip_levels)
+        return bad(err, path, "max mipmap levels inconsistent with its size");
+    if (p->ntiles > (size - data) / record || mip_data != data + p->ntiles * record || mip_data + mip_bytes != size)
+        return bad(err, path, "max mipmap offset or size inconsistent with its tiles and file size");
+    p->mip = h + mip_data;
     if (p->ntiles > (data - dir) / 8) return bad(err, path, "directory larger than its space");
 
     tb_dem *d = &p->meta;
@@ -638,6 +812,9 @@ static tb_status parse(tb_pyramid *p, tb_error *err)
     d->nodata_count = (size_t)get_u64(h + H_NODATA_COUNT);
     d->min = get_f32(h + H_MIN);
     d->max = get_f32(h + H_MAX);
+    p->median = get_f64(h + H_MEDIAN);
+    p->integral = (flags & F_INTEGRAL) != 0;
+    if (!isfinite(p->median)) return bad(err, path, "non-finite median");
     d->bands = 1;
     snprintf(d->format, sizeof d->format, "terrabox pyramid");
     snprintf(d->sample_type, sizeof d->sample_type, "float32");
@@ -668,10 +845,10 @@ static tb_status parse(tb_pyramid *p, tb_error *err)
     uint64_t end = data;
     for (uint64_t i = 0; i < p->ntiles; i++) {
         uint64_t off = get_u64(p->dir + 8 * i);
-        if (off < end || off % 4 != 0 || off > size || size - off < record) {
+        if (off < end || off % 4 != 0 || off > mip_data || mip_data - off < record) {
             snprintf(msg, sizeof msg, "tile %llu's offset %llu is outside the tile data (%llu to %llu bytes) or "
                      "overlaps the tile before", (unsigned long long)i, (unsigned long long)off,
-                     (unsigned long long)end, (unsigned long long)size);
+                     (unsigned long long)end, (unsigned long long)mip_data);
             return bad(err, path, msg);
         }
         end = off + record;
@@ -817,6 +994,42 @@ tb_status tb_pyramid_read_window(tb_pyramid *p, int level, int x0, int y0, int w
     return TB_OK;
 }
 
+tb_status tb_pyramid_mip_get(tb_pyramid *p, int k, const float **values, tb_error *err)
+{
+    if (k < p->mip_first || k >= p->mip_levels)
+        return tb_fail(err, TB_EUSAGE, "%s: max mipmap level %d is not stored (levels %d to %d are)", p->path, k,
+                       p->mip_first, p->mip_levels - 1);
+    const unsigned char *rec = p->mip + p->mip_off[k];
+    size_t n = (size_t)p->mip_cw[k] * p->mip_ch[k];
+    if (!p->mip_checked[k]) {
+        uint32_t sum = FNV_INIT;
+        for (size_t i = 0; i < n; i++) sum = (sum ^ get_u32(rec + M_VALUES + 4 * i)) * 16777619u;
+        if (sum != get_u32(rec + M_CHECKSUM) && !CHECKSUMS_OFF)
+            return tb_fail(err, TB_EFORMAT, "%s: max mipmap level %d is corrupt (checksum mismatch)", p->path, k);
+        for (size_t i = 0; i < n; i++) { /* NaN or +inf would break the split's bounds */
+            float v = get_f32(rec + M_VALUES + 4 * i);
+            if (isnan(v) || v == INFINITY)
+                return tb_fail(err, TB_EFORMAT, "%s: max mipmap level %d holds %g", p->path, k, v);
+        }
+        p->mip_checked[k] = 1;
+    }
+    *values = (const float *)(const void *)(rec + M_VALUES); /* 8-byte aligned in the mapping */
+    return TB_OK;
+}
+
+void tb_pyramid_tile_drop(tb_pyramid *p, int level, int tx, int ty)
+{
+    if (level < 0 || level >= p->nlevels || tx < 0 || ty < 0 || tx >= p->levels[level].tiles_x ||
+        ty >= p->levels[level].tiles_y)
+        return;
+    const tb_pyramid_level *l = &p->levels[level];
+    uint64_t off = get_u64(p->dir + 8 * (l->first_tile + (uint64_t)ty * l->tiles_x + tx));
+    long page = sysconf(_SC_PAGESIZE);
+    uint64_t a = off / (uint64_t)page * (uint64_t)page, e = off + record_bytes(p->tile_size);
+    /* A read-only private mapping of a file: its pages come back from the file when touched again. */
+    madvise((void *)(p->map + a), (size_t)(e - a), MADV_DONTNEED);
+}
+
 tb_status tb_pyramid_load_level0(tb_pyramid *p, tb_dem *dem, tb_error *err)
 {
     memset(dem, 0, sizeof *dem);
@@ -827,6 +1040,13 @@ tb_status tb_pyramid_load_level0(tb_pyramid *p, tb_dem *dem, tb_error *err)
         return st;
     }
     float *h = dem->h;
+    /* Grid order (row 0 south) to a DEM's (row 0 north). */
+    for (int r = 0, q = p->height - 1; r < q; r++, q--)
+        for (int c = 0; c < p->width; c++) {
+            float v = h[(size_t)r * p->width + c];
+            h[(size_t)r * p->width + c] = h[(size_t)q * p->width + c];
+            h[(size_t)q * p->width + c] = v;
+        }
     *dem = p->meta;
     dem->h = h;
     tb_dem_update_stats(dem);

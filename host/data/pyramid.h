@@ -1,15 +1,19 @@
 /* Multi-resolution tile pyramids of a DEM, cached on disk (docs/PYRAMID.md):
  * level m is the DEM subsampled at stride 2^m, cut into tiles of T x T cells
  * ((T+1) x (T+1) samples: neighbours share their edge row and column), each
- * with the max and min of its samples. The builder streams its source in
- * bands of tile rows; the reader maps the file read-only and checks it whole
- * before handing out a tile. Today the renderer loads level 0 from it; a
- * later step pages tiles into a device pool.
+ * with the max and min of its samples, and the DEM's max mipmap from level
+ * TB_PYRAMID_MIP_FIRST up. The builder streams its source in bands of tile
+ * rows; the reader maps the file read-only and checks it before handing out
+ * a tile. The renderer loads level 0 from it, or pages its tiles into a
+ * device pool (host/stages/tilepool.c) without ever holding the DEM.
  *
- * Level sides: n_0 = n (the DEM's), n_m = ceil((n - 1) / 2^m) + 1. Sample x
- * of level m is the DEM's sample min(x * 2^m, n - 1): every level keeps the
- * DEM's last row and column, whose cell is narrower where n - 1 is not a
- * multiple of 2^m. Levels go on until one tile covers the level. */
+ * Everything is in grid order, as the device holds it (docs/DESIGN.md):
+ * row 0 is the DEM's south row (its last), column 0 its west column. Level
+ * sides: n_0 = n (the DEM's), n_m = ceil((n - 1) / 2^m) + 1. Grid sample x
+ * of level m is the grid's sample min(x * 2^m, n - 1) (rows likewise): every
+ * level keeps the DEM's east column and north row, whose cells are narrower
+ * where n - 1 is not a multiple of 2^m: the ray cast's level-m cells exactly.
+ * Levels go on until one tile covers the level. */
 #ifndef TB_PYRAMID_H
 #define TB_PYRAMID_H
 
@@ -20,7 +24,9 @@
 #include "dem.h"
 #include "dem_mosaic.h"
 
-#define TB_PYRAMID_VERSION 1
+#define TB_PYRAMID_VERSION 2
+/* The finest max mipmap level a pyramid stores: a split at tau >= 4 reads no finer one. */
+#define TB_PYRAMID_MIP_FIRST 2
 #define TB_PYRAMID_TILE_DEFAULT 256
 #define TB_PYRAMID_TILE_MAX 4096
 #define TB_PYRAMID_MAX_LEVELS 32
@@ -108,6 +114,17 @@ typedef struct tb_pyramid {
     int nfiles;
     const unsigned char *dir; /* tile directory: ntiles u64 offsets */
     unsigned char *checked;   /* per tile: 1 once its checksum matched */
+    double median;       /* of the raw samples tb_dem_median_stride picks (terrain.h's zref) */
+    int integral;        /* every non-NaN sample is an integer */
+    /* The max mipmap, as tb_mipmap's levels (kernels/mipmap.cl): level k's
+     * node (i, j) is the max of level-0 samples columns i 2^k .. min((i+1)
+     * 2^k, W-1), rows likewise (grid order), -inf when all are NaN. Levels
+     * mip_first .. mip_levels - 1 are stored; none for a DEM without cells. */
+    int mip_first, mip_levels;
+    int mip_cw[TB_PYRAMID_MAX_LEVELS], mip_ch[TB_PYRAMID_MAX_LEVELS];
+    uint64_t mip_off[TB_PYRAMID_MAX_LEVELS];
+    const unsigned char *mip;  /* the mipmap's section in the mapping */
+    unsigned char mip_checked[TB_PYRAMID_MAX_LEVELS];
 } tb_pyramid;
 
 /* Maps path and validates it (magic, version, header and directory checksum,
@@ -129,16 +146,25 @@ typedef struct tb_pyramid_tile {
     float min, max;      /* over its non-NaN samples; +inf, -inf if none */
 } tb_pyramid_tile;
 
-/* Tile (tx, ty) of level: its samples start at level sample (tx T, ty T).
+/* Tile (tx, ty) of level: its samples start at level sample (tx T, ty T), grid order.
  * Out of range is TB_EUSAGE; a tile whose checksum fails is TB_EFORMAT. */
 tb_status tb_pyramid_tile_get(tb_pyramid *p, int level, int tx, int ty, tb_pyramid_tile *t, tb_error *err);
+
+/* Level k of the max mipmap (mip_cw[k] x mip_ch[k] raw maxima, grid order),
+ * in the mapping; checked whole on first use (TB_EFORMAT if corrupt). A
+ * level not stored is TB_EUSAGE. */
+tb_status tb_pyramid_mip_get(tb_pyramid *p, int k, const float **values, tb_error *err);
+
+/* Lets the kernel drop the pages of a tile just copied out, so that paging
+ * through a large pyramid does not grow the process's resident memory. */
+void tb_pyramid_tile_drop(tb_pyramid *p, int level, int tx, int ty);
 
 /* Fills out (w*h floats) with level's samples in columns x0..x0+w-1, rows
  * y0..y0+h-1, which must lie inside the level (else TB_EUSAGE). */
 tb_status tb_pyramid_read_window(tb_pyramid *p, int level, int x0, int y0, int w, int h, float *out,
                                  tb_error *err);
 
-/* Level 0 as an in-core DEM (tb_dem_alloc's limits apply), with the
+/* Level 0 as an in-core DEM (row 0 north, as loaders give it; tb_dem_alloc's limits apply), with the
  * source's scales, nodata and origin; format "terrabox pyramid". */
 tb_status tb_pyramid_load_level0(tb_pyramid *p, tb_dem *dem, tb_error *err);
 

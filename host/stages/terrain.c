@@ -4,40 +4,15 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* The k-th smallest of v[0..n) (Hoare's selection; v is reordered). */
-static float select_kth(float *v, size_t n, size_t k)
-{
-    size_t lo = 0, hi = n - 1;
-    while (lo < hi) {
-        float pivot = v[lo + (hi - lo) / 2];
-        size_t i = lo, j = hi;
-        while (i <= j) {
-            while (v[i] < pivot) i++;
-            while (v[j] > pivot) j--;
-            if (i <= j) {
-                float t = v[i];
-                v[i] = v[j];
-                v[j] = t;
-                i++;
-                if (j == 0) break;
-                j--;
-            }
-        }
-        if (k <= j) hi = j;
-        else if (k >= i) lo = i;
-        else break;
-    }
-    return v[k];
-}
-
 /* The median of the non-nodata raw samples (of at most 2^20 evenly strided
- * ones), times sz, is zref: any value would be correct, this one is cheap.
- * The median, not the middle of the range: most heights then sit near 0,
- * where float32 is finest, also when a few extremes (a spike of 65535 on a
- * plain of 0) would pull the middle of the range far from the rest. */
+ * ones: tb_dem_median_stride), times sz, is zref: any value would be
+ * correct, this one is cheap. The median, not the middle of the range: most
+ * heights then sit near 0, where float32 is finest, also when a few extremes
+ * (a spike of 65535 on a plain of 0) would pull the middle of the range far
+ * from the rest. */
 static tb_status median_sample(const tb_dem *dem, double *med, tb_error *err)
 {
-    size_t n = (size_t)dem->width * dem->height, stride = n > (1u << 20) ? n / (1u << 20) : 1, m = 0;
+    size_t n = (size_t)dem->width * dem->height, stride = tb_dem_median_stride(n), m = 0;
     float *v = malloc((n / stride + 1) * sizeof *v);
     if (!v) return tb_fail(err, TB_ENOMEM, "terrain: cannot allocate the median's samples");
     for (size_t i = 0; i < n; i += stride)
@@ -45,15 +20,14 @@ static tb_status median_sample(const tb_dem *dem, double *med, tb_error *err)
     /* A DEM whose strided samples are all nodata: any finite one will do. */
     for (size_t i = 0; m == 0 && i < n; i++)
         if (!isnan(dem->h[i])) v[m++] = dem->h[i];
-    *med = m ? select_kth(v, m, (m - 1) / 2) : 0;
+    *med = m ? tb_dem_select_kth(v, m, (m - 1) / 2) : 0;
     free(v);
     return TB_OK;
 }
 
-/* Whether every non-nodata sample is an integer and they span at most 65534
- * steps, so that h - base fits a short beside the nodata code for some base.
- * hmin, hmax: the range of the raw samples (hmin > hmax if all are nodata). */
-static int fits_int16(const tb_dem *dem, double *hmin, double *hmax)
+/* Whether every non-nodata sample is an integer, and their raw range
+ * (hmin > hmax if all are nodata). */
+static void sample_stats(const tb_dem *dem, tb_terrain_stats *st)
 {
     size_t n = (size_t)dem->width * dem->height;
     double lo = INFINITY, hi = -INFINITY;
@@ -65,9 +39,58 @@ static int fits_int16(const tb_dem *dem, double *hmin, double *hmax)
         lo = fmin(lo, h);
         hi = fmax(hi, h);
     }
-    *hmin = lo;
-    *hmax = hi;
-    return integral && lo <= hi && hi - lo <= 65534;
+    st->W = dem->width;
+    st->H = dem->height;
+    st->integral = integral;
+    st->hmin = lo;
+    st->hmax = hi;
+}
+
+void tb_terrain_describe(const tb_terrain_stats *st, double sx, double sy, double sz, tb_heights heights,
+                         tb_terrain *t)
+{
+    memset(t, 0, sizeof *t);
+    double hmin = st->hmin, hmax = st->hmax, med = st->median;
+    /* 16 bits where every sample is an integer and they span at most 65534
+     * steps: h - base then fits a short beside the nodata code. */
+    int z16 = heights == TB_HEIGHTS_AUTO && st->integral && hmin <= hmax && hmax - hmin <= 65534;
+    if (z16) {
+        /* The median, moved only as far as needed for every q = h - base to
+         * lie in [-32767, 32767]. Then z = q * zq is one float product of an
+         * exact integer: the float path's (float)(h sz - zref) exactly when
+         * sz is a power of two (metres, feet: sz = 1), within an ulp else. */
+        double base = fmin(fmax(med, hmax - 32767), hmin + 32767);
+        t->zbase = base;
+        t->zref = base * sz;
+        t->zq = (float)sz;
+        /* The kernels' own products, so that the terrain box holds them. */
+        t->zmin = (float)(hmin - base) * t->zq;
+        t->zmax = (float)(hmax - base) * t->zq;
+    } else {
+        int any = hmin <= hmax;
+        t->zref = any ? med * sz : 0;
+        t->zq = 1;
+        /* Rounding is monotonic: these are the min and max of the stored heights. */
+        t->zmin = any ? (float)(hmin * sz - t->zref) : NAN;
+        t->zmax = any ? (float)(hmax * sz - t->zref) : NAN;
+    }
+    t->z16 = z16;
+    t->W = st->W;
+    t->H = st->H;
+    t->sx = sx;
+    t->sy = sy;
+    t->sz = sz;
+}
+
+void tb_terrain_encode_row(const tb_terrain *t, const float *raw, size_t n, void *dst)
+{
+    if (t->z16) {
+        cl_short *q = dst;
+        for (size_t c = 0; c < n; c++) q[c] = isnan(raw[c]) ? -32768 : (cl_short)(raw[c] - t->zbase);
+    } else {
+        cl_float *z = dst;
+        for (size_t c = 0; c < n; c++) z[c] = isnan(raw[c]) ? NAN : (float)(raw[c] * t->sz - t->zref);
+    }
 }
 
 /* The samples as tb_terrain_upload stores them (malloc'd, in *samples, of
@@ -77,63 +100,19 @@ static tb_status tb_terrain_encode(const tb_dem *dem, double sx, double sy, doub
 {
     memset(t, 0, sizeof *t);
     *samples = NULL;
-    size_t n = (size_t)dem->width * (size_t)dem->height;
-    double hmin = 0, hmax = 0;
-    int z16 = heights == TB_HEIGHTS_AUTO && fits_int16(dem, &hmin, &hmax);
-    size_t bytes = n * (z16 ? sizeof(cl_short) : sizeof(cl_float));
-    void *buf = malloc(bytes);
-    if (!buf) return tb_fail(err, TB_ENOMEM, "terrain: cannot allocate %zu bytes", bytes);
-    double med = 0, zref = 0;
-    tb_status s = median_sample(dem, &med, err);
-    if (s) {
-        free(buf);
-        return s;
-    }
-    if (z16) {
-        /* The median, moved only as far as needed for every q = h - base to
-         * lie in [-32767, 32767]. Then z = q * zq is one float product of an
-         * exact integer: the float path's (float)(h sz - zref) exactly when
-         * sz is a power of two (metres, feet: sz = 1), within an ulp else. */
-        double base = fmin(fmax(med, hmax - 32767), hmin + 32767);
-        zref = base * sz;
-        cl_short *q = buf;
-        for (int r = 0; r < dem->height; r++) {
-            const float *src = dem->h + (size_t)r * dem->width;
-            cl_short *dst = q + (size_t)(dem->height - 1 - r) * dem->width;
-            for (int c = 0; c < dem->width; c++) dst[c] = isnan(src[c]) ? -32768 : (cl_short)(src[c] - base);
-        }
-        t->zq = (float)sz;
-        /* The kernels' own products, so that the terrain box holds them. */
-        t->zmin = (float)(hmin - base) * t->zq;
-        t->zmax = (float)(hmax - base) * t->zq;
-    } else {
-        double wmin = INFINITY, wmax = -INFINITY;
-        for (size_t i = 0; i < n; i++)
-            if (!isnan(dem->h[i])) {
-                wmin = fmin(wmin, dem->h[i] * sz);
-                wmax = fmax(wmax, dem->h[i] * sz);
-            }
-        zref = wmin <= wmax ? med * sz : 0;
-        float *z = buf;
-        for (int r = 0; r < dem->height; r++) {
-            const float *src = dem->h + (size_t)r * dem->width;
-            float *dst = z + (size_t)(dem->height - 1 - r) * dem->width;
-            for (int c = 0; c < dem->width; c++) dst[c] = isnan(src[c]) ? NAN : (float)(src[c] * sz - zref);
-        }
-        t->zq = 1;
-        /* Rounding is monotonic: these are the min and max of the stored heights. */
-        t->zmin = wmin <= wmax ? (float)(wmin - zref) : NAN;
-        t->zmax = wmin <= wmax ? (float)(wmax - zref) : NAN;
-    }
-    t->z16 = z16;
-    t->W = dem->width;
-    t->H = dem->height;
-    t->sx = sx;
-    t->sy = sy;
-    t->sz = sz;
-    t->zref = zref;
+    tb_terrain_stats st;
+    sample_stats(dem, &st);
+    tb_status s = median_sample(dem, &st.median, err);
+    if (s) return s;
+    tb_terrain_describe(&st, sx, sy, sz, heights, t);
+    size_t n = (size_t)dem->width * (size_t)dem->height, each = t->z16 ? sizeof(cl_short) : sizeof(cl_float);
+    unsigned char *buf = malloc(n * each);
+    if (!buf) return tb_fail(err, TB_ENOMEM, "terrain: cannot allocate %zu bytes", n * each);
+    for (int r = 0; r < dem->height; r++) /* rows flipped: v = 0 south */
+        tb_terrain_encode_row(t, dem->h + (size_t)r * dem->width, (size_t)dem->width,
+                              buf + (size_t)(dem->height - 1 - r) * dem->width * each);
     *samples = buf;
-    *nbytes = bytes;
+    *nbytes = n * each;
     return TB_OK;
 }
 
@@ -146,8 +125,8 @@ tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, 
 tb_status tb_terrain_upload_keep(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, tb_heights heights,
                                  tb_terrain *t, void **keep, tb_error *err)
 {
-    void *buf;
-    size_t bytes;
+    void *buf = NULL;
+    size_t bytes = 0;
     tb_status s = tb_terrain_encode(dem, sx, sy, sz, heights, t, &buf, &bytes, err);
     if (s) return s;
     /* Heights plus a max mipmap of about a third of a float per sample must fit. */

@@ -25,6 +25,7 @@ typedef struct tb_terrain {
     int W, H;
     double sx, sy, sz;   /* world units per texel and per raw unit */
     double zref;         /* world height of the device's z = 0 (0 if every sample is nodata) */
+    double zbase;        /* z16: the raw height stored as q = 0 (zref = zbase sz); 0 otherwise */
     float zmin, zmax;    /* over non-nodata samples, device frame: world - zref (NaN if none) */
 } tb_terrain;
 
@@ -37,6 +38,22 @@ tb_status tb_terrain_upload(tb_cl *cl, const tb_dem *dem, double sx, double sy, 
  * the samples as it stored them, for a tile pool to cut its tiles from. */
 tb_status tb_terrain_upload_keep(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, tb_heights heights,
                                  tb_terrain *t, void **keep, tb_error *err);
+/* What the encoding of a DEM's heights depends on. */
+typedef struct tb_terrain_stats {
+    int W, H;
+    int integral;        /* every non-nodata raw sample is an integer */
+    double hmin, hmax;   /* their raw range; hmin > hmax when all are nodata */
+    double median;       /* raw, of the samples tb_dem_median_stride picks (0 if none) */
+} tb_terrain_stats;
+
+/* Every field of t but the buffer z, from the stats of a DEM: what
+ * tb_terrain_upload of that DEM gives (a tiled terrain, whose heights never
+ * sit in one buffer, takes its stats from its pyramid file). */
+void tb_terrain_describe(const tb_terrain_stats *st, double sx, double sy, double sz, tb_heights heights,
+                         tb_terrain *t);
+/* n raw samples (NaN = nodata) as t stores them, into dst (shorts or floats). */
+void tb_terrain_encode_row(const tb_terrain *t, const float *raw, size_t n, void *dst);
+
 /* zmin and zmax as the kernels take them: 0 for an all-void terrain (NaN
  * bounds), where no ray can hit anything anyway. */
 void tb_terrain_zrange(const tb_terrain *t, float *zmin, float *zmax);

@@ -3,7 +3,7 @@
  *     extension (the loaders read files), then tb_dem_info_read and
  *     tb_dem_load run on it;
  *   4 camera path: tb_path_parse on the bytes as text, then a few cameras;
- *   5 pyramid file (.tbpyr): as 1-3, then tb_pyramid_open, every tile and
+ *   5 pyramid file (.tbpyr): as 1-3, then tb_pyramid_open, every mipmap level, every tile and
  *     every level's whole window;
  *   6 GPX track: tb_gpx_parse on the bytes, then its camera path over a small
  *     geographic DEM, and a few cameras.
@@ -95,6 +95,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             float *w = malloc(sizeof *w * (size_t)l->width * l->height);
             if (w) tb_pyramid_read_window(&p, m, 0, 0, l->width, l->height, w, &err);
             free(w);
+        }
+        for (int k = p.mip_first; k < p.mip_levels; k++) {
+            const float *v;
+            if (tb_pyramid_mip_get(&p, k, &v, &err) == TB_OK) {
+                volatile float sink = v[(size_t)p.mip_cw[k] * p.mip_ch[k] - 1]; /* its last value is mapped */
+                (void)sink;
+            }
         }
         tb_pyramid_stale(&p, &err);
         tb_pyramid_close(&p);

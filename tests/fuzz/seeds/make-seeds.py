@@ -69,14 +69,20 @@ def fnv1a(data, words=False):
 
 
 def pyramid(name, w, h, t, samples, sx=30.0, sy=30.0, sz=1.0):
-    """docs/PYRAMID.md, version 1: samples row by row (None = nodata), no sources."""
-    nan = float("nan")
+    """docs/PYRAMID.md, version 2: samples row by row, north first as a DEM
+    holds them (None = nodata), no sources; the file is in grid order."""
+    nan, inf = float("nan"), float("inf")
 
     def side(n, m):
         return 1 if n == 1 else -(-(n - 1) // (1 << m)) + 1
 
     def tiles(n):
         return 1 if n == 1 else -(-(n - 1) // t)
+
+    vals = [nan if v is None else float(v) for v in samples]
+
+    def grid(x, y):  # grid sample (x, y): column x, row y from the south
+        return vals[(h - 1 - y) * w + x]
 
     levels = []
     m = 0
@@ -90,19 +96,51 @@ def pyramid(name, w, h, t, samples, sx=30.0, sy=30.0, sz=1.0):
     record = -(-(16 + 4 * (t + 1) ** 2) // 64) * 64
     dir_at = 256
     data_at = -(-(dir_at + 8 * ntiles) // 4096) * 4096
-    size = data_at + ntiles * record
-    vals = [nan if v is None else float(v) for v in samples]
+    mip_at = data_at + ntiles * record
+    # The max mipmap: levels k of ceil(cw0 / 2^k) x ceil(ch0 / 2^k) nodes up to 1 x 1, from level min(2, top).
+    mips = []
+    if w >= 2 and h >= 2:
+        cw, ch, k = w - 1, h - 1, 0
+        sizes = []
+        while True:
+            sizes.append((k, cw, ch))
+            if cw == 1 and ch == 1:
+                break
+            cw, ch, k = (cw + 1) // 2, (ch + 1) // 2, k + 1
+        first = min(2, len(sizes) - 1)
+        for k, cw, ch in sizes[first:]:
+            node = []
+            for j in range(ch):
+                for i in range(cw):
+                    best = -inf
+                    for y in range(j << k, min((j + 1) << k, h - 1) + 1):
+                        for x in range(i << k, min((i + 1) << k, w - 1) + 1):
+                            v = grid(x, y)
+                            if v == v and v > best:
+                                best = v
+                    node.append(best)
+            mips.append(struct.pack("<%df" % len(node), *node))
+    else:
+        first = 0
+    mip_bytes = sum(-(-(8 + len(v)) // 64) * 64 for v in mips)
+    size = mip_at + mip_bytes
     present = [v for v in vals if v == v]
+    stride = len(vals) // (1 << 20) if len(vals) > (1 << 20) else 1
+    picked = sorted(v for v in vals[::stride] if v == v)
+    median = picked[(len(picked) - 1) // 2] if picked else present[0] if present else 0.0
+    integral = all(v == int(v) for v in present)
     head = bytearray(256)
     head[0:8] = b"TBPYR\r\n\x1a"
-    struct.pack_into("<7I", head, 8, 1, t, w, h, len(levels), 0, 0)
+    struct.pack_into("<7I", head, 8, 2, t, w, h, len(levels), 0, 0)
     struct.pack_into("<5Q", head, 32, ntiles, dir_at, data_at, size, record)
     struct.pack_into("<3d", head, 72, sx, sy, sz)
+    struct.pack_into("<I", head, 96, 16 if integral else 0)
     struct.pack_into("<5d", head, 104, 0.0, 0.0, 0.0, 1.0, 1.0)
     struct.pack_into("<Q2f", head, 144, len(vals) - len(present), min(present) if present else nan,
                      max(present) if present else nan)
     head[160:160 + 9] = b"synthetic"
     head[192:192 + 7] = b"float32"
+    struct.pack_into("<d2IQ", head, 208, median, first, first + len(mips) if mips else 0, mip_at)
     body = bytearray()
     offsets = []
     for m, lw, lh in levels:
@@ -113,7 +151,7 @@ def pyramid(name, w, h, t, samples, sx=30.0, sy=30.0, sz=1.0):
                     for c in range(t + 1):
                         x, y = tx * t + c, ty * t + r
                         if x < lw and y < lh:
-                            tile.append(vals[min(y << m, h - 1) * w + min(x << m, w - 1)])
+                            tile.append(grid(min(x << m, w - 1), min(y << m, h - 1)))
                         else:
                             tile.append(nan)
                 real = [v for v in tile if v == v]
@@ -122,6 +160,8 @@ def pyramid(name, w, h, t, samples, sx=30.0, sy=30.0, sz=1.0):
                 rec = rec.ljust(record - 4, b"\0")
                 offsets.append(data_at + len(body))
                 body += struct.pack("<I", fnv1a(rec, words=True)) + rec
+    for v in mips:
+        body += (struct.pack("<2I", fnv1a(v, words=True), 0) + v).ljust(-(-(8 + len(v)) // 64) * 64, b"\0")
     out = bytearray(data_at)
     out[0:256] = head
     for i, off in enumerate(offsets):
