@@ -132,6 +132,10 @@ static tb_status check_heights(const tb_dem *dem, const char *name, double sz, t
 {
     const double limit = 1e12;
     if (!(fabs(dem->min * sz) > limit || fabs(dem->max * sz) > limit)) return TB_OK; /* NaN: all nodata */
+    if (!dem->h) /* a header only (a DEM read tile by tile) */
+        return tb_fail(err, TB_EFORMAT, "%s: its heights reach %g to %g world units with sz %g: heights beyond +-1e12 "
+                       "world units are more than the renderer resolves (give a smaller --sz)", name, dem->min * sz,
+                       dem->max * sz, sz);
     size_t n = (size_t)dem->width * dem->height;
     for (size_t i = 0; i < n; i++) { /* the first sample beyond, for the message */
         double z = (double)dem->h[i] * sz;
@@ -190,6 +194,52 @@ static tb_status load_ramp(const char *spec, tb_ramp **out, tb_error *err)
     return s;
 }
 
+static tb_status pyramid_of(char *const *dems, int n, const char *out, int tile, int force, FILE *progress,
+                            tb_pyramid *p, char *path, size_t path_len, int *reused, tb_pyramid_build_stats *bs,
+                            tb_error *err);
+
+/* A file that starts with the pyramid's magic bytes. */
+static int is_pyramid_file(const char *path)
+{
+    unsigned char m[8];
+    FILE *f = fopen(path, "rb");
+    int yes = f && fread(m, 1, 8, f) == 8 && !memcmp(m, tb_pyramid_magic, 8);
+    if (f) fclose(f);
+    return yes;
+}
+
+/* With --tile-pool, a pyramid file, or a mosaic through its cached pyramid,
+ * is read tile by tile (tb_renderer_init_pyramid): the DEM is never held.
+ * dem receives its header (no samples). */
+static tb_status open_paged(const tb_render_opts *o, tb_pyramid *p, tb_dem *dem, char *name, size_t name_len,
+                            tb_error *err)
+{
+    if (o->band) return tb_fail(err, TB_EUSAGE, "--band %d: %s is read tile by tile, with one band", o->band, o->dem);
+    if (o->loader != TB_LOADER_AUTO)
+        return tb_fail(err, TB_EUSAGE, "--loader: %s is read tile by tile through a pyramid", o->dem);
+    if (o->fill_voids)
+        return tb_fail(err, TB_EUSAGE, "--fill-voids fills a DEM in memory, and %s is read tile by tile with "
+                       "--tile-pool: fill it first, or leave out --tile-pool", o->dem);
+    tb_status s;
+    if (is_pyramid_file(o->dem)) {
+        s = tb_pyramid_open(o->dem, p, err);
+        tb_error why = {0};
+        if (!s && !o->quiet && tb_pyramid_stale(p, &why)) fprintf(stderr, "terrabox: note: stale: %s\n", why.msg);
+    } else {
+        char path[4096];
+        int reused = 0;
+        tb_pyramid_build_stats bs = {0};
+        s = pyramid_of(o->dems, o->ndem, NULL, 0, 0, o->quiet ? NULL : stderr, p, path, sizeof path, &reused, &bs, err);
+        if (!s && !o->quiet)
+            fprintf(stderr, "terrabox: %s: tiles from the pyramid %s (%s)\n", o->dem, path, reused ? "reused" : "built");
+    }
+    if (s) return s;
+    *dem = p->meta;
+    dem->h = NULL;
+    snprintf(name, name_len, "%s", o->dem);
+    return TB_OK;
+}
+
 static int cmd_render(int argc, char **argv)
 {
     tb_error err = {0};
@@ -234,7 +284,11 @@ static int cmd_render(int argc, char **argv)
     char name[1024];
     snprintf(name, sizeof name, "%s", o.dem ? o.dem : "procedural");
     tb_status s;
-    if (o.dem && is_mosaic(o.dems, o.ndem))
+    tb_pyramid pyr = {0};
+    int paged = o.dem && o.params.pool_bytes && (is_mosaic(o.dems, o.ndem) || is_pyramid_file(o.dem));
+    if (paged)
+        s = open_paged(&o, &pyr, &dem, name, sizeof name, &err);
+    else if (o.dem && is_mosaic(o.dems, o.ndem))
         s = o.band ? tb_fail(&err, TB_EUSAGE, "--band %d: %s is a mosaic, which takes single-band tiles", o.band, o.dem)
             : o.loader != TB_LOADER_AUTO ? tb_fail(&err, TB_EUSAGE, "--loader: %s is a mosaic, whose tiles the built-in readers read", o.dem)
             : load_mosaic(o.dems, o.ndem, &dem, name, sizeof name, &err);
@@ -290,6 +344,10 @@ static int cmd_render(int argc, char **argv)
     if (o.params.shade.shadows && !(o.params.sun[2] > 0))
         fprintf(stderr, "terrabox: note: the sun is at or below the horizon (altitude %g): everything is in shadow\n",
                 o.sun_altitude);
+    if (o.device && !strcmp(o.device, "all") && paged) {
+        s = tb_fail(&err, TB_EUSAGE, "--device all compares devices on a DEM in memory; leave out --tile-pool");
+        goto done;
+    }
     if (o.device && !strcmp(o.device, "all")) {
         rc = render_all_devices(&o, &dem, sx, sy, sz, &err);
         goto done;
@@ -297,7 +355,9 @@ static int cmd_render(int argc, char **argv)
     if ((s = tb_cl_open(&cl, o.device, &err))) goto done;
     have_cl = 1;
     tb_renderer_opts ropts = tb_renderer_opts_of(&o.params);
-    if ((s = tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &ropts, &err))) goto done;
+    if ((s = paged ? tb_renderer_init_pyramid(&r, &cl, &pyr, sx, sy, sz, &ropts, &err)
+                   : tb_renderer_init_with(&r, &cl, &dem, sx, sy, sz, &ropts, &err)))
+        goto done;
     have_r = 1;
     if (o.path) {
         tb_flight_opts fo = {.out_dir = o.no_output || o.pipe ? NULL : o.out, .nframes = o.frames, .first = o.first,
@@ -406,6 +466,7 @@ done:
     free(steps);
     if (have_r) tb_renderer_release(&r);
     if (have_cl) tb_cl_close(&cl);
+    tb_pyramid_close(&pyr); /* after the renderer, which borrows it */
     tb_dem_free(&dem);
     tb_texture_free(&texture);
     tb_path_free(&path);
@@ -527,6 +588,44 @@ static int cmd_info(int argc, char **argv)
     return 0;
 }
 
+/* The pyramid of a DEM or a mosaic, open in *p: the file out (NULL: the
+ * cache's, into path) reused when it matches its sources and tile size and
+ * force is not set, else built (progress to progress, or NULL). path
+ * receives the file's name; *reused and *bs say what happened. */
+static tb_status pyramid_of(char *const *dems, int n, const char *out, int tile, int force, FILE *progress,
+                            tb_pyramid *p, char *path, size_t path_len, int *reused, tb_pyramid_build_stats *bs,
+                            tb_error *err)
+{
+    tb_mosaic m = {0};
+    tb_pyramid_source src = {0};
+    tb_status s;
+    *reused = 0;
+    memset(p, 0, sizeof *p);
+    if (is_mosaic(dems, n)) {
+        s = open_mosaic(dems, n, &m, err);
+        if (!s) s = tb_pyramid_source_mosaic(&src, &m, err);
+    } else {
+        s = tb_pyramid_source_file(&src, dems[0], err);
+    }
+    int have_src = !s;
+    if (!s && !out && !(s = tb_pyramid_cache_path(&src, tile, path, path_len, err))) out = path;
+    if (!s && out != path) snprintf(path, path_len, "%s", out);
+    if (!s && !force && access(out, F_OK) == 0) {
+        tb_error why = {0};
+        if (tb_pyramid_open(out, p, &why) == TB_OK && tb_pyramid_matches(p, &src, tile)) *reused = 1;
+        else if (progress) fprintf(progress, "terrabox: %s: %s; rebuilding\n", out,
+                                   why.msg[0] ? why.msg : "built from other or changed sources, or another tile size");
+        if (!*reused) tb_pyramid_close(p);
+    }
+    if (!s && !*reused) {
+        if (!(s = tb_check_writable(out, err))) s = tb_pyramid_build(&src, out, tile, progress, bs, err);
+        if (!s) s = tb_pyramid_open(out, p, err);
+    }
+    if (have_src) tb_pyramid_source_free(&src);
+    tb_mosaic_close(&m);
+    return s;
+}
+
 static void pyramid_help(FILE *out)
 {
     fputs("usage: terrabox pyramid [-o FILE] [--tile T] [--force] DEM... | DIR\n"
@@ -581,33 +680,12 @@ static int cmd_pyramid(int argc, char **argv)
         free(dems);
         return fail(&err);
     }
-    tb_mosaic m = {0};
-    tb_pyramid_source src = {0};
     tb_pyramid p = {0};
     char cache[4096];
-    int have_src = 0;
-    if (is_mosaic(dems, n)) {
-        s = open_mosaic(dems, n, &m, &err);
-        if (!s) s = tb_pyramid_source_mosaic(&src, &m, &err);
-    } else {
-        s = tb_pyramid_source_file(&src, dems[0], &err);
-    }
-    have_src = !s;
-    if (!s && !out && !(s = tb_pyramid_cache_path(&src, tile, cache, sizeof cache, &err))) out = cache;
     int reused = 0;
     tb_pyramid_build_stats bs = {0};
-    if (!s && !force && access(out, F_OK) == 0) {
-        tb_error why = {0};
-        if (tb_pyramid_open(out, &p, &why) == TB_OK && tb_pyramid_matches(&p, &src, tile)) reused = 1;
-        else fprintf(stderr, "terrabox: %s: %s; rebuilding\n", out,
-                     why.msg[0] ? why.msg : "built from other or changed sources, or another tile size");
-        if (!reused) tb_pyramid_close(&p);
-    }
-    if (!s && !reused) {
-        if (!(s = tb_check_writable(out, &err)))
-            s = tb_pyramid_build(&src, out, tile, stderr, &bs, &err);
-        if (!s) s = tb_pyramid_open(out, &p, &err);
-    }
+    if (!s) s = pyramid_of(dems, n, out, tile, force, stderr, &p, cache, sizeof cache, &reused, &bs, &err);
+    if (!s) out = cache;
     if (!s) {
         const tb_pyramid_level *top = &p.levels[p.nlevels - 1];
         printf("pyramid: %s\n", out);
@@ -619,8 +697,6 @@ static int cmd_pyramid(int argc, char **argv)
                (unsigned long long)p.ntiles, p.tile_size, p.tile_size);
     }
     tb_pyramid_close(&p);
-    if (have_src) tb_pyramid_source_free(&src);
-    tb_mosaic_close(&m);
     free(dems);
     return s ? fail(&err) : 0;
 }

@@ -1,9 +1,12 @@
 #include "mipmap.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 static const char *STAGE = "mipmap";
+
+static tb_status upload_levels(tb_cl *cl, tb_mipmap *mm, tb_error *err);
 
 tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, int level0, tb_mipmap *mm, double *ms, tb_error *err)
 {
@@ -53,17 +56,60 @@ tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, int level0, tb_mipmap 
     }
     if (!s) s = tb_cl_finish(cl, STAGE, err);
     if (!s) s = tb_mipmap_read(cl, mm, mm->nlevels - 1, &mm->top, err);
-    if (!s) {
-        cl_uint4 lv[TB_MIP_MAX_LEVELS];
-        for (int k = 0; k < mm->nlevels; k++)
-            lv[k] = (cl_uint4){{(cl_uint)mm->offset[k], (cl_uint)mm->cw[k], (cl_uint)mm->ch[k], 0}};
-        s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, (size_t)mm->nlevels * sizeof(cl_uint4), lv,
-                         &mm->levels, STAGE, err);
-    }
+    if (!s) s = upload_levels(cl, mm, err);
     if (s) goto fail;
     return TB_OK;
 fail:
     tb_mipmap_release(mm);
+    return s;
+}
+
+/* The per-level table kernels that walk levels read. */
+static tb_status upload_levels(tb_cl *cl, tb_mipmap *mm, tb_error *err)
+{
+    cl_uint4 lv[TB_MIP_MAX_LEVELS];
+    for (int k = 0; k < mm->nlevels; k++)
+        lv[k] = (cl_uint4){{(cl_uint)mm->offset[k], (cl_uint)mm->cw[k], (cl_uint)mm->ch[k], 0}};
+    return tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, (size_t)mm->nlevels * sizeof(cl_uint4), lv,
+                        &mm->levels, STAGE, err);
+}
+
+tb_status tb_mipmap_from_levels(tb_cl *cl, const tb_terrain *t, int nlevels, int first, const int *cw, const int *ch,
+                                const float *const *raw, tb_mipmap *mm, tb_error *err)
+{
+    memset(mm, 0, sizeof *mm);
+    mm->top = -INFINITY;
+    if (nlevels == 0) return TB_OK; /* no cells, no surface */
+    if (nlevels > TB_MIP_MAX_LEVELS || first < 0 || first >= nlevels)
+        return tb_fail(err, TB_EUSAGE, "%s: levels %d to %d are not a mipmap's", STAGE, first, nlevels - 1);
+    mm->nlevels = nlevels;
+    mm->first = first;
+    mm->z16 = t->z16;
+    mm->zq = t->zq;
+    size_t total = 0, each = t->z16 ? sizeof(cl_short) : sizeof(cl_float);
+    for (int k = 0; k < nlevels; k++) {
+        mm->cw[k] = cw[k];
+        mm->ch[k] = ch[k];
+        mm->offset[k] = k < first ? (size_t)TB_MIP_NOT_STORED : total;
+        if (k >= first) total += (size_t)cw[k] * (size_t)ch[k];
+    }
+    unsigned char *host = malloc(total * each);
+    tb_status s = host ? TB_OK : tb_fail(err, TB_ENOMEM, "%s: cannot allocate %zu values", STAGE, total);
+    for (int k = first; k < nlevels && !s; k++) {
+        size_t n = (size_t)cw[k] * ch[k];
+        unsigned char *dst = host + mm->offset[k] * each;
+        for (size_t i = 0; i < n; i++) {
+            float v = raw[k][i];
+            /* -inf (a void node) is the stored nodata: what mip_base leaves there. */
+            if (t->z16) ((cl_short *)dst)[i] = v == -INFINITY ? (cl_short)-32768 : (cl_short)(v - t->zbase);
+            else ((cl_float *)dst)[i] = v == -INFINITY ? -INFINITY : (float)(v * t->sz - t->zref);
+        }
+    }
+    if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, total * each, host, &mm->buf, STAGE, err);
+    free(host);
+    if (!s) s = tb_mipmap_read(cl, mm, nlevels - 1, &mm->top, err);
+    if (!s) s = upload_levels(cl, mm, err);
+    if (s) tb_mipmap_release(mm);
     return s;
 }
 

@@ -31,6 +31,14 @@ typedef struct tb_mipmap {
  * split at tau >= 2 start from level 1 (tb_renderer builds it on demand). */
 tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, int level0, tb_mipmap *mm, double *ms, tb_error *err);
 
+/* The levels from stored maxima instead of the heights (a tiled terrain,
+ * whose heights never sit in one buffer: its pyramid file holds them):
+ * raw[k] for k = first .. nlevels - 1 holds level k's cw[k] x ch[k] raw
+ * maxima (grid order, -inf for a void node), which are encoded as t encodes
+ * heights: the values tb_mipmap_build computes from the same samples. */
+tb_status tb_mipmap_from_levels(tb_cl *cl, const tb_terrain *t, int nlevels, int first, const int *cw, const int *ch,
+                                const float *const *raw, tb_mipmap *mm, tb_error *err);
+
 /* Copies level k (cw[k] * ch[k] floats, decoded) to host memory; TB_EUSAGE for a
  * level not stored (k < first). */
 tb_status tb_mipmap_read(tb_cl *cl, const tb_mipmap *mm, int k, float *out, tb_error *err);

@@ -44,13 +44,9 @@ tb_renderer_opts tb_renderer_opts_of(const tb_render_params *p)
     return (tb_renderer_opts){.shade = &p->shade, .heights = p->heights, .pool_bytes = p->pool_bytes};
 }
 
-tb_status tb_renderer_init_with(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
-                                const tb_renderer_opts *o, tb_error *err)
+/* What a tile pool cannot serve yet: these stages read the heights in one buffer. */
+static tb_status pool_refusals(const tb_renderer_opts *o, tb_error *err)
 {
-    memset(r, 0, sizeof *r);
-    r->cl = cl;
-    tb_renderer_opts def = {0};
-    if (!o) o = &def;
     const tb_shade_opts *shade = o->shade;
     if (o->pool_bytes && shade && shade->shadows) /* the shadow walk reads the heights in one buffer */
         return tb_fail(err, TB_EUSAGE, "%s: shadows are not cast through a tile pool (yet): no --shadows with --tile-pool",
@@ -58,12 +54,38 @@ tb_status tb_renderer_init_with(tb_renderer *r, tb_cl *cl, const tb_dem *dem, do
     if (o->pool_bytes && (!shade || shade->shading == TB_SHADING_SMOOTH)) /* it reads the heights in one buffer */
         return tb_fail(err, TB_EUSAGE, "%s: smooth shading reads the heights in one buffer: flat shading with a tile pool",
                        STAGE);
+    return TB_OK;
+}
+
+/* The stages after the heights and the mipmap; releases r on failure. */
+static tb_status init_stages(tb_renderer *r, tb_cl *cl, const tb_shade_opts *shade, tb_error *err)
+{
+    tb_status s = tb_scan_init(cl, &r->scan, err);
+    if (!s) s = tb_split_init(cl, &r->terrain, &r->split, err);
+    if (!s) s = tb_raster_init(cl, &r->raster, err);
+    if (!s) s = tb_raycast_init(cl, &r->raycast, err);
+    if (!s) s = tb_shade_init(cl, &r->shade, &r->terrain, shade, err);
+    if (!s && shade && shade->shadows) s = tb_shadow_init(cl, &r->shadow, &r->terrain, err);
+    if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY, sizeof(tb_frame_consts), NULL, &r->frame, STAGE, err);
+    if (s) tb_renderer_release(r);
+    return s;
+}
+
+tb_status tb_renderer_init_with(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
+                                const tb_renderer_opts *o, tb_error *err)
+{
+    memset(r, 0, sizeof *r);
+    r->cl = cl;
+    tb_renderer_opts def = {0};
+    if (!o) o = &def;
+    tb_status s = pool_refusals(o, err);
+    if (s) return s;
     /* With a pool, the mipmap is built from the heights in one buffer, which
      * then goes: the frames read the pool, cut from the same encoded samples.
-     * (A source that never holds the whole DEM, a pyramid file, would build
-     * the mipmap from its tiles.) */
+     * (A DEM that is never held whole comes from a pyramid file instead:
+     * tb_renderer_init_pyramid.) */
     void *src = NULL;
-    tb_status s = tb_terrain_upload_keep(cl, dem, sx, sy, sz, o->heights, &r->terrain, o->pool_bytes ? &src : NULL, err);
+    s = tb_terrain_upload_keep(cl, dem, sx, sy, sz, o->heights, &r->terrain, o->pool_bytes ? &src : NULL, err);
     if (!s) s = tb_mipmap_build(cl, &r->terrain, 0, &r->mip, &r->mipmap_ms, err);
     if (s) free(src);
     if (!s && o->pool_bytes) {
@@ -73,15 +95,42 @@ tb_status tb_renderer_init_with(tb_renderer *r, tb_cl *cl, const tb_dem *dem, do
             tb_terrain_release(&r->terrain);
         }
     }
-    if (!s) s = tb_scan_init(cl, &r->scan, err);
-    if (!s) s = tb_split_init(cl, &r->terrain, &r->split, err);
-    if (!s) s = tb_raster_init(cl, &r->raster, err);
-    if (!s) s = tb_raycast_init(cl, &r->raycast, err);
-    if (!s) s = tb_shade_init(cl, &r->shade, &r->terrain, shade, err);
-    if (!s && shade && shade->shadows) s = tb_shadow_init(cl, &r->shadow, &r->terrain, err);
-    if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY, sizeof(tb_frame_consts), NULL, &r->frame, STAGE, err);
-    if (s) tb_renderer_release(r);
-    return s;
+    if (s) {
+        tb_renderer_release(r);
+        return s;
+    }
+    return init_stages(r, cl, o->shade, err);
+}
+
+tb_status tb_renderer_init_pyramid(tb_renderer *r, tb_cl *cl, tb_pyramid *p, double sx, double sy, double sz,
+                                   const tb_renderer_opts *o, tb_error *err)
+{
+    memset(r, 0, sizeof *r);
+    r->cl = cl;
+    if (!o || !o->pool_bytes)
+        return tb_fail(err, TB_EUSAGE, "%s: %s is read tile by tile through a tile pool: give it one (--tile-pool)",
+                       STAGE, p->path);
+    tb_status s = pool_refusals(o, err);
+    if (s) return s;
+    double t0 = now_ms();
+    const tb_dem *m = &p->meta;
+    int any = !isnan(m->min);
+    tb_terrain_stats st = {.W = p->width, .H = p->height, .integral = p->integral, .hmin = any ? m->min : INFINITY,
+                           .hmax = any ? m->max : -INFINITY, .median = p->median};
+    tb_terrain_describe(&st, sx, sy, sz, o->heights, &r->terrain);
+    const float *raw[TB_PYRAMID_MAX_LEVELS] = {0};
+    for (int k = p->mip_first; k < p->mip_levels && !s; k++) s = tb_pyramid_mip_get(p, k, &raw[k], err);
+    if (!s) s = tb_mipmap_from_levels(cl, &r->terrain, p->mip_levels, p->mip_first, p->mip_cw, p->mip_ch, raw, &r->mip,
+                                      err);
+    tb_pyramid_mip_drop(p); /* on the device now */
+    r->mipmap_ms = now_ms() - t0; /* read and encoded on the host */
+    if (!s) s = tb_tilepool_init_pyramid(cl, &r->terrain, p, r->mip.nlevels, o->pool_bytes, &r->tiles, err);
+    if (s) {
+        tb_renderer_release(r);
+        return s;
+    }
+    r->paged = 1;
+    return init_stages(r, cl, o->shade, err);
 }
 
 tb_status tb_renderer_view(tb_renderer *r, const tb_camera *cam, const double sun[3], tb_error *err)

@@ -92,6 +92,15 @@ tb_status tb_renderer_init_with(tb_renderer *r, tb_cl *cl, const tb_dem *dem, do
 /* The options a render's parameters ask for (their shade, heights, pool). */
 tb_renderer_opts tb_renderer_opts_of(const tb_render_params *p);
 
+/* tb_renderer_init_with for a DEM that is never held whole: the heights
+ * come tile by tile from the pyramid p (borrowed: it must outlive r; tiles
+ * of 256 cells) through a tile pool of o->pool_bytes (required), and the
+ * max mipmap from its stored levels (tau >= 4). The terrain's encoding is
+ * the one tb_terrain_upload gives the same samples, so every frame is the
+ * in-core pool's. Scales: as for tb_renderer_init_with. */
+tb_status tb_renderer_init_pyramid(tb_renderer *r, tb_cl *cl, tb_pyramid *p, double sx, double sy, double sz,
+                                   const tb_renderer_opts *o, tb_error *err);
+
 /* Validates cam, packs the view for this terrain (with the sun for shading)
  * and uploads it for the next stages to run; tb_renderer_frame calls it. */
 tb_status tb_renderer_view(tb_renderer *r, const tb_camera *cam, const double sun[3], tb_error *err);

@@ -47,8 +47,8 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
                                       NULL), STAGE, err);
     if (mm->nlevels == 0 || mm->top == -INFINITY) return TB_OK; /* nothing to render */
     if (ltau < mm->first)
-        return tb_fail(err, TB_EUSAGE, "%s: tau %d reads mipmap level 0, which this mipmap does not store", STAGE,
-                       p->tau);
+        return tb_fail(err, TB_EUSAGE, "%s: tau %d reads mipmap level %d, which this mipmap does not store (its finest "
+                       "is level %d: tau %d or more)", STAGE, p->tau, ltau, mm->first, 1 << mm->first);
 
     float zmin = t->zmin, split_area = (float)(p->lod_factor * p->tau * p->tau);
     size_t n = 1;

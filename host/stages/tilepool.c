@@ -23,9 +23,46 @@ size_t tb_tilepool_tile_bytes(const tb_tilepool *tp)
     return (size_t)TB_PITCH * TB_PITCH * (tp->z16 ? sizeof(cl_short) : sizeof(cl_float));
 }
 
-/* Fills the staging tile with page p's samples (level m, tile tx, ty). */
-static void cut_tile(tb_tilepool *tp, int m, int tx, int ty)
+/* The staging tile from the pyramid: level m's tile (tx, ty) is the
+ * pyramid's where it has level m; above its top level s (one tile), level-m
+ * sample x is level-s sample min(x 2^(m-s), n_s - 1) (both are the grid's
+ * min(x 2^m, n - 1)), up to the level's last sample, nodata past it. */
+static tb_status cut_pyramid_tile(tb_tilepool *tp, int m, int tx, int ty, tb_error *err)
 {
+    tb_pyramid *p = tp->pyr;
+    int s = m < p->nlevels ? m : p->nlevels - 1, sh = m - s;
+    size_t each = tp->z16 ? sizeof(cl_short) : sizeof(cl_float);
+    unsigned char *dst = tp->staging;
+    if (tx >= tp->tiles_w[m]) { /* the void tile */
+        for (int i = 0; i < TB_PITCH; i++) tp->raw[i] = NAN;
+        for (int y = 0; y < TB_PITCH; y++) tb_terrain_encode_row(&tp->enc, tp->raw, TB_PITCH, dst + (size_t)y * TB_PITCH * each);
+        return TB_OK;
+    }
+    tb_pyramid_tile tile;
+    tb_status st = tb_pyramid_tile_get(p, s, sh ? 0 : tx, sh ? 0 : ty, &tile, err);
+    if (st) return st;
+    if (!sh) {
+        for (int y = 0; y < TB_PITCH; y++)
+            tb_terrain_encode_row(&tp->enc, tile.h + (size_t)y * TB_PITCH, TB_PITCH, dst + (size_t)y * TB_PITCH * each);
+    } else {
+        int last_x = tp->cells_w[m], last_y = tp->cells_h[m], ns_w = tile.width, ns_h = tile.height;
+        for (int y = 0; y < TB_PITCH; y++) {
+            long ly = (long)ty * TB_TILE + y, sy = ly << sh < ns_h - 1 ? ly << sh : ns_h - 1;
+            for (int x = 0; x < TB_PITCH; x++) {
+                long lx = (long)tx * TB_TILE + x, sx = lx << sh < ns_w - 1 ? lx << sh : ns_w - 1;
+                tp->raw[x] = lx <= last_x && ly <= last_y ? tile.h[(size_t)sy * TB_PITCH + sx] : NAN;
+            }
+            tb_terrain_encode_row(&tp->enc, tp->raw, TB_PITCH, dst + (size_t)y * TB_PITCH * each);
+        }
+    }
+    tb_pyramid_tile_drop(p, s, sh ? 0 : tx, sh ? 0 : ty); /* copied: its pages need not stay resident */
+    return TB_OK;
+}
+
+/* Fills the staging tile with page p's samples (level m, tile tx, ty). */
+static tb_status cut_tile(tb_tilepool *tp, int m, int tx, int ty, tb_error *err)
+{
+    if (tp->pyr) return cut_pyramid_tile(tp, m, tx, ty, err);
     int cw0 = tp->W - 1, ch0 = tp->H - 1;
     int last_x = tp->cells_w[m], last_y = tp->cells_h[m]; /* the level's last sample */
     for (int y = 0; y < TB_PITCH; y++) {
@@ -47,19 +84,46 @@ static void cut_tile(tb_tilepool *tp, int m, int tx, int ty)
             }
         }
     }
+    return TB_OK;
 }
+
+static tb_status pool_init(tb_cl *cl, const tb_terrain *t, int nlevels, size_t pool_bytes, tb_tilepool *tp,
+                           tb_error *err);
 
 tb_status tb_tilepool_init(tb_cl *cl, const tb_terrain *t, void *src, int nlevels, size_t pool_bytes,
                            tb_tilepool *tp, tb_error *err)
 {
     memset(tp, 0, sizeof *tp);
+    tp->src = src;
+    return pool_init(cl, t, nlevels, pool_bytes, tp, err);
+}
+
+tb_status tb_tilepool_init_pyramid(tb_cl *cl, const tb_terrain *t, tb_pyramid *p, int nlevels, size_t pool_bytes,
+                                   tb_tilepool *tp, tb_error *err)
+{
+    memset(tp, 0, sizeof *tp);
+    if (p->tile_size != TB_TILE)
+        return tb_fail(err, TB_EUSAGE, "%s: %s has tiles of %d cells; a tile pool takes %d (terrabox pyramid --tile %d)",
+                       STAGE, p->path, p->tile_size, TB_TILE, TB_TILE);
+    if (p->width != t->W || p->height != t->H)
+        return tb_fail(err, TB_EUSAGE, "%s: %s is %dx%d, the terrain %dx%d", STAGE, p->path, p->width, p->height, t->W, t->H);
+    tp->pyr = p;
+    tp->enc = *t;
+    tp->enc.z = NULL;
+    tp->raw = malloc(sizeof *tp->raw * TB_PITCH);
+    if (!tp->raw) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a row", STAGE);
+    return pool_init(cl, t, nlevels, pool_bytes, tp, err);
+}
+
+/* The page tables and the pool, with the void tile in slot 0. */
+static tb_status pool_init(tb_cl *cl, const tb_terrain *t, int nlevels, size_t pool_bytes, tb_tilepool *tp,
+                           tb_error *err)
+{
     tp->W = t->W;
     tp->H = t->H;
     tp->z16 = t->z16;
-    tp->src = src;
     if (nlevels < 1 || nlevels > TB_TILE_MAX_LEVELS || t->W < 2 || t->H < 2) {
-        free(src);
-        tp->src = NULL;
+        tb_tilepool_release(tp);
         return tb_fail(err, TB_EUSAGE, "%s: a %dx%d DEM has no cells to tile", STAGE, t->W, t->H);
     }
     tp->nlevels = nlevels;
@@ -103,8 +167,8 @@ tb_status tb_tilepool_init(tb_cl *cl, const tb_terrain *t, void *src, int nlevel
         s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, 2 * (size_t)nlevels * sizeof(cl_int), plev,
                          &tp->plev, STAGE, err);
     }
+    if (!s) s = cut_tile(tp, 0, tp->tiles_w[0] + 1, 0, err); /* a tile past the level's samples: all nodata */
     if (!s) { /* the void tile in slot 0 */
-        cut_tile(tp, 0, tp->tiles_w[0] + 1, 0); /* a tile past the level's samples: all nodata */
         TB_CL_TRY(clEnqueueWriteBuffer(cl->queue, tp->pool, CL_TRUE, 0, tb, tp->staging, 0, NULL, NULL), STAGE, err);
     }
     if (s) tb_tilepool_release(tp);
@@ -132,12 +196,15 @@ tb_status tb_tilepool_frame(tb_cl *cl, tb_tilepool *tp, const cl_int4 *leaves, s
     tp->frame++;
     tp->needed = tp->loaded = tp->evicted = 0;
     int cw0 = tp->W - 1, ch0 = tp->H - 1, changed = 0;
+    tb_status s = TB_OK;
     /* The tiles each leaf's cells lie in, at the leaf's cast level. */
     for (size_t l = 0; l < n; l++) {
         int k = leaves[l].s[0], i = leaves[l].s[1], j = leaves[l].s[2], m = leaves[l].s[3];
-        if (m < 0 || m >= tp->nlevels || k < m)
-            return tb_fail(err, TB_EUSAGE, "%s: leaf (%d, %d, %d) casts at level %d, outside the pool's %d levels",
+        if (m < 0 || m >= tp->nlevels || k < m) {
+            s = tb_fail(err, TB_EUSAGE, "%s: leaf (%d, %d, %d) casts at level %d, outside the pool's %d levels",
                            STAGE, k, i, j, m, tp->nlevels);
+            goto out;
+        }
         long u0 = (long)i << k, u1 = ((long)(i + 1) << k) < cw0 ? (long)(i + 1) << k : cw0;
         long v0 = (long)j << k, v1 = ((long)(j + 1) << k) < ch0 ? (long)(j + 1) << k : ch0;
         int tx0 = (int)((u0 >> m) >> TB_TILE_LOG), tx1 = (int)(((u1 - 1) >> m) >> TB_TILE_LOG);
@@ -154,11 +221,13 @@ tb_status tb_tilepool_frame(tb_cl *cl, tb_tilepool *tp, const cl_int4 *leaves, s
                     continue;
                 }
                 slot = take_slot(tp);
-                if (!slot)
-                    return tb_fail(err, TB_ELIMIT,
+                if (!slot) {
+                    s = tb_fail(err, TB_ELIMIT,
                                    "%s: the frame needs more than the pool's %d tiles of %dx%d samples (%zu MiB); "
                                    "give it more with --tile-pool", STAGE, tp->nslots - 1, TB_PITCH, TB_PITCH,
                                    ((size_t)tp->nslots * tb_tilepool_tile_bytes(tp)) >> 20);
+                    goto out;
+                }
                 if (tp->slot_page[slot] >= 0) { /* evicted */
                     tp->page_slot[tp->slot_page[slot]] = 0;
                     tp->evicted++;
@@ -166,7 +235,11 @@ tb_status tb_tilepool_frame(tb_cl *cl, tb_tilepool *tp, const cl_int4 *leaves, s
                 tp->slot_page[slot] = p;
                 tp->slot_stamp[slot] = tp->frame;
                 tp->page_slot[p] = slot;
-                cut_tile(tp, m, tx, ty);
+                if ((s = cut_tile(tp, m, tx, ty, err))) { /* the slot holds nothing now */
+                    tp->page_slot[p] = 0;
+                    tp->slot_page[slot] = -1;
+                    goto out;
+                }
                 size_t tb = tb_tilepool_tile_bytes(tp);
                 /* Blocking: the staging tile is refilled for the next one. */
                 TB_CL_TRY(clEnqueueWriteBuffer(cl->queue, tp->pool, CL_TRUE, (size_t)slot * tb, tb, tp->staging, 0,
@@ -175,11 +248,13 @@ tb_status tb_tilepool_frame(tb_cl *cl, tb_tilepool *tp, const cl_int4 *leaves, s
                 changed = 1;
             }
     }
+out:
+    /* Also after a failure: the device's table must match the host's for the next frame. */
     if (changed)
         TB_CL_TRY(clEnqueueWriteBuffer(cl->queue, tp->page, CL_TRUE, 0, (size_t)tp->npages * sizeof(cl_int),
                                        tp->page_slot, 0, NULL, NULL), STAGE, err);
     tp->load_ms = now_ms() - t0;
-    return TB_OK;
+    return s;
 fail:
     return TB_ECL;
 }
@@ -203,6 +278,7 @@ void tb_tilepool_release(tb_tilepool *tp)
     if (tp->page) clReleaseMemObject(tp->page);
     if (tp->plev) clReleaseMemObject(tp->plev);
     free((void *)tp->src);
+    free(tp->raw);
     free(tp->page_slot);
     free(tp->page_stamp);
     free(tp->slot_page);

@@ -21,6 +21,7 @@
 #define TB_TILEPOOL_H
 
 #include "clctx.h"
+#include "pyramid.h"
 #include "terrain.h"
 
 #define TB_TILE_LOG 8
@@ -28,7 +29,13 @@
 
 typedef struct tb_tilepool {
     int W, H, z16;
-    const void *src;        /* the encoded level-0 samples, row v = 0 south (tb_terrain_upload_keep), owned */
+    /* Where tiles come from: the encoded level-0 samples, row v = 0 south
+     * (tb_terrain_upload_keep), owned; or a pyramid file (borrowed), whose
+     * tiles are the pool's (docs/PYRAMID.md), encoded as enc says. */
+    const void *src;
+    tb_pyramid *pyr;
+    tb_terrain enc;         /* the terrain's fields (no buffer), for encoding a pyramid's samples */
+    float *raw;             /* a pyramid tile's samples, for the strided levels above its top */
     int nlevels;
     int cells_w[TB_TILE_MAX_LEVELS], cells_h[TB_TILE_MAX_LEVELS];
     int tiles_w[TB_TILE_MAX_LEVELS], tiles_h[TB_TILE_MAX_LEVELS];
@@ -52,6 +59,14 @@ typedef struct tb_tilepool {
  * levels (the mipmap's). */
 tb_status tb_tilepool_init(tb_cl *cl, const tb_terrain *t, void *src, int nlevels, size_t pool_bytes,
                            tb_tilepool *tp, tb_error *err);
+
+/* A pool whose tiles come from the pyramid p (borrowed: it must outlive the
+ * pool; tiles of TB_TILE cells), encoded as t stores heights (t: from
+ * tb_terrain_describe of p's stats; its buffer is not used). Levels above
+ * the pyramid's top are its top level subsampled. Nothing of the DEM is
+ * held in memory but the tiles a frame loads, one at a time. */
+tb_status tb_tilepool_init_pyramid(tb_cl *cl, const tb_terrain *t, tb_pyramid *p, int nlevels, size_t pool_bytes,
+                                   tb_tilepool *tp, tb_error *err);
 
 /* Makes every tile that the split's leaves (n of (k, i, j, m), host memory)
  * read resident, loading the missing ones and updating the page table;
