@@ -3,13 +3,18 @@
  * and without LOD, for both height formats, also while a small pool evicts
  * tiles along a camera path; every resident tile holds the level-m samples
  * the rule of tilepool.h gives, computed here from the DEM; a pool too small
- * for a frame fails, saying so, instead of rendering holes. */
+ * for a frame fails, saying so, instead of rendering holes. All of it twice:
+ * with the pool cut from the DEM in memory, and with the pool paged from a
+ * pyramid file of it (tb_renderer_init_pyramid), which never holds the DEM. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "test.h"
+#include "test_tmpdir.h"
 #include "testlib.h"
+
+static char tmpdir[256];
 
 enum { IMG_W = 160, IMG_H = 90 };
 
@@ -96,7 +101,16 @@ static int same_frame(tb_renderer *ref, tb_renderer *r, const tb_camera *cam, co
     return bad == 0 && hits > 0;
 }
 
-static void check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, const char *name)
+/* A pooled renderer of dem: from memory, or paged from the pyramid pyr. */
+static tb_status pool_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, tb_pyramid *pyr, double sx, double sy,
+                           double sz, const tb_renderer_opts *o, tb_error *err)
+{
+    return pyr ? tb_renderer_init_pyramid(r, cl, pyr, sx, sy, sz, o, err)
+               : tb_renderer_init_with(r, cl, dem, sx, sy, sz, o, err);
+}
+
+static void check_dem_with(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, const char *name,
+                           tb_pyramid *pyr)
 {
     tb_error err = {0};
     tb_renderer ref, r;
@@ -104,8 +118,15 @@ static void check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double
     tb_shade_opts flat = {.shading = TB_SHADING_FLAT};
     CHECK(tb_renderer_init_with(&ref, cl, dem, sx, sy, sz, &(tb_renderer_opts){.shade = &flat}, &err) == TB_OK);
     tb_renderer_opts o = {.shade = &flat, .pool_bytes = (size_t)1 << 30};
-    CHECK(tb_renderer_init_with(&r, cl, dem, sx, sy, sz, &o, &err) == TB_OK);
+    tb_status s0 = pool_init(&r, cl, dem, pyr, sx, sy, sz, &o, &err);
+    if (s0) fprintf(stderr, "%s: %s\n", name, err.msg);
+    CHECK(s0 == TB_OK);
     CHECK(r.paged && r.terrain.z == NULL);
+    /* The terrain's encoding, from the pyramid's stats or the samples, is the upload's. */
+    CHECK(r.terrain.z16 == ref.terrain.z16 && r.terrain.zq == ref.terrain.zq && r.terrain.zref == ref.terrain.zref);
+    CHECK(memcmp(&r.terrain.zmin, &ref.terrain.zmin, sizeof(float)) == 0 &&
+          memcmp(&r.terrain.zmax, &ref.terrain.zmax, sizeof(float)) == 0);
+    CHECK(r.mip.top == ref.mip.top && r.mip.nlevels == ref.mip.nlevels);
     struct { double az, el, dist; } views[] = {{0, 25, 0.9}, {30, 4, 0.6}, {200, 70, 0.5}, {90, 2, 0.08}, {300, 12, 0.3}};
     char what[128];
     for (size_t v = 0; v < sizeof views / sizeof views[0]; v++) {
@@ -140,7 +161,7 @@ static void check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double
          * then with just that many, so that the orbit must evict. */
         if (pass) o.pool_bytes = (most + 1) * tile;
         else o.pool_bytes = (size_t)1 << 30;
-        CHECK(tb_renderer_init_with(&r, cl, dem, sx, sy, sz, &o, &err) == TB_OK);
+        CHECK(pool_init(&r, cl, dem, pyr, sx, sy, sz, &o, &err) == TB_OK);
         for (int f = 0; f < 8; f++) {
             tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, 45.0 * f, 8, 0.25, IMG_W, IMG_H);
             tb_frame_stats st;
@@ -162,7 +183,7 @@ static void check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double
     pe.no_lod = 1;
     pe.tau = 4;
     o.pool_bytes = 3 * tile; /* the void tile and two */
-    CHECK(tb_renderer_init_with(&r, cl, dem, sx, sy, sz, &o, &err) == TB_OK);
+    CHECK(pool_init(&r, cl, dem, pyr, sx, sy, sz, &o, &err) == TB_OK);
     tb_frame_stats st;
     CHECK_INT_EQ(tb_renderer_frame(&r, &cam, &pe, &st, &err), TB_ELIMIT);
     CHECK(strstr(err.msg, "the frame needs more than the pool's 2 tiles") != NULL);
@@ -170,12 +191,51 @@ static void check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double
     /* Methods other than A are refused with a pool. */
     pe.method = TB_METHOD_PLAIN;
     CHECK_INT_EQ(tb_renderer_frame(&r, &cam, &pe, &st, &err), TB_EUSAGE);
+    if (pyr) { /* its mipmap starts at level 2: tau 2 says so */
+        pe.method = TB_METHOD_BOXES;
+        pe.tau = 2;
+        CHECK_INT_EQ(tb_renderer_frame(&r, &cam, &pe, &st, &err), TB_EUSAGE);
+        CHECK(strstr(err.msg, "tau 4 or more") != NULL);
+    }
     tb_renderer_release(&r);
     tb_renderer_release(&ref);
 }
 
+/* The pool cut from dem, then paged from a pyramid of it. */
+static void check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, const char *name)
+{
+    check_dem_with(cl, dem, sx, sy, sz, name, NULL);
+    tb_error err = {0};
+    char path[320], what[160];
+    snprintf(path, sizeof path, "%s/dem.tbpyr", tmpdir);
+    tb_pyramid_source src;
+    CHECK(tb_pyramid_source_dem(&src, dem, name, &err) == TB_OK);
+    CHECK(tb_pyramid_build(&src, path, 0, NULL, NULL, &err) == TB_OK);
+    tb_pyramid_source_free(&src);
+    tb_pyramid pyr;
+    CHECK(tb_pyramid_open(path, &pyr, &err) == TB_OK);
+    snprintf(what, sizeof what, "%s, pyramid", name);
+    check_dem_with(cl, dem, sx, sy, sz, what, &pyr);
+    tb_pyramid_close(&pyr);
+    /* A pool takes tiles of its own size only. */
+    CHECK(tb_pyramid_source_dem(&src, dem, name, &err) == TB_OK);
+    CHECK(tb_pyramid_build(&src, path, 128, NULL, NULL, &err) == TB_OK);
+    tb_pyramid_source_free(&src);
+    CHECK(tb_pyramid_open(path, &pyr, &err) == TB_OK);
+    tb_renderer r;
+    tb_shade_opts flat = {.shading = TB_SHADING_FLAT};
+    tb_renderer_opts o = {.shade = &flat, .pool_bytes = (size_t)1 << 26};
+    CHECK_INT_EQ(tb_renderer_init_pyramid(&r, cl, &pyr, sx, sy, sz, &o, &err), TB_EUSAGE);
+    CHECK(strstr(err.msg, "tiles of 128 cells") != NULL);
+    o.pool_bytes = 0;
+    CHECK_INT_EQ(tb_renderer_init_pyramid(&r, cl, &pyr, sx, sy, sz, &o, &err), TB_EUSAGE);
+    tb_pyramid_close(&pyr);
+    unlink(path);
+}
+
 int main(void)
 {
+    tb_test_make_tmpdir(tmpdir, sizeof tmpdir, "tiles");
     tb_cl cl;
     tl_open_device(&cl);
     tb_dem dem;
