@@ -22,6 +22,7 @@
 #include "image_io.h"
 #include "pyramid.h"
 #include "renderer.h"
+#include "texture_georef.h"
 
 static void usage(FILE *out)
 {
@@ -274,9 +275,13 @@ static int cmd_render(int argc, char **argv)
     if ((s = check_heights(&dem, name, sz, &err))) goto done;
     if ((s = place_lonlat(&o, &dem, name, sx, sy, sz, &path, &gpx, is_gpx, &err))) goto done;
     if (o.texture) {
-        if ((s = tb_texture_read(o.texture, &texture, &err)) ||
-            (s = tb_texture_fit(&texture, o.texture, dem.width, dem.height, &err)))
-            goto done;
+        int resampled = 0;
+        if ((s = tb_texture_read(o.texture, &texture, &err))) goto done;
+        int tw = texture.w, th = texture.h;
+        if ((s = tb_texture_georef_fit(&texture, o.texture, &dem, name, &resampled, &err))) goto done;
+        if (resampled && !o.quiet)
+            fprintf(stderr, "terrabox: %s: resampled from %dx%d texels onto the DEM's %dx%d samples through both "
+                    "georeferencings\n", o.texture, tw, th, dem.width, dem.height);
         o.params.shade.texture = &texture;
     }
     if (!o.has_eye && o.path) {

@@ -33,6 +33,9 @@ typedef struct tb_dem {
     double x0, y0;       /* map coordinates of sample (0, 0)'s centre */
     double dx, dy;       /* map units per column (east) and per row (south), > 0 */
     int geographic;      /* map units are degrees of longitude and latitude */
+    int epsg;            /* the CRS's EPSG code (a GeoTIFF's GeographicType or
+                            ProjectedCSType key, GDAL's EPSG authority code);
+                            0 unknown or user-defined */
 } tb_dem;
 
 /* What `terrabox info` prints: every field of tb_dem but the samples, read
@@ -114,6 +117,10 @@ tb_status tb_dem_rounding_report(const char *path, tb_dem *dem, const tb_dem_rou
 tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
 tb_status tb_dem_tiff_read_band(const char *path, tb_dem *dem, int header_only, int band, tb_error *err);
 tb_status tb_dem_hgt_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
+/* Only the georeferencing of a TIFF (width, height, has_origin, x0, y0, dx,
+ * dy, geographic, epsg, read as tb_dem_tiff_read reads them) whatever its
+ * samples are: what --texture needs of an RGB or palette image. */
+tb_status tb_dem_tiff_georef(const char *path, tb_dem *dem, tb_error *err);
 tb_status tb_dem_png_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
 /* Band `band` (0: a single-band raster only) through GDAL; in a build
  * without GDAL, TB_EUSAGE saying so. */

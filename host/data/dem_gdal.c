@@ -73,6 +73,8 @@ static void gdal_scale(GDALDatasetH ds, tb_dem *dem)
         dem->dy = -g[5];
         dem->geographic = geographic;
     }
+    const char *auth = srs ? OSRGetAuthorityName(srs, NULL) : NULL, *code = srs ? OSRGetAuthorityCode(srs, NULL) : NULL;
+    if (auth && code && !strcmp(auth, "EPSG")) dem->epsg = atoi(code);
     if (geographic) {
         double centre_y = g[3] + g[4] * dem->width / 2.0 + g[5] * dem->height / 2.0;
         tb_dem_geographic_scale(dx, dy, centre_y, &dem->sx, &dem->sy);

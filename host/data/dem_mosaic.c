@@ -163,6 +163,7 @@ static tb_status place_geotiff(tile_head *t, int count, tb_mosaic *m, tb_error *
     m->width = (int)w;
     m->height = (int)h;
     m->geographic = ref->geographic;
+    m->epsg = ref->epsg;
     m->dx = dx;
     m->dy = dy;
     m->west = ref->x0 + (double)c_lo * dx;
@@ -475,6 +476,7 @@ void tb_mosaic_describe(const tb_mosaic *m, tb_dem *dem)
     dem->dx = m->dx;
     dem->dy = m->dy;
     dem->geographic = m->geographic;
+    dem->epsg = m->epsg;
 }
 
 void tb_mosaic_close(tb_mosaic *m)

@@ -35,6 +35,7 @@ typedef struct tb_mosaic {
     int has_nodata;      /* every tile declares the same nodata value */
     double nodata;       /* that value (raw units) */
     int geographic;      /* map units are degrees (longitude, latitude) */
+    int epsg;            /* the first tile's EPSG code (dem.h), 0 unknown */
     double west, north;  /* map coordinates of sample (0, 0)'s centre */
     double east, south;  /* and of sample (width-1, height-1)'s */
     double dx, dy;       /* map units per column (east) and per row (south) */

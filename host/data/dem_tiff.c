@@ -148,6 +148,7 @@ static tb_status tiff_sample_kind(TIFF *tif, const char *path, tiff_layout *lay,
  * {key, location, count, value} entry per key; location 0 = value inline. */
 typedef struct geo_keys {
     int model_type, raster_type, has_geographic, has_projected;
+    int geographic_code, projected_code; /* the keys' EPSG codes when inline */
 } geo_keys;
 
 static void tiff_parse_geokeys(const uint16_t *k, uint32_t n, geo_keys *g)
@@ -161,8 +162,8 @@ static void tiff_parse_geokeys(const uint16_t *k, uint32_t n, geo_keys *g)
         switch (e[0]) {
         case GEOKEY_MODELTYPE: if (inline_value) g->model_type = e[3]; break;
         case GEOKEY_RASTERTYPE: if (inline_value) g->raster_type = e[3]; break;
-        case GEOKEY_GEOGRAPHICTYPE: g->has_geographic = 1; break;
-        case GEOKEY_PROJECTEDTYPE: g->has_projected = 1; break;
+        case GEOKEY_GEOGRAPHICTYPE: g->has_geographic = 1; if (inline_value) g->geographic_code = e[3]; break;
+        case GEOKEY_PROJECTEDTYPE: g->has_projected = 1; if (inline_value) g->projected_code = e[3]; break;
         default: break;
         }
     }
@@ -233,7 +234,7 @@ static void tiff_georef(TIFF *tif, double centre_row, double first, geo_ref *r)
 
 static void tiff_scale(TIFF *tif, const tiff_layout *lay, tb_dem *dem)
 {
-    geo_keys g = {0, 0, 0, 0};
+    geo_keys g = {0, 0, 0, 0, 0, 0};
     uint32_t n = 0;
     const void *p = NULL;
     int has_keys = tiff_get_array(tif, TIFFTAG_GEOKEYDIRECTORY, TIFF_SHORT, &n, &p) && n >= 4;
@@ -270,6 +271,9 @@ static void tiff_scale(TIFF *tif, const tiff_layout *lay, tb_dem *dem)
         dem->dy = r.dy;
         dem->geographic = geographic;
     }
+    /* 32767 is GeoTIFF's "user-defined": no code to compare. */
+    int code = geographic ? g.geographic_code : g.projected_code;
+    dem->epsg = code > 0 && code < 32767 ? code : 0;
     snprintf(dem->format, sizeof dem->format, "%s", has_keys || r.has_scale ? "GeoTIFF" : "TIFF");
 }
 
@@ -432,6 +436,28 @@ static tb_status tiff_size_plausible(TIFF *tif, const char *path, const tiff_lay
                        path, lay->width, lay->height, (unsigned long long)raw, (unsigned long long)file,
                        comp == COMPRESSION_NONE ? " uncompressed" : " at 1024:1 compression");
     return TB_OK;
+}
+
+tb_status tb_dem_tiff_georef(const char *path, tb_dem *dem, tb_error *err)
+{
+    memset(dem, 0, sizeof *dem);
+    tb_tiff_log log = {path, {0}};
+    TIFF *tif = tiff_open(path, &log);
+    if (!tif)
+        return tb_fail(err, TB_EFORMAT, "%s: truncated or corrupt TIFF: %s", path, tb_tiff_log_why(&log));
+    tiff_layout lay;
+    memset(&lay, 0, sizeof lay);
+    tb_status st = TB_OK;
+    if (!TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &lay.width) || !TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &lay.height))
+        st = tb_fail(err, TB_EFORMAT, "%s: TIFF has no image width or length", path);
+    if (!st) {
+        dem->width = (int)lay.width;
+        dem->height = (int)lay.height;
+        tiff_scale(tif, &lay, dem);
+    }
+    TIFFClose(tif);
+    if (st) memset(dem, 0, sizeof *dem);
+    return st;
 }
 
 tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_error *err)

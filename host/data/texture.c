@@ -8,6 +8,7 @@
 #include <string.h>
 #include <tiffio.h>
 
+#include "dem.h"
 #include "tiff_log.h"
 
 #define TEX_MAX_SIDE 65536 /* and w*h*4 within size_t: far beyond any DEM */
@@ -85,6 +86,16 @@ static tb_status read_tiff(const char *path, tb_texture *tex, tb_error *err)
     }
     free(px);
     TIFFClose(tif);
+    tb_dem geo;
+    if (!s && !(s = tb_dem_tiff_georef(path, &geo, err)) && geo.has_origin) {
+        tex->has_origin = 1;
+        tex->geographic = geo.geographic;
+        tex->epsg = geo.epsg;
+        tex->x0 = geo.x0;
+        tex->y0 = geo.y0;
+        tex->dx = geo.dx;
+        tex->dy = geo.dy;
+    }
     return s;
 }
 

@@ -12,11 +12,17 @@ typedef struct tb_texture {
     int w, h;
     uint8_t *rgb;
     int cells; /* set by tb_texture_fit: one texel per cell (w = W - 1), else one per sample */
+    /* A GeoTIFF texture's north-up georeferencing, in dem.h's meaning (x0, y0
+     * the centre of texel (0, 0), dx, dy per column east and row south):
+     * read by tb_texture_read, used by tb_texture_georef_fit. */
+    int has_origin, geographic, epsg;
+    double x0, y0, dx, dy;
 } tb_texture;
 
 /* Reads an RGB(A) image: PNG (any colour type and depth, reduced to 8-bit
- * RGB, alpha dropped) or TIFF (what libtiff's RGBA interface reads). The
- * format is told by the file's first bytes. Errors name the file. */
+ * RGB, alpha dropped) or TIFF (what libtiff's RGBA interface reads, with a
+ * GeoTIFF's georeferencing as the DEM loader reads it). The format is told
+ * by the file's first bytes. Errors name the file. */
 tb_status tb_texture_read(const char *path, tb_texture *tex, tb_error *err);
 
 /* Whether tex covers a W x H DEM: one texel per sample (W x H, texel
