@@ -9,7 +9,7 @@
 static void crs_name(int geographic, int epsg, char *out, size_t n)
 {
     if (epsg) snprintf(out, n, "%s EPSG:%d", geographic ? "geographic" : "projected", epsg);
-    else snprintf(out, n, "%s, no EPSG code", geographic ? "geographic" : "projected");
+    else snprintf(out, n, "%s", geographic ? "geographic" : "projected, no EPSG code");
 }
 
 /* Both in degrees, or one projected CRS by code: then map points compare. */
