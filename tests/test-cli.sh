@@ -114,6 +114,29 @@ expect 2 "--no-output goes with --path" -- render --no-output
 expect 0 "mean .* fps, median"        -- render --path "$tmp/ok.path" --frames 3 --no-output --stats $small
 if [ "$(grep -c '"frame_ms"' "$tmp/stdout")" -eq 3 ] && grep -q '"summary": true' "$tmp/stdout"; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: --path --stats lines: $(cat "$tmp/stdout")"; fi
+# Each frame's line and the summary carry every stage single-frame --stats
+# prints; shadow_ms is 0 without --shadows, > 0 in every frame with them,
+# and the summary's stage times are the medians of the frames' (3 frames:
+# the middle value, computed here).
+stage_check() { # $1: "zero" or "positive"
+    awk -v want="$1" '
+        function val(k,   m) { if (!match($0, "\"" k "\": [0-9.]+")) return -1; m = substr($0, RSTART, RLENGTH); sub(/.*: /, "", m); return m + 0 }
+        /"frame":/ { n++; s = val("shadow_ms"); if (s < 0 || (want == "zero" ? s != 0 : s <= 0)) bad = 1
+                     for (i = 1; i <= 5; i++) { v[i, n] = val(st[i]); if (v[i, n] < 0) bad = 1 } }
+        /"summary": true/ { if (val("mipmap_ms") <= 0) bad = 1
+                     for (i = 1; i <= 5; i++) sum[i] = val(st[i]) }
+        BEGIN { split("split_ms raster_ms raycast_ms shade_ms shadow_ms", st, " ") }
+        END { if (n != 3) bad = 1
+              for (i = 1; i <= 5; i++) { a = v[i, 1]; b = v[i, 2]; c = v[i, 3]
+                  med = (a >= b) == (a <= c) ? a : (b >= a) == (b <= c) ? b : c
+                  if (sum[i] != med) bad = 1 }
+              exit bad }' "$tmp/stdout"
+}
+if stage_check zero; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --path --stats stages without shadows: $(cat "$tmp/stdout")"; fi
+expect 0 "" -- render --path "$tmp/ok.path" --frames 3 --no-output --stats --shadows -q $small
+if stage_check positive; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --path --stats shadow_ms with --shadows: $(cat "$tmp/stdout")"; fi
 expect 0 "" -- render --path "$tmp/ok.path" --frames 3 -o "$tmp/frames" $small
 if [ "$(ls "$tmp/frames" | grep -c '^frame_0000[0-2].png$')" -eq 3 ]; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: --path frames: $(ls "$tmp/frames")"; fi
