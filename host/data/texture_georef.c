@@ -27,19 +27,15 @@ static tb_status same_crs(const tb_texture *tex, const char *path, const tb_dem 
                    path, a, dem_name, b);
 }
 
-/* One channel's bilinear value at (u, v), clamped to the edge texels. */
-static void bilinear(const tb_texture *tex, double u, double v, double out[3])
+/* Where coordinate t (texels, 0 at the first texel's centre) falls among n
+ * texels: the lower of the two it lies between and its weight on the upper,
+ * clamped to the edge texels. */
+static void axis(double t, int n, int *lo, int *hi, double *f)
 {
-    u = fmin(fmax(u, 0), tex->w - 1);
-    v = fmin(fmax(v, 0), tex->h - 1);
-    int i0 = tex->w > 1 ? (int)fmin(floor(u), tex->w - 2) : 0;
-    int j0 = tex->h > 1 ? (int)fmin(floor(v), tex->h - 2) : 0;
-    int i1 = tex->w > 1 ? i0 + 1 : 0, j1 = tex->h > 1 ? j0 + 1 : 0;
-    double fu = u - i0, fv = v - j0;
-    const uint8_t *p00 = tex->rgb + 3 * ((size_t)j0 * tex->w + i0), *p10 = tex->rgb + 3 * ((size_t)j0 * tex->w + i1);
-    const uint8_t *p01 = tex->rgb + 3 * ((size_t)j1 * tex->w + i0), *p11 = tex->rgb + 3 * ((size_t)j1 * tex->w + i1);
-    for (int c = 0; c < 3; c++)
-        out[c] = (1 - fv) * ((1 - fu) * p00[c] + fu * p10[c]) + fv * ((1 - fu) * p01[c] + fu * p11[c]);
+    t = fmin(fmax(t, 0), n - 1);
+    *lo = n > 1 ? (int)fmin(floor(t), n - 2) : 0;
+    *hi = n > 1 ? *lo + 1 : 0;
+    *f = t - *lo;
 }
 
 tb_status tb_texture_georef_fit(tb_texture *tex, const char *path, const tb_dem *dem, const char *dem_name,
@@ -71,18 +67,36 @@ tb_status tb_texture_georef_fit(tb_texture *tex, const char *path, const tb_dem 
     }
     size_t n = (size_t)dem->width * dem->height;
     uint8_t *rgb = malloc(n * 3);
-    if (!rgb)
+    /* Columns' positions in the texture are the same on every row: once each. */
+    int *c0 = malloc(sizeof *c0 * 2 * (size_t)dem->width);
+    double *fu = malloc(sizeof *fu * (size_t)dem->width);
+    if (!rgb || !c0 || !fu) {
+        free(rgb);
+        free(c0);
+        free(fu);
         return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a %dx%d texture for the DEM's grid", path, dem->width,
                        dem->height);
+    }
+    for (int i = 0; i < dem->width; i++)
+        axis((dem->x0 + i * dem->dx - tex->x0) / tex->dx, tex->w, &c0[2 * i], &c0[2 * i + 1], &fu[i]);
     for (int j = 0; j < dem->height; j++) {
-        double v = (tex->y0 - (dem->y0 - j * dem->dy)) / tex->dy;
-        for (int i = 0; i < dem->width; i++) {
-            double u = (dem->x0 + i * dem->dx - tex->x0) / tex->dx, c[3];
-            bilinear(tex, u, v, c);
-            uint8_t *o = rgb + 3 * ((size_t)j * dem->width + i);
-            for (int k = 0; k < 3; k++) o[k] = (uint8_t)floor(c[k] + 0.5);
+        int r0, r1;
+        double fv;
+        axis((tex->y0 - (dem->y0 - j * dem->dy)) / tex->dy, tex->h, &r0, &r1, &fv);
+        const uint8_t *row0 = tex->rgb + 3 * (size_t)r0 * tex->w, *row1 = tex->rgb + 3 * (size_t)r1 * tex->w;
+        uint8_t *o = rgb + 3 * (size_t)j * dem->width;
+        for (int i = 0; i < dem->width; i++, o += 3) {
+            const uint8_t *p00 = row0 + 3 * c0[2 * i], *p10 = row0 + 3 * c0[2 * i + 1];
+            const uint8_t *p01 = row1 + 3 * c0[2 * i], *p11 = row1 + 3 * c0[2 * i + 1];
+            double a = fu[i];
+            for (int k = 0; k < 3; k++) {
+                double c = (1 - fv) * ((1 - a) * p00[k] + a * p10[k]) + fv * ((1 - a) * p01[k] + a * p11[k]);
+                o[k] = (uint8_t)floor(c + 0.5);
+            }
         }
     }
+    free(c0);
+    free(fu);
     free(tex->rgb);
     tex->rgb = rgb;
     tex->w = dem->width;
