@@ -22,6 +22,7 @@
 #include "image_io.h"
 #include "pyramid.h"
 #include "renderer.h"
+#include "texture_georef.h"
 
 static void usage(FILE *out)
 {
@@ -328,9 +329,13 @@ static int cmd_render(int argc, char **argv)
     if ((s = check_heights(&dem, name, sz, &err))) goto done;
     if ((s = place_lonlat(&o, &dem, name, sx, sy, sz, &path, &gpx, is_gpx, &err))) goto done;
     if (o.texture) {
-        if ((s = tb_texture_read(o.texture, &texture, &err)) ||
-            (s = tb_texture_fit(&texture, o.texture, dem.width, dem.height, &err)))
-            goto done;
+        int resampled = 0;
+        if ((s = tb_texture_read(o.texture, &texture, &err))) goto done;
+        int tw = texture.w, th = texture.h;
+        if ((s = tb_texture_georef_fit(&texture, o.texture, &dem, name, &resampled, &err))) goto done;
+        if (resampled && !o.quiet)
+            fprintf(stderr, "terrabox: %s: resampled from %dx%d texels onto the DEM's %dx%d samples through both "
+                    "georeferencings\n", o.texture, tw, th, dem.width, dem.height);
         o.params.shade.texture = &texture;
     }
     if (!o.has_eye && o.path) {
@@ -372,9 +377,11 @@ static int cmd_render(int argc, char **argv)
             printf("{\"summary\": true, \"device\": ");
             json_string(stdout, cl.device_name);
             printf(", \"method\": \"%s\", \"tau\": %d, \"size\": \"%dx%d\", \"frames\": %d, \"mean_fps\": %.3f, "
-                   "\"median_fps\": %.3f, \"max_fps\": %.3f, \"min_fps\": %.3f, \"peak_rss_mib\": %.1f}\n",
+                   "\"median_fps\": %.3f, \"max_fps\": %.3f, \"min_fps\": %.3f, \"split_ms\": %.3f, \"raster_ms\": %.3f, "
+                   "\"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"shadow_ms\": %.3f, \"mipmap_ms\": %.3f, \"peak_rss_mib\": %.1f}\n",
                    tb_method_name(o.params.method), o.params.tau, o.cam.w, o.cam.h, sum.frames, sum.mean_fps,
-                   sum.median_fps, sum.max_fps, sum.min_fps, peak_rss_mib());
+                   sum.median_fps, sum.max_fps, sum.min_fps, sum.split_ms, sum.raster_ms, sum.raycast_ms,
+                   sum.shade_ms, sum.shadow_ms, r.mipmap_ms, peak_rss_mib());
         }
         goto done;
     }
