@@ -39,7 +39,7 @@ add_library(tbcore STATIC
   host/core/status.c host/core/args.c host/core/clctx.c
   host/data/dem.c host/data/dem_tiff.c host/data/dem_hgt.c host/data/dem_png.c host/data/dem_procedural.c
   host/data/dem_mosaic.c host/data/dem_fill.c host/data/dem_scale.c host/data/pyramid.c host/data/georef.c
-  host/data/image_io.c host/data/tiff_log.c host/data/heatmap.c host/data/ramp.c host/data/texture.c
+  host/data/image_io.c host/data/tiff_log.c host/data/heatmap.c host/data/ramp.c host/data/texture.c host/data/sunpos.c
   host/stages/camera.c host/stages/terrain.c
   host/stages/scan.c host/stages/mipmap.c host/stages/split.c host/stages/raster.c host/stages/raycast.c
   host/stages/shade.c host/stages/shadow.c host/stages/tilepool.c host/stages/renderer.c
