@@ -60,6 +60,9 @@ expect 2 "--lod-factor"               -- render --lod-factor 0 -o "$tmp/out.png"
 expect 2 "--step: 0 is outside"       -- render --method march --step 0 -o "$tmp/out.png"
 expect 2 "--band: '0' is not an integer" -- render --band 0 -o "$tmp/out.png"
 expect 2 "--band 2: the built-in terrain has one band" -- render --band 2 $small -o "$tmp/out.png"
+expect 2 "--sun-time: '2026-06-21T18:00:00\+02:00' has an offset from UTC" -- render --sun-time 2026-06-21T18:00:00+02:00 $small -o "$tmp/out.png"
+expect 2 "--sun-time: '21/06/2026' is not an ISO 8601 UTC time" -- render --sun-time 21/06/2026 $small -o "$tmp/out.png"
+expect 2 "--sun-time: procedural has no geographic" -- render --sun-time 2026-06-21T18:00Z $small -o "$tmp/out.png"
 expect 2 "--sun-altitude: 91 is outside \[-90, 90\]" -- render --sun-altitude 91 $small -o "$tmp/out.png"
 expect 2 "--sun-azimuth: 'east' is not"  -- render --sun-azimuth east $small -o "$tmp/out.png"
 expect 2 "--exaggeration: 0 is outside"  -- render -z 0 $small -o "$tmp/out.png"
@@ -193,6 +196,20 @@ if [ -f "$data/pyhgtmap/N43E006.hgt" ]; then
         sx = pi / 180 * R * cos(43.5 * pi / 180) / 1200; sy = pi / 180 * R / 1200;
         printf "%.17g,%.17g,%.17g", (lon - 6) * 1200 * sx, (1200 - (44 - lat) * 1200) * sy, alt * z }'; }
     hgt="$data/pyhgtmap/N43E006.hgt"
+    # --sun-time over the tile's centre (6.5 E, 43.5 N): at solar noon of the
+    # 2026 June solstice (12:00 UTC - 26 min for 6.5 degrees east + 1.7 min,
+    # the equation of time then) the sun is due south at 90 - (43.5 - 23.44).
+    # It moves the light, not the geometry; -q silences the line.
+    expect 0 "sun azimuth (179\.[7-9][0-9]|180\.[0-2][0-9]), altitude 69\.9[0-9] degrees" -- \
+        render "$hgt" $small --sun-time 2026-06-21T11:35:42+00:00 --depth "$tmp/st.tif" -o "$tmp/st.png"
+    expect 0 "" -- render "$hgt" $small --depth "$tmp/st0.tif" -o "$tmp/st0.png"
+    if cmp -s "$tmp/st.tif" "$tmp/st0.tif" && ! cmp -s "$tmp/st.png" "$tmp/st0.png"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: --sun-time changing the depth or not the colours"; fi
+    expect 0 "" -- render "$hgt" $small -q --sun-time 2026-06-21T03:00Z -o "$tmp/st1.png"
+    if [ ! -s "$tmp/stderr" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --sun-time -q: $(cat "$tmp/stderr")"; fi
+    expect 0 "at or below the horizon" -- render "$hgt" $small --sun-time 2026-06-21T23:00Z -o "$tmp/st1.png"
+    expect 2 "--sun-time places the sun: not with --sun-azimuth" -- \
+        render "$hgt" $small --sun-time 2026-06-21T12:00Z --sun-altitude 30 -o "$tmp/out.png"
     expect 0 "" -- render "$hgt" $small --eye-lonlat 6.3,43.2,2500 --at-lonlat 6.5,43.5,800 --depth "$tmp/ll1.tif"
     expect 0 "" -- render "$hgt" $small --eye "$(world 6.3 43.2 2500)" --at "$(world 6.5 43.5 800)" --depth "$tmp/ll2.tif"
     expect 0 "" -- render "$hgt" $small -z 2 --eye-lonlat 6.3,43.2,2500 --at "$(world 6.5 43.5 800 2)" --depth "$tmp/ll3.tif"

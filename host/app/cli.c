@@ -3,6 +3,7 @@
 #include "args.h"
 #include "gpx.h"
 #include "dem_fill.h"
+#include "sunpos.h"
 
 #include <errno.h>
 #include <getopt.h>
@@ -113,6 +114,10 @@ void tb_cli_render_help(FILE *out)
           "Light (gdaldem's conventions):\n"
           "  --sun-azimuth DEG    the sun's direction, clockwise from north (default 315)\n"
           "  --sun-altitude DEG   its height above the horizon, in [-90, 90] (default 45)\n"
+          "  --sun-time ISO8601   instead of both: the sun at that moment (UTC, e.g.\n"
+          "                       2026-06-21T18:00:00Z, or +00:00) over the DEM's centre,\n"
+          "                       for a DEM with geographic georeferencing (NOAA's solar\n"
+          "                       position, no refraction); said on stderr\n"
           "  --shadows            cast shadows: a hit the sun does not see (the surface in\n"
           "                       the way, or its patch facing away) keeps only the\n"
           "                       ambient light; a sun at or below the horizon shadows\n"
@@ -177,7 +182,8 @@ enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
     O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT,
     O_EYE_LL, O_AT_LL, O_GPX_HEIGHT, O_GPX_AHEAD, O_RESUME, O_PIPE, O_FPS,
-    O_HEIGHTS, O_POOL, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER, O_SHADOWS, O_SHADOW, O_SHADING, O_TEXTURE, O_FOG
+    O_HEIGHTS, O_POOL, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER, O_SHADOWS, O_SHADOW, O_SHADING, O_TEXTURE, O_FOG,
+    O_SUN_TIME
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -205,7 +211,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"fill-voids", optional_argument, 0, O_FILL}, {"fill-smooth", required_argument, 0, O_FILL_SMOOTH},
         {"color-ramp", required_argument, 0, O_RAMP}, {"water-level", required_argument, 0, O_WATER},
         {"shading", required_argument, 0, O_SHADING}, {"texture", required_argument, 0, O_TEXTURE},
-        {"fog", required_argument, 0, O_FOG},
+        {"fog", required_argument, 0, O_FOG}, {"sun-time", required_argument, 0, O_SUN_TIME},
         {"shadows", no_argument, 0, O_SHADOWS}, {"shadow", required_argument, 0, O_SHADOW},
         {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
@@ -224,7 +230,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     optind = 1;
     opterr = 0;
     tb_status s = TB_OK;
-    int c, has_shading = 0;
+    int c, has_shading = 0, has_sun = 0;
     while (!s && (c = getopt_long(argc, argv, ":ho:z:q", opts, NULL)) != -1) {
         switch (c) {
         case 'h': o->help = 1; return TB_OK;
@@ -261,12 +267,18 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
             if (!s && !(o->exaggeration > 0 && o->exaggeration <= 1e6))
                 s = tb_fail(err, TB_EUSAGE, "--exaggeration: %s is outside (0, 1e6]", optarg);
             break;
+        case O_SUN_TIME:
+            o->sun_time = optarg;
+            s = tb_sunpos_parse_utc(optarg, "--sun-time", &o->sun_jd, err);
+            break;
         case O_SUN_AZ:
+            has_sun = 1;
             s = tb_arg_double("--sun-azimuth", optarg, &o->sun_azimuth, err);
             if (!s && !(fabs(o->sun_azimuth) <= 1e6))
                 s = tb_fail(err, TB_EUSAGE, "--sun-azimuth: %s is not an angle in degrees", optarg);
             break;
         case O_SUN_ALT:
+            has_sun = 1;
             s = tb_arg_double("--sun-altitude", optarg, &o->sun_altitude, err);
             if (!s && !(o->sun_altitude >= -90 && o->sun_altitude <= 90))
                 s = tb_fail(err, TB_EUSAGE, "--sun-altitude: %s is outside [-90, 90] degrees", optarg);
@@ -371,6 +383,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         return tb_fail(err, TB_EUSAGE, "--band %d: a mosaic of %d DEMs takes single-band tiles", o->band, o->ndem);
     if (o->texture && o->color_ramp)
         return tb_fail(err, TB_EUSAGE, "--texture and --color-ramp both colour the terrain: give one");
+    if (o->sun_time && has_sun)
+        return tb_fail(err, TB_EUSAGE, "--sun-time places the sun: not with --sun-azimuth/--sun-altitude");
     if (o->has_fill_smooth && !o->fill_voids) return tb_fail(err, TB_EUSAGE, "--fill-smooth goes with --fill-voids");
     /* Smooth shading reads the heights in one buffer, which a pool replaces. */
     if (o->params.pool_bytes && has_shading && o->params.shade.shading == TB_SHADING_SMOOTH)

@@ -22,6 +22,9 @@ typedef struct tb_render_opts {
     double sx, sy, sz;               /* overrides, when has_s* */
     double exaggeration;             /* -z: heights times this (default 1) */
     double sun_azimuth, sun_altitude;/* degrees, gdaldem's convention (default 315, 45) */
+    const char *sun_time;            /* --sun-time ISO8601 (UTC), NULL when not given: the
+                                        caller sets the sun from it over the DEM's centre */
+    double sun_jd;                   /* its Julian day (UT) */
     int has_sx, has_sy, has_sz;
     const char *device;
     const char *color_ramp;          /* --color-ramp FILE|NAME, loaded by the caller into

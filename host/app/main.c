@@ -17,6 +17,7 @@
 #include "dem_mosaic.h"
 #include "flight.h"
 #include "georef.h"
+#include "sunpos.h"
 #include "gpx.h"
 #include "heatmap.h"
 #include "image_io.h"
@@ -180,6 +181,29 @@ static tb_status place_lonlat(tb_render_opts *o, const tb_dem *dem, const char *
     return s;
 }
 
+/* --sun-time: the sun's azimuth and altitude at that moment over the DEM's
+ * centre (its georeferencing, georef.h), replacing the defaults; said on
+ * stderr unless -q. */
+static tb_status place_sun(tb_render_opts *o, const tb_dem *dem, const char *name, double sx, double sy, tb_error *err)
+{
+    if (!dem->has_origin || !dem->geographic)
+        return tb_fail(err, TB_EUSAGE, "--sun-time: %s has no geographic (longitude/latitude) georeferencing%s, so "
+                       "no place for the sun; give --sun-azimuth/--sun-altitude", name,
+                       dem->has_origin ? " (its map units are projected, not degrees)" : "");
+    tb_georef g;
+    tb_status s = tb_georef_from_dem(dem, name, "--sun-time", sx, sy, 1, &g, err);
+    if (s) return s;
+    double lon, lat;
+    tb_georef_to_lonlat(&g, (dem->width - 1) * sx / 2, (dem->height - 1) * sy / 2, &lon, &lat);
+    tb_sunpos_horizontal(o->sun_jd, lon, lat, &o->sun_azimuth, &o->sun_altitude);
+    tb_sun_direction(o->sun_azimuth, o->sun_altitude, o->params.sun);
+    if (!o->quiet)
+        fprintf(stderr, "terrabox: --sun-time %s over longitude %.4f, latitude %.4f (the DEM's centre): sun azimuth "
+                "%.2f, altitude %.2f degrees%s\n", o->sun_time, lon, lat, o->sun_azimuth, o->sun_altitude,
+                o->sun_altitude <= 0 ? " (at or below the horizon: ambient light only)" : "");
+    return TB_OK;
+}
+
 /* --color-ramp's ramp, on the heap (it holds TB_RAMP_MAX entries). */
 static tb_status load_ramp(const char *spec, tb_ramp **out, tb_error *err)
 {
@@ -273,6 +297,7 @@ static int cmd_render(int argc, char **argv)
     if (s) goto done;
     if ((s = check_heights(&dem, name, sz, &err))) goto done;
     if ((s = place_lonlat(&o, &dem, name, sx, sy, sz, &path, &gpx, is_gpx, &err))) goto done;
+    if (o.sun_time && (s = place_sun(&o, &dem, name, sx, sy, &err))) goto done;
     if (o.texture) {
         if ((s = tb_texture_read(o.texture, &texture, &err)) ||
             (s = tb_texture_fit(&texture, o.texture, dem.width, dem.height, &err)))
