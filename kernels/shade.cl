@@ -8,6 +8,9 @@
  * Options, each compiled only when given (host/stages/shade.c):
  *   TB_RAMP_N  a colour ramp of that many entries replaces tb_ramp: ramp[i] =
  *              (height above zref, r, g, b), sorted, then nv's colour;
+ *   TB_RAMP_EXACT, TB_RAMP_NEAREST (with TB_RAMP_N) gdaldem's
+ *              -exact_color_entry and -nearest_color_entry instead of
+ *              interpolation;
  *   TB_NV      a ray that misses but crosses z = zmin inside the footprint
  *              went down a void: nv's colour there, unlit;
  *   TB_WATER   the plane z = water_z inside the footprint, in front of the
@@ -34,7 +37,46 @@ float16 tb_ramp(float16 e, float lo, float mid, float rock, float snow)
     return select(select(c, b, e < 0.75f), a, e < 0.4f);
 }
 
-#ifdef TB_RAMP_N
+#if defined(TB_RAMP_EXACT)
+/* gdaldem's -exact_color_entry: an entry's colour where the height is within
+ * tol of it (the later one where entries share a height), black elsewhere
+ * (gdaldem's transparent 0,0,0,0; the image is opaque). */
+void tb_ramp_lookup(constant float4 *ramp, float16 z, float tol, float16 *R, float16 *G, float16 *B)
+{
+    float16 r = (float16)(0.0f), g = r, b = r;
+    for (int i = 0; i < TB_RAMP_N; i++) {
+        float4 e = ramp[i];
+        int16 m = fabs(z - e.x) <= tol;
+        r = select(r, (float16)(e.y), m);
+        g = select(g, (float16)(e.z), m);
+        b = select(b, (float16)(e.w), m);
+    }
+    *R = r;
+    *G = g;
+    *B = b;
+}
+#elif defined(TB_RAMP_NEAREST)
+/* gdaldem's -nearest_color_entry: each segment hands its lanes at or past
+ * the midpoint to its upper entry (ties go up, as gdaldem's test), so after
+ * the last one every lane holds its nearest entry's colour, the end colours
+ * beyond the ends. */
+void tb_ramp_lookup(constant float4 *ramp, float16 z, float16 *R, float16 *G, float16 *B)
+{
+    float4 lo = ramp[0];
+    float16 r = (float16)(lo.y), g = (float16)(lo.z), b = (float16)(lo.w);
+    for (int i = 1; i < TB_RAMP_N; i++) {
+        float4 hi = ramp[i];
+        int16 up = !(z - lo.x < hi.x - z);
+        r = select(r, (float16)(hi.y), up);
+        g = select(g, (float16)(hi.z), up);
+        b = select(b, (float16)(hi.w), up);
+        lo = hi;
+    }
+    *R = r;
+    *G = g;
+    *B = b;
+}
+#elif defined(TB_RAMP_N)
 /* Linear between entries, the end colours beyond them: each segment mixes
  * towards its upper entry by the lane's place in it (0 below, 1 above), so
  * after the last one every lane holds its own segment's colour. A segment of
@@ -107,6 +149,9 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
                   global const float *depth, global const float *surf, global uchar *colour
 #ifdef TB_RAMP_N
                   , constant float4 *ramp
+#endif
+#ifdef TB_RAMP_EXACT
+                  , float ramp_tol
 #endif
 #ifdef TB_WATER
                   , float water_z
@@ -242,6 +287,8 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
         cG = mix(mix(TB_TEXEL(p00, 1), TB_TEXEL(p10, 1), ts), mix(TB_TEXEL(p01, 1), TB_TEXEL(p11, 1), ts), tq);
         cB = mix(mix(TB_TEXEL(p00, 2), TB_TEXEL(p10, 2), ts), mix(TB_TEXEL(p01, 2), TB_TEXEL(p11, 2), ts), tq);
     }
+#elif defined(TB_RAMP_EXACT)
+    tb_ramp_lookup(ramp, zh, ramp_tol, &cR, &cG, &cB);
 #elif defined(TB_RAMP_N)
     tb_ramp_lookup(ramp, zh, &cR, &cG, &cB);
 #else

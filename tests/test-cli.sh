@@ -277,6 +277,21 @@ if cmp -s "$tmp/c0.tif" "$tmp/c1.tif" && cmp -s "$tmp/c0.tif" "$tmp/c2.tif" && !
 else fail=$((fail + 1)); echo "FAIL: --color-ramp/--water-level changing the depth or not the colours"; fi
 if "$tb" render --help | grep -q -- "--color-ramp" && "$tb" render --help | grep -q -- "--water-level"; then
     pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --help lacks --color-ramp or --water-level"; fi
+# gdaldem's colour names and modes: interpolate is the default, byte for
+# byte; exact and nearest change the colours, not the depth; an unknown name
+# names the file and line; the mode's errors are usage errors.
+printf '0%% blue\n50%% Yellow 128\n100%% 255:255:255\n' >"$tmp/names.ramp"
+printf '0 red\n10 ultraviolet\n' >"$tmp/badname.ramp"
+expect 1 "$tmp/badname.ramp:2: unknown colour name 'ultraviolet'" -- render --color-ramp "$tmp/badname.ramp" $small -o "$tmp/out.png"
+expect 2 "--color-mode: 'linear' is not interpolate, exact or nearest" -- render --color-ramp gray --color-mode linear $small -o "$tmp/out.png"
+expect 2 "--color-mode goes with --color-ramp" -- render --color-mode nearest $small -o "$tmp/out.png"
+expect 0 "" -- render $small --color-ramp "$tmp/names.ramp" -o "$tmp/m0.png"
+expect 0 "" -- render $small --color-ramp "$tmp/names.ramp" --color-mode interpolate -o "$tmp/m1.png"
+expect 0 "" -- render $small --color-ramp "$tmp/names.ramp" --color-mode exact --depth "$tmp/m2.tif" -o "$tmp/m2.png"
+expect 0 "" -- render $small --color-ramp "$tmp/names.ramp" --color-mode nearest -o "$tmp/m3.png"
+if cmp -s "$tmp/m0.png" "$tmp/m1.png" && ! cmp -s "$tmp/m0.png" "$tmp/m2.png" && ! cmp -s "$tmp/m0.png" "$tmp/m3.png" &&
+   ! cmp -s "$tmp/m2.png" "$tmp/m3.png" && cmp -s "$tmp/m2.tif" "$tmp/c0.tif"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --color-mode: interpolate not the default, or exact/nearest not changing the colours only"; fi
 
 # The look: --shading, --fog and --texture change the colours, never the
 # depth map; their errors are usage errors, or name the texture file (and its

@@ -121,6 +121,12 @@ static void test_errors(void)
         tb_test_write_bytes(path, "0 1 2 3\n\0\xff 1 2 3\n", 17);
         expect_error(path, NULL, TB_EFORMAT, needle);
     }
+    snprintf(needle, sizeof needle, "%s/name.ramp:3: unknown colour name 'rainbow' (known: white, black", dir);
+    expect_error("name.ramp", "0 red\n# x\n10 rainbow\n", TB_EFORMAT, needle);
+    snprintf(needle, sizeof needle, "%s/alpha.ramp:2: a colour component", dir);
+    expect_error("alpha.ramp", "0 red\n10 blue 300\n", TB_EFORMAT, needle);
+    snprintf(needle, sizeof needle, "%s/few2.ramp:1: fewer than 4 fields", dir);
+    expect_error("few2.ramp", "10 20\n", TB_EFORMAT, needle);
     snprintf(needle, sizeof needle, "%s/empty.ramp: no colour entries", dir);
     expect_error("empty.ramp", "# nothing\nnv 0 0 0\n", TB_EFORMAT, needle);
     char missing[512];
@@ -132,6 +138,31 @@ static void test_errors(void)
 
 /* The built-in ramps, entry by entry as written here; terrain is
  * kernels/shade.cl's fixed ramp (tb_ramp's arguments) times 255. */
+/* Colour names in place of R G B, as gdaldem reads them (GDAL's table:
+ * fractions 1, 0.75, 0.5, 0.25 of 255, truncated), any case, with an
+ * optional alpha; GRASS's R:G:B. */
+static void test_names(void)
+{
+    tb_error err = {0};
+    tb_ramp r;
+    const char *path = write_ramp("names.ramp", "0 white\n10 Red 128\n20 aqua\n30 GREY\n40 gray\n50 orange\n"
+                                                "60 brown\n70 purple\n80 violet\n90 indigo\n100 black\n"
+                                                "110 green\n120 blue\n130 yellow\n140 magenta\n150 cyan\n"
+                                                "160 fuchsia\n170 255:127:0\nnv Blue\n");
+    CHECK(tb_ramp_load(path, &r, &err) == TB_OK);
+    const int want[18][3] = {{255, 255, 255}, {255, 0, 0},     {0, 191, 191},   {191, 191, 191}, {191, 191, 191},
+                             {255, 127, 0},   {191, 127, 63},  {127, 0, 255},   {127, 0, 255},   {0, 127, 255},
+                             {0, 0, 0},       {0, 255, 0},     {0, 0, 255},     {255, 255, 0},   {255, 0, 255},
+                             {0, 255, 255},   {255, 0, 255},   {255, 127, 0}};
+    CHECK_INT_EQ(r.n, 18);
+    for (int i = 0; i < 18; i++) {
+        CHECK_NEAR(r.e[i].z, 10 * i, 0);
+        for (int k = 0; k < 3; k++) CHECK_NEAR(r.e[i].rgb[k], want[i][k], 0);
+    }
+    CHECK(r.has_nv && r.nv[0] == 0 && r.nv[1] == 0 && r.nv[2] == 255);
+    printf("colour names: 18 entries as GDAL's table gives them\n");
+}
+
 static void test_builtins(void)
 {
     tb_error err = {0};
@@ -198,6 +229,30 @@ static void ref_ramp(const ref_entry *e, int n, double z, double out[3])
                                                : mixd(e[i].rgb[k], e[i + 1].rgb[k], (z - e[i].z) / (e[i + 1].z - e[i].z));
 }
 
+/* --color-mode exact: the last entry within tol of z (gdaldem compares a
+ * sample's value; here the hit's height to half a raw unit), else black;
+ * nearest: of the last entry at or below z and the next one, the nearer,
+ * the upper on a tie (gdaldem's test), the ends beyond. *edge: z within a
+ * hair of where the answer changes. */
+static int ref_mode(const ref_entry *e, int n, int mode, double tol, double z, double out[3], int *edge)
+{
+    if (mode == TB_RAMP_EXACT) {
+        int j = -1;
+        for (int i = 0; i < n; i++) {
+            if (fabs(z - e[i].z) <= tol) j = i;
+            *edge |= fabs(fabs(z - e[i].z) - tol) < 1e-3;
+        }
+        for (int k = 0; k < 3; k++) out[k] = j < 0 ? 0 : e[j].rgb[k];
+        return j >= 0;
+    }
+    int i = -1;
+    while (i + 1 < n && e[i + 1].z <= z) i++;
+    int j = i < 0 ? 0 : i == n - 1 ? n - 1 : z - e[i].z < e[i + 1].z - z ? i : i + 1;
+    for (int m = 0; m + 1 < n; m++) *edge |= fabs(z - 0.5 * (e[m].z + e[m + 1].z)) < 1e-3;
+    for (int k = 0; k < 3; k++) out[k] = e[j].rgb[k];
+    return 1;
+}
+
 /* The reference ray meets the world plane z = zp in front of the eye inside
  * the footprint; *t its distance, *edge whether that is within a hair. */
 static int plane_hit(const double o[3], const double d[3], double zp, int W, int H, double *t, int *edge)
@@ -216,6 +271,8 @@ typedef struct scene_ref {
     double nv[3], water, zmin; /* zmin: the DEM's lowest world height, nv's plane */
     int has_water;
     double fog;                /* > 0: --fog's distance */
+    int mode;                  /* --color-mode (tb_ramp_mode) */
+    double tol;                /* exact: half a raw height unit, sz / 2 */
 } scene_ref;
 
 static void check_frame(tb_renderer *r, const tb_dem *dem, const scene_ref *sr, const tb_camera *cam, tb_method m,
@@ -258,9 +315,16 @@ static void check_frame(tb_renderer *r, const tb_dem *dem, const scene_ref *sr, 
                 if (nrm[0] * dw[0] + nrm[1] * dw[1] + nrm[2] * dw[2] > 0)
                     for (int k = 0; k < 3; k++) nrm[k] = -nrm[k];
                 double lit = 0.25 + 0.75 * fmax(nrm[0] * sun[0] + nrm[1] * sun[1] + nrm[2] * sun[2], 0);
-                ref_ramp(sr->e, sr->n, zw, c);
+                if (sr->mode == TB_RAMP_INTERPOLATE) {
+                    ref_ramp(sr->e, sr->n, zw, c);
+                    cl = zw < sr->e[0].z ? C_LOW : zw > sr->e[sr->n - 1].z ? C_HIGH : C_RAMP;
+                } else {
+                    int matched = ref_mode(sr->e, sr->n, sr->mode, sr->tol, zw, c, &edge);
+                    /* exact: an entry's colour or black; nearest: below, between, above */
+                    cl = !matched ? C_LOW : sr->mode == TB_RAMP_EXACT ? C_RAMP
+                         : zw < sr->e[0].z ? C_LOW : zw > sr->e[sr->n - 1].z ? C_HIGH : C_RAMP;
+                }
                 for (int k = 0; k < 3; k++) c[k] *= lit;
-                cl = zw < sr->e[0].z ? C_LOW : zw > sr->e[sr->n - 1].z ? C_HIGH : C_RAMP;
                 for (int j = 0; j < sr->n; j++) edge |= fabs(zw - sr->e[j].z) < 1e-3; /* a step may be either side */
             } else {
                 double tv;
@@ -388,6 +452,7 @@ int main(void)
     tb_test_make_tmpdir(dir, sizeof dir, "colour");
     test_parse();
     test_errors();
+    test_names();
     test_builtins();
 
     tb_cl cl;
@@ -462,6 +527,31 @@ int main(void)
         check_frame(&rf, &dem, &sf, &under, TB_METHOD_MAXMIP, 0, fc, "under water, fog");
         for (int k = 0; k < C_N; k++) CHECK_GE(fc[k], 20);
         tb_renderer_release(&rf);
+    }
+
+    /* --color-mode exact and nearest, the same ramp and nv, no water. */
+    for (int mode = TB_RAMP_EXACT; mode <= TB_RAMP_NEAREST; mode++) {
+        scene_ref sm = sr;
+        sm.has_water = 0;
+        sm.mode = mode;
+        sm.tol = 0.5 * sz;
+        tb_shade_opts mo = {.ramp = &ramp, .ramp_mode = (tb_ramp_mode)mode, .shading = TB_SHADING_FLAT};
+        tb_renderer rm;
+        CHECK(tb_renderer_init_with(&rm, &cl, &dem, sx, sy, sz, &(tb_renderer_opts){.shade = &mo}, &err) == TB_OK);
+        long mc[C_N] = {0};
+        const char *what = mode == TB_RAMP_EXACT ? "--color-mode exact" : "--color-mode nearest";
+        for (size_t v = 0; v < sizeof views / sizeof views[0]; v++) {
+            tb_camera cam = tl_camera_orbit(&dem, sx, sy, sz, views[v].az, views[v].el, views[v].dist, views[v].w,
+                                            views[v].h);
+            check_frame(&rm, &dem, &sm, &cam, TB_METHOD_BOXES, 0, mc, what);
+            check_frame(&rm, &dem, &sm, &cam, TB_METHOD_MAXMIP, 1, mc, what);
+        }
+        /* Matches and black (exact); below, between and above (nearest). */
+        CHECK_GE(mc[C_RAMP], 20);
+        CHECK_GE(mc[C_LOW], 20);
+        if (mode == TB_RAMP_NEAREST) CHECK_GE(mc[C_HIGH], 20);
+        CHECK_GE(mc[C_NV], 20);
+        tb_renderer_release(&rm);
     }
 
     tb_renderer rt, plain;

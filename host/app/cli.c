@@ -125,15 +125,23 @@ void tb_cli_render_help(FILE *out)
           "\n"
           "Colour:\n"
           "  --color-ramp RAMP    colours by height: a file in gdaldem color-relief's\n"
-          "                       format, lines `elevation R G B [A]` (0-255; whitespace\n"
-          "                       or commas; '#' comments), elevation in world units or\n"
-          "                       N% of the DEM's height range, `nv R G B` for voids\n"
-          "                       (drawn where a ray falls through one to the DEM's\n"
+          "                       format, lines `elevation R G B [A]` (0-255; whitespace,\n"
+          "                       commas or colons; '#' comments) or `elevation NAME [A]`\n"
+          "                       (GDAL's colour names: white, black, red, green, blue,\n"
+          "                       yellow, magenta, cyan, aqua, grey/gray, orange, brown,\n"
+          "                       purple, violet, indigo; and fuchsia), elevation in world\n"
+          "                       units or N% of the DEM's height range, `nv R G B` for\n"
+          "                       voids (drawn where a ray falls through one to the DEM's\n"
           "                       lowest height); linear between entries, the end colours\n"
-          "                       beyond them; A is read and ignored (the image is\n"
-          "                       opaque); lit by the sun. Or a built-in RAMP by name:\n"
-          "                       terrain (the default look), gray, elevation\n"
-          "                       (hypsometric tints), bathy (blues below 0 m, land above)\n"
+          "                       beyond them (see --color-mode); A is read and ignored\n"
+          "                       (the image is opaque); lit by the sun. Or a built-in\n"
+          "                       RAMP by name: terrain (the default look), gray,\n"
+          "                       elevation (hypsometric tints), bathy (blues below 0 m,\n"
+          "                       land above)\n"
+          "  --color-mode M       with --color-ramp, gdaldem's modes: interpolate (default),\n"
+          "                       exact (an entry's colour where the height rounds to it\n"
+          "                       in the DEM's raw units, black elsewhere), nearest (the\n"
+          "                       nearest entry's colour)\n"
           "  --water-level Z      flat water at world height Z: the plane z = Z over the\n"
           "                       DEM's footprint where it is in front of the terrain, and\n"
           "                       hits at or below Z; depth maps stay the terrain's\n"
@@ -183,7 +191,7 @@ enum {
     O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT,
     O_EYE_LL, O_AT_LL, O_GPX_HEIGHT, O_GPX_AHEAD, O_RESUME, O_PIPE, O_FPS,
     O_HEIGHTS, O_POOL, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER, O_SHADOWS, O_SHADOW, O_SHADING, O_TEXTURE, O_FOG,
-    O_SUN_TIME
+    O_SUN_TIME, O_COLOR_MODE
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -212,6 +220,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"color-ramp", required_argument, 0, O_RAMP}, {"water-level", required_argument, 0, O_WATER},
         {"shading", required_argument, 0, O_SHADING}, {"texture", required_argument, 0, O_TEXTURE},
         {"fog", required_argument, 0, O_FOG}, {"sun-time", required_argument, 0, O_SUN_TIME},
+        {"color-mode", required_argument, 0, O_COLOR_MODE},
         {"shadows", no_argument, 0, O_SHADOWS}, {"shadow", required_argument, 0, O_SHADOW},
         {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
@@ -230,7 +239,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     optind = 1;
     opterr = 0;
     tb_status s = TB_OK;
-    int c, has_shading = 0, has_sun = 0;
+    int c, has_shading = 0, has_sun = 0, has_mode = 0;
     while (!s && (c = getopt_long(argc, argv, ":ho:z:q", opts, NULL)) != -1) {
         switch (c) {
         case 'h': o->help = 1; return TB_OK;
@@ -292,6 +301,10 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
             o->has_fill_smooth = 1;
             break;
         case O_RAMP: o->color_ramp = optarg; break;
+        case O_COLOR_MODE:
+            has_mode = 1;
+            s = tb_ramp_mode_parse(optarg, &o->params.shade.ramp_mode, err);
+            break;
         case O_WATER:
             s = tb_arg_double("--water-level", optarg, &o->params.shade.water_level, err);
             if (!s && !(fabs(o->params.shade.water_level) <= 1e12))
@@ -383,6 +396,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         return tb_fail(err, TB_EUSAGE, "--band %d: a mosaic of %d DEMs takes single-band tiles", o->band, o->ndem);
     if (o->texture && o->color_ramp)
         return tb_fail(err, TB_EUSAGE, "--texture and --color-ramp both colour the terrain: give one");
+    if (has_mode && !o->color_ramp) return tb_fail(err, TB_EUSAGE, "--color-mode goes with --color-ramp");
     if (o->sun_time && has_sun)
         return tb_fail(err, TB_EUSAGE, "--sun-time places the sun: not with --sun-azimuth/--sun-altitude");
     if (o->has_fill_smooth && !o->fill_voids) return tb_fail(err, TB_EUSAGE, "--fill-smooth goes with --fill-voids");

@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 /* Built-in ramps, in the file format so that they go through the one
  * parser. terrain is the shade stage's fixed ramp as fractions of 255
@@ -25,6 +26,49 @@ static const struct {
 };
 enum { NBUILTIN = sizeof BUILTIN / sizeof BUILTIN[0] };
 
+/* GDAL's colour names (gcore's GDALFindNamedColor, the GRASS table gdaldem
+ * color-relief reads; matched without regard to case), its fractions times
+ * 255 truncated as GDAL does (0.75 -> 191, 0.5 -> 127, 0.25 -> 63). Fuchsia,
+ * which GDAL lacks, is CSS's name for magenta. */
+static const struct {
+    const char *name;
+    unsigned char rgb[3];
+} COLOURS[] = {
+    {"white", {255, 255, 255}}, {"black", {0, 0, 0}},       {"red", {255, 0, 0}},        {"green", {0, 255, 0}},
+    {"blue", {0, 0, 255}},      {"yellow", {255, 255, 0}},  {"magenta", {255, 0, 255}},  {"cyan", {0, 255, 255}},
+    {"aqua", {0, 191, 191}},    {"grey", {191, 191, 191}},  {"gray", {191, 191, 191}},   {"orange", {255, 127, 0}},
+    {"brown", {191, 127, 63}},  {"purple", {127, 0, 255}},  {"violet", {127, 0, 255}},   {"indigo", {0, 127, 255}},
+    {"fuchsia", {255, 0, 255}},
+};
+
+const char *tb_ramp_colour_names(void)
+{
+    return "white, black, red, green, blue, yellow, magenta, cyan, aqua, grey, gray, orange, brown, purple, violet, "
+           "indigo, fuchsia";
+}
+
+int tb_ramp_colour_lookup(const char *name, double rgb[3])
+{
+    for (size_t i = 0; i < sizeof COLOURS / sizeof COLOURS[0]; i++)
+        if (!strcasecmp(name, COLOURS[i].name)) {
+            for (int k = 0; k < 3; k++) rgb[k] = COLOURS[i].rgb[k];
+            return 1;
+        }
+    rgb[0] = rgb[1] = rgb[2] = 0;
+    return 0;
+}
+
+tb_status tb_ramp_mode_parse(const char *name, tb_ramp_mode *mode, tb_error *err)
+{
+    static const char *const NAMES[] = {"interpolate", "exact", "nearest"};
+    for (int i = 0; i < 3; i++)
+        if (!strcmp(name, NAMES[i])) {
+            *mode = (tb_ramp_mode)i;
+            return TB_OK;
+        }
+    return tb_fail(err, TB_EUSAGE, "--color-mode: '%s' is not interpolate, exact or nearest", name);
+}
+
 const char *tb_ramp_builtin_names(void)
 {
     return "terrain, gray, elevation, bathy";
@@ -43,23 +87,32 @@ static int parse_number(const char *tok, double *v, int *pct)
 }
 
 /* One line into r (a blank or comment line adds nothing); the reason it is
- * malformed in why. */
-static int parse_line(char *line, tb_ramp *r, const char **why)
+ * malformed in why (a static string, or for an unknown colour name the text
+ * put in whybuf). */
+static int parse_line(char *line, tb_ramp *r, const char **why, char *whybuf, size_t nwhy)
 {
     char *hash = strchr(line, '#');
     if (hash) *hash = '\0';
     char *tok[5];
     int nt = 0;
-    for (char *save = NULL, *t = strtok_r(line, " \t\r\n,", &save); t; t = strtok_r(NULL, " \t\r\n,", &save)) {
+    /* ':' as gdaldem takes it, for GRASS's R:G:B. */
+    for (char *save = NULL, *t = strtok_r(line, " \t\r\n,:", &save); t; t = strtok_r(NULL, " \t\r\n,:", &save)) {
         if (nt == 5) return *why = "more than 5 fields (elevation R G B [A])", 0;
         tok[nt++] = t;
     }
     if (nt == 0) return 1;
-    if (nt < 4) return *why = "fewer than 4 fields (elevation R G B [A])", 0;
-    double rgba[4];
-    for (int k = 1; k < nt; k++)
-        if (!parse_number(tok[k], &rgba[k - 1], NULL) || rgba[k - 1] < 0 || rgba[k - 1] > 255)
+    double rgba[4], v;
+    int named = nt >= 2 && nt <= 3 && !parse_number(tok[1], &v, NULL);
+    if (named && !tb_ramp_colour_lookup(tok[1], rgba)) {
+        snprintf(whybuf, nwhy, "unknown colour name '%.64s' (known: %s)", tok[1], tb_ramp_colour_names());
+        return *why = whybuf, 0;
+    }
+    if (!named && nt < 4) return *why = "fewer than 4 fields (elevation R G B [A], or elevation NAME [A])", 0;
+    for (int k = named ? 2 : 1; k < nt; k++) {
+        double *c = &rgba[named ? 3 : k - 1]; /* after a name, only alpha */
+        if (!parse_number(tok[k], c, NULL) || *c < 0 || *c > 255)
             return *why = "a colour component is not a number in [0, 255]", 0;
+    }
     if (!strcmp(tok[0], "nv")) {
         r->has_nv = 1;
         memcpy(r->nv, rgba, sizeof r->nv);
@@ -86,9 +139,10 @@ static tb_status parse_stream(FILE *f, const char *name, tb_ramp *r, tb_error *e
     while (!s && (len = getline(&line, &cap, f)) != -1) {
         lineno++;
         const char *why = NULL;
+        char whybuf[512];
         if ((size_t)len != strlen(line)) why = "a NUL byte: not a text file";
         else if (len > 4096) why = "longer than 4096 characters";
-        else parse_line(line, r, &why);
+        else parse_line(line, r, &why, whybuf, sizeof whybuf);
         if (why) s = tb_fail(err, TB_EFORMAT, "%s:%ld: %s", name, lineno, why);
     }
     free(line);

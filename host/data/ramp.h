@@ -7,7 +7,7 @@
 
 #define TB_RAMP_MAX 256 /* entries; far more than any ramp file uses */
 
-/* One line `elevation R G B [A]`: z is a world height, or a percentage of
+/* One line `elevation R G B [A]` or `elevation NAME [A]`: z is a world height, or a percentage of
  * the DEM's height range when percent is set; colours 0..255. */
 typedef struct tb_ramp_entry {
     double z;
@@ -22,6 +22,21 @@ typedef struct tb_ramp {
     int has_nv;
     double nv[3];
 } tb_ramp;
+
+/* How a height between entries is coloured (--color-mode, gdaldem
+ * color-relief's modes): INTERPOLATE linearly (the default), EXACT an
+ * entry's colour only where the height matches it (-exact_color_entry;
+ * black elsewhere), NEAREST the nearest entry's (-nearest_color_entry). */
+typedef enum { TB_RAMP_INTERPOLATE = 0, TB_RAMP_EXACT, TB_RAMP_NEAREST } tb_ramp_mode;
+
+/* "interpolate", "exact" or "nearest" into *mode; TB_EUSAGE naming
+ * --color-mode otherwise. */
+tb_status tb_ramp_mode_parse(const char *name, tb_ramp_mode *mode, tb_error *err);
+
+/* The colour names a ramp line may give in place of R G B (GDAL's:
+ * "white, black, ..."), and one's 0..255 components (0 if unknown). */
+const char *tb_ramp_colour_names(void);
+int tb_ramp_colour_lookup(const char *name, double rgb[3]);
 
 /* The built-in ramps' names, comma separated ("terrain, gray, ..."). */
 const char *tb_ramp_builtin_names(void);

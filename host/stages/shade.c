@@ -48,10 +48,17 @@ static tb_status upload_texture(tb_cl *cl, tb_shade *sh, const tb_texture *tex, 
 tb_status tb_shade_init(tb_cl *cl, tb_shade *sh, const tb_terrain *t, const tb_shade_opts *opts, tb_error *err)
 {
     memset(sh, 0, sizeof *sh);
-    char defs[160] = "";
+    char defs[320] = "";
     tb_status s = TB_OK;
     if (opts && opts->ramp) {
-        snprintf(defs, sizeof defs, "-DTB_RAMP_N=%d%s", opts->ramp->n, opts->ramp->has_nv ? " -DTB_NV" : "");
+        snprintf(defs, sizeof defs, "-DTB_RAMP_N=%d%s%s", opts->ramp->n, opts->ramp->has_nv ? " -DTB_NV" : "",
+                 opts->ramp_mode == TB_RAMP_EXACT     ? " -DTB_RAMP_EXACT"
+                 : opts->ramp_mode == TB_RAMP_NEAREST ? " -DTB_RAMP_NEAREST"
+                                                      : "");
+        /* The hit's height is the ray's, not a sample's: "exact" is to the
+         * nearest raw unit of the DEM, as gdaldem compares its samples. */
+        sh->ramp_exact = opts->ramp_mode == TB_RAMP_EXACT;
+        sh->ramp_tol = (float)(0.5 * t->sz);
         sh->nv = opts->ramp->has_nv;
         s = upload_ramp(cl, sh, t, opts->ramp, err);
     }
@@ -100,6 +107,7 @@ tb_status tb_shade_run(tb_cl *cl, tb_shade *sh, const tb_terrain *t, cl_mem fram
     cl_uint at = 10;
     float umax = (float)(t->W - 1), vmax = (float)(t->H - 1);
     if (!s && sh->ramp) TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(cl_mem), &sh->ramp), STAGE, err);
+    if (!s && sh->ramp_exact) TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(float), &sh->ramp_tol), STAGE, err);
     if (!s && sh->water) TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(float), &sh->water_z), STAGE, err);
     if (!s && (sh->water || sh->nv)) {
         TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(float), &umax), STAGE, err);

@@ -17,6 +17,7 @@ typedef enum { TB_SHADING_SMOOTH = 0, TB_SHADING_FLAT } tb_shading;
  * out compiles no code for it. */
 typedef struct tb_shade_opts {
     const tb_ramp *ramp; /* NULL: the fixed elevation ramp (the default look) */
+    tb_ramp_mode ramp_mode; /* with ramp: interpolate (default), exact or nearest */
     int water;           /* flat water at water_level */
     double water_level;  /* world height */
     tb_shading shading;
@@ -35,6 +36,8 @@ typedef struct tb_shade {
     size_t colour_cap;
     cl_mem ramp;   /* float4 (height - zref, r, g, b) per entry, then nv's colour */
     int nv;        /* voids in nv's colour */
+    int ramp_exact;  /* built with TB_RAMP_EXACT: ramp_tol is an argument */
+    float ramp_tol;  /* half a raw height unit (sz / 2): a hit this close to an entry matches it */
     int water;
     float water_z; /* water_level - zref */
     int smooth;    /* reads the heights (t->z) */
