@@ -96,11 +96,11 @@ int main(int argc, char **argv)
         }
     tb_renderer_release(&r);
     /* The shade stage's options: a ramp with nv (its constant buffer read to
-     * the last entry) and water, one frame of B. */
-    if (argc == 1 || !strcmp(argv[1], "colour")) {
+     * the last entry) and water, one frame of B; each --color-mode. */
+    for (int mode = TB_RAMP_INTERPOLATE; mode <= TB_RAMP_NEAREST && (argc == 1 || !strcmp(argv[1], "colour")); mode++) {
         tb_ramp ramp = {.n = 3, .e = {{0, 1, {0, 0, 255}}, {50, 1, {0, 255, 0}}, {100, 1, {255, 0, 0}}},
                         .has_nv = 1, .nv = {255, 0, 255}};
-        tb_shade_opts so = {.ramp = &ramp, .water = 1, .water_level = dem.min + 2};
+        tb_shade_opts so = {.ramp = &ramp, .ramp_mode = (tb_ramp_mode)mode, .water = 1, .water_level = dem.min + 2};
         tb_render_params p = {.method = TB_METHOD_PLAIN, .tau = 4, .lod_factor = 1, .march_step = 1, .sun = {0, 0, 1}};
         tb_frame_stats st;
         uint8_t rgba[40 * 23 * 4];
@@ -109,7 +109,7 @@ int main(int argc, char **argv)
             fprintf(stderr, "%s\n", err.msg);
             return 1;
         }
-        printf("camera 0 plain  with a ramp, nv and water\n");
+        printf("camera 0 plain  with a ramp (mode %d), nv and water\n", mode);
         tb_renderer_release(&r);
     }
     /* The look: smooth shading (the heights' 4x4 block around each hit,
