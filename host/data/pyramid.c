@@ -1030,12 +1030,13 @@ void tb_pyramid_tile_drop(tb_pyramid *p, int level, int tx, int ty)
     madvise((void *)(p->map + a), (size_t)(e - a), MADV_DONTNEED);
 }
 
-void tb_pyramid_mip_drop(tb_pyramid *p)
+void tb_pyramid_mip_drop(tb_pyramid *p, int k)
 {
-    if (!p->mip_levels) return;
+    if (k < p->mip_first || k >= p->mip_levels) return;
     long page = sysconf(_SC_PAGESIZE);
-    size_t a = (size_t)(p->mip - p->map) / (size_t)page * (size_t)page;
-    madvise((void *)(p->map + a), p->map_bytes - a, MADV_DONTNEED);
+    size_t a = (size_t)(p->mip + p->mip_off[k] - p->map), e = a + M_VALUES + 4 * (size_t)p->mip_cw[k] * p->mip_ch[k];
+    a = a / (size_t)page * (size_t)page;
+    madvise((void *)(p->map + a), e - a, MADV_DONTNEED);
 }
 
 tb_status tb_pyramid_load_level0(tb_pyramid *p, tb_dem *dem, tb_error *err)

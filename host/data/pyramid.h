@@ -159,8 +159,8 @@ tb_status tb_pyramid_mip_get(tb_pyramid *p, int k, const float **values, tb_erro
  * through a large pyramid does not grow the process's resident memory. */
 void tb_pyramid_tile_drop(tb_pyramid *p, int level, int tx, int ty);
 
-/* The same for the whole max mipmap, once its levels are copied out. */
-void tb_pyramid_mip_drop(tb_pyramid *p);
+/* The same for max mipmap level k, once it is copied out. */
+void tb_pyramid_mip_drop(tb_pyramid *p, int k);
 
 /* Fills out (w*h floats) with level's samples in columns x0..x0+w-1, rows
  * y0..y0+h-1, which must lie inside the level (else TB_EUSAGE). */

@@ -74,8 +74,8 @@ static tb_status upload_levels(tb_cl *cl, tb_mipmap *mm, tb_error *err)
                         &mm->levels, STAGE, err);
 }
 
-tb_status tb_mipmap_from_levels(tb_cl *cl, const tb_terrain *t, int nlevels, int first, const int *cw, const int *ch,
-                                const float *const *raw, tb_mipmap *mm, tb_error *err)
+tb_status tb_mipmap_alloc_levels(tb_cl *cl, const tb_terrain *t, int nlevels, int first, const int *cw, const int *ch,
+                                 tb_mipmap *mm, tb_error *err)
 {
     memset(mm, 0, sizeof *mm);
     mm->top = -INFINITY;
@@ -86,30 +86,42 @@ tb_status tb_mipmap_from_levels(tb_cl *cl, const tb_terrain *t, int nlevels, int
     mm->first = first;
     mm->z16 = t->z16;
     mm->zq = t->zq;
-    size_t total = 0, each = t->z16 ? sizeof(cl_short) : sizeof(cl_float);
+    size_t total = 0, cap = 0;
     for (int k = 0; k < nlevels; k++) {
         mm->cw[k] = cw[k];
         mm->ch[k] = ch[k];
         mm->offset[k] = k < first ? (size_t)TB_MIP_NOT_STORED : total;
         if (k >= first) total += (size_t)cw[k] * (size_t)ch[k];
     }
-    unsigned char *host = malloc(total * each);
-    tb_status s = host ? TB_OK : tb_fail(err, TB_ENOMEM, "%s: cannot allocate %zu values", STAGE, total);
-    for (int k = first; k < nlevels && !s; k++) {
-        size_t n = (size_t)cw[k] * ch[k];
-        unsigned char *dst = host + mm->offset[k] * each;
-        for (size_t i = 0; i < n; i++) {
-            float v = raw[k][i];
-            /* -inf (a void node) is the stored nodata: what mip_base leaves there. */
-            if (t->z16) ((cl_short *)dst)[i] = v == -INFINITY ? (cl_short)-32768 : (cl_short)(v - t->zbase);
-            else ((cl_float *)dst)[i] = v == -INFINITY ? -INFINITY : (float)(v * t->sz - t->zref);
-        }
-    }
-    if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, total * each, host, &mm->buf, STAGE, err);
-    free(host);
-    if (!s) s = tb_mipmap_read(cl, mm, nlevels - 1, &mm->top, err);
+    tb_status s = tb_cl_reserve(cl, &mm->buf, &cap, total * (t->z16 ? sizeof(cl_short) : sizeof(cl_float)), STAGE, err);
     if (!s) s = upload_levels(cl, mm, err);
     if (s) tb_mipmap_release(mm);
+    return s;
+}
+
+tb_status tb_mipmap_write_level(tb_cl *cl, tb_mipmap *mm, const tb_terrain *t, int k, const float *raw, tb_error *err)
+{
+    if (k < mm->first || k >= mm->nlevels) return tb_fail(err, TB_EUSAGE, "%s: level %d is not stored", STAGE, k);
+    size_t n = (size_t)mm->cw[k] * mm->ch[k], each = t->z16 ? sizeof(cl_short) : sizeof(cl_float);
+    /* In chunks: a level of a huge DEM never sits in host memory twice. */
+    size_t chunk = n < ((size_t)1 << 20) ? n : (size_t)1 << 20;
+    unsigned char *host = malloc(chunk * each);
+    if (!host) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate %zu values", STAGE, chunk);
+    tb_status s = TB_OK;
+    for (size_t at = 0; at < n && !s; at += chunk) {
+        size_t m = n - at < chunk ? n - at : chunk;
+        for (size_t i = 0; i < m; i++) {
+            float v = raw[at + i];
+            /* -inf (a void node) is the stored nodata: what mip_base leaves there. */
+            if (t->z16) ((cl_short *)host)[i] = v == -INFINITY ? (cl_short)-32768 : (cl_short)(v - t->zbase);
+            else ((cl_float *)host)[i] = v == -INFINITY ? -INFINITY : (float)(v * t->sz - t->zref);
+        }
+        cl_int e = clEnqueueWriteBuffer(cl->queue, mm->buf, CL_TRUE, (mm->offset[k] + at) * each, m * each, host, 0,
+                                        NULL, NULL);
+        if (e != CL_SUCCESS) s = tb_fail(err, TB_ECL, "%s: writing level %d failed: %s", STAGE, k, tb_cl_error_name(e));
+    }
+    free(host);
+    if (!s && k == mm->nlevels - 1) s = tb_mipmap_read(cl, mm, k, &mm->top, err);
     return s;
 }
 

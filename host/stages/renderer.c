@@ -118,11 +118,15 @@ tb_status tb_renderer_init_pyramid(tb_renderer *r, tb_cl *cl, tb_pyramid *p, dou
     tb_terrain_stats st = {.W = p->width, .H = p->height, .integral = p->integral, .hmin = any ? m->min : INFINITY,
                            .hmax = any ? m->max : -INFINITY, .median = p->median};
     tb_terrain_describe(&st, sx, sy, sz, o->heights, &r->terrain);
-    const float *raw[TB_PYRAMID_MAX_LEVELS] = {0};
-    for (int k = p->mip_first; k < p->mip_levels && !s; k++) s = tb_pyramid_mip_get(p, k, &raw[k], err);
-    if (!s) s = tb_mipmap_from_levels(cl, &r->terrain, p->mip_levels, p->mip_first, p->mip_cw, p->mip_ch, raw, &r->mip,
-                                      err);
-    tb_pyramid_mip_drop(p); /* on the device now */
+    /* Level by level, each one's pages of the file dropped once on the
+     * device, so that no more than a level is resident at a time. */
+    s = tb_mipmap_alloc_levels(cl, &r->terrain, p->mip_levels, p->mip_first, p->mip_cw, p->mip_ch, &r->mip, err);
+    for (int k = p->mip_first; k < p->mip_levels && !s; k++) {
+        const float *raw;
+        s = tb_pyramid_mip_get(p, k, &raw, err);
+        if (!s) s = tb_mipmap_write_level(cl, &r->mip, &r->terrain, k, raw, err);
+        tb_pyramid_mip_drop(p, k);
+    }
     r->mipmap_ms = now_ms() - t0; /* read and encoded on the host */
     if (!s) s = tb_tilepool_init_pyramid(cl, &r->terrain, p, r->mip.nlevels, o->pool_bytes, &r->tiles, err);
     if (s) {
