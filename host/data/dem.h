@@ -130,6 +130,21 @@ tb_status tb_dem_hgt_read(const char *path, tb_dem *dem, int header_only, tb_err
  * dy, geographic, epsg, read as tb_dem_tiff_read reads them) whatever its
  * samples are: what --texture needs of an RGB or palette image. */
 tb_status tb_dem_tiff_georef(const char *path, tb_dem *dem, tb_error *err);
+/* A single-band TIFF opened for window reads (the pyramid builder's source
+ * of a TIFF): the file stays open and only the tiles or strips a window
+ * touches are decoded; one row of them is kept, decoded, for the next
+ * window. Samples come out as tb_dem_load gives them (row 0 first in the
+ * file, north; nodata and infinities NaN; wide types rounded to float32,
+ * one beyond float32's range an error). Memory: one row of blocks as floats
+ * (tile or strip height x width); strips that decode to more than strip_max
+ * bytes (0: 64 MiB; a file in one huge strip) are read a row at a time.
+ * Errors name the file. */
+typedef struct tb_dem_window tb_dem_window;
+tb_status tb_dem_tiff_window_open(const char *path, size_t strip_max, tb_dem_window **w, tb_error *err);
+/* Fills out (cols x rows floats) with columns x0.., rows y0.. (inside the
+ * raster, else TB_EUSAGE); a tile or strip that does not decode is TB_EFORMAT. */
+tb_status tb_dem_tiff_window_read(tb_dem_window *w, int x0, int y0, int cols, int rows, float *out, tb_error *err);
+void tb_dem_tiff_window_close(tb_dem_window *w);
 tb_status tb_dem_png_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
 /* Band `band` (0: a single-band raster only) through GDAL; in a build
  * without GDAL, TB_EUSAGE saying so. */

@@ -496,3 +496,199 @@ tb_status tb_dem_tiff_read_band(const char *path, tb_dem *dem, int header_only, 
         tb_dem_free(dem);
     return st;
 }
+
+/* Window reads (tb_dem_tiff_window_*): the file stays open and one row of
+ * blocks (tiles, or strips) is kept decoded, as floats, full width: the
+ * pyramid builder reads bands of rows top to bottom, so each block is
+ * decoded once however its rows fall across the builder's bands. A tiled
+ * file decodes only the tiles of that row a window touches; a strip whose
+ * decoded size exceeds strip_max (a file in one huge strip) is read by
+ * scanline instead, one row at a time. */
+#define WINDOW_STRIP_MAX ((size_t)64 << 20)
+
+struct tb_dem_window {
+    char *path;
+    TIFF *tif;
+    tb_tiff_log log;     /* the handle's messages; must stay put while tif is open */
+    tiff_layout lay;
+    tb_dem meta;         /* the header (h NULL), for the rounding report */
+    int mode;            /* W_TILES, W_STRIPS, W_SCANLINES */
+    uint32_t bw, bh;     /* block size: a tile, or width x rows per strip (1 by scanline) */
+    uint32_t nbx;        /* blocks across */
+    int64_t band;        /* the block row in cache, -1 none */
+    unsigned char *have; /* per block across: decoded into cache */
+    float *cache;        /* bh x width samples of block row `band` */
+    unsigned char *raw;  /* one block as libtiff decodes it */
+    tmsize_t raw_size;
+    uint32_t rps;        /* rows per strip */
+    int64_t next_row;    /* by scanline: the row libtiff decodes next, -1 none */
+    uint64_t px_bytes;   /* bytes per pixel in a decoded block */
+    tb_dem_rounding rd;
+};
+enum { W_TILES, W_STRIPS, W_SCANLINES };
+
+void tb_dem_tiff_window_close(tb_dem_window *w)
+{
+    if (!w) return;
+    if (w->tif) TIFFClose(w->tif);
+    free(w->path);
+    free(w->have);
+    free(w->cache);
+    free(w->raw);
+    free(w);
+}
+
+static tb_status window_layout(tb_dem_window *w, size_t strip_max, tb_error *err)
+{
+    TIFF *tif = w->tif;
+    const char *path = w->path;
+    w->px_bytes = (uint64_t)w->lay.bytes * (w->lay.separate ? 1 : (uint64_t)w->lay.spp);
+    uint64_t need;
+    if (TIFFIsTiled(tif)) {
+        w->mode = W_TILES;
+        if (!TIFFGetField(tif, TIFFTAG_TILEWIDTH, &w->bw) || !TIFFGetField(tif, TIFFTAG_TILELENGTH, &w->bh) ||
+            w->bw == 0 || w->bh == 0)
+            return tb_fail(err, TB_EFORMAT, "%s: tiled TIFF without a valid tile size", path);
+        if (__builtin_mul_overflow((uint64_t)w->bw, (uint64_t)w->bh, &need) ||
+            __builtin_mul_overflow(need, w->px_bytes, &need) || need > TIFF_MAX_TILE_BYTES)
+            return tb_fail(err, TB_ELIMIT, "%s: tile of %u x %u samples is too large", path, w->bw, w->bh);
+        w->raw_size = TIFFTileSize(tif);
+    } else {
+        uint32_t rps = w->lay.height;
+        TIFFGetFieldDefaulted(tif, TIFFTAG_ROWSPERSTRIP, &rps);
+        if (rps == 0 || rps > w->lay.height) rps = w->lay.height;
+        tmsize_t lsize = TIFFScanlineSize(tif);
+        if (lsize <= 0 || (uint64_t)lsize < (uint64_t)w->lay.width * w->px_bytes)
+            return tb_fail(err, TB_EFORMAT, "%s: inconsistent row size: %s", path, tb_tiff_log_why(&w->log));
+        w->bw = w->lay.width;
+        w->rps = rps;
+        need = (uint64_t)lsize * rps;
+        w->mode = need <= (uint64_t)strip_max ? W_STRIPS : W_SCANLINES;
+        w->bh = w->mode == W_STRIPS ? rps : 1;
+        w->raw_size = w->mode == W_STRIPS ? TIFFStripSize(tif) : lsize;
+        need = (uint64_t)lsize * w->bh;
+    }
+    if (w->raw_size <= 0 || (uint64_t)w->raw_size < need)
+        return tb_fail(err, TB_EFORMAT, "%s: inconsistent %s size: %s", path, w->mode == W_TILES ? "tile" : "strip",
+                       tb_tiff_log_why(&w->log));
+    w->nbx = (w->lay.width + w->bw - 1) / w->bw;
+    size_t cache_n = (size_t)w->bh * w->lay.width;
+    w->raw = malloc((size_t)w->raw_size);
+    w->cache = malloc(cache_n * sizeof *w->cache);
+    w->have = calloc(w->nbx, 1);
+    if (!w->raw || !w->cache || !w->have)
+        return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a window cache of %zu samples", path, cache_n);
+    w->band = w->next_row = -1;
+    return TB_OK;
+}
+
+tb_status tb_dem_tiff_window_open(const char *path, size_t strip_max, tb_dem_window **out, tb_error *err)
+{
+    *out = NULL;
+    if (strip_max == 0) strip_max = WINDOW_STRIP_MAX;
+    FILE *probe = fopen(path, "rb");
+    if (!probe) return tb_fail(err, TB_EIO, "%s: cannot open: %s", path, strerror(errno));
+    fclose(probe);
+    tb_dem_window *w = calloc(1, sizeof *w);
+    if (!w || !(w->path = strdup(path))) {
+        free(w);
+        return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a window reader", path);
+    }
+    w->log.name = w->path;
+    w->tif = tiff_open(path, &w->log);
+    tb_status st = TB_OK;
+    if (!w->tif)
+        st = tb_fail(err, TB_EFORMAT, "%s: truncated or corrupt TIFF: %s", path, tb_tiff_log_why(&w->log));
+    if (st == TB_OK) st = tiff_header(w->tif, path, &w->lay, &w->meta, 0, 0, err);
+    if (st == TB_OK) st = tiff_size_plausible(w->tif, path, &w->lay, err);
+    if (st == TB_OK) st = window_layout(w, strip_max, err);
+    if (st != TB_OK) {
+        tb_dem_tiff_window_close(w);
+        return st;
+    }
+    *out = w;
+    return TB_OK;
+}
+
+/* Decodes block (bx, by) into the cache, converted as tb_dem_load converts
+ * (nodata and infinities to NaN, wide types rounded). */
+static tb_status window_decode(tb_dem_window *w, uint32_t bx, uint32_t by, tb_error *err)
+{
+    const tiff_layout *lay = &w->lay;
+    uint16_t plane = lay->separate ? (uint16_t)lay->band : 0;
+    uint32_t x = bx * w->bw, y = by * w->bh;
+    uint32_t cols = lay->width - x < w->bw ? lay->width - x : w->bw;
+    uint32_t rows = lay->height - y < w->bh ? lay->height - y : w->bh;
+    size_t stride; /* bytes from one decoded row to the next */
+    w->log.text[0] = '\0';
+    if (w->mode == W_TILES) {
+        uint32_t tile = TIFFComputeTile(w->tif, x, y, 0, plane);
+        tmsize_t got = TIFFReadEncodedTile(w->tif, tile, w->raw, w->raw_size);
+        /* Edge tiles are stored full size; only their top-left part is image. */
+        uint64_t used = ((uint64_t)(rows - 1) * w->bw + cols) * w->px_bytes;
+        if (got < 0 || (uint64_t)got < used)
+            return tb_fail(err, TB_EFORMAT, "%s: cannot decode tile %u (at column %u, row %u): %s", w->path, tile,
+                           x, y, tb_tiff_log_why(&w->log));
+        stride = (size_t)w->bw * w->px_bytes;
+    } else if (w->mode == W_STRIPS) {
+        uint32_t strip = TIFFComputeStrip(w->tif, y, plane);
+        tmsize_t got = TIFFReadEncodedStrip(w->tif, strip, w->raw, w->raw_size);
+        stride = (size_t)TIFFScanlineSize(w->tif);
+        if (got < 0 || (uint64_t)got < (uint64_t)rows * stride)
+            return tb_fail(err, TB_EFORMAT, "%s: cannot decode strip %u (rows %u to %u): %s", w->path, strip, y,
+                           y + rows - 1, tb_tiff_log_why(&w->log));
+    } else {
+        /* Compressed strips decode forward only: rows are skipped by decoding
+         * them, and a row above the last one restarts its strip. */
+        int64_t from = w->next_row, strip0 = y - y % w->rps;
+        if (from < strip0 || from > (int64_t)y) from = strip0;
+        for (int64_t r = from; r <= (int64_t)y; r++) {
+            w->next_row = -1;
+            if (TIFFReadScanline(w->tif, w->raw, (uint32_t)r, plane) < 0)
+                return tb_fail(err, TB_EFORMAT, "%s: cannot decode row %lld: %s", w->path, (long long)r,
+                               tb_tiff_log_why(&w->log));
+            w->next_row = r + 1;
+        }
+        stride = 0;
+    }
+    for (uint32_t r = 0; r < rows; r++) {
+        float *dst = w->cache + (size_t)r * lay->width + x;
+        tiff_convert(w->raw + r * stride, dst, cols, lay, w->meta.has_nodata, (size_t)(y + r) * lay->width + x,
+                     &w->rd);
+        for (uint32_t i = 0; i < cols; i++)
+            if (isinf(dst[i])) dst[i] = NAN;
+    }
+    if (w->rd.too_large) return tb_dem_rounding_report(w->path, &w->meta, &w->rd, err);
+    return TB_OK;
+}
+
+tb_status tb_dem_tiff_window_read(tb_dem_window *w, int x0, int y0, int cols, int rows, float *out, tb_error *err)
+{
+    const tiff_layout *lay = &w->lay;
+    if (x0 < 0 || y0 < 0 || cols < 1 || rows < 1 || (uint32_t)x0 + (uint32_t)cols > lay->width ||
+        (uint32_t)y0 + (uint32_t)rows > lay->height)
+        return tb_fail(err, TB_EUSAGE, "%s: window %d x %d at (%d, %d) outside the %u x %u raster", w->path, cols,
+                       rows, x0, y0, lay->width, lay->height);
+    uint32_t bx0 = (uint32_t)x0 / w->bw, bx1 = (uint32_t)(x0 + cols - 1) / w->bw;
+    for (uint32_t y = (uint32_t)y0; y < (uint32_t)(y0 + rows);) {
+        uint32_t by = y / w->bh;
+        if (w->band != (int64_t)by) {
+            memset(w->have, 0, w->nbx);
+            w->band = by;
+        }
+        for (uint32_t bx = bx0; bx <= bx1; bx++) {
+            if (w->have[bx]) continue;
+            tb_status st = window_decode(w, bx, by, err);
+            if (st != TB_OK) {
+                w->band = -1; /* a half-decoded row of blocks is not kept */
+                return st;
+            }
+            w->have[bx] = 1;
+        }
+        uint32_t end = (by + 1) * w->bh < (uint32_t)(y0 + rows) ? (by + 1) * w->bh : (uint32_t)(y0 + rows);
+        for (; y < end; y++)
+            memcpy(out + (size_t)(y - y0) * cols, w->cache + (size_t)(y - by * w->bh) * lay->width + x0,
+                   sizeof *out * (size_t)cols);
+    }
+    return TB_OK;
+}

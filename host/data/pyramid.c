@@ -239,6 +239,12 @@ static tb_status read_file(const tb_pyramid_source *s, int x0, int y0, int w, in
     return TB_OK;
 }
 
+/* A TIFF, read by windows from the file held open. */
+static tb_status read_tiff(const tb_pyramid_source *s, int x0, int y0, int w, int h, float *out, tb_error *err)
+{
+    return tb_dem_tiff_window_read(s->window, x0, y0, w, h, out, err);
+}
+
 tb_status tb_pyramid_source_mosaic(tb_pyramid_source *src, const tb_mosaic *m, tb_error *err)
 {
     memset(src, 0, sizeof *src);
@@ -266,6 +272,8 @@ tb_status tb_pyramid_source_file(tb_pyramid_source *src, const char *path, tb_er
     memset(src, 0, sizeof *src);
     tb_status st = tb_dem_info_read(path, &src->meta, err);
     if (st != TB_OK) return st;
+    /* Only the built-in TIFF reader names these formats (GDAL's say "GDAL ..."). */
+    int tiff = !strcmp(src->meta.format, "GeoTIFF") || !strcmp(src->meta.format, "TIFF");
     src->files = calloc(1, sizeof *src->files);
     src->loaded = calloc(1, sizeof *src->loaded);
     if (!src->files || !src->loaded) st = tb_fail(err, TB_ENOMEM, "%s: cannot allocate", path);
@@ -273,6 +281,7 @@ tb_status tb_pyramid_source_file(tb_pyramid_source *src, const char *path, tb_er
     if (st == TB_OK) src->nfiles = 1;
     if (st == TB_OK && src->meta.bands > 1)
         st = tb_fail(err, TB_EFORMAT, "%s: %d bands: a pyramid takes a single-band DEM", path, src->meta.bands);
+    if (st == TB_OK && tiff) st = tb_dem_tiff_window_open(path, 0, &src->window, err);
     if (st != TB_OK) {
         tb_pyramid_source_free(src);
         return st;
@@ -281,7 +290,7 @@ tb_status tb_pyramid_source_file(tb_pyramid_source *src, const char *path, tb_er
     src->name = src->dem_name;
     src->width = src->meta.width;
     src->height = src->meta.height;
-    src->read = read_file;
+    src->read = src->window ? read_tiff : read_file;
     return TB_OK;
 }
 
@@ -308,6 +317,7 @@ void tb_pyramid_source_free(tb_pyramid_source *src)
     tb_dem_free(&src->meta); /* h is NULL: a borrowed DEM's samples stay */
     tb_dem_free(src->loaded);
     free(src->loaded);
+    tb_dem_tiff_window_close(src->window);
     memset(src, 0, sizeof *src);
 }
 

@@ -52,7 +52,8 @@ typedef struct tb_pyramid_source {
     tb_status (*read)(const struct tb_pyramid_source *s, int x0, int y0, int w, int h, float *out, tb_error *err);
     const tb_mosaic *mosaic;  /* borrowed */
     const tb_dem *dem;        /* borrowed (a DEM source) */
-    tb_dem *loaded;           /* a file source's DEM, loaded at the first read; owned */
+    tb_dem *loaded;           /* a non-TIFF file source's DEM, loaded at the first read; owned */
+    tb_dem_window *window;    /* a TIFF file source's open file (tb_dem_tiff_window_open); owned */
     tb_pyramid_file *files;   /* the files it reads, owned; NULL for a DEM in memory */
     int nfiles;
     char dem_name[1024];
@@ -62,9 +63,10 @@ typedef struct tb_pyramid_source {
  * memory is the builder's buffers and one mosaic tile at a time. Its tiles'
  * absolute paths, sizes and times are recorded. */
 tb_status tb_pyramid_source_mosaic(tb_pyramid_source *src, const tb_mosaic *m, tb_error *err);
-/* One DEM file: its header now; at the build's first window it is loaded
- * whole (tb_dem_load, whose limits apply): the single-file readers have no
- * window reader yet, so this source holds the whole raster (a mosaic does not). */
+/* One DEM file: its header now. A TIFF is opened now and read by windows
+ * (tb_dem_tiff_window_read): memory is one row of its tiles or strips, never
+ * the raster. Any other format is loaded whole at the build's first window
+ * (tb_dem_load, whose limits apply). */
 tb_status tb_pyramid_source_file(tb_pyramid_source *src, const char *path, tb_error *err);
 /* A DEM already in memory (borrowed; must outlive src); no files, so a
  * pyramid built from it is never stale. name: for messages. */
