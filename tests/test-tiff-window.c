@@ -43,6 +43,8 @@ typedef struct spec {
 static double value(const spec *s, int x, int y)
 {
     if (s->nodata && (x * 31 + y * 17) % 23 == 0) return s->nodata_value;
+    /* Infinities, which tb_dem_load reads as nodata. */
+    if (s->fmt == SAMPLEFORMAT_IEEEFP && (x * 13 + y * 7) % 101 == 3) return INFINITY;
     double v = (double)((x * 7 + y * 131) % 3001) - 700;
     if (s->fmt == SAMPLEFORMAT_IEEEFP) v += 0.25 * ((x + y) % 4);
     if (s->fmt == SAMPLEFORMAT_UINT) v = fabs(v);
@@ -146,7 +148,7 @@ static void test_windows(const spec *s)
     for (int k = 0; k < 50; k++) {
         int x = (k * 37) % s->w, y = (k * 53) % s->h;
         double v = value(s, x, y);
-        float want = s->nodata && v == s->nodata_value ? NAN : (float)v;
+        float want = (s->nodata && v == s->nodata_value) || isinf(v) ? NAN : (float)v;
         CHECK(same_sample(d.h[(size_t)y * s->w + x], want));
     }
     if (s->nodata) CHECK(d.nodata_count > 0);
