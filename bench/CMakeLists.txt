@@ -81,3 +81,9 @@ if(embree_FOUND AND Threads_FOUND)
 else()
   message(STATUS "Embree 3 not found: bench/tb-embree is not built (scripts/install-bench-deps.sh installs libembree-dev)")
 endif()
+
+# tb-bigdem (tb-bigdem.c): an N x N int16 GeoTIFF of the terrain of
+# bigdem.h, written tile by tile, for pyramid builds of DEMs larger than
+# memory (bench/pyramid.sh, issue 12). Host only: tbcore for libtiff.
+add_executable(tb-bigdem tb-bigdem.c)
+target_link_libraries(tb-bigdem PRIVATE tbcore)

@@ -139,3 +139,11 @@ if(CMAKE_C_FLAGS MATCHES "sanitize=address")
   set_property(TEST ${tb_all_tests} APPEND PROPERTY ENVIRONMENT
                "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
 endif()
+
+# bench/tb-bigdem's output against its terrain (bench/bigdem.h), read back
+# through tb_dem_load and the TIFF window reader.
+add_executable(test-bigdem test-bigdem.c)
+target_link_libraries(test-bigdem PRIVATE tbcore)
+target_compile_definitions(test-bigdem PRIVATE TB_DEFAULT_DATA_DIR="${TB_DATA_DEFAULT}")
+add_test(NAME bigdem COMMAND test-bigdem $<TARGET_FILE:tb-bigdem>)
+set_tests_properties(bigdem PROPERTIES TIMEOUT 120)
