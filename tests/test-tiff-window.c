@@ -309,6 +309,7 @@ int main(void)
         {"float32-stripped", 150, 133, 32, SAMPLEFORMAT_IEEEFP, 0, 1, 0, COMPRESSION_NONE, "-9999", -9999},
         {"uint16-stripped", 77, 64, 16, SAMPLEFORMAT_UINT, 0, 64, 0, COMPRESSION_LZW, NULL, 0},
         {"int32-tiled", 70, 90, 32, SAMPLEFORMAT_INT, 16, 0, 0, COMPRESSION_NONE, "-99999", -99999},
+        {"uint16-one-tile", 70, 50, 16, SAMPLEFORMAT_UINT, 128, 0, 0, COMPRESSION_LZW, "0", 0},
         {"float64-stripped", 65, 66, 64, SAMPLEFORMAT_IEEEFP, 0, 5, 0, COMPRESSION_NONE, "-1e30", -1e30},
         /* One deflated strip over the reader's strip limit: read by scanline,
          * windows going back up restart the strip. */

@@ -572,7 +572,8 @@ static tb_status window_layout(tb_dem_window *w, size_t strip_max, tb_error *err
         return tb_fail(err, TB_EFORMAT, "%s: inconsistent %s size: %s", path, w->mode == W_TILES ? "tile" : "strip",
                        tb_tiff_log_why(&w->log));
     w->nbx = (w->lay.width + w->bw - 1) / w->bw;
-    size_t cache_n = (size_t)w->bh * w->lay.width;
+    /* A tile may be taller than the image: only its rows inside are kept. */
+    size_t cache_n = (size_t)(w->bh < w->lay.height ? w->bh : w->lay.height) * w->lay.width;
     w->raw = malloc((size_t)w->raw_size);
     w->cache = malloc(cache_n * sizeof *w->cache);
     w->have = calloc(w->nbx, 1);
