@@ -327,6 +327,17 @@ static void tiff_convert(const unsigned char *row, float *dst, size_t n, const t
      * i * spp + band of the row; one plane per band holds it at i. */
     size_t stride = lay->separate ? 1 : (size_t)lay->spp;
     const unsigned char *src0 = row + (lay->separate ? 0 : (size_t)lay->band * lay->bytes);
+    /* The usual DEM, one band of int16, in a loop of its own (a few times
+     * faster than the general one's switch per sample). */
+    if (stride == 1 && lay->kind == S_INT16) {
+        float nd = has_nodata ? lay->nodata : NAN; /* NaN equals nothing */
+        for (size_t i = 0; i < n; i++) {
+            int16_t x;
+            memcpy(&x, src0 + 2 * i, 2);
+            dst[i] = (float)x == nd ? NAN : (float)x;
+        }
+        return;
+    }
     for (size_t i = 0; i < n; i++) {
         const unsigned char *src = src0 + i * stride * lay->bytes;
         float v;
@@ -656,8 +667,9 @@ static tb_status window_decode(tb_dem_window *w, uint32_t bx, uint32_t by, tb_er
         float *dst = w->cache + (size_t)r * lay->width + x;
         tiff_convert(w->raw + r * stride, dst, cols, lay, w->meta.has_nodata, (size_t)(y + r) * lay->width + x,
                      &w->rd);
-        for (uint32_t i = 0; i < cols; i++)
-            if (isinf(dst[i])) dst[i] = NAN;
+        if (lay->kind == S_FLOAT32 || lay->kind == S_FLOAT64) /* only these hold infinities */
+            for (uint32_t i = 0; i < cols; i++)
+                if (isinf(dst[i])) dst[i] = NAN;
     }
     if (w->rd.too_large) return tb_dem_rounding_report(w->path, &w->meta, &w->rd, err);
     return TB_OK;
