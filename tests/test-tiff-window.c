@@ -172,12 +172,36 @@ static void test_windows(const spec *s)
     }
     check_window(wr, &d, s->name, 0, 0, s->w, s->h, buf);
     check_window(wr, &d, s->name, s->w - 1, s->h - 1, 1, 1, buf);
-    /* The builder's pattern: full-width bands, top to bottom. */
-    for (int y = 0; y < s->h; y += 17) check_window(wr, &d, s->name, 0, y, s->w, y + 17 <= s->h ? 17 : s->h - y, buf);
     CHECK_INT_EQ(tb_dem_tiff_window_read(wr, 1, 0, s->w, 1, buf, &err), TB_EUSAGE);
     CHECK_INT_EQ(tb_dem_tiff_window_read(wr, 0, -1, 1, 1, buf, &err), TB_EUSAGE);
-    free(buf);
     tb_dem_tiff_window_close(wr);
+    /* The builder's pattern: full-width bands, north to south and south to
+     * north (pyramid format 2 reads south first), each tile or strip decoded
+     * once either way (a file read by scanline: each row, going south). */
+    int scanline = s->strip_max && !s->tile;
+    uint64_t blocks = scanline ? (uint64_t)s->h
+                    : s->tile ? (uint64_t)((s->w + s->tile - 1) / s->tile) * ((s->h + s->tile - 1) / s->tile)
+                              : (uint64_t)((s->h + s->rows_per_strip - 1) / s->rows_per_strip);
+    for (int south_first = 0; south_first < 2; south_first++) {
+        CHECK_INT_EQ(tb_dem_tiff_window_open(path, s->strip_max, &wr, &err), TB_OK);
+        for (int k = 0; k * 17 < s->h; k++) {
+            int y = south_first ? s->h - 17 * (k + 1) : 17 * k, h = 17;
+            if (y < 0) {
+                h += y;
+                y = 0;
+            }
+            if (y + h > s->h) h = s->h - y;
+            check_window(wr, &d, s->name, 0, y, s->w, h, buf);
+        }
+        if (!(scanline && south_first) && tb_dem_tiff_window_decoded(wr) != blocks) {
+            fprintf(stderr, "%s: a sweep %s decoded %llu blocks, not %llu\n", s->name,
+                    south_first ? "north from the south" : "south from the north",
+                    (unsigned long long)tb_dem_tiff_window_decoded(wr), (unsigned long long)blocks);
+            exit(1);
+        }
+        tb_dem_tiff_window_close(wr);
+    }
+    free(buf);
     tb_dem_free(&d);
     printf("%s (%d x %d, %s): windows equal tb_dem_load's samples\n", s->name, s->w, s->h,
            s->tile ? "tiled" : "stripped");

@@ -144,6 +144,9 @@ tb_status tb_dem_tiff_window_open(const char *path, size_t strip_max, tb_dem_win
 /* Fills out (cols x rows floats) with columns x0.., rows y0.. (inside the
  * raster, else TB_EUSAGE); a tile or strip that does not decode is TB_EFORMAT. */
 tb_status tb_dem_tiff_window_read(tb_dem_window *w, int x0, int y0, int cols, int rows, float *out, tb_error *err);
+/* Tiles or strips decoded so far (rows, for a file read by scanline): what
+ * the cache saves, for tests. */
+uint64_t tb_dem_tiff_window_decoded(const tb_dem_window *w);
 void tb_dem_tiff_window_close(tb_dem_window *w);
 tb_status tb_dem_png_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
 /* Band `band` (0: a single-band raster only) through GDAL; in a build

@@ -534,6 +534,8 @@ struct tb_dem_window {
     uint32_t rps;        /* rows per strip */
     int64_t next_row;    /* by scanline: the row libtiff decodes next, -1 none */
     uint64_t px_bytes;   /* bytes per pixel in a decoded block */
+    int64_t last_y0;     /* the previous window's first row, -1 none */
+    uint64_t decoded;    /* blocks decoded so far (rows, by scanline) */
     tb_dem_rounding rd;
 };
 enum { W_TILES, W_STRIPS, W_SCANLINES };
@@ -590,7 +592,7 @@ static tb_status window_layout(tb_dem_window *w, size_t strip_max, tb_error *err
     w->have = calloc(w->nbx, 1);
     if (!w->raw || !w->cache || !w->have)
         return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a window cache of %zu samples", path, cache_n);
-    w->band = w->next_row = -1;
+    w->band = w->next_row = w->last_y0 = -1;
     return TB_OK;
 }
 
@@ -671,8 +673,14 @@ static tb_status window_decode(tb_dem_window *w, uint32_t bx, uint32_t by, tb_er
             for (uint32_t i = 0; i < cols; i++)
                 if (isinf(dst[i])) dst[i] = NAN;
     }
+    w->decoded++;
     if (w->rd.too_large) return tb_dem_rounding_report(w->path, &w->meta, &w->rd, err);
     return TB_OK;
+}
+
+uint64_t tb_dem_tiff_window_decoded(const tb_dem_window *w)
+{
+    return w->decoded;
 }
 
 tb_status tb_dem_tiff_window_read(tb_dem_window *w, int x0, int y0, int cols, int rows, float *out, tb_error *err)
@@ -683,23 +691,32 @@ tb_status tb_dem_tiff_window_read(tb_dem_window *w, int x0, int y0, int cols, in
         return tb_fail(err, TB_EUSAGE, "%s: window %d x %d at (%d, %d) outside the %u x %u raster", w->path, cols,
                        rows, x0, y0, lay->width, lay->height);
     uint32_t bx0 = (uint32_t)x0 / w->bw, bx1 = (uint32_t)(x0 + cols - 1) / w->bw;
-    for (uint32_t y = (uint32_t)y0; y < (uint32_t)(y0 + rows);) {
-        uint32_t by = y / w->bh;
-        if (w->band != (int64_t)by) {
+    int64_t by0 = y0 / w->bh, by1 = (y0 + rows - 1) / w->bh;
+    /* Windows moving north (the builder reads south first) take their block
+     * rows south first too, so that the one left in cache is the next
+     * window's; a first window on the south edge is taken to start such a
+     * sweep. By scanline, rows only go forward. */
+    int up = w->mode != W_SCANLINES &&
+             (w->last_y0 < 0 ? y0 > 0 && (uint32_t)y0 + (uint32_t)rows == lay->height : y0 < w->last_y0);
+    w->last_y0 = y0;
+    for (int64_t i = 0; i <= by1 - by0; i++) {
+        int64_t by = up ? by1 - i : by0 + i;
+        if (w->band != by) {
             memset(w->have, 0, w->nbx);
             w->band = by;
         }
         for (uint32_t bx = bx0; bx <= bx1; bx++) {
             if (w->have[bx]) continue;
-            tb_status st = window_decode(w, bx, by, err);
+            tb_status st = window_decode(w, bx, (uint32_t)by, err);
             if (st != TB_OK) {
                 w->band = -1; /* a half-decoded row of blocks is not kept */
                 return st;
             }
             w->have[bx] = 1;
         }
-        uint32_t end = (by + 1) * w->bh < (uint32_t)(y0 + rows) ? (by + 1) * w->bh : (uint32_t)(y0 + rows);
-        for (; y < end; y++)
+        int64_t from = by * w->bh > y0 ? by * w->bh : y0;
+        int64_t to = (by + 1) * w->bh < (int64_t)y0 + rows ? (by + 1) * w->bh : (int64_t)y0 + rows;
+        for (int64_t y = from; y < to; y++)
             memcpy(out + (size_t)(y - y0) * cols, w->cache + (size_t)(y - by * w->bh) * lay->width + x0,
                    sizeof *out * (size_t)cols);
     }
