@@ -319,6 +319,27 @@ static void test_broken(void)
     /* Tiles after it still read. */
     CHECK_INT_EQ(tb_dem_tiff_window_read(wr, 100, 100, 2, 2, buf, &err), TB_OK);
     tb_dem_tiff_window_close(wr);
+    /* The same in a stripped file: the strip is named, the ones above read. */
+    s.tile = 0;
+    s.rows_per_strip = 8;
+    write_tiff(path, &s);
+    tif = TIFFOpen(path, "r");
+    CHECK(tif);
+    CHECK(TIFFGetField(tif, TIFFTAG_STRIPOFFSETS, &offsets));
+    at = offsets[2];
+    TIFFClose(tif);
+    f = fopen(path, "r+b");
+    CHECK(f);
+    CHECK(fseek(f, (long)at, SEEK_SET) == 0);
+    CHECK(fwrite(junk, 1, sizeof junk, f) == sizeof junk);
+    fclose(f);
+    CHECK_INT_EQ(tb_dem_tiff_window_open(path, 0, &wr, &err), TB_OK);
+    float *rows = malloc(sizeof *rows * 300 * 24);
+    CHECK(rows);
+    CHECK_INT_EQ(tb_dem_tiff_window_read(wr, 0, 0, 300, 16, rows, &err), TB_OK);
+    expect_named(tb_dem_tiff_window_read(wr, 0, 8, 300, 24, rows, &err), &err, path, "strip 2 (rows 16 to 23)");
+    free(rows);
+    tb_dem_tiff_window_close(wr);
     printf("broken files: refused naming the file\n");
 }
 
