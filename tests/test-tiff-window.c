@@ -343,6 +343,53 @@ static void test_broken(void)
     printf("broken files: refused naming the file\n");
 }
 
+/* A header of more samples than one DEM in memory takes (2^31): a header
+ * read (info, a pyramid's source) describes it, a whole load refuses it
+ * with TB_ELIMIT before allocating; sides past 2^20 are refused by both.
+ * Only the first strip is written, so the file is small. */
+static void test_huge_header(void)
+{
+    char path[128];
+    snprintf(path, sizeof path, "%s/huge.tif", tmpdir);
+    const uint32_t sides[][2] = {{50001, 50001}, {(1u << 20) + 1, 8}};
+    for (int k = 0; k < 2; k++) {
+        TIFF *t = TIFFOpen(path, "w8"); /* BigTIFF: the strip offsets pass 4 GiB */
+        CHECK(t != NULL);
+        TIFFSetField(t, TIFFTAG_IMAGEWIDTH, sides[k][0]);
+        TIFFSetField(t, TIFFTAG_IMAGELENGTH, sides[k][1]);
+        TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 16);
+        TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 1);
+        TIFFSetField(t, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_INT);
+        TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
+        TIFFSetField(t, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+        TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, 8);
+        /* One strip written, so that libtiff writes the strip tables (the rest stay empty). */
+        size_t bytes = (size_t)sides[k][0] * 8 * 2;
+        void *row = calloc(1, bytes);
+        CHECK(row != NULL);
+        CHECK(TIFFWriteEncodedStrip(t, 0, row, (tmsize_t)bytes) == (tmsize_t)bytes);
+        free(row);
+        CHECK(TIFFWriteDirectory(t) == 1);
+        TIFFClose(t);
+        tb_dem_info info;
+        tb_error err = {0};
+        tb_status st = tb_dem_info_read(path, &info, &err);
+        if (k == 0) {
+            if (st) fprintf(stderr, "%s\n", err.msg);
+            CHECK_INT_EQ(st, TB_OK);
+            CHECK(info.width == 50001 && info.height == 50001);
+            tb_dem d;
+            CHECK_INT_EQ(tb_dem_load(path, &d, &err), TB_ELIMIT);
+            CHECK(strstr(err.msg, path) && strstr(err.msg, "exceeds the limit"));
+        } else {
+            CHECK_INT_EQ(st, TB_ELIMIT);
+            CHECK(strstr(err.msg, "a side exceeds the limit"));
+        }
+    }
+    unlink(path);
+    printf("a 50001^2 header is described, not loaded; a side past 2^20 is refused\n");
+}
+
 int main(void)
 {
     tb_test_make_tmpdir(tmpdir, sizeof tmpdir, "tiff-window");
@@ -367,6 +414,7 @@ int main(void)
     test_pyramid(&specs[2], 8);
     test_pyramid(&specs[3], 32);
     test_broken();
+    test_huge_header();
     printf("tiff-window tests passed\n");
     return 0;
 }

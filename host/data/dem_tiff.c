@@ -298,13 +298,17 @@ static void tiff_nodata(TIFF *tif, tiff_layout *lay, tb_dem *dem)
     lay->nodata_d = v;
 }
 
+/* any_size: a header, or a file read window by window, may describe more
+ * samples than one DEM in memory takes (TB_DEM_MAX_SAMPLES); a pyramid is
+ * built from it without ever holding it. Its sides are still bounded. */
 static tb_status tiff_header(TIFF *tif, const char *path, tiff_layout *lay, tb_dem *dem, int band,
-                             int header_only, tb_error *err)
+                             int header_only, int any_size, tb_error *err)
 {
     if (!TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &lay->width) ||
         !TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &lay->height))
         return tb_fail(err, TB_EFORMAT, "%s: TIFF has no image width or length", path);
     tb_status st = tb_dem_check_size(lay->width, lay->height, path, err);
+    if (st == TB_ELIMIT && any_size && lay->width <= TB_DEM_MAX_SIDE && lay->height <= TB_DEM_MAX_SIDE) st = TB_OK;
     if (st != TB_OK)
         return st;
     dem->width = (int)lay->width;
@@ -491,7 +495,7 @@ tb_status tb_dem_tiff_read_band(const char *path, tb_dem *dem, int header_only, 
         return tb_fail(err, TB_EFORMAT, "%s: truncated or corrupt TIFF: %s", path, tb_tiff_log_why(&log));
     tiff_layout lay;
     memset(&lay, 0, sizeof lay);
-    tb_status st = tiff_header(tif, path, &lay, dem, band, header_only, err);
+    tb_status st = tiff_header(tif, path, &lay, dem, band, header_only, header_only, err);
     if (st == TB_OK && !header_only) st = tiff_size_plausible(tif, path, &lay, err);
     if (st == TB_OK && !header_only) {
         log.text[0] = '\0'; /* a complaint about some tag must not mask a decode error */
@@ -613,7 +617,7 @@ tb_status tb_dem_tiff_window_open(const char *path, size_t strip_max, tb_dem_win
     tb_status st = TB_OK;
     if (!w->tif)
         st = tb_fail(err, TB_EFORMAT, "%s: truncated or corrupt TIFF: %s", path, tb_tiff_log_why(&w->log));
-    if (st == TB_OK) st = tiff_header(w->tif, path, &w->lay, &w->meta, 0, 0, err);
+    if (st == TB_OK) st = tiff_header(w->tif, path, &w->lay, &w->meta, 0, 0, 1, err);
     if (st == TB_OK) st = tiff_size_plausible(w->tif, path, &w->lay, err);
     if (st == TB_OK) st = window_layout(w, strip_max, err);
     if (st != TB_OK) {

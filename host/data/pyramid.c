@@ -1080,7 +1080,7 @@ tb_status tb_dem_pyramid_read(const char *path, tb_dem *dem, int header_only, tb
     if (st != TB_OK) return st;
     if (header_only) {
         *dem = p.meta;
-        st = tb_dem_check_size((uint64_t)p.width, (uint64_t)p.height, path, err);
+        st = TB_OK; /* a header may describe more samples than memory takes (render --tile-pool pages them) */
     } else {
         st = tb_pyramid_load_level0(&p, dem, err);
     }
