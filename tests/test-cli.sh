@@ -439,9 +439,21 @@ expect 0 "" -- render "$tmp/tiles" $small --depth "$tmp/direct.tif" -o "$tmp/dir
 expect 0 "" -- render "$tmp/tiles.tbpyr" $small --depth "$tmp/pyr.tif" -o "$tmp/pyr.png"
 if cmp -s "$tmp/direct.tif" "$tmp/pyr.tif" && cmp -s "$tmp/direct.png" "$tmp/pyr.png"; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: the pyramid renders otherwise than its mosaic"; fi
+# Paged from the pyramid (--tile-pool: the file's tiles, never the DEM), the
+# pyramid and the mosaic itself (through its cached pyramid) render as the
+# mosaic in memory does, byte for byte.
+expect 0 "" -- render "$tmp/tiles" $small --shading flat --depth "$tmp/flat.tif" -o "$tmp/flat.png"
+expect 0 "" -- render "$tmp/tiles.tbpyr" $small --tile-pool 16 --depth "$tmp/paged.tif" -o "$tmp/paged.png"
+expect 0 "" -- render "$tmp/tiles" $small --tile-pool 16 --depth "$tmp/paged2.tif" -o "$tmp/paged2.png"
+if grep -q "tiles from the pyramid $tmp/cache/terrabox/.*tbpyr (reused)" "$tmp/stderr" && cmp -s "$tmp/flat.tif" "$tmp/paged.tif" &&
+    cmp -s "$tmp/flat.png" "$tmp/paged.png" && cmp -s "$tmp/flat.tif" "$tmp/paged2.tif" && cmp -s "$tmp/flat.png" "$tmp/paged2.png"; then
+    pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: paged from the pyramid, the mosaic renders otherwise: $(cat "$tmp/stderr")"; fi
+expect 2 "--fill-voids fills a DEM in memory" -- render "$tmp/tiles.tbpyr" $small --tile-pool 16 --fill-voids -o "$tmp/out.png"
+expect 2 "tau 2 reads mipmap level 1" -- render "$tmp/tiles.tbpyr" $small --tile-pool 16 --tau 2 -o "$tmp/out.png"
 cp "$tmp/tiles.tbpyr" "$tmp/bad.tbpyr"
 printf 'x' | dd of="$tmp/bad.tbpyr" bs=1 seek=5000 conv=notrunc 2>/dev/null  # a sample of tile (0, 0)
 expect 1 "$tmp/bad.tbpyr: tile \(0, 0\) of level 0 is corrupt" -- render "$tmp/bad.tbpyr" $small -o "$tmp/out.png" --depth "$tmp/out.tif"
+expect 1 "$tmp/bad.tbpyr: tile \(0, 0\) of level 0 is corrupt" -- render "$tmp/bad.tbpyr" $small --tile-pool 16 -o "$tmp/out.png" --depth "$tmp/out.tif"
 head -c 300 "$tmp/tiles.tbpyr" > "$tmp/short.tbpyr"
 expect 1 "$tmp/short.tbpyr: not a valid terrabox pyramid" -- render "$tmp/short.tbpyr" $small -o "$tmp/out.png"
 expect 1 "$tmp/short.tbpyr: not a valid terrabox pyramid" -- info "$tmp/short.tbpyr"
@@ -471,6 +483,16 @@ if [ -d "$data/srtm3_california" ]; then
     expect 0 "" -- info "$data/srtm3_california"
     if grep -q "size: 10801 x 4801" "$tmp/stdout" && grep -q "tiles: 36, 1201 x 1201" "$tmp/stdout"; then pass=$((pass + 1));
     else fail=$((fail + 1)); echo "FAIL: info california: $(cat "$tmp/stdout")"; fi
+    # The 36 tiles paged from their pyramid (built into the cache) through a
+    # small pool, against the mosaic merged in memory: the same bytes.
+    ca="$data/srtm3_california --size 160x90 --eye 300000,-60000,12000 --at 500000,250000,1000"
+    # shellcheck disable=SC2086
+    expect 0 "" -- render $ca --shading flat --depth "$tmp/ca_core.tif" -o "$tmp/ca_core.png"
+    # shellcheck disable=SC2086
+    expect 0 "" -- render $ca --tile-pool 64 --stats --depth "$tmp/ca_pool.tif" -o "$tmp/ca_pool.png"
+    if cmp -s "$tmp/ca_core.tif" "$tmp/ca_pool.tif" && cmp -s "$tmp/ca_core.png" "$tmp/ca_pool.png" &&
+        grep -q '"tile_pool": true' "$tmp/stdout"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: california paged from its pyramid renders otherwise: $(cat "$tmp/stderr")"; fi
 else
     echo "SKIP: $data/srtm3_california not found (set TERRABOX_DATA)"
 fi
