@@ -334,6 +334,7 @@ static void check_scene(tb_cl *cl, const tb_dem *dem, double sx, double sy, doub
                 fprintf(stderr, "%s: %s\n", name, err.msg);
                 exit(1);
             }
+            tl_scene_check_paged(&sc, &cam, &p, lod, name); /* A's LOD frame again, through a tile pool */
             lod_figures f = compare(lod, exact, &ls, &sc.rm, &rc, sx, sy, W, H);
             if (getenv("TB_LOD_DUMP") && mi == 0) dump(name, views[v].what, lod, exact, W, H);
             f.max_level = max_cast_level(&sc.r);

@@ -42,6 +42,13 @@ static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double 
         tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, views[v][0], views[v][1], views[v][2], 200, 112);
         float *a = render_depth(r, &cam, TB_METHOD_BOXES), *b = render_depth(r, &cam, TB_METHOD_PLAIN);
         float *c = render_depth(r, &cam, TB_METHOD_MAXMIP);
+        {
+            char what[160];
+            snprintf(what, sizeof what, "%s view %zu", name, v);
+            tb_render_params pa = {.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4, .no_lod = 1, .march_step = 1,
+                                   .sun = {0, 0, 1}};
+            tl_scene_check_paged(&sc, &cam, &pa, a, what); /* A's depth again, through a tile pool */
+        }
         long n = (long)cam.w * cam.h;
         double *bd = malloc((size_t)n * sizeof *bd), *ex = malloc((size_t)n * sizeof *ex);
         CHECK(bd && ex);

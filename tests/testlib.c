@@ -127,14 +127,56 @@ void tl_scene_open(tl_scene *s, tb_cl *cl, const tb_dem *dem, double sx, double 
         exit(1);
     }
     s->grid = tl_grid(dem, sz, 0);
+    s->dem = dem;
+    s->sx = sx;
+    s->sy = sy;
+    s->sz = sz;
     s->rt = (ref_terrain){dem->width, dem->height, s->grid, sx, sy};
     s->has_cells = ref_mipmap_build(&s->rt, &s->rm) == 0;
+}
+
+void tl_scene_check_paged(tl_scene *s, const tb_camera *cam, const tb_render_params *p, const float *depth,
+                          const char *name)
+{
+    if (p->method != TB_METHOD_BOXES || s->dem->width < 2 || s->dem->height < 2) return;
+    tb_error err = {0};
+    if (!s->paged_open) {
+        /* Flat: the pool's frames shade flat; depth does not depend on it. */
+        static const tb_shade_opts flat = {.shading = TB_SHADING_FLAT};
+        tb_renderer_opts o = {.shade = &flat, .pool_bytes = (size_t)256 << 20};
+        if (tb_renderer_init_with(&s->paged, s->r.cl, s->dem, s->sx, s->sy, s->sz, &o, &err)) {
+            fprintf(stderr, "%s: paged: %s\n", name, err.msg);
+            exit(1);
+        }
+        s->paged_open = 1;
+    }
+    size_t n = (size_t)cam->w * cam->h;
+    float *d = malloc(n * sizeof *d);
+    CHECK(d != NULL);
+    tb_frame_stats st;
+    if (tb_renderer_frame(&s->paged, cam, p, &st, &err) || tb_renderer_read(&s->paged, NULL, d, NULL, &err)) {
+        fprintf(stderr, "%s: paged: %s\n", name, err.msg);
+        exit(1);
+    }
+    size_t bad = 0, first = 0;
+    for (size_t i = 0; i < n; i++)
+        if (memcmp(&d[i], &depth[i], sizeof *d) != 0 && bad++ == 0) first = i;
+    if (bad) {
+        fprintf(stderr, "%s: through the tile pool %zu of %zu pixels differ from in-core, first (%zu, %zu): %.9g, in-core %.9g\n",
+                name, bad, n, first % (size_t)cam->w, first / (size_t)cam->w, d[first], depth[first]);
+        exit(1);
+    }
+    s->paged_frames++;
+    free(d);
 }
 
 void tl_scene_close(tl_scene *s)
 {
     if (s->has_cells) ref_mipmap_free(&s->rm);
     free(s->grid);
+    if (s->paged_frames) printf("  %ld frame%s of method A also through a tile pool: the same depth bit for bit\n",
+                                s->paged_frames, s->paged_frames == 1 ? "" : "s");
+    if (s->paged_open) tb_renderer_release(&s->paged);
     tb_renderer_release(&s->r);
     memset(s, 0, sizeof *s);
 }

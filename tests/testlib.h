@@ -42,12 +42,27 @@ typedef struct tl_scene {
     ref_terrain rt;
     ref_mipmap rm;
     int has_cells; /* the reference has a mipmap: W, H >= 2 and a non-void cell */
+    /* The same DEM read through a tile pool (tl_scene_check_paged), opened
+     * at its first use; the scene keeps what it needs to open it. */
+    tb_renderer paged;
+    int paged_open;
+    long paged_frames;
+    const tb_dem *dem;
+    double sx, sy, sz;
 } tl_scene;
 
 /* Opens s for dem with scales sx, sy, sz; exits 1 with the error (prefixed by
  * name) when the renderer cannot be set up. */
 void tl_scene_open(tl_scene *s, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, const char *name);
 void tl_scene_close(tl_scene *s);
+
+/* Method A's frame cam, p through a tile pool (the tiled path: heights from
+ * the pool's pages, tests/test-tiles.c) against depth, the in-core
+ * renderer's depth of the same frame (s->r): they must agree bit for bit,
+ * else it says where (name) and exits 1. A DEM without cells has no pool:
+ * nothing to check. */
+void tl_scene_check_paged(tl_scene *s, const tb_camera *cam, const tb_render_params *p, const float *depth,
+                          const char *name);
 
 /* A camera looking at the middle of the DEM from direction (az, el) degrees
  * at distance dist_factor * the footprint's diagonal. */
