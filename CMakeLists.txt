@@ -16,7 +16,7 @@ find_package(PNG REQUIRED)
 
 # Kernels stay plain .cl files; at build time each is turned into a C array
 # (its #include "x.h" lines inlined) so the binary runs from anywhere.
-set(TB_KERNELS mipmap split scan raster raycast shade shadow microbench)
+set(TB_KERNELS mipmap split scan raster raycast shade shadow ao microbench)
 set(TB_KERNEL_HEADERS ${CMAKE_SOURCE_DIR}/kernels/common.h)
 set(TB_KERNEL_C ${CMAKE_BINARY_DIR}/kernels_embedded.c)
 set(TB_KERNEL_FILES "")
@@ -42,7 +42,7 @@ add_library(tbcore STATIC
   host/data/image_io.c host/data/tiff_log.c host/data/heatmap.c host/data/ramp.c host/data/texture.c
   host/stages/camera.c host/stages/terrain.c
   host/stages/scan.c host/stages/mipmap.c host/stages/split.c host/stages/raster.c host/stages/raycast.c
-  host/stages/shade.c host/stages/shadow.c host/stages/tilepool.c host/stages/renderer.c
+  host/stages/shade.c host/stages/shadow.c host/stages/ao.c host/stages/tilepool.c host/stages/renderer.c
   host/app/path.c host/app/gpx.c host/app/flight.c host/app/y4m.c host/app/crossdev.c
   ${TB_KERNEL_C})
 target_include_directories(tbcore PUBLIC ${CMAKE_SOURCE_DIR}/host/core ${CMAKE_SOURCE_DIR}/host/data

@@ -22,7 +22,9 @@
  *              1 - 2^(-distance * fog_k);
  *   TB_SHADOWS shadow[i]: the shadow stage's mask (kernels/shadow.cl), 1 lit,
  *              0 in shadow: the direct light times it, so shadowed terrain
- *              keeps the ambient term alone. */
+ *              keeps the ambient term alone;
+ *   TB_AO      ao[i]: the AO stage's unblocked fraction (kernels/ao.cl): the
+ *              ambient term times it. */
 #include "common.h"
 
 /* The elevation ramp: green lowland, brown, rock, snow; e in [0, 1]. */
@@ -129,6 +131,9 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
 #ifdef TB_SHADOWS
                   , global const float *shadow
 #endif
+#ifdef TB_AO
+                  , global const float *ao
+#endif
                   )
 {
     int px0 = 16 * (int)get_global_id(0), py = get_global_id(1);
@@ -218,7 +223,21 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
     }
 #endif
     float16 e = zmax > zmin ? clamp((zh - zmin) / (zmax - zmin), 0.0f, 1.0f) : (float16)(0.5f);
+#ifdef TB_AO
+    /* Ambient occlusion scales the ambient light only: the direct light's
+     * occlusion is the shadows'. NaN on a miss, whose lanes take the sky. */
+    float16 ambient;
+    if (nlive == 16) {
+        ambient = 0.25f * vload16(0, ao + at);
+    } else {
+        float m[16];
+        for (int i = 0; i < 16; i++) m[i] = i < nlive ? ao[at + i] : 1.0f;
+        ambient = 0.25f * vload16(0, m);
+    }
+    float16 lit = ambient + 0.75f * lambert;
+#else
     float16 lit = 0.25f + 0.75f * lambert;
+#endif
     float16 k = clamp(wz, 0.0f, 1.0f);
     /* The sky's gradient along this pixel's ray: a miss's colour, and fog's. */
     float16 skyR = mix((float16)(0.78f), (float16)(0.36f), k);

@@ -37,6 +37,8 @@ void tb_cli_render_help(FILE *out)
           "  --steps FILE.png     heat map of cells visited per ray (log scale, 1..4096)\n"
           "  --shadow FILE.tif    float32 shadow mask: 1 lit, 0 in shadow, NaN on a miss\n"
           "                       (implies --shadows)\n"
+          "  --ao-out FILE.tif    float32 ambient occlusion: the unblocked fraction in\n"
+          "                       [0, 1], NaN on a miss (implies --ao 16 without --ao)\n"
           "  --stats              print one JSON object with timings on stdout\n"
           "  --frames N           render N times and report the median frame time\n"
           "                       (on stderr, or in the --stats JSON) (default 1)\n"
@@ -117,6 +119,13 @@ void tb_cli_render_help(FILE *out)
           "                       the way, or its patch facing away) keeps only the\n"
           "                       ambient light; a sun at or below the horizon shadows\n"
           "                       everything (said on stderr)\n"
+          "  --ao N               ambient occlusion: from each hit, N rays (up to 256) over\n"
+          "                       the hemisphere around the surface's normal (a fixed\n"
+          "                       cosine-weighted set, turned per pixel); the ambient light\n"
+          "                       times the fraction that nothing blocks within --ao-radius.\n"
+          "                       Costs about N shadow rays per hit (0: off, the default)\n"
+          "  --ao-radius R        how far those rays reach, world units (default 1/32 of\n"
+          "                       the DEM's larger horizontal extent)\n"
           "\n"
           "Colour:\n"
           "  --color-ramp RAMP    colours by height: a file in gdaldem color-relief's\n"
@@ -177,7 +186,8 @@ enum {
     O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
     O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT,
     O_EYE_LL, O_AT_LL, O_GPX_HEIGHT, O_GPX_AHEAD, O_RESUME, O_PIPE, O_FPS,
-    O_HEIGHTS, O_POOL, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER, O_SHADOWS, O_SHADOW, O_SHADING, O_TEXTURE, O_FOG
+    O_HEIGHTS, O_POOL, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER, O_SHADOWS, O_SHADOW, O_SHADING, O_TEXTURE, O_FOG,
+    O_AO, O_AO_RADIUS, O_AO_OUT
 };
 
 tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error *err)
@@ -207,6 +217,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"shading", required_argument, 0, O_SHADING}, {"texture", required_argument, 0, O_TEXTURE},
         {"fog", required_argument, 0, O_FOG},
         {"shadows", no_argument, 0, O_SHADOWS}, {"shadow", required_argument, 0, O_SHADOW},
+        {"ao", required_argument, 0, O_AO}, {"ao-radius", required_argument, 0, O_AO_RADIUS},
+        {"ao-out", required_argument, 0, O_AO_OUT},
         {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
     o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
@@ -236,6 +248,17 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
             o->shadow = optarg;
             o->params.shade.shadows = 1;
             break;
+        case O_AO:
+            s = tb_arg_int("--ao", optarg, 0, TB_AO_RAYS_MAX, &o->params.shade.ao_rays, err);
+            o->has_ao = 1;
+            break;
+        case O_AO_RADIUS:
+            s = tb_arg_double("--ao-radius", optarg, &o->params.shade.ao_radius, err);
+            if (!s && !(o->params.shade.ao_radius > 0 && o->params.shade.ao_radius <= 1e12))
+                s = tb_fail(err, TB_EUSAGE, "--ao-radius: %s is outside (0, 1e12] world units", optarg);
+            o->has_ao_radius = 1;
+            break;
+        case O_AO_OUT: o->ao_out = optarg; break;
         case O_STATS: o->stats = 1; break;
         case O_FRAMES:
             s = tb_arg_int("--frames", optarg, 1, 100000, &o->frames, err);
@@ -360,6 +383,10 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         }
     }
     if (s) return s;
+    /* The AO file is the stage's own output: asking for it asks for the stage. */
+    if (o->ao_out && !o->has_ao) o->params.shade.ao_rays = 16;
+    if (o->ao_out && !o->params.shade.ao_rays) return tb_fail(err, TB_EUSAGE, "--ao-out: --ao 0 casts no AO to write");
+    if (o->has_ao_radius && !o->params.shade.ao_rays) return tb_fail(err, TB_EUSAGE, "--ao-radius goes with --ao N (N > 0)");
     tb_sun_direction(o->sun_azimuth, o->sun_altitude, o->params.sun);
     /* getopt_long moved the operands to the end, in their order. */
     if (optind < argc) {
@@ -381,8 +408,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     if (o->has_eye != o->has_at) return tb_fail(err, TB_EUSAGE, "--eye and --at go together (either form, world or lon/lat)");
     if (o->path) {
         if (o->has_eye) return tb_fail(err, TB_EUSAGE, "--path sets the camera: no --eye/--at with it");
-        if (o->depth || o->steps || o->shadow)
-            return tb_fail(err, TB_EUSAGE, "--path writes colour frames only: no --depth/--steps/--shadow");
+        if (o->depth || o->steps || o->shadow || o->ao_out)
+            return tb_fail(err, TB_EUSAGE, "--path writes colour frames only: no --depth/--steps/--shadow/--ao-out");
         if ((o->out != NULL) + o->no_output + o->pipe != 1)
             return tb_fail(err, TB_EUSAGE, "--path needs one of -o DIR (numbered PNGs), --pipe (y4m on stdout) or --no-output");
         if (o->has_gpx_opts && !tb_gpx_is_gpx_name(o->path))
@@ -404,6 +431,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     if (o->has_range) return tb_fail(err, TB_EUSAGE, "--frame-range goes with --path");
     if (o->shadow && o->device && !strcmp(o->device, "all"))
         return tb_fail(err, TB_EUSAGE, "--shadow: --device all compares depth maps only");
-    if (!o->out && !o->depth && !o->steps && !o->shadow && !o->stats) o->out = "terrabox.png";
+    if (o->ao_out && o->device && !strcmp(o->device, "all"))
+        return tb_fail(err, TB_EUSAGE, "--ao-out: --device all compares depth maps only");
+    if (!o->out && !o->depth && !o->steps && !o->shadow && !o->ao_out && !o->stats) o->out = "terrabox.png";
     return TB_OK;
 }

@@ -15,6 +15,8 @@ typedef struct tb_render_opts {
     int ndem;
     const char *out, *depth, *steps; /* output files, NULL when not asked for */
     const char *shadow;              /* --shadow FILE.tif (sets params.shade.shadows) */
+    const char *ao_out;              /* --ao-out FILE.tif (sets params.shade.ao_rays if not given) */
+    int has_ao, has_ao_radius;       /* --ao N, --ao-radius R given */
     tb_render_params params;
     tb_camera cam;                   /* eye/at valid only when has_eye/has_at */
     int has_eye, has_at;             /* either form: --eye or --eye-lonlat */

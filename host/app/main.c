@@ -201,8 +201,8 @@ static int cmd_render(int argc, char **argv)
     }
     /* Outputs are checked before any work, so a bad path fails fast (a
      * --path output directory is made when the frames start). */
-    const char *outs[4] = {o.path ? NULL : o.out, o.depth, o.steps, o.shadow};
-    for (int i = 0; i < 4; i++)
+    const char *outs[5] = {o.path ? NULL : o.out, o.depth, o.steps, o.shadow, o.ao_out};
+    for (int i = 0; i < 5; i++)
         if (outs[i] && tb_check_writable(outs[i], &err)) return fail(&err);
     tb_ramp *ramp = NULL;
     if (o.color_ramp && load_ramp(o.color_ramp, &ramp, &err)) return fail(&err);
@@ -320,7 +320,7 @@ static int cmd_render(int argc, char **argv)
     }
 
     size_t npix = (size_t)o.cam.w * o.cam.h;
-    ms = calloc((size_t)o.frames * 6, sizeof *ms);
+    ms = calloc((size_t)o.frames * 7, sizeof *ms);
     rgba = malloc(npix * 4);
     depth = malloc(npix * sizeof *depth);
     steps = malloc(npix * sizeof *steps);
@@ -340,6 +340,7 @@ static int cmd_render(int argc, char **argv)
         ms[3 * o.frames + f] = st.raycast_ms;
         ms[4 * o.frames + f] = st.shade_ms;
         ms[5 * o.frames + f] = st.shadow_ms;
+        ms[6 * o.frames + f] = st.ao_ms;
     }
     if (s || (s = tb_renderer_read(&r, rgba, depth, steps, &err))) goto done;
 
@@ -351,6 +352,14 @@ static int cmd_render(int argc, char **argv)
                   : tb_renderer_read_shadow(&r, mask, &err);
         if (!s) s = tb_write_tiff_float(o.shadow, o.cam.w, o.cam.h, mask, &err);
         free(mask);
+        if (s) goto done;
+    }
+    if (o.ao_out) {
+        float *ao = malloc(npix * sizeof *ao);
+        s = !ao ? tb_fail(&err, TB_ENOMEM, "render: cannot allocate a %dx%d AO map", o.cam.w, o.cam.h)
+                : tb_renderer_read_ao(&r, ao, &err);
+        if (!s) s = tb_write_tiff_float(o.ao_out, o.cam.w, o.cam.h, ao, &err);
+        free(ao);
         if (s) goto done;
     }
     if (o.steps) {
@@ -383,7 +392,7 @@ static int cmd_render(int argc, char **argv)
         printf(", \"dem_size\": \"%dx%d\", \"method\": \"%s\", \"tau\": %d, \"lod_factor\": %g, \"no_lod\": %s, "
                "\"march_step\": %g, \"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
                "\"hit_fraction\": %.6f, \"steps_mean\": %.3f, \"steps_max\": %u, \"frame_ms\": %.3f, "
-               "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"shadow_ms\": %.3f, \"mipmap_ms\": %.3f, "
+               "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"shadow_ms\": %.3f, \"ao_ms\": %.3f, \"ao_rays\": %d, \"mipmap_ms\": %.3f, "
                "\"dem_mib\": %.1f, \"frame_mib\": %.1f, \"heights\": \"%s\", \"peak_rss_mib\": %.1f, \"voids_filled\": %zu, \"voids_left\": %zu, "
                "\"fill_ms\": %.3f, \"tile_pool\": %s, \"tiles_needed\": %u, \"tiles_resident\": %u, \"tiles_loaded\": %u, "
                "\"tiles_loaded_last\": %u, \"tile_load_ms_last\": %.3f}\n",
@@ -391,7 +400,8 @@ static int cmd_render(int argc, char **argv)
                o.params.no_lod ? "true" : "false", o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.binned, st.split_passes,
                (double)hits / npix, sum / npix, smax, median(ms, o.frames), median(ms + o.frames, o.frames),
                median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames),
-               median(ms + 4 * o.frames, o.frames), median(ms + 5 * o.frames, o.frames), r.mipmap_ms,
+               median(ms + 4 * o.frames, o.frames), median(ms + 5 * o.frames, o.frames),
+               median(ms + 6 * o.frames, o.frames), o.params.shade.ao_rays, r.mipmap_ms,
                dem_bytes / 1048576.0, frame_bytes / 1048576.0,
                tb_terrain_format(&r.terrain), peak_rss_mib(), fill.filled, dem.nodata_count, fill.ms,
                r.paged ? "true" : "false", st.tiles_needed, tb_tilepool_resident(&r.tiles), tiles_loaded, st.tiles_loaded,

@@ -55,6 +55,9 @@ tb_status tb_renderer_init_with(tb_renderer *r, tb_cl *cl, const tb_dem *dem, do
     if (o->pool_bytes && shade && shade->shadows) /* the shadow walk reads the heights in one buffer */
         return tb_fail(err, TB_EUSAGE, "%s: shadows are not cast through a tile pool (yet): no --shadows with --tile-pool",
                        STAGE);
+    if (o->pool_bytes && shade && shade->ao_rays > 0) /* the AO walk, as the shadow walk */
+        return tb_fail(err, TB_EUSAGE, "%s: ambient occlusion is not cast through a tile pool (yet): no --ao with --tile-pool",
+                       STAGE);
     if (o->pool_bytes && (!shade || shade->shading == TB_SHADING_SMOOTH)) /* it reads the heights in one buffer */
         return tb_fail(err, TB_EUSAGE, "%s: smooth shading reads the heights in one buffer: flat shading with a tile pool",
                        STAGE);
@@ -79,6 +82,7 @@ tb_status tb_renderer_init_with(tb_renderer *r, tb_cl *cl, const tb_dem *dem, do
     if (!s) s = tb_raycast_init(cl, &r->raycast, err);
     if (!s) s = tb_shade_init(cl, &r->shade, &r->terrain, shade, err);
     if (!s && shade && shade->shadows) s = tb_shadow_init(cl, &r->shadow, &r->terrain, err);
+    if (!s && shade && shade->ao_rays > 0) s = tb_ao_init(cl, &r->ao, &r->terrain, shade->ao_rays, shade->ao_radius, err);
     if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY, sizeof(tb_frame_consts), NULL, &r->frame, STAGE, err);
     if (s) tb_renderer_release(r);
     return s;
@@ -175,8 +179,12 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
     if (!s && r->shadow.k)
         s = tb_shadow_run(r->cl, &r->shadow, &r->terrain, &r->mip, r->frame, cam->w, cam->h, r->raycast.depth,
                           r->raycast.surf, &st->shadow_ms, err);
+    /* Built only for --ao: the shade stage reads its values. */
+    if (!s && r->ao.k)
+        s = tb_ao_run(r->cl, &r->ao, &r->terrain, &r->mip, r->frame, cam->w, cam->h, r->raycast.depth, r->raycast.surf,
+                      &st->ao_ms, err);
     if (!s) s = tb_shade_run(r->cl, &r->shade, &r->terrain, r->frame, cam->w, cam->h, r->raycast.depth, r->raycast.surf,
-                             r->shadow.mask, &st->shade_ms, err);
+                             r->shadow.mask, r->ao.out, &st->shade_ms, err);
     tb_status fs = tb_cl_finish(r->cl, STAGE, s ? NULL : err);
     st->frame_ms = now_ms() - t0;
     return s ? s : fs;
@@ -209,6 +217,17 @@ fail:
     return TB_ECL;
 }
 
+tb_status tb_renderer_read_ao(tb_renderer *r, float *ao, tb_error *err)
+{
+    if (!r->ao.k) return tb_fail(err, TB_EUSAGE, "%s: the renderer was built without ambient occlusion", STAGE);
+    TB_CL_TRY(clEnqueueReadBuffer(r->cl->queue, r->ao.out, CL_TRUE, 0, (size_t)r->w * r->h * sizeof(float), ao, 0,
+                                  NULL, NULL),
+              STAGE, err);
+    return TB_OK;
+fail:
+    return TB_ECL;
+}
+
 static size_t mem_size(cl_mem m)
 {
     size_t n = 0;
@@ -225,7 +244,7 @@ void tb_renderer_device_bytes(const tb_renderer *r, size_t *per_dem, size_t *per
     const tb_raycast *rc = &r->raycast;
     cl_mem frame[] = {r->frame, sp->root, sp->nodes[0], sp->nodes[1], sp->counts, sp->flags, sp->leaves, sp->boxes,
                       sp->levelmap, ra->tile_count, ra->tile_cursor, ra->tile_list, ra->entry_box, ra->entry_t,
-                      rc->surf, rc->depth, rc->steps, rc->dummy, r->shade.colour, r->shadow.mask};
+                      rc->surf, rc->depth, rc->steps, rc->dummy, r->shade.colour, r->shadow.mask, r->ao.out};
     size_t n = 0;
     for (size_t i = 0; i < sizeof frame / sizeof frame[0]; i++) n += mem_size(frame[i]);
     for (int i = 0; i < TB_SCAN_DEPTH; i++) n += mem_size(r->scan.sums[i]);
@@ -237,6 +256,7 @@ void tb_renderer_release(tb_renderer *r)
     if (r->frame) clReleaseMemObject(r->frame);
     r->frame = NULL;
     tb_shadow_release(&r->shadow);
+    tb_ao_release(&r->ao);
     tb_shade_release(&r->shade);
     tb_raycast_release(&r->raycast);
     tb_raster_release(&r->raster);

@@ -6,6 +6,7 @@
 
 #include <stdint.h>
 
+#include "ao.h"
 #include "camera.h"
 #include "clctx.h"
 #include "dem.h"
@@ -22,7 +23,7 @@
 /* A: subdivided bounding boxes (the paper). B: plain per-texel ray casting.
  * C: per-ray maximum-mipmap traversal with A's LOD rule. march: fixed steps.
  * With shadows (tb_shade_opts.shadows) every method runs the shadow stage
- * after the ray cast. */
+ * after the ray cast, and with ambient occlusion (ao_rays) the AO stage. */
 typedef enum { TB_METHOD_BOXES = 0, TB_METHOD_PLAIN, TB_METHOD_MAXMIP, TB_METHOD_MARCH, TB_METHOD_COUNT } tb_method;
 
 /* Method names as the command line spells them ("boxes", "plain", "maxmip",
@@ -49,6 +50,7 @@ typedef struct tb_render_params {
 typedef struct tb_frame_stats {
     double frame_ms, split_ms, raster_ms, raycast_ms, shade_ms;
     double shadow_ms;     /* 0 without shadows */
+    double ao_ms;         /* 0 without ambient occlusion */
     unsigned boxes, binned;
     int split_passes;
     unsigned tiles_needed, tiles_loaded; /* with a tile pool: tiles the frame read, and loaded */
@@ -67,6 +69,7 @@ typedef struct tb_renderer {
     tb_tilepool tiles;    /* with pool_bytes: the heights (tilepool.h); terrain.z is then NULL */
     int paged;
     tb_shadow shadow;     /* built (k set) only with shade.shadows */
+    tb_ao ao;             /* built (k set) only with shade.ao_rays > 0 */
     cl_mem frame;         /* the view's tb_frame_consts, set by tb_renderer_view */
     double mipmap_ms;     /* device time of the mipmap build (once per DEM) */
     int w, h;             /* size of the last frame */
@@ -112,6 +115,11 @@ tb_status tb_renderer_read(tb_renderer *r, uint8_t *rgba, float *depth, uint32_t
 /* Copies the last frame's shadow mask (float: 1 lit, 0 in shadow, NaN where
  * the ray missed) to host memory; TB_EUSAGE when built without shadows. */
 tb_status tb_renderer_read_shadow(tb_renderer *r, float *mask, tb_error *err);
+
+/* Copies the last frame's ambient occlusion (float: the unblocked fraction
+ * in [0, 1], NaN where the ray missed) to host memory; TB_EUSAGE when built
+ * without it. */
+tb_status tb_renderer_read_ao(tb_renderer *r, float *ao, tb_error *err);
 
 /* Device memory held: for the DEM (heights, max mipmap) and for frames of
  * the sizes rendered so far (boxes, tile lists, per-pixel buffers). */

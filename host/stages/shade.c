@@ -79,6 +79,10 @@ tb_status tb_shade_init(tb_cl *cl, tb_shade *sh, const tb_terrain *t, const tb_s
         sh->shadows = 1;
         strcat(defs, " -DTB_SHADOWS");
     }
+    if (opts && opts->ao_rays > 0) {
+        sh->ao = 1;
+        strcat(defs, " -DTB_AO");
+    }
     if (!s) s = tb_cl_build(cl, "shade", defs, &sh->prog, err);
     if (!s) s = tb_cl_kernel(sh->prog, "shade", STAGE, &sh->k, err);
     if (s) tb_shade_release(sh);
@@ -86,7 +90,7 @@ tb_status tb_shade_init(tb_cl *cl, tb_shade *sh, const tb_terrain *t, const tb_s
 }
 
 tb_status tb_shade_run(tb_cl *cl, tb_shade *sh, const tb_terrain *t, cl_mem frame, int w, int h, cl_mem depth,
-                       cl_mem surf, cl_mem shadow, double *ms, tb_error *err)
+                       cl_mem surf, cl_mem shadow, cl_mem ao, double *ms, tb_error *err)
 {
     tb_status s = tb_cl_reserve(cl, &sh->colour, &sh->colour_cap, (size_t)w * h * 4, STAGE, err);
     if (s) return s;
@@ -121,6 +125,7 @@ tb_status tb_shade_run(tb_cl *cl, tb_shade *sh, const tb_terrain *t, cl_mem fram
     }
     if (!s && sh->fog) TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(float), &sh->fog_k), STAGE, err);
     if (!s && sh->shadows) TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(cl_mem), &shadow), STAGE, err);
+    if (!s && sh->ao) TB_CL_TRY(clSetKernelArg(sh->k, at++, sizeof(cl_mem), &ao), STAGE, err);
     size_t g[2] = {(size_t)(w + 15) / 16, (size_t)h}, want[2] = {8, 8}; /* 16 pixels per work-item */
     if (!s) s = tb_cl_run(cl, sh->k, 2, g, want, ms, STAGE, err);
     return s;

@@ -26,6 +26,9 @@ typedef struct tb_shade_opts {
                             into the sky's colour; 0: no fog */
     int shadows;         /* cast shadows: the direct light times the shadow
                             stage's mask (host/stages/shadow.h) */
+    int ao_rays;         /* > 0: ambient occlusion with this many rays per hit: the
+                            ambient light times the AO stage's value (host/stages/ao.h) */
+    double ao_radius;    /* their reach, world units; <= 0: the AO stage's default */
 } tb_shade_opts;
 
 typedef struct tb_shade {
@@ -44,6 +47,7 @@ typedef struct tb_shade {
     int fog;
     float fog_k;   /* 1 / fog distance */
     int shadows;   /* built with TB_SHADOWS: tb_shade_run takes the mask */
+    int ao;        /* built with TB_AO: tb_shade_run takes the AO */
 } tb_shade;
 
 /* Builds the stage for terrain t with opts (NULL: the defaults): a ramp's
@@ -53,10 +57,11 @@ tb_status tb_shade_init(tb_cl *cl, tb_shade *sh, const tb_terrain *t, const tb_s
 /* Colours a w x h frame from depth (float, inf on a miss) and surf (three
  * planes of floats: the hit's height above zref and the gradient per grid
  * unit, raycast.h); shadow: the shadow stage's mask when built with
- * shadows, else unused (NULL);
+ * shadows, else unused (NULL); ao: the AO stage's values when built with
+ * ao_rays, else unused (NULL);
  * frame: the view and the sun. Adds device time to *ms. */
 tb_status tb_shade_run(tb_cl *cl, tb_shade *sh, const tb_terrain *t, cl_mem frame, int w, int h, cl_mem depth,
-                       cl_mem surf, cl_mem shadow, double *ms, tb_error *err);
+                       cl_mem surf, cl_mem shadow, cl_mem ao, double *ms, tb_error *err);
 
 void tb_shade_release(tb_shade *sh);
 
