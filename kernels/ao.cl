@@ -15,7 +15,8 @@
  *   - Each ray: an any-hit walk of the max mipmap as the shadow stage's, but
  *     for rays going down as well (a hemisphere on a slope dips below the
  *     horizontal), ending at R or where it leaves the footprint or the
- *     terrain box (unblocked).
+ *     terrain box (unblocked), whose floor is lowered by eps so that a ray
+ *     down onto ground at the DEM's lowest height meets it.
  *   - A hit whose visible side is the underside (an eye below the surface)
  *     gets 1: the set is cast over the upper side only.
  * One pixel per work-item, like the shadow stage. */
@@ -169,7 +170,9 @@ kernel void ao(global const tb_zs *z, float zq, int W, int H, constant tb_frame 
                 float3 dw = rr * cs * t1 + rr * sn * t2 + lz * n; /* world, unit */
                 float3 d = (float3)(dw.x * isx, dw.y * isy, dw.z);
                 float tb0, tb1;
-                if (tb_ray_box(o, tb_inv_dir(d), (float3)(0.0f, 0.0f, zmin), (float3)((float)cw0, (float)ch0, zmax),
+                /* The box's floor eps below zmin: a ray down onto ground at zmin
+                 * reaches it before the walk ends, whatever the rounding. */
+                if (tb_ray_box(o, tb_inv_dir(d), (float3)(0.0f, 0.0f, zmin - eps), (float3)((float)cw0, (float)ch0, zmax),
                                &tb0, &tb1) &&
                     tb_ao_blocked(z, zq, W, cw0, ch0, mip, levels, nlev, o, d, fmin(tb1, radius)))
                     unblocked -= 1.0f;

@@ -43,6 +43,7 @@ tb_test(raycast REF)
 tb_test(shade REF)
 tb_test(colour REF)
 tb_test(shadow REF)
+tb_test(ao REF)
 tb_test(methods REF TIMEOUT 600)
 tb_test(tiles REF TIMEOUT 600)
 tb_test(stiff REF TIMEOUT 600)
@@ -72,7 +73,7 @@ set_tests_properties(portability PROPERTIES ENVIRONMENT
                      "POCL_DEVICES=pthread basic;${TB_INTEL_ENV};TB_REQUIRE_DEVICES=basic,Intel")
 # The kernel tests once more on PoCL's `basic` driver (one thread per device)
 # and on Intel's runtime.
-foreach(t mipmap split raster raycast shade colour shadow methods stiff lod tiles)
+foreach(t mipmap split raster raycast shade colour shadow ao methods stiff lod tiles)
   add_test(NAME ${t}-basic COMMAND test-${t})
   set_tests_properties(${t}-basic PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
                        ENVIRONMENT "POCL_DEVICES=pthread basic;TERRABOX_DEVICE=basic")

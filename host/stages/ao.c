@@ -12,6 +12,7 @@ tb_status tb_ao_init(tb_cl *cl, tb_ao *ao, const tb_terrain *t, int rays, double
     if (rays < 1 || rays > TB_AO_RAYS_MAX)
         return tb_fail(err, TB_EUSAGE, "%s: %d rays per hit is outside [1, %d]", STAGE, rays, TB_AO_RAYS_MAX);
     if (!(radius > 0)) radius = TB_AO_RADIUS_FRACTION * fmax((t->W - 1) * t->sx, (t->H - 1) * t->sy);
+    ao->rays = rays;
     ao->radius = (float)radius;
     /* The count is compiled in: the loop over the set unrolls, and the
      * direction set is the program's. */

@@ -19,6 +19,7 @@ typedef struct tb_ao {
     cl_kernel k;
     cl_mem out;    /* float per pixel: unblocked fraction in [0, 1], NaN where the ray missed */
     size_t out_cap;
+    int rays;      /* per hit */
     float radius;  /* world units */
 } tb_ao;
 
