@@ -308,6 +308,31 @@ expect 2 "--shadow: --device all" -- render $small --device all --shadow "$tmp/o
 expect 2 "--shadow needs a value" -- render $small -o "$tmp/out.png" --shadow
 if "$tb" render --help | grep -q -- "--shadows" && "$tb" render --help | grep -q -- "--shadow FILE"; then
     pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --help lacks --shadows or --shadow"; fi
+# Ambient occlusion: --ao-out FILE writes float32 in [0, 1], NaN exactly where
+# the depth is +inf, and implies --ao 16; AO changes the colours, not the
+# depth; with --shadows too. Usage errors: the count's range, --ao-radius or
+# --ao-out with no AO, --tile-pool, --path, --device all.
+expect 0 "" -- render $small --ao-out "$tmp/ao.tif" --depth "$tmp/ao_d.tif" -o "$tmp/ao.png" --stats
+if "$mc" --fraction "$tmp/ao.tif" "$tmp/ao_d.tif" >"$tmp/mc.out" && grep -Eq ": [1-9][0-9]* at 1, [0-9]* at 0, [1-9][0-9]* partial, [1-9][0-9]* NaN" "$tmp/mc.out" &&
+   grep -q '"ao_rays": 16' "$tmp/stdout" && cmp -s "$tmp/ao_d.tif" "$tmp/c0.tif" && ! cmp -s "$tmp/ao.png" "$tmp/c0.png"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --ao-out map: $(cat "$tmp/mc.out")"; fi
+expect 0 "" -- render $small --ao 16 -o "$tmp/ao2.png"
+expect 0 "" -- render $small --ao 8 --ao-radius 500 --shadows --sun-altitude 10 -o "$tmp/ao3.png" --stats
+if cmp -s "$tmp/ao.png" "$tmp/ao2.png" && grep -q '"ao_rays": 8' "$tmp/stdout"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --ao-out FILE does not render as --ao 16 does"; fi
+expect 0 "" -- render $small --ao 0 -o "$tmp/ao0.png"
+if cmp -s "$tmp/ao0.png" "$tmp/c0.png"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --ao 0 is not the default image"; fi
+expect 2 "--ao" -- render $small --ao 257 -o "$tmp/out.png"
+expect 2 "--ao-radius goes with --ao N" -- render $small --ao-radius 100 -o "$tmp/out.png"
+expect 2 "--ao-out: --ao 0" -- render $small --ao 0 --ao-out "$tmp/out.tif"
+expect 2 "--ao-radius: -1 is outside" -- render $small --ao 4 --ao-radius -1 -o "$tmp/out.png"
+expect 2 "no --ao with --tile-pool" -- render --ao 4 --tile-pool 64 $small -o "$tmp/out.png"
+expect 2 "no --depth/--steps/--shadow/--ao-out" -- render --path "$tmp/ok.path" -o "$tmp/frames" --ao-out "$tmp/s.tif"
+expect 2 "--ao-out: --device all" -- render $small --device all --ao-out "$tmp/out.tif"
+expect 1 "$tmp/nodir/a.tif" -- render $small -o "$tmp/out.png" --ao-out "$tmp/nodir/a.tif"
+if "$tb" render --help | grep -q -- "--ao N" && "$tb" render --help | grep -q -- "--ao-radius R" &&
+   "$tb" render --help | grep -q -- "--ao-out FILE"; then
+    pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --help lacks --ao, --ao-radius or --ao-out"; fi
 
 # Loaders: --loader, and formats only GDAL reads (an ESRI ASCII grid), in a
 # build with GDAL and in one without it (the ASan pass of scripts/test.sh).
