@@ -27,6 +27,7 @@ entries=(
   "puget-texture|$data/puget_sound/ps_height_1k.png|--texture $data/puget_sound/ps_texture_1k.png|Puget Sound (its sz chosen from the relief), then with its texture"
   "hgt-flat|$data/pyhgtmap/N43E006.hgt --eye 20000,8000,2500 --at 40000,40000,500 --fov 50|--shading flat|N43E006.hgt up close: smooth shading (the default), then flat (each cell's own patch)"
   "sierra-fog|$sierra|--fog 40000|sierra_4096's low view, then with fog halving the contrast every 40 km"
+  "sierra-ao|$sierra --sun-altitude 30|--ao 16|sierra_4096's low view, then with ambient occlusion (16 rays per hit, the default radius: 11.9 km)"
 )
 [ -n "${GALLERY_EXTRA:-}" ] && while IFS= read -r e; do [ -n "$e" ] && entries+=("$e"); done <<< "$GALLERY_EXTRA"
 echo "| picture | command (the option in bold) | off ms | on ms | on / off |"
