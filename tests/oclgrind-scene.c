@@ -158,6 +158,24 @@ int main(int argc, char **argv)
         }
         tb_renderer_release(&r);
     }
+    /* Ambient occlusion with shadows: the AO stage's walks (rays going up
+     * and down) and the shade stage reading both (a partial last lane group). */
+    if (argc == 1 || !strcmp(argv[1], "ao")) {
+        tb_shade_opts so = {.shadows = 1, .ao_rays = 4, .ao_radius = 8};
+        tb_render_params p = {.method = TB_METHOD_MAXMIP, .tau = 4, .lod_factor = 1, .march_step = 1};
+        tb_sun_direction(135, 10, p.sun);
+        tb_frame_stats st;
+        float ao[40 * 23];
+        if (tb_renderer_init_with(&r, &cl, &dem, 1, 1, 1, &(tb_renderer_opts){.shade = &so}, &err) ||
+            tb_renderer_frame(&r, &cams[1], &p, &st, &err) || tb_renderer_read_ao(&r, ao, &err)) {
+            fprintf(stderr, "%s\n", err.msg);
+            return 1;
+        }
+        long part = 0, hits = 0;
+        for (int i = 0; i < 40 * 23; i++) part += ao[i] < 1, hits += ao[i] == ao[i];
+        printf("camera 1 maxmip with AO (4 rays) and shadows: %ld hits, %ld occluded\n", hits, part);
+        tb_renderer_release(&r);
+    }
     tb_dem_free(&dem);
     tb_cl_close(&cl);
     return 0;
