@@ -42,6 +42,6 @@ cmake --build build-asan -j2
 # pthread runs, only on another PoCL driver, so they tell ASan nothing more:
 # the Release pass runs them (that saves about 2 of the suite's 15 minutes).
 # shade-basic stays, so that this pass too runs on all three implementations.
-run_pass build-asan asan -E '^(oclgrind|valgrind|(mipmap|split|raster|raycast|colour|shadow|methods|stiff|lod|tiles)-basic)$' ||
+run_pass build-asan asan -E '^(oclgrind|valgrind|(mipmap|split|raster|raycast|colour|shadow|ao|methods|stiff|lod|tiles)-basic)$' ||
     status=1
 exit $status
