@@ -60,6 +60,9 @@ expect 2 "--lod-factor"               -- render --lod-factor 0 -o "$tmp/out.png"
 expect 2 "--step: 0 is outside"       -- render --method march --step 0 -o "$tmp/out.png"
 expect 2 "--band: '0' is not an integer" -- render --band 0 -o "$tmp/out.png"
 expect 2 "--band 2: the built-in terrain has one band" -- render --band 2 $small -o "$tmp/out.png"
+expect 2 "--sun-time: '2026-06-21T18:00:00\+02:00' has an offset from UTC" -- render --sun-time 2026-06-21T18:00:00+02:00 $small -o "$tmp/out.png"
+expect 2 "--sun-time: '21/06/2026' is not an ISO 8601 UTC time" -- render --sun-time 21/06/2026 $small -o "$tmp/out.png"
+expect 2 "--sun-time: procedural has no geographic" -- render --sun-time 2026-06-21T18:00Z $small -o "$tmp/out.png"
 expect 2 "--sun-altitude: 91 is outside \[-90, 90\]" -- render --sun-altitude 91 $small -o "$tmp/out.png"
 expect 2 "--sun-azimuth: 'east' is not"  -- render --sun-azimuth east $small -o "$tmp/out.png"
 expect 2 "--exaggeration: 0 is outside"  -- render -z 0 $small -o "$tmp/out.png"
@@ -114,6 +117,29 @@ expect 2 "--no-output goes with --path" -- render --no-output
 expect 0 "mean .* fps, median"        -- render --path "$tmp/ok.path" --frames 3 --no-output --stats $small
 if [ "$(grep -c '"frame_ms"' "$tmp/stdout")" -eq 3 ] && grep -q '"summary": true' "$tmp/stdout"; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: --path --stats lines: $(cat "$tmp/stdout")"; fi
+# Each frame's line and the summary carry every stage single-frame --stats
+# prints; shadow_ms is 0 without --shadows, > 0 in every frame with them,
+# and the summary's stage times are the medians of the frames' (3 frames:
+# the middle value, computed here).
+stage_check() { # $1: "zero" or "positive"
+    awk -v want="$1" '
+        function val(k,   m) { if (!match($0, "\"" k "\": [0-9.]+")) return -1; m = substr($0, RSTART, RLENGTH); sub(/.*: /, "", m); return m + 0 }
+        /"frame":/ { n++; s = val("shadow_ms"); if (s < 0 || (want == "zero" ? s != 0 : s <= 0)) bad = 1
+                     for (i = 1; i <= 5; i++) { v[i, n] = val(st[i]); if (v[i, n] < 0) bad = 1 } }
+        /"summary": true/ { if (val("mipmap_ms") <= 0) bad = 1
+                     for (i = 1; i <= 5; i++) sum[i] = val(st[i]) }
+        BEGIN { split("split_ms raster_ms raycast_ms shade_ms shadow_ms", st, " ") }
+        END { if (n != 3) bad = 1
+              for (i = 1; i <= 5; i++) { a = v[i, 1]; b = v[i, 2]; c = v[i, 3]
+                  med = (a >= b) == (a <= c) ? a : (b >= a) == (b <= c) ? b : c
+                  if (sum[i] != med) bad = 1 }
+              exit bad }' "$tmp/stdout"
+}
+if stage_check zero; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --path --stats stages without shadows: $(cat "$tmp/stdout")"; fi
+expect 0 "" -- render --path "$tmp/ok.path" --frames 3 --no-output --stats --shadows -q $small
+if stage_check positive; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --path --stats shadow_ms with --shadows: $(cat "$tmp/stdout")"; fi
 expect 0 "" -- render --path "$tmp/ok.path" --frames 3 -o "$tmp/frames" $small
 if [ "$(ls "$tmp/frames" | grep -c '^frame_0000[0-2].png$')" -eq 3 ]; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: --path frames: $(ls "$tmp/frames")"; fi
@@ -193,6 +219,20 @@ if [ -f "$data/pyhgtmap/N43E006.hgt" ]; then
         sx = pi / 180 * R * cos(43.5 * pi / 180) / 1200; sy = pi / 180 * R / 1200;
         printf "%.17g,%.17g,%.17g", (lon - 6) * 1200 * sx, (1200 - (44 - lat) * 1200) * sy, alt * z }'; }
     hgt="$data/pyhgtmap/N43E006.hgt"
+    # --sun-time over the tile's centre (6.5 E, 43.5 N): at solar noon of the
+    # 2026 June solstice (12:00 UTC - 26 min for 6.5 degrees east + 1.7 min,
+    # the equation of time then) the sun is due south at 90 - (43.5 - 23.44).
+    # It moves the light, not the geometry; -q silences the line.
+    expect 0 "sun azimuth (179\.[7-9][0-9]|180\.[0-2][0-9]), altitude 69\.9[0-9] degrees" -- \
+        render "$hgt" $small --sun-time 2026-06-21T11:35:42+00:00 --depth "$tmp/st.tif" -o "$tmp/st.png"
+    expect 0 "" -- render "$hgt" $small --depth "$tmp/st0.tif" -o "$tmp/st0.png"
+    if cmp -s "$tmp/st.tif" "$tmp/st0.tif" && ! cmp -s "$tmp/st.png" "$tmp/st0.png"; then pass=$((pass + 1));
+    else fail=$((fail + 1)); echo "FAIL: --sun-time changing the depth or not the colours"; fi
+    expect 0 "" -- render "$hgt" $small -q --sun-time 2026-06-21T03:00Z -o "$tmp/st1.png"
+    if [ ! -s "$tmp/stderr" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --sun-time -q: $(cat "$tmp/stderr")"; fi
+    expect 0 "at or below the horizon" -- render "$hgt" $small --sun-time 2026-06-21T23:00Z -o "$tmp/st1.png"
+    expect 2 "--sun-time places the sun: not with --sun-azimuth" -- \
+        render "$hgt" $small --sun-time 2026-06-21T12:00Z --sun-altitude 30 -o "$tmp/out.png"
     expect 0 "" -- render "$hgt" $small --eye-lonlat 6.3,43.2,2500 --at-lonlat 6.5,43.5,800 --depth "$tmp/ll1.tif"
     expect 0 "" -- render "$hgt" $small --eye "$(world 6.3 43.2 2500)" --at "$(world 6.5 43.5 800)" --depth "$tmp/ll2.tif"
     expect 0 "" -- render "$hgt" $small -z 2 --eye-lonlat 6.3,43.2,2500 --at "$(world 6.5 43.5 800 2)" --depth "$tmp/ll3.tif"
@@ -260,6 +300,21 @@ if cmp -s "$tmp/c0.tif" "$tmp/c1.tif" && cmp -s "$tmp/c0.tif" "$tmp/c2.tif" && !
 else fail=$((fail + 1)); echo "FAIL: --color-ramp/--water-level changing the depth or not the colours"; fi
 if "$tb" render --help | grep -q -- "--color-ramp" && "$tb" render --help | grep -q -- "--water-level"; then
     pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --help lacks --color-ramp or --water-level"; fi
+# gdaldem's colour names and modes: interpolate is the default, byte for
+# byte; exact and nearest change the colours, not the depth; an unknown name
+# names the file and line; the mode's errors are usage errors.
+printf '0%% blue\n50%% Yellow 128\n100%% 255:255:255\n' >"$tmp/names.ramp"
+printf '0 red\n10 ultraviolet\n' >"$tmp/badname.ramp"
+expect 1 "$tmp/badname.ramp:2: unknown colour name 'ultraviolet'" -- render --color-ramp "$tmp/badname.ramp" $small -o "$tmp/out.png"
+expect 2 "--color-mode: 'linear' is not interpolate, exact or nearest" -- render --color-ramp gray --color-mode linear $small -o "$tmp/out.png"
+expect 2 "--color-mode goes with --color-ramp" -- render --color-mode nearest $small -o "$tmp/out.png"
+expect 0 "" -- render $small --color-ramp "$tmp/names.ramp" -o "$tmp/m0.png"
+expect 0 "" -- render $small --color-ramp "$tmp/names.ramp" --color-mode interpolate -o "$tmp/m1.png"
+expect 0 "" -- render $small --color-ramp "$tmp/names.ramp" --color-mode exact --depth "$tmp/m2.tif" -o "$tmp/m2.png"
+expect 0 "" -- render $small --color-ramp "$tmp/names.ramp" --color-mode nearest -o "$tmp/m3.png"
+if cmp -s "$tmp/m0.png" "$tmp/m1.png" && ! cmp -s "$tmp/m0.png" "$tmp/m2.png" && ! cmp -s "$tmp/m0.png" "$tmp/m3.png" &&
+   ! cmp -s "$tmp/m2.png" "$tmp/m3.png" && cmp -s "$tmp/m2.tif" "$tmp/c0.tif"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --color-mode: interpolate not the default, or exact/nearest not changing the colours only"; fi
 
 # The look: --shading, --fog and --texture change the colours, never the
 # depth map; their errors are usage errors, or name the texture file (and its

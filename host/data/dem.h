@@ -33,6 +33,9 @@ typedef struct tb_dem {
     double x0, y0;       /* map coordinates of sample (0, 0)'s centre */
     double dx, dy;       /* map units per column (east) and per row (south), > 0 */
     int geographic;      /* map units are degrees of longitude and latitude */
+    int epsg;            /* the CRS's EPSG code (a GeoTIFF's GeographicType or
+                            ProjectedCSType key, GDAL's EPSG authority code);
+                            0 unknown or user-defined */
 } tb_dem;
 
 /* What `terrabox info` prints: every field of tb_dem but the samples, read
@@ -81,6 +84,15 @@ void tb_dem_update_stats(tb_dem *dem);
 
 void tb_dem_free(tb_dem *dem);
 
+/* The median of a raster's heights as the terrain takes it (terrain.c):
+ * of its samples at flat indices 0, stride, 2 stride, ... (row-major, row 0
+ * north) that are not nodata, stride tb_dem_median_stride(width * height),
+ * so at most 2^20 of them; a pyramid's builder takes the same ones while it
+ * streams (pyramid.c), so both give the same median. */
+size_t tb_dem_median_stride(size_t n);
+/* The k-th smallest of v[0..n) (v is reordered); n >= 1, k < n. */
+float tb_dem_select_kth(float *v, size_t n, size_t k);
+
 /* Checks width x height against TB_DEM_MAX_SIDE and TB_DEM_MAX_SAMPLES
  * (TB_ELIMIT, or TB_EFORMAT for a side < 1) without allocating, so header-only
  * readers reject the same sizes tb_dem_alloc does. */
@@ -114,6 +126,28 @@ tb_status tb_dem_rounding_report(const char *path, tb_dem *dem, const tb_dem_rou
 tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
 tb_status tb_dem_tiff_read_band(const char *path, tb_dem *dem, int header_only, int band, tb_error *err);
 tb_status tb_dem_hgt_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
+/* Only the georeferencing of a TIFF (width, height, has_origin, x0, y0, dx,
+ * dy, geographic, epsg, read as tb_dem_tiff_read reads them) whatever its
+ * samples are: what --texture needs of an RGB or palette image. */
+tb_status tb_dem_tiff_georef(const char *path, tb_dem *dem, tb_error *err);
+/* A single-band TIFF opened for window reads (the pyramid builder's source
+ * of a TIFF): the file stays open and only the tiles or strips a window
+ * touches are decoded; one row of them is kept, decoded, for the next
+ * window. Samples come out as tb_dem_load gives them (row 0 first in the
+ * file, north; nodata and infinities NaN; wide types rounded to float32,
+ * one beyond float32's range an error). Memory: one row of blocks as floats
+ * (tile or strip height x width); strips that decode to more than strip_max
+ * bytes (0: 64 MiB; a file in one huge strip) are read a row at a time.
+ * Errors name the file. */
+typedef struct tb_dem_window tb_dem_window;
+tb_status tb_dem_tiff_window_open(const char *path, size_t strip_max, tb_dem_window **w, tb_error *err);
+/* Fills out (cols x rows floats) with columns x0.., rows y0.. (inside the
+ * raster, else TB_EUSAGE); a tile or strip that does not decode is TB_EFORMAT. */
+tb_status tb_dem_tiff_window_read(tb_dem_window *w, int x0, int y0, int cols, int rows, float *out, tb_error *err);
+/* Tiles or strips decoded so far (rows, for a file read by scanline): what
+ * the cache saves, for tests. */
+uint64_t tb_dem_tiff_window_decoded(const tb_dem_window *w);
+void tb_dem_tiff_window_close(tb_dem_window *w);
 tb_status tb_dem_png_read(const char *path, tb_dem *dem, int header_only, tb_error *err);
 /* Band `band` (0: a single-band raster only) through GDAL; in a build
  * without GDAL, TB_EUSAGE saying so. */
