@@ -71,7 +71,7 @@ void tb_cli_render_help(FILE *out)
           "                       frames (default 240) to numbered PNGs in -o DIR, a y4m stream\n"
           "                       with --pipe, or timing only with --no-output; prints mean,\n"
           "                       median and max fps, and with --stats one JSON line per frame\n"
-          "                       (each stage's ms, shadow_ms included) and a summary line\n"
+          "                       (each stage's ms, shadow_ms, ao_ms) and a summary line\n"
           "                       (the stages' medians, mipmap_ms). Keyframes may be in\n"
           "                       lon/lat ('lonlat' lines) for a geographic DEM. FILE.gpx: a\n"
           "                       GPX track, the camera --gpx-height above it looking\n"

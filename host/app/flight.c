@@ -81,7 +81,7 @@ tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *si
     int images = fo->out_dir || fo->pipe;
     /* The frame times, then one run of n per stage (split, raster, raycast,
      * shade, shadow) for the summary's medians. */
-    double *ms = malloc((size_t)n * 6 * sizeof *ms);
+    double *ms = malloc((size_t)n * 7 * sizeof *ms);
     uint8_t *rgba = images ? malloc(npix * 4) : NULL, *planes = fo->pipe ? malloc(npix * 3) : NULL;
     size_t plen = fo->out_dir ? strlen(fo->out_dir) + 32 : 0;
     char *file = fo->out_dir ? malloc(plen) : NULL;
@@ -112,8 +112,8 @@ tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *si
         tb_frame_stats st;
         s = tb_renderer_frame(r, &cam, p, &st, err);
         if (s) break;
-        const double stage[5] = {st.split_ms, st.raster_ms, st.raycast_ms, st.shade_ms, st.shadow_ms};
-        for (int k = 0; k < 5; k++) ms[(k + 1) * stride + done_frames] = stage[k];
+        const double stage[6] = {st.split_ms, st.raster_ms, st.raycast_ms, st.shade_ms, st.shadow_ms, st.ao_ms};
+        for (int k = 0; k < 6; k++) ms[(k + 1) * stride + done_frames] = stage[k];
         ms[done_frames++] = st.frame_ms;
         total += st.frame_ms;
         if (images) s = tb_renderer_read(r, rgba, NULL, NULL, err);
@@ -122,10 +122,10 @@ tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *si
         if (fo->stats)
             fprintf(fo->stats,
                     "{\"frame\": %d, \"frame_ms\": %.3f, \"split_ms\": %.3f, \"raster_ms\": %.3f, "
-                    "\"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"shadow_ms\": %.3f, \"boxes\": %u, \"binned\": %u, "
+                    "\"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"shadow_ms\": %.3f, \"ao_ms\": %.3f, \"boxes\": %u, \"binned\": %u, "
                     "\"split_passes\": %d, \"tiles_needed\": %u, \"tiles_loaded\": %u, \"tile_load_ms\": %.3f, "
                     "\"eye\": [%.3f, %.3f, %.3f], \"at\": [%.3f, %.3f, %.3f]}\n",
-                    f, st.frame_ms, st.split_ms, st.raster_ms, st.raycast_ms, st.shade_ms, st.shadow_ms, st.boxes,
+                    f, st.frame_ms, st.split_ms, st.raster_ms, st.raycast_ms, st.shade_ms, st.shadow_ms, st.ao_ms, st.boxes,
                     st.binned, st.split_passes, st.tiles_needed, st.tiles_loaded, st.tile_load_ms, cam.eye[0],
                     cam.eye[1], cam.eye[2], cam.at[0], cam.at[1], cam.at[2]);
         progress(fo->progress, done_frames, todo, st.frame_ms, now_s() - start);
@@ -139,8 +139,9 @@ tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *si
         sum->median_fps = med > 0 ? 1e3 / med : 0;
         sum->max_fps = ms[0] > 0 ? 1e3 / ms[0] : 0;
         sum->min_fps = ms[n - 1] > 0 ? 1e3 / ms[n - 1] : 0;
-        double *stage_med[5] = {&sum->split_ms, &sum->raster_ms, &sum->raycast_ms, &sum->shade_ms, &sum->shadow_ms};
-        for (int k = 0; k < 5; k++) {
+        double *stage_med[6] = {&sum->split_ms, &sum->raster_ms, &sum->raycast_ms, &sum->shade_ms, &sum->shadow_ms,
+                                &sum->ao_ms};
+        for (int k = 0; k < 6; k++) {
             double *v = ms + (k + 1) * stride;
             qsort(v, (size_t)n, sizeof *v, cmp_d);
             *stage_med[k] = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);

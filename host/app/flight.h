@@ -28,8 +28,8 @@ typedef struct tb_flight_summary {
     int skipped;          /* existing frames --resume left alone */
     double mean_fps, median_fps, max_fps, min_fps;
     /* Median device time of each stage over the rendered frames (shadow 0
-     * without shadows), as single-frame --stats reports them. */
-    double split_ms, raster_ms, raycast_ms, shade_ms, shadow_ms;
+     * without shadows, ao 0 without AO), as single-frame --stats reports them. */
+    double split_ms, raster_ms, raycast_ms, shade_ms, shadow_ms, ao_ms;
 } tb_flight_summary;
 
 /* Renders frames first..last of an nframes-frame path at cam's size with

@@ -403,10 +403,10 @@ static int cmd_render(int argc, char **argv)
             json_string(stdout, cl.device_name);
             printf(", \"method\": \"%s\", \"tau\": %d, \"size\": \"%dx%d\", \"frames\": %d, \"mean_fps\": %.3f, "
                    "\"median_fps\": %.3f, \"max_fps\": %.3f, \"min_fps\": %.3f, \"split_ms\": %.3f, \"raster_ms\": %.3f, "
-                   "\"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"shadow_ms\": %.3f, \"mipmap_ms\": %.3f, \"peak_rss_mib\": %.1f}\n",
+                   "\"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"shadow_ms\": %.3f, \"ao_ms\": %.3f, \"mipmap_ms\": %.3f, \"peak_rss_mib\": %.1f}\n",
                    tb_method_name(o.params.method), o.params.tau, o.cam.w, o.cam.h, sum.frames, sum.mean_fps,
                    sum.median_fps, sum.max_fps, sum.min_fps, sum.split_ms, sum.raster_ms, sum.raycast_ms,
-                   sum.shade_ms, sum.shadow_ms, r.mipmap_ms, peak_rss_mib());
+                   sum.shade_ms, sum.shadow_ms, sum.ao_ms, r.mipmap_ms, peak_rss_mib());
         }
         goto done;
     }
