@@ -354,12 +354,11 @@ static void test_trench(tb_cl *cl, tb_heights heights, const char *fmt)
                     double w[3];
                     ao_direction(k, 16, rot, nrm, w);
                     double run = w[0] < 0 ? u - 17 : 23 - u, rise = w[2] / fabs(w[0]) * run;
-                    /* Where it meets the ramp's top; the floor's edge is nearer. */
-                    double reach_t = run / fabs(w[0]), edge_t = (w[0] < 0 ? u - 18 : 22 - u) / fabs(w[0]);
+                    /* Where it reaches the floor's edge (the ramp's foot). */
+                    double edge_t = (w[0] < 0 ? u - 18 : 22 - u) / fabs(w[0]);
                     int blocked = rise <= D && (!pass || edge_t < radius);
                     if (fabs(rise - D) < 1e-3 || (pass && fabs(edge_t - radius) < 1e-3)) near++;
                     else want += !blocked;
-                    (void)reach_t;
                 }
                 double got = ao[i] * 16;
                 if (!(got >= want - 1e-3 && got <= want + near + 1e-3) && wrong++ < 3)
