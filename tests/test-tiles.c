@@ -153,7 +153,7 @@ static void check_dem_with(tb_cl *cl, const tb_dem *dem, double sx, double sy, d
     /* A pool of a few tiles along an orbit: tiles are evicted and reloaded,
      * the frames stay the in-core ones. */
     tb_render_params p = {.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4, .sun = {0.3, 0.4, 0.866}};
-    unsigned most = 0, evicted = 0;
+    unsigned most = 0, evicted = 0, prefetched = 0;
     size_t tile = (size_t)((1 << TB_TILE_LOG) + 1) * ((1 << TB_TILE_LOG) + 1) * (ref.terrain.z16 ? 2 : 4);
     o.pool_bytes = 0;
     for (int pass = 0; pass < 2; pass++) {
@@ -169,13 +169,19 @@ static void check_dem_with(tb_cl *cl, const tb_dem *dem, double sx, double sy, d
             CHECK(same_frame(&ref, &r, &cam, &p, &st, what));
             if (!pass && st.tiles_needed > most) most = st.tiles_needed;
             if (pass) evicted += r.tiles.evicted;
+            /* Paged from a file, the frame's neighbour tiles are read ahead:
+             * at most 8 per needed tile, none of them resident or needed. */
+            CHECK(st.tiles_prefetched <= 8 * st.tiles_needed);
+            CHECK(pyr || st.tiles_prefetched == 0);
+            prefetched += st.tiles_prefetched;
             CHECK(tb_tilepool_resident(&r.tiles) <= (unsigned)r.tiles.nslots - 1);
         }
         if (pass) check_pool_contents(&r, dem, name);
         tb_renderer_release(&r);
     }
-    printf("%s: %u evictions in the small pool's orbit\n", name, evicted);
+    printf("%s: %u evictions in the small pool's orbit, %u tiles read ahead\n", name, evicted, prefetched);
     CHECK_GE(evicted, 1);
+    if (pyr) CHECK_GE(prefetched, 1);
 
     /* Too small for a frame: an error that says so, not a picture with holes. */
     tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, 0, 25, 0.9, IMG_W, IMG_H);

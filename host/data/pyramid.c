@@ -1027,17 +1027,38 @@ tb_status tb_pyramid_mip_get(tb_pyramid *p, int k, const float **values, tb_erro
     return TB_OK;
 }
 
+static void tile_pages(const tb_pyramid *p, int level, int tx, int ty, size_t *a, size_t *n);
+
 void tb_pyramid_tile_drop(tb_pyramid *p, int level, int tx, int ty)
 {
     if (level < 0 || level >= p->nlevels || tx < 0 || ty < 0 || tx >= p->levels[level].tiles_x ||
         ty >= p->levels[level].tiles_y)
         return;
+    size_t a, n;
+    tile_pages(p, level, tx, ty, &a, &n);
+    /* A read-only private mapping of a file: its pages come back from the file when touched again. */
+    madvise((void *)(p->map + a), n, MADV_DONTNEED);
+}
+
+/* A tile's record as a range of whole pages of the mapping. */
+static void tile_pages(const tb_pyramid *p, int level, int tx, int ty, size_t *a, size_t *n)
+{
     const tb_pyramid_level *l = &p->levels[level];
     uint64_t off = get_u64(p->dir + 8 * (l->first_tile + (uint64_t)ty * l->tiles_x + tx));
-    long page = sysconf(_SC_PAGESIZE);
-    uint64_t a = off / (uint64_t)page * (uint64_t)page, e = off + record_bytes(p->tile_size);
-    /* A read-only private mapping of a file: its pages come back from the file when touched again. */
-    madvise((void *)(p->map + a), (size_t)(e - a), MADV_DONTNEED);
+    size_t page = (size_t)sysconf(_SC_PAGESIZE);
+    *a = (size_t)off / page * page;
+    *n = (size_t)(off + record_bytes(p->tile_size)) - *a;
+}
+
+int tb_pyramid_tile_prefetch(tb_pyramid *p, int level, int tx, int ty)
+{
+    if (level < 0 || level >= p->nlevels || tx < 0 || ty < 0 || tx >= p->levels[level].tiles_x ||
+        ty >= p->levels[level].tiles_y)
+        return 0;
+    size_t a, n;
+    tile_pages(p, level, tx, ty, &a, &n);
+    /* The kernel reads the pages ahead, while the caller goes on. */
+    return madvise((void *)(p->map + a), n, MADV_WILLNEED) == 0;
 }
 
 void tb_pyramid_mip_drop(tb_pyramid *p, int k)

@@ -161,6 +161,11 @@ tb_status tb_pyramid_mip_get(tb_pyramid *p, int k, const float **values, tb_erro
  * through a large pyramid does not grow the process's resident memory. */
 void tb_pyramid_tile_drop(tb_pyramid *p, int level, int tx, int ty);
 
+/* Asks the kernel to read a tile's pages ahead (MADV_WILLNEED) without
+ * waiting: a tile a later frame may need comes from the page cache then.
+ * 1 when the hint was given. */
+int tb_pyramid_tile_prefetch(tb_pyramid *p, int level, int tx, int ty);
+
 /* The same for max mipmap level k, once it is copied out. */
 void tb_pyramid_mip_drop(tb_pyramid *p, int k);
 

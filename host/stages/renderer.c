@@ -190,6 +190,7 @@ static tb_status tiles_for_frame(tb_renderer *r, tb_raycast_inputs *in, tb_frame
     st->tiles_needed = r->tiles.needed;
     st->tiles_loaded = r->tiles.loaded;
     st->tile_load_ms = r->tiles.load_ms;
+    st->tiles_prefetched = r->tiles.prefetched;
     return s;
 }
 

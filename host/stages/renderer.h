@@ -55,6 +55,7 @@ typedef struct tb_frame_stats {
     int split_passes;
     unsigned tiles_needed, tiles_loaded; /* with a tile pool: tiles the frame read, and loaded */
     double tile_load_ms;                 /* host time of those loads */
+    unsigned tiles_prefetched;           /* paged from a pyramid: neighbour tiles read ahead after it */
 } tb_frame_stats;
 
 typedef struct tb_renderer {

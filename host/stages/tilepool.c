@@ -108,6 +108,9 @@ tb_status tb_tilepool_init_pyramid(tb_cl *cl, const tb_terrain *t, tb_pyramid *p
     if (p->width != t->W || p->height != t->H)
         return tb_fail(err, TB_EUSAGE, "%s: %s is %dx%d, the terrain %dx%d", STAGE, p->path, p->width, p->height, t->W, t->H);
     tp->pyr = p;
+    /* TERRABOX_PREFETCH=0 turns the read-ahead off (for benchmarks that compare). */
+    const char *pf = getenv("TERRABOX_PREFETCH");
+    tp->prefetch = !(pf && !strcmp(pf, "0"));
     tp->enc = *t;
     tp->enc.z = NULL;
     tp->raw = malloc(sizeof *tp->raw * TB_PITCH);
@@ -190,6 +193,31 @@ static int take_slot(tb_tilepool *tp)
     return best;
 }
 
+/* The tiles next to this frame's (same level, the 8 around each) that are
+ * not resident: the kernel reads them from the pyramid file ahead, while
+ * the frame renders, so that a camera moving on finds them in the page
+ * cache instead of waiting for the disk. A hint: nothing is loaded into the
+ * pool, and a wrong guess costs only reads. */
+static void prefetch_neighbours(tb_tilepool *tp)
+{
+    tb_pyramid *p = tp->pyr;
+    tp->prefetched = 0;
+    for (int m = 0; m < tp->nlevels && m < p->nlevels; m++)
+        for (int ty = 0; ty < tp->tiles_h[m]; ty++)
+            for (int tx = 0; tx < tp->tiles_w[m]; tx++) {
+                int pg = tp->page_off[m] + ty * tp->tiles_w[m] + tx;
+                if (tp->page_stamp[pg] != tp->frame) continue;
+                for (int dy = -1; dy <= 1; dy++)
+                    for (int dx = -1; dx <= 1; dx++) {
+                        int x = tx + dx, y = ty + dy;
+                        if (x < 0 || y < 0 || x >= tp->tiles_w[m] || y >= tp->tiles_h[m]) continue;
+                        int q = tp->page_off[m] + y * tp->tiles_w[m] + x;
+                        if (tp->page_slot[q] || tp->page_stamp[q] == tp->frame) continue;
+                        tp->prefetched += tb_pyramid_tile_prefetch(p, m, x, y);
+                    }
+            }
+}
+
 tb_status tb_tilepool_frame(tb_cl *cl, tb_tilepool *tp, const cl_int4 *leaves, size_t n, tb_error *err)
 {
     double t0 = now_ms();
@@ -248,6 +276,7 @@ tb_status tb_tilepool_frame(tb_cl *cl, tb_tilepool *tp, const cl_int4 *leaves, s
                 changed = 1;
             }
     }
+    if (tp->pyr && tp->prefetch) prefetch_neighbours(tp);
 out:
     /* Also after a failure: the device's table must match the host's for the next frame. */
     if (changed)

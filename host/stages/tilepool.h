@@ -50,6 +50,8 @@ typedef struct tb_tilepool {
     void *staging;          /* one tile, encoded */
     /* The last frame's figures, for --stats. */
     unsigned needed, loaded, evicted;
+    int prefetch;           /* pyramid source: read the frame's neighbour tiles ahead (prefetch_neighbours) */
+    unsigned prefetched;    /* tiles hinted after the last frame */
     double load_ms;
 } tb_tilepool;
 
