@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
-# Every benchmark of bench/RESULTS.md, in one go (27 minutes on 2 cores of a
+# Every benchmark of bench/RESULTS.md, in one go (about an hour on 2 cores of a
 # 2 GHz Xeon): terrabox against Embree on every view and both OpenCL
 # implementations (peers.sh), Table 1 (tau sweep, A/B/C), the camera paths'
 # fps, Fig. 8 (steps images), error against run time (CSV and Pareto plot,
-# Embree as its own point), the pyramid build's throughput and the kernel
+# Embree as its own point), the pyramid build's throughput (California's
+# mosaic, one big GeoTIFF), DEMs larger than memory (bigdem.sh: 32769^2 and
+# 65537^2 generated once into BIG_DIR, their pyramids built and rendered
+# through a 1 GiB pool: about 20 of those minutes, and 45 GB of disk), the
+# heights' storage and the tile pool, the gallery and the kernel
 # microbenchmarks. Writes its outputs
 # into bench/ and a log to bench/run-all.log (peers.sh's raw measurements:
 # bench/peers.log).
@@ -17,7 +21,7 @@ rounds=${ROUNDS:-3}
 frames=${FRAMES:-3}
 path_frames=${PATH_FRAMES:-60}
 [ -f "$dem" ] || { echo "run-all: $dem not found (set TERRABOX_DATA)" >&2; exit 1; }
-for t in terrabox bench/tb-table1 bench/tb-fig8 bench/tb-pareto bench/tb-micro bench/tb-embree bench/tb-depthcmp; do
+for t in terrabox bench/tb-table1 bench/tb-fig8 bench/tb-pareto bench/tb-micro bench/tb-embree bench/tb-depthcmp bench/tb-bigdem; do
     if [ ! -x "$build/$t" ]; then
         echo "run-all: $build/$t is not built" >&2
         [ "$t" = bench/tb-embree ] &&
@@ -72,6 +76,10 @@ else
 fi
 echo "## Pyramid build against reading its source (California, 36 tiles)"
 ROUNDS=$rounds "$here/pyramid.sh" "$build"
+echo "## Pyramid build of one big GeoTIFF through the window reader (4097^2)"
+ROUNDS=$rounds "$here/pyramid-tiff.sh" "$build"
+echo "## DEMs larger than memory: 32769^2 and 65537^2, paged from their pyramids"
+"$here/bigdem.sh" "$build"
 echo "## Heights: 16-bit, float32 and the tile pool (sierra_4096, every view)"
 ROUNDS=$rounds "$here/tiles.sh" "$build"
 echo "## Gallery: each picture option on and off (docs/gallery/, 640x360)"
