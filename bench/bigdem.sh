@@ -10,8 +10,13 @@
 # and the peak RSS (GNU time's maximum resident set size) of the step. A
 # frame with --no-lod would read every level-0 tile it sees: at these sizes
 # more than a pool of 1 GiB holds, which the renderer refuses (TB_ELIMIT)
-# rather than show holes; one such attempt is shown.
-#   usage: bench/bigdem.sh [BUILD_DIR]   (env: SIZES="32769 65537", POOL=1024, FRAMES=5,
+# rather than show holes; one such attempt is shown. Last, a camera path of
+# PATH_FRAMES frames flying low across the DEM, with the pyramid's pages
+# dropped from the page cache first (where /proc/sys/vm/drop_caches is
+# writable: root), with and without the read-ahead of neighbour tiles
+# (TERRABOX_PREFETCH=0): the sum of the frames' tile loading time is what
+# waiting for the disk costs.
+#   usage: bench/bigdem.sh [BUILD_DIR]   (env: SIZES="32769 65537", POOL=1024, FRAMES=5, PATH_FRAMES=24, ROUNDS=3,
 #                                          BIG_DIR=/var/tmp/terrabox-big: needs 2.2 N^2 bytes
 #                                          for the TIFF and 6 N^2 for the pyramid)
 set -euo pipefail
@@ -20,10 +25,11 @@ build=${1:-$here/../build}
 sizes=${SIZES:-32769 65537}
 pool=${POOL:-1024}
 frames=${FRAMES:-5}
+path_frames=${PATH_FRAMES:-24}
+rounds=${ROUNDS:-3}
 dir=${BIG_DIR:-/var/tmp/terrabox-big}
 [ -x /usr/bin/time ] || { echo "bigdem.sh: needs /usr/bin/time (GNU time)" >&2; exit 1; }
 mkdir -p "$dir"
-export XDG_CACHE_HOME=$dir/cache
 field() { python3 -c "import json, sys; j = json.loads(sys.stdin.read().strip().splitlines()[-1]); print(j['$1'])"; }
 rss() { awk -F': ' '/Maximum resident/ {printf "%.0f", $2 / 1024}' "$1"; }
 wall() { awk -F': ' '/Elapsed \(wall/ {print $2}' "$1"; }
@@ -66,5 +72,32 @@ EOF
     else
         echo "| $n | render default view --no-lod | | | refused: $(grep -o 'the frame needs.*' "$dir/x.err" | head -1) |"
     fi
+    # The path: 5 km up, from a fifth of the way in towards the far corner.
+    awk -v n="$n" 'BEGIN { x = (n - 1) * 30
+        for (k = 0; k < 3; k++) { f = 0.2 + 0.15 * k
+            printf "%d %d 5000 %d %d 1500 60\n", x * f, x * f, x * (f + 0.1), x * (f + 0.1) } }' > "$dir/fly.path"
+    # Alternating rounds, each from a cold page cache where it can be had.
+    : > "$dir/load1"; : > "$dir/load0"
+    cold="warm page cache"
+    for ((i = 1; i <= rounds; i++)); do
+        for pf in 1 0; do
+            if sync 2>/dev/null && echo 3 2>/dev/null > /proc/sys/vm/drop_caches; then cold="cold page cache"; fi
+            TERRABOX_PREFETCH=$pf /usr/bin/time -v "$build/terrabox" render "$pyr" --tile-pool "$pool" --size 960x540 \
+                --path "$dir/fly.path" --frames "$path_frames" --no-output --stats -q > "$dir/p$pf.out" 2> "$dir/p.err"
+            python3 - "$dir/p$pf.out" >> "$dir/load$pf" <<'EOF'
+import json, sys
+rows = [json.loads(l) for l in open(sys.argv[1]) if l.startswith('{"frame"')]
+print("%.1f %d %d %d %.1f" % (sum(r["tile_load_ms"] for r in rows), len(rows), sum(r["tiles_loaded"] for r in rows),
+                              sum(r["tiles_prefetched"] for r in rows), sorted(r["frame_ms"] for r in rows)[len(rows) // 2]))
+EOF
+        done
+    done
+    for pf in 1 0; do
+        all=$(awk '{printf "%s%.0f", (NR > 1 ? ", " : ""), $1}' "$dir/load$pf")
+        figs=$(sort -g "$dir/load$pf" | awk -v all="$all" '{l[NR] = $0} END {split(l[int((NR + 1) / 2)], v, " ");
+            printf "%d frames at 960x540: tile loading %.0f ms in all (median of %d rounds: %s), %d tiles loaded, %d read ahead; frame %.0f ms median",
+                   v[2], v[1], NR, all, v[3], v[4], v[5]}')
+        echo "| $n | path, read-ahead $([ $pf = 1 ] && echo on || echo off), $cold | | $(rss "$dir/p.err") | $figs |"
+    done
     rm -f "$pyr" # 6 N^2 bytes; the TIFF stays for the next run
 done
