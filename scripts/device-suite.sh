@@ -22,7 +22,7 @@ cd "$(dirname "$0")/.."
 pack=.device
 tests=(reference dem mosaic pyramid tiff-window path geo sunpos fill image-io texture mipmap split raster raycast shade colour shadow ao methods tiles stiff lod portability frames)
 # The DEMs the tests and the paper's frames read (../shared/data layout).
-dems=(puget_sound/ps_height_1k.png osgearth/mt_everest_90m.tif pyhgtmap/N43E007.hgt derived/sierra_4096.tif)
+dems=(puget_sound/ps_height_1k.png osgearth/mt_everest_90m.tif pyhgtmap/N43E006.hgt pyhgtmap/N43E007.hgt derived/sierra_4096.tif)
 
 do_pack() {
     set -e
