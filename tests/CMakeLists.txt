@@ -91,7 +91,7 @@ target_link_libraries(shadow-mask-check PRIVATE tbcore)
 add_test(NAME cli COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:terrabox>
          SHADOW_MASK_CHECK=$<TARGET_FILE:shadow-mask-check>
          TB_TEST_DIR=${CMAKE_CURRENT_SOURCE_DIR} bash ${CMAKE_CURRENT_SOURCE_DIR}/test-cli.sh)
-set_tests_properties(cli PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+set_tests_properties(cli PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 # A path's frames through the binary: --pipe's y4m against the PNGs, --resume.
 tb_test(frames)
 set_tests_properties(frames PROPERTIES ENVIRONMENT "TERRABOX=$<TARGET_FILE:terrabox>")

@@ -30,6 +30,9 @@ expect() {
 }
 
 small="--size 64x36"
+# Renders that take a cache directory of their own (for the pyramid) keep
+# PoCL's kernel cache where it is, or they would compile every kernel anew.
+pocl_cache=${POCL_CACHE_DIR:-${XDG_CACHE_HOME:-$HOME/.cache}/pocl/kcache}
 # Usage errors: status 2.
 expect 2 "unknown command"            -- frobnicate
 expect 2 "usage"                      --
@@ -469,7 +472,7 @@ else fail=$((fail + 1)); echo "FAIL: the pyramid renders otherwise than its mosa
 # mosaic in memory does, byte for byte.
 expect 0 "" -- render "$tmp/tiles" $small --shading flat --depth "$tmp/flat.tif" -o "$tmp/flat.png"
 expect 0 "" -- render "$tmp/tiles.tbpyr" $small --tile-pool 16 --depth "$tmp/paged.tif" -o "$tmp/paged.png"
-expect 0 "" -- render "$tmp/tiles" $small --tile-pool 16 --depth "$tmp/paged2.tif" -o "$tmp/paged2.png"
+POCL_CACHE_DIR="$pocl_cache" XDG_CACHE_HOME="$tmp/cache" expect 0 "" -- render "$tmp/tiles" $small --tile-pool 16 --depth "$tmp/paged2.tif" -o "$tmp/paged2.png"
 if grep -q "tiles from the pyramid $tmp/cache/terrabox/.*tbpyr (reused)" "$tmp/stderr" && cmp -s "$tmp/flat.tif" "$tmp/paged.tif" &&
     cmp -s "$tmp/flat.png" "$tmp/paged.png" && cmp -s "$tmp/flat.tif" "$tmp/paged2.tif" && cmp -s "$tmp/flat.png" "$tmp/paged2.png"; then
     pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: paged from the pyramid, the mosaic renders otherwise: $(cat "$tmp/stderr")"; fi
@@ -514,7 +517,7 @@ if [ -d "$data/srtm3_california" ]; then
     # shellcheck disable=SC2086
     expect 0 "" -- render $ca --shading flat --depth "$tmp/ca_core.tif" -o "$tmp/ca_core.png"
     # shellcheck disable=SC2086
-    expect 0 "" -- render $ca --tile-pool 64 --stats --depth "$tmp/ca_pool.tif" -o "$tmp/ca_pool.png"
+    POCL_CACHE_DIR="$pocl_cache" XDG_CACHE_HOME="$tmp/cache" expect 0 "" -- render $ca --tile-pool 64 --stats --depth "$tmp/ca_pool.tif" -o "$tmp/ca_pool.png"
     if cmp -s "$tmp/ca_core.tif" "$tmp/ca_pool.tif" && cmp -s "$tmp/ca_core.png" "$tmp/ca_pool.png" &&
         grep -q '"tile_pool": true' "$tmp/stdout"; then pass=$((pass + 1));
     else fail=$((fail + 1)); echo "FAIL: california paged from its pyramid renders otherwise: $(cat "$tmp/stderr")"; fi

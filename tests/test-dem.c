@@ -1164,7 +1164,14 @@ static void test_broken_files(void)
     expect_failure(p, TB_ELIMIT, "2147483647", 1);
     tmp_path(p, sizeof p, "absurd_count.tif");
     write_absurd_tiff(p, 1u << 20, 1u << 12); /* sides fine, 2^32 samples */
-    expect_failure(p, TB_ELIMIT, "4294967296", 1);
+    expect_failure(p, TB_ELIMIT, "4294967296", 0);
+    {   /* ... which a TIFF's header may describe: a pyramid is built from its
+         * windows without holding it (test-tiff-window). */
+        tb_dem_info hd;
+        tb_error e = {0};
+        CHECK_INT_EQ(tb_dem_info_read(p, &hd, &e), TB_OK);
+        CHECK(hd.width == 1 << 20 && hd.height == 1 << 12);
+    }
 
     tmp_path(p, sizeof p, "absurd.png");
     write_absurd_png(p, 2147483647u, 3);
