@@ -59,20 +59,71 @@ kernel void raster_count(global const float8 *boxes, uint nb, constant tb_frame 
             atomic_inc(&tile_count[ty * tiles_x + tx]);
 }
 
+/* A lower bound on the world distance from the eye at which any ray can
+ * enter the box: the distance to the box's nearest point, less a margin.
+ * A pixel ray's computed entry t (from its start, t0 from the eye) is then
+ * never below near - t0. The margin, 1e-5 of the distance plus the world
+ * size of the coordinates involved, is some 50x the float error of the ray
+ * start, the direction's unit length and the slab test's t (a few ulp of
+ * those magnitudes each), so the bound holds for the float rays too. */
+float tb_box_near(float8 box, constant tb_frame *frame)
+{
+    float3 e = frame->cam.s012, s = (float3)(1.0f / frame->cam.sb, 1.0f / frame->cam.sf, 1.0f);
+    float3 q = (clamp(e, box.s012, box.s456) - e) * s;
+    float d = sqrt(q.x * q.x + q.y * q.y + q.z * q.z);
+    float3 m = (fabs(e) + fabs(box.s012) + fabs(box.s456)) * s;
+    return d - 1e-5f * (d + m.x + m.y + m.z);
+}
+
 kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_frame *frame,
                            int w, int h, int tiles_x, int tiles_y,
                            global const uint *tile_offset, global uint *tile_cursor,
-                           global uint *tile_list)
+                           global uint *tile_list, global float *tile_near)
 {
     uint b = get_global_id(0);
     if (b >= nb) return;
     int4 r;
-    if (!tb_box_tiles(boxes[b], frame, w, h, tiles_x, tiles_y, &r)) return;
+    float8 box = boxes[b];
+    if (!tb_box_tiles(box, frame, w, h, tiles_x, tiles_y, &r)) return;
+    float near = tb_box_near(box, frame);
     for (int ty = r.y; ty <= r.w; ty++)
         for (int tx = r.x; tx <= r.z; tx++) {
             int t = ty * tiles_x + tx;
-            tile_list[tile_offset[t] + atomic_inc(&tile_cursor[t])] = b;
+            uint at = tile_offset[t] + atomic_inc(&tile_cursor[t]);
+            tile_list[at] = b;
+            tile_near[at] = near;
         }
+}
+
+/* Each tile's list in front-to-back order of tb_box_near (ties by box
+ * index, so the order does not depend on the scatter's atomics), so that
+ * raster_resolve can stop at the first box no lane can still prefer. A
+ * work-item per tile, a Shell sort in place (Ciura's gaps): the lists are a
+ * few to a few thousand entries long. */
+constant uint tb_sort_gaps[10] = {3937, 1750, 701, 301, 132, 57, 23, 10, 4, 1};
+
+kernel void raster_sort(global const uint *tile_offset, uint ntiles, global uint *tile_list,
+                        global float *tile_near)
+{
+    uint t = get_global_id(0);
+    if (t >= ntiles) return;
+    uint b0 = tile_offset[t], n = tile_offset[t + 1] - b0;
+    global uint *L = tile_list + b0;
+    global float *K = tile_near + b0;
+    for (int g = 0; g < 10; g++) {
+        uint gap = tb_sort_gaps[g];
+        for (uint i = gap; i < n; i++) {
+            uint b = L[i];
+            float k = K[i];
+            uint j = i;
+            for (; j >= gap && (K[j - gap] > k || (K[j - gap] == k && L[j - gap] > b)); j -= gap) {
+                L[j] = L[j - gap];
+                K[j] = K[j - gap];
+            }
+            L[j] = b;
+            K[j] = k;
+        }
+    }
 }
 
 /* Per pixel: the first box entered (smallest entry t, ties to the smaller
@@ -82,13 +133,16 @@ kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_fram
  * they share the tile's box list, so every lane tests every box and no lane
  * ever diverges. PoCL does not vectorize a loop over the list across
  * work-items (its trip count is not known to be uniform); lanes make the
- * SIMD explicit, 16 slab tests per instruction on AVX-512. */
+ * SIMD explicit, 16 slab tests per instruction on AVX-512. The list is in
+ * raster_sort's order: once every lane's best entry (from the eye) is below
+ * the next box's near bound, no later box can win or tie, and the walk
+ * stops with the same result the whole list gives. */
 #if TB_TILE % 16
 #error "TB_TILE must be a multiple of the sixteen lanes of raster_resolve"
 #endif
 kernel void raster_resolve(global const float8 *boxes, constant tb_frame *frame, int w, int h, int tiles_x,
                            global const uint *tile_offset, global const uint *tile_list,
-                           global int *entry_box, global float *entry_t)
+                           global const float *tile_near, global int *entry_box, global float *entry_t)
 {
     int px0 = 16 * (int)get_global_id(0), py = get_global_id(1);
     if (px0 >= w || py >= h) return;
@@ -99,6 +153,7 @@ kernel void raster_resolve(global const float8 *boxes, constant tb_frame *frame,
     float16 best_t = (float16)(INFINITY);
     int16 best = (int16)(-1);
     for (uint e = begin; e < end; e++) {
+        if (all(best_t + r.t0 < tile_near[e])) break;
         int b = (int)tile_list[e];
         float8 bx = boxes[b];
         float16 tn, tf;

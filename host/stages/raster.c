@@ -13,6 +13,7 @@ tb_status tb_raster_init(tb_cl *cl, tb_raster *ra, tb_error *err)
     tb_status s = tb_cl_build(cl, "raster", opts, &ra->prog, err);
     if (!s) s = tb_cl_kernel(ra->prog, "raster_count", STAGE, &ra->k_count, err);
     if (!s) s = tb_cl_kernel(ra->prog, "raster_scatter", STAGE, &ra->k_scatter, err);
+    if (!s) s = tb_cl_kernel(ra->prog, "raster_sort", STAGE, &ra->k_sort, err);
     if (!s) s = tb_cl_kernel(ra->prog, "raster_resolve", STAGE, &ra->k_resolve, err);
     if (s) tb_raster_release(ra);
     return s;
@@ -46,14 +47,21 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
                                   0, NULL, NULL), STAGE, err);
     ra->binned = total;
     s = tb_cl_reserve(cl, &ra->tile_list, &ra->tile_list_cap, (size_t)total * sizeof(cl_uint), STAGE, err);
-    if (!s) s = tb_cl_args(ra->k_scatter, STAGE, err, 10, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
+    if (!s) s = tb_cl_reserve(cl, &ra->tile_near, &ra->tile_near_cap, (size_t)total * sizeof(cl_float), STAGE, err);
+    if (!s) s = tb_cl_args(ra->k_scatter, STAGE, err, 11, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
                            sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h,
                            sizeof(int), &tx, sizeof(int), &ty, sizeof(cl_mem), &ra->tile_count,
-                           sizeof(cl_mem), &ra->tile_cursor, sizeof(cl_mem), &ra->tile_list);
+                           sizeof(cl_mem), &ra->tile_cursor, sizeof(cl_mem), &ra->tile_list,
+                           sizeof(cl_mem), &ra->tile_near);
     if (!s) s = tb_cl_run(cl, ra->k_scatter, 1, &nb, NULL, ms, STAGE, err);
-    if (!s) s = tb_cl_args(ra->k_resolve, STAGE, err, 9, sizeof(cl_mem), &boxes, sizeof(cl_mem), &frame,
+    /* Front to back per tile, so that raster_resolve may stop early. */
+    cl_uint nt = (cl_uint)ntiles;
+    if (!s) s = tb_cl_args(ra->k_sort, STAGE, err, 4, sizeof(cl_mem), &ra->tile_count, sizeof(cl_uint), &nt,
+                           sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->tile_near);
+    if (!s) s = tb_cl_run(cl, ra->k_sort, 1, &ntiles, NULL, ms, STAGE, err);
+    if (!s) s = tb_cl_args(ra->k_resolve, STAGE, err, 10, sizeof(cl_mem), &boxes, sizeof(cl_mem), &frame,
                            sizeof(int), &w, sizeof(int), &h, sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count,
-                           sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->entry_box,
+                           sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->tile_near, sizeof(cl_mem), &ra->entry_box,
                            sizeof(cl_mem), &ra->entry_t);
     /* raster_resolve: a work-item per 16 pixels of a row; a group per tile. */
     size_t g[2] = {(size_t)(w + 15) / 16, (size_t)h}, want[2] = {TB_RASTER_TILE / 16, TB_RASTER_TILE};
@@ -65,11 +73,11 @@ fail:
 
 void tb_raster_release(tb_raster *ra)
 {
-    cl_mem *bufs[] = {&ra->tile_count, &ra->tile_cursor, &ra->tile_list, &ra->entry_box, &ra->entry_t};
+    cl_mem *bufs[] = {&ra->tile_count, &ra->tile_cursor, &ra->tile_list, &ra->tile_near, &ra->entry_box, &ra->entry_t};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);
-    cl_kernel ks[] = {ra->k_count, ra->k_scatter, ra->k_resolve};
-    for (size_t i = 0; i < 3; i++)
+    cl_kernel ks[] = {ra->k_count, ra->k_scatter, ra->k_sort, ra->k_resolve};
+    for (size_t i = 0; i < sizeof ks / sizeof ks[0]; i++)
         if (ks[i]) clReleaseKernel(ks[i]);
     if (ra->prog) clReleaseProgram(ra->prog);
     memset(ra, 0, sizeof *ra);
