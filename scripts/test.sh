@@ -38,10 +38,12 @@ run_pass build release || status=1
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DTERRABOX_GDAL=OFF \
       -DCMAKE_C_FLAGS="-O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" >/dev/null
 cmake --build build-asan -j2
-# The -basic repeats of the kernel tests run the same host code as their
-# pthread runs, only on another PoCL driver, so they tell ASan nothing more:
-# the Release pass runs them (that saves about 2 of the suite's 15 minutes).
-# shade-basic stays, so that this pass too runs on all three implementations.
-run_pass build-asan asan -E '^(oclgrind|valgrind|(mipmap|split|raster|raycast|colour|shadow|ao|methods|stiff|lod|tiles)-basic)$' ||
+# The -basic and -intel repeats of the kernel tests run the same host code as
+# their pthread runs, only on another OpenCL driver, so they tell ASan nothing
+# more: the Release pass runs them. Leaving them out here saves about 2 + 4
+# of the suite's minutes (CI took 1070 s with the -intel repeats in, 2 cores,
+# 2026-12-16). shade-basic and shade-intel stay, so that this pass too runs
+# on all three implementations.
+run_pass build-asan asan -E '^(oclgrind|valgrind|(mipmap|split|raster|raycast|colour|shadow|ao|methods|stiff|lod|tiles)-(basic|intel))$' ||
     status=1
 exit $status
