@@ -40,7 +40,8 @@ void tb_cli_render_help(FILE *out)
           "                       (implies --shadows)\n"
           "  --ao-out FILE.tif    float32 ambient occlusion: the unblocked fraction in\n"
           "                       [0, 1], NaN on a miss (implies --ao 16 without --ao)\n"
-          "  --stats              print one JSON object with timings on stdout\n"
+          "  --stats              print one JSON object with timings on stdout; without\n"
+          "                       -o the frame has no shade stage (shade_ms 0)\n"
           "  --frames N           render N times and report the median frame time\n"
           "                       (on stderr, or in the --stats JSON) (default 1)\n"
           "\n"
@@ -469,5 +470,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
     if (o->ao_out && o->device && !strcmp(o->device, "all"))
         return tb_fail(err, TB_EUSAGE, "--ao-out: --device all compares depth maps only");
     if (!o->out && !o->depth && !o->steps && !o->shadow && !o->ao_out && !o->stats) o->out = "terrabox.png";
+    /* Without a colour image the frame ends at the ray cast (and the shadow
+     * and AO maps): a depth map or a timing needs no shading. */
+    o->params.no_colour = !o->out && !o->path;
     return TB_OK;
 }

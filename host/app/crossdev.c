@@ -67,7 +67,7 @@ tb_status tb_crossdev_run(const tb_dem *dem, double sx, double sy, double sz, co
     char name[256];
     double ms = 0;
     for (int dev = 0; dev < n && !s; dev++) {
-        s = render_on(dev, dem, sx, sy, sz, cam, p, dev ? depth : ref, dev ? NULL : rgba0, name, sizeof name, &ms,
+        s = render_on(dev, dem, sx, sy, sz, cam, p, dev ? depth : ref, dev || p->no_colour ? NULL : rgba0, name, sizeof name, &ms,
                       err);
         if (s) break;
         if (dev == 0) {

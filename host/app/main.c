@@ -434,7 +434,7 @@ static int cmd_render(int argc, char **argv)
         ms[5 * o.frames + f] = st.shadow_ms;
         ms[6 * o.frames + f] = st.ao_ms;
     }
-    if (s || (s = tb_renderer_read(&r, rgba, depth, steps, &err))) goto done;
+    if (s || (s = tb_renderer_read(&r, o.out ? rgba : NULL, depth, steps, &err))) goto done;
 
     if (o.out && (s = tb_write_png_rgba(o.out, o.cam.w, o.cam.h, rgba, &err))) goto done;
     if (o.depth && (s = tb_write_tiff_float(o.depth, o.cam.w, o.cam.h, depth, &err))) goto done;

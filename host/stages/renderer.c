@@ -237,8 +237,9 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
     if (!s && r->ao.k)
         s = tb_ao_run(r->cl, &r->ao, &r->terrain, &r->mip, r->frame, cam->w, cam->h, r->raycast.depth, r->raycast.surf,
                       &st->ao_ms, err);
-    if (!s) s = tb_shade_run(r->cl, &r->shade, &r->terrain, r->frame, cam->w, cam->h, r->raycast.depth, r->raycast.surf,
-                             r->shadow.mask, r->ao.out, &st->shade_ms, err);
+    if (!s && !p->no_colour)
+        s = tb_shade_run(r->cl, &r->shade, &r->terrain, r->frame, cam->w, cam->h, r->raycast.depth, r->raycast.surf,
+                         r->shadow.mask, r->ao.out, &st->shade_ms, err);
     tb_status fs = tb_cl_finish(r->cl, STAGE, s ? NULL : err);
     st->frame_ms = now_ms() - t0;
     return s ? s : fs;

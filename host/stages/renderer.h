@@ -43,6 +43,8 @@ typedef struct tb_render_params {
     tb_heights heights;   /* how the heights are stored (tb_terrain_upload): read by
                              tb_renderer_init_with, not per frame */
     size_t pool_bytes;    /* > 0: a tile pool of this many bytes (tb_renderer_opts) */
+    int no_colour;        /* nobody reads the colour image: the frame skips the shade stage
+                             (depth, steps, shadow and AO maps are unchanged) */
 } tb_render_params;
 
 /* Timings of one frame: wall time from the first enqueue to the finished
