@@ -238,6 +238,9 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const tb_zs 
 #ifndef TB_LANES
 #define TB_LANES 8
 #endif
+#if TB_METHOD == TB_BOXES && defined(TB_NO_VOIDS) && !defined(TB_NO_FLYOVER)
+#define TB_FLYOVER /* the fly-over in the walk below (render --no-flyover leaves it out) */
+#endif
 #define lfloat TB_CAT(float, TB_LANES)
 #define lint TB_CAT(int, TB_LANES)
 #define lto_float TB_CAT(convert_float, TB_LANES)
@@ -309,13 +312,36 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
                           global const int *entry_box, global const float *entry_t,
                           global const int *levelmap, int map_w, int ltau,
                           global const tb_zs *mip, global const uint4 *levels, int nlev, float march_step,
-                          float zmin, float zmax, global float *surf, global float *depth, global uint *steps)
+                          float zmin, float zmax, global float *surf, global float *depth, global uint *steps,
+                          int want_surf)
 {
     int px0 = TB_LANES * (int)get_global_id(0), py = get_global_id(1);
     if (px0 >= w || py >= h) return;
     size_t pix0 = (size_t)py * w + px0;
     int nlive = min(w - px0, TB_LANES);
+    size_t npix = (size_t)w * h;
+#if TB_METHOD == TB_BOXES
+    if (nlive == TB_LANES && all(lload(0, entry_box + pix0) < 0)) {
+        /* No box under any lane (sky, or beside the terrain): misses, with
+         * no ray to set up. surf is unspecified on a miss. */
+        if (want_surf) lstore((lfloat)(INFINITY), 0, surf + pix0);
+        lstore((lfloat)(INFINITY), 0, depth + pix0);
+        lstore((TB_CAT(uint, TB_LANES))(0), 0, steps + pix0);
+        return;
+    }
+#endif
     lint valid = lload(0, tb_lane_ids) < nlive;
+#if TB_METHOD == TB_BOXES
+    if (nlive == TB_LANES && all(lload(0, entry_box + pix0) < 0)) { /* EXPERIMENT no box: sky */
+        size_t npix = (size_t)w * h;
+        lstore((lfloat)(INFINITY), 0, surf + pix0);
+        lstore((lfloat)(0.0f), 0, surf + npix + pix0);
+        lstore((lfloat)(0.0f), 0, surf + 2 * npix + pix0);
+        lstore((lfloat)(INFINITY), 0, depth + pix0);
+        lstore((TB_CAT(uint, TB_LANES))(0), 0, steps + pix0);
+        return;
+    }
+#endif
     lrays r = lpixel_rays(frame, px0, py, w, h);
     lfloat ox = r.ox, oy = r.oy, oz = r.oz, dx = r.dx, dy = r.dy, dz = r.dz;
     int cw0 = W - 1, ch0 = H - 1;
@@ -368,8 +394,74 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     lfloat hit_t = (lfloat)(INFINITY), hit_hs = (lfloat)(0.0f), hit_hq = (lfloat)(0.0f);
     /* As tb_cell_exit's bound: each step enters a new cell or re-levels. */
     int max_steps = 2 * (cw0 + ch0) + 4;
+#ifdef TB_FLYOVER
+    /* Where the walk starts, inside its first box, only a block finer than
+     * the leaf may be flown over: the ray entered the leaf below its max. */
+    lint fresh = walking && m < ltau;
+#endif
     for (int it = 0; it < max_steps && any(walking); it++) {
         nsteps -= walking; /* a true mask is -1 */
+        lint wk = walking; /* the lanes that step a cell in this iteration */
+#ifdef TB_FLYOVER
+        lint flew = (lint)(0);
+#endif
+#ifdef TB_FLYOVER
+        /* Fly-over (the hybrid the paper leaves to future work): a lane
+         * entering its leaf's box (tau x tau cells of level m, the mipmap's
+         * node of level ltau + m) tests the node's max first, and when it
+         * passes above all of it, as the min/max cull would find in every
+         * cell, it goes to the box's exit in this one step. The exit is the
+         * same boundary formula the cell walk would reach it by, and the carry
+         * keeps its sign, so the image is bit for bit the cell walk's. Built
+         * only for DEMs without voids: across a void cell the walk drops the
+         * carry, which the skip would not; and only a leaf is flown over, since
+         * a larger node may hold regions the frame skips, which drop it too. */
+        lint lb = select((lint)(ltau), m + ltau, m >= ltau);
+        lint fly = fresh && walking && !skip && lb < nlev;
+        fresh = (lint)(0);
+        if (any(fly)) {
+            lint lvo, lvw; /* the node level's (offset, cells per row) */
+            if (all(!fly || lb == ltau)) { /* blocks finer than their leaves: one level */
+                uint4 lv = levels[ltau];
+                lvo = (lint)((int)lv.x);
+                lvw = (lint)((int)lv.y);
+            } else {
+                global const int *lvi = (global const int *)levels; /* (offset, cw, ch, 0) per level */
+                lvo = TB_CAT(TB_GATHER, TB_LANES)(int, lvi, select((lint)(0), 4 * lb, fly));
+                lvw = TB_CAT(TB_GATHER, TB_LANES)(int, lvi, select((lint)(0), 4 * lb + 1, fly));
+            }
+            lint bx = (a << m) >> lb, by = (c << m) >> lb;
+            lfloat M = TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, mip, select((lint)(0), lvo + by * lvw + bx, fly)), zq);
+            lint bu = select(bx << lb, min((bx + 1) << lb, (lint)(cw0)), dx > 0.0f);
+            lint bv = select(by << lb, min((by + 1) << lb, (lint)(ch0)), dy > 0.0f);
+            lfloat tbx = select((lto_float(bu) - ox) * iu, (lfloat)(INFINITY), dx == 0.0f);
+            lfloat tby = select((lto_float(bv) - oy) * iv, (lfloat)(INFINITY), dy == 0.0f);
+            lfloat tbe = fmax(fmin(fmin(tbx, tby), t_end), t_in);
+            lfloat zi = oz + t_in * dz, ze = oz + tbe * dz;
+            lfloat tolb = 4.0f * FLT_EPSILON * (fabs(oz) + fabs(t_in * dz) + fabs(M));
+            lint over = fly && fmin(zi, ze) - M > tolb && !(have_prev && f_prev < 0.0f);
+            if (any(over)) {
+                f_prev = select(f_prev, ze - M, over);
+                have_prev = select(have_prev, (lint)(1), over);
+                lint stepb = tbx <= tby;
+                lint crossedb = select(bv, bu, stepb);
+                lint go = over && tbe < t_end &&
+                          !select(select(bv <= 0, bv >= ch0, dy > 0.0f), select(bu <= 0, bu >= cw0, dx > 0.0f), stepb);
+                lfloat px = select(ox + tbe * dx, lto_float(crossedb), stepb);
+                lfloat py = select(lto_float(crossedb), oy + tbe * dy, stepb);
+                lint skip_n, mn = tb_map_level_l(levelmap, map_w, map_h, ltau, px, py, dx, dy, &skip_n);
+                m = select(m, mn, go);
+                skip = select(skip, skip_n, go);
+                a = select(a, tb_start_cell_l(px, dx, m, TB_NA(m)), go);
+                c = select(c, tb_start_cell_l(py, dy, m, TB_NB(m)), go);
+                t_in = select(t_in, tbe, go);
+                walking = select(walking, go, over);
+                fresh = go;
+                flew = over;
+                wk = wk && !over;
+            }
+        }
+#endif
         /* tb_cell_exit */
         lint u0 = a << m, u1 = min((a + 1) << m, (lint)(cw0));
         lint v0 = c << m, v1 = min((c + 1) << m, (lint)(ch0));
@@ -383,22 +475,22 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
         /* tb_cell_test: a hole breaks the carry; the min/max cull; the patch. */
 #ifdef TB_PAGED
         lfloat h00, h10, h01, h11;
-        tb_gather_cell(z, zq, page, plev, m, a, c, walking, &h00, &h10, &h01, &h11);
+        tb_gather_cell(z, zq, page, plev, m, a, c, wk, &h00, &h10, &h01, &h11);
 #else
-        lfloat h00 = tb_gather_z(z, zq, W, u0, v0, walking), h10 = tb_gather_z(z, zq, W, u1, v0, walking);
-        lfloat h01 = tb_gather_z(z, zq, W, u0, v1, walking), h11 = tb_gather_z(z, zq, W, u1, v1, walking);
+        lfloat h00 = tb_gather_z(z, zq, W, u0, v0, wk), h10 = tb_gather_z(z, zq, W, u1, v0, wk);
+        lfloat h01 = tb_gather_z(z, zq, W, u0, v1, wk), h11 = tb_gather_z(z, zq, W, u1, v1, wk);
 #endif
         lint hole = skip || isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11);
-        have_prev = select(have_prev, (lint)(0), walking && hole);
+        have_prev = select(have_prev, (lint)(0), wk && hole);
         lfloat hmax = fmax(fmax(h00, h10), fmax(h01, h11)), hmin = fmin(fmin(h00, h10), fmin(h01, h11));
         lfloat z_in = oz + t_in * dz, z_out = oz + t_out * dz;
         lfloat tol = 4.0f * FLT_EPSILON * (fabs(oz) + fabs(t_in * dz) + fmax(fabs(hmax), fabs(hmin)));
         lint clear = (fmin(z_in, z_out) - hmax > tol && !(have_prev && f_prev < 0.0f)) ||
                      (hmin - fmax(z_in, z_out) > tol && !(have_prev && f_prev >= 0.0f));
-        lint culled = walking && !hole && clear;
+        lint culled = wk && !hole && clear;
         f_prev = select(f_prev, z_out - select(hmin, hmax, z_out > hmax), culled);
         have_prev = select(have_prev, (lint)(1), culled);
-        lint test = walking && !hole && !clear;
+        lint test = wk && !hole && !clear;
         lint hit = (lint)(0);
         if (any(test)) { /* most steps are culled: the patch is the rare path */
             lfloat wu = lto_float(u1 - u0), wv = lto_float(v1 - v0);
@@ -429,15 +521,19 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
             hit_hs = select(hit_hs, (bb + ee * (q0 + root * dq)) / wu, hit);
             hit_hq = select(hit_hq, (cc + ee * (s0 + root * ds)) / wv, hit);
         }
-        walking = walking && !hit && !last;
-        a = select(a, a + select((lint)(-1), (lint)(1), dx > 0.0f), walking && step_u);
-        c = select(c, c + select((lint)(-1), (lint)(1), dy > 0.0f), walking && !step_u);
-        walking = walking && a >= 0 && a < TB_NA(m) && c >= 0 && c < TB_NB(m);
+        wk = wk && !hit && !last;
+        a = select(a, a + select((lint)(-1), (lint)(1), dx > 0.0f), wk && step_u);
+        c = select(c, c + select((lint)(-1), (lint)(1), dy > 0.0f), wk && !step_u);
+        wk = wk && a >= 0 && a < TB_NA(m) && c >= 0 && c < TB_NB(m);
 #if TB_METHOD == TB_BOXES
         /* Only a boundary on a multiple of tau can lead into another block;
          * the block being entered comes from the exact boundary just crossed
          * on one axis and the ray's position on the other. */
-        lint rebin = walking && (crossed & ((1 << ltau) - 1)) == 0;
+        lint rebin = wk && (crossed & ((1 << ltau) - 1)) == 0;
+#ifdef TB_FLYOVER
+        /* Into another leaf: its box's boundary, or another level. */
+        fresh = fresh || (rebin && (crossed & ((((lint)(1)) << select((lint)(ltau), m + ltau, m >= ltau)) - 1)) == 0);
+#endif
         if (any(rebin)) {
             lfloat bx = select(ox + t_out * dx, lto_float(crossed), step_u);
             lfloat by = select(lto_float(crossed), oy + t_out * dy, step_u);
@@ -447,20 +543,30 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
             skip = select(skip, skip_n, relevel);
             a = select(a, tb_start_cell_l(bx, dx, m, TB_NA(m)), relevel);
             c = select(c, tb_start_cell_l(by, dy, m, TB_NB(m)), relevel);
+#ifdef TB_FLYOVER
+            fresh = fresh || relevel;
+#endif
         }
 #endif
+#ifdef TB_FLYOVER
+        t_in = select(t_out, t_in, flew); /* a lane that flew keeps the block's exit */
+        walking = select(wk, walking, flew);
+#else
         t_in = t_out;
+        walking = wk;
+#endif
     }
     lfloat t_hit = hit_t; /* inf where no lane hit */
 #undef TB_NA
 #undef TB_NB
-    size_t npix = (size_t)w * h;
     lfloat zh = oz + t_hit * dz, dep = r.t0 + t_hit; /* from the eye; inf stays inf */
     TB_CAT(uint, TB_LANES) ns = lto_uint(nsteps);
     if (nlive == TB_LANES) {
-        lstore(zh, 0, surf + pix0);
-        lstore(hit_hs, 0, surf + npix + pix0);
-        lstore(hit_hq, 0, surf + 2 * npix + pix0);
+        if (want_surf) {
+            lstore(zh, 0, surf + pix0);
+            lstore(hit_hs, 0, surf + npix + pix0);
+            lstore(hit_hq, 0, surf + 2 * npix + pix0);
+        }
         lstore(dep, 0, depth + pix0);
         lstore(ns, 0, steps + pix0);
     } else {
@@ -472,9 +578,11 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
         lstore(dep, 0, b[3]);
         lstore(ns, 0, n);
         for (int i = 0; i < nlive; i++) {
-            surf[pix0 + i] = b[0][i];
-            surf[npix + pix0 + i] = b[1][i];
-            surf[2 * npix + pix0 + i] = b[2][i];
+            if (want_surf) {
+                surf[pix0 + i] = b[0][i];
+                surf[npix + pix0 + i] = b[1][i];
+                surf[2 * npix + pix0 + i] = b[2][i];
+            }
             depth[pix0 + i] = b[3][i];
             steps[pix0 + i] = n[i];
         }
@@ -543,7 +651,8 @@ kernel void raycast(global const tb_zs *z, float zq, global const int *page, glo
                     global const int *entry_box, global const float *entry_t,
                     global const int *levelmap, int map_w, int ltau,
                     global const tb_zs *mip, global const uint4 *levels, int nlev, float march_step,
-                    float zmin, float zmax, global float *surf, global float *depth, global uint *steps)
+                    float zmin, float zmax, global float *surf, global float *depth, global uint *steps,
+                    int want_surf)
 {
     int px = get_global_id(0), py = get_global_id(1);
     if (px >= w || py >= h) return;
@@ -569,9 +678,11 @@ kernel void raycast(global const tb_zs *z, float zq, global const int *page, glo
     }
     float t_hit = found ? hit.t : INFINITY;
     size_t npix = (size_t)w * h;
-    surf[pix] = o.z + t_hit * d.z;
-    surf[npix + pix] = hit.hs;
-    surf[2 * npix + pix] = hit.hq;
+    if (want_surf) {
+        surf[pix] = o.z + t_hit * d.z;
+        surf[npix + pix] = hit.hs;
+        surf[2 * npix + pix] = hit.hq;
+    }
     depth[pix] = ray.t0 + t_hit; /* from the eye; inf stays inf */
     steps[pix] = nsteps;
 }

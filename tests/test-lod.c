@@ -335,6 +335,7 @@ static void check_scene(tb_cl *cl, const tb_dem *dem, double sx, double sy, doub
                 exit(1);
             }
             tl_scene_check_paged(&sc, &cam, &p, lod, name); /* A's LOD frame again, through a tile pool */
+            tl_scene_check_cellwalk(&sc, &cam, &p, lod, name); /* and by the cell walk */
             lod_figures f = compare(lod, exact, &ls, &sc.rm, &rc, sx, sy, W, H);
             if (getenv("TB_LOD_DUMP") && mi == 0) dump(name, views[v].what, lod, exact, W, H);
             f.max_level = max_cast_level(&sc.r);
@@ -347,6 +348,12 @@ static void check_scene(tb_cl *cl, const tb_dem *dem, double sx, double sy, doub
             g_failed += !ok + check_bounds(name, views[v].what, &f);
         }
         free((void *)ls.map);
+    }
+    /* These views fly over boxes wherever the DEM has no voids (the fly-over
+     * is built only then): the check above is not vacuous. */
+    if (sc.r.terrain.novoid && !(sc.fly_steps < sc.cells_steps)) {
+        fprintf(stderr, "%s: the fly-over saved no step (%.0f against %.0f)\n", name, sc.fly_steps, sc.cells_steps);
+        g_failed++;
     }
     tl_scene_close(&sc);
 }

@@ -48,6 +48,7 @@ static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double 
             tb_render_params pa = {.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4, .no_lod = 1, .march_step = 1,
                                    .sun = {0, 0, 1}};
             tl_scene_check_paged(&sc, &cam, &pa, a, what); /* A's depth again, through a tile pool */
+            tl_scene_check_cellwalk(&sc, &cam, &pa, a, what); /* and by the cell walk */
         }
         long n = (long)cam.w * cam.h;
         double *bd = malloc((size_t)n * sizeof *bd), *ex = malloc((size_t)n * sizeof *ex);

@@ -194,6 +194,7 @@ static int run_case(scene *s, const char *name, const tb_camera *cam, limits lim
         int frame_ok = tb_renderer_frame(&s->ts.r, cam, &p, &st, &err) == TB_OK &&
                        tb_renderer_read(&s->ts.r, rgba, depth, steps, &err) == TB_OK;
         if (frame_ok) tl_scene_check_paged(&s->ts, cam, &p, depth, name); /* A again, through a tile pool */
+        if (frame_ok) tl_scene_check_cellwalk(&s->ts, cam, &p, depth, name); /* and by the cell walk */
         long nan_depth = 0, bad_colour = 0, at_bound = 0;
         unsigned max_steps = 0, bound = step_bound(s, p.method);
         tl_depth_cmp c = {0};

@@ -170,6 +170,60 @@ void tl_scene_check_paged(tl_scene *s, const tb_camera *cam, const tb_render_par
     free(d);
 }
 
+/* Renders cam, p on r into depth and steps (n pixels); exits 1 on failure. */
+static void render_into(tb_renderer *r, const tb_camera *cam, const tb_render_params *p, float *depth,
+                        uint32_t *steps, const char *name)
+{
+    tb_error err = {0};
+    tb_frame_stats st;
+    if (tb_renderer_frame(r, cam, p, &st, &err) || tb_renderer_read(r, NULL, depth, steps, &err)) {
+        fprintf(stderr, "%s: %s\n", name, err.msg);
+        exit(1);
+    }
+}
+
+void tl_scene_check_cellwalk(tl_scene *s, const tb_camera *cam, const tb_render_params *p, const float *depth,
+                             const char *name)
+{
+    if (p->method != TB_METHOD_BOXES) return;
+    tb_error err = {0};
+    if (!s->cells_open) {
+        if (tb_renderer_init(&s->cells, s->r.cl, s->dem, s->sx, s->sy, s->sz, &err)) {
+            fprintf(stderr, "%s: cell walk: %s\n", name, err.msg);
+            exit(1);
+        }
+        s->cells_open = 1;
+    }
+    size_t n = (size_t)cam->w * cam->h;
+    float *d[2] = {malloc(n * sizeof(float)), malloc(n * sizeof(float))};
+    uint32_t *st[2] = {malloc(n * sizeof(uint32_t)), malloc(n * sizeof(uint32_t))};
+    CHECK(d[0] && d[1] && st[0] && st[1]);
+    tb_render_params pc = *p;
+    pc.no_flyover = 1;
+    render_into(&s->r, cam, p, d[0], st[0], name);
+    render_into(&s->cells, cam, &pc, d[1], st[1], name);
+    for (int k = 0; k < 2; k++) {
+        size_t bad = 0, first = 0;
+        for (size_t i = 0; i < n; i++)
+            if (memcmp(&d[k][i], &depth[i], sizeof(float)) != 0 && bad++ == 0) first = i;
+        if (bad) {
+            fprintf(stderr, "%s: %s, %zu of %zu pixels differ from the frame checked, first (%zu, %zu): %.9g against %.9g\n",
+                    name, k ? "by the cell walk (no fly-over)" : "rendered again", bad, n, first % (size_t)cam->w,
+                    first / (size_t)cam->w, d[k][first], depth[first]);
+            exit(1);
+        }
+    }
+    for (size_t i = 0; i < n; i++) {
+        s->fly_steps += st[0][i];
+        s->cells_steps += st[1][i];
+    }
+    s->cells_frames++;
+    for (int k = 0; k < 2; k++) {
+        free(d[k]);
+        free(st[k]);
+    }
+}
+
 void tl_scene_close(tl_scene *s)
 {
     if (s->has_cells) ref_mipmap_free(&s->rm);
@@ -177,6 +231,11 @@ void tl_scene_close(tl_scene *s)
     if (s->paged_frames) printf("  %ld frame%s of method A also through a tile pool: the same depth bit for bit\n",
                                 s->paged_frames, s->paged_frames == 1 ? "" : "s");
     if (s->paged_open) tb_renderer_release(&s->paged);
+    if (s->cells_frames)
+        printf("  %ld frame%s of method A also by the cell walk (no fly-over): the same depth bit for bit, "
+               "%.0f steps with the fly-over against %.0f\n",
+               s->cells_frames, s->cells_frames == 1 ? "" : "s", s->fly_steps, s->cells_steps);
+    if (s->cells_open) tb_renderer_release(&s->cells);
     tb_renderer_release(&s->r);
     memset(s, 0, sizeof *s);
 }

@@ -47,6 +47,12 @@ typedef struct tl_scene {
     tb_renderer paged;
     int paged_open;
     long paged_frames;
+    /* The same DEM walked cell by cell (tl_scene_check_cellwalk), and the
+     * steps its frames took there and with the fly-over. */
+    tb_renderer cells;
+    int cells_open;
+    long cells_frames;
+    double cells_steps, fly_steps;
     const tb_dem *dem;
     double sx, sy, sz;
 } tl_scene;
@@ -63,6 +69,13 @@ void tl_scene_close(tl_scene *s);
  * nothing to check. */
 void tl_scene_check_paged(tl_scene *s, const tb_camera *cam, const tb_render_params *p, const float *depth,
                           const char *name);
+
+/* Method A's frame cam, p again with the fly-over (docs/DESIGN.md) and by
+ * the plain cell walk (no_flyover) on a renderer of its own: both must give
+ * depth, the caller's frame, bit for bit, else it says where (name) and exits
+ * 1. Adds both frames' steps to s->fly_steps and s->cells_steps. */
+void tl_scene_check_cellwalk(tl_scene *s, const tb_camera *cam, const tb_render_params *p, const float *depth,
+                             const char *name);
 
 /* A camera looking at the middle of the DEM from direction (az, el) degrees
  * at distance dist_factor * the footprint's diagonal. */

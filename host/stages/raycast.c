@@ -26,10 +26,10 @@ static int tb_walk_lanes(tb_walk walk)
 
 /* Each walk is its own program variant, built the first time a frame needs
  * it: a render with one method compiles one. */
-static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, int paged, cl_kernel *k,
-                             tb_error *err)
+static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, int paged,
+                             int no_flyover, cl_kernel *k, tb_error *err)
 {
-    int variant = t->z16 + 2 * paged;
+    int variant = t->z16 + 2 * paged + 4 * t->novoid + 8 * !!no_flyover;
     if (rc->k[walk] && rc->variant[walk] != variant) { /* another terrain's format, or a pool */
         clReleaseKernel(rc->k[walk]);
         clReleaseProgram(rc->prog[walk]);
@@ -38,9 +38,10 @@ static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_t
     }
     if (!rc->k[walk]) {
         rc->variant[walk] = variant;
-        char opts[96];
-        snprintf(opts, sizeof opts, "-DTB_METHOD=%d -DTB_LANES=%d %s%s", (int)walk, TB_RAYCAST_LANES,
-                 tb_terrain_options(t), paged ? " -DTB_PAGED -DTB_TILE_LOG=" TB_STR(TB_TILE_LOG) : "");
+        char opts[160];
+        snprintf(opts, sizeof opts, "-DTB_METHOD=%d -DTB_LANES=%d %s%s%s", (int)walk, TB_RAYCAST_LANES,
+                 tb_terrain_options(t), paged ? " -DTB_PAGED -DTB_TILE_LOG=" TB_STR(TB_TILE_LOG) : "",
+                 no_flyover ? " -DTB_NO_FLYOVER" : "");
         tb_status s = tb_cl_build(cl, "raycast", opts, &rc->prog[walk], err);
         if (!s) s = tb_cl_kernel(rc->prog[walk], tb_walk_lanes(walk) ? "raycast_lanes" : "raycast", STAGE, &rc->k[walk], err);
         if (s) return s;
@@ -56,7 +57,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     int paged = in && in->pool;
     if (paged && !tb_walk_lanes(walk))
         return tb_fail(err, TB_EUSAGE, "%s: only the lane walks (A, B) read heights from a tile pool", STAGE);
-    tb_status s0 = walk_kernel(cl, rc, walk, t, paged, &k, err);
+    tb_status s0 = walk_kernel(cl, rc, walk, t, paged, in && in->no_flyover, &k, err);
     if (s0) return s0;
     size_t npix = (size_t)w * h;
     tb_status s = tb_cl_reserve(cl, &rc->surf, &rc->surf_cap, 3 * npix * sizeof(cl_float), STAGE, err);
@@ -73,14 +74,15 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     int W = t->W, H = t->H;
     if (t->zmin != t->zmin) W = H = 0;
     cl_mem heights = paged ? a.pool : t->z;
-    s = tb_cl_args(k, STAGE, err, 23, sizeof(cl_mem), &heights, sizeof(float), &t->zq, sizeof(cl_mem), &a.page,
+    int want_surf = !a.no_surf;
+    s = tb_cl_args(k, STAGE, err, 24, sizeof(cl_mem), &heights, sizeof(float), &t->zq, sizeof(cl_mem), &a.page,
                    sizeof(cl_mem), &a.plev, sizeof(int), &W, sizeof(int), &H,
                    sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem), &a.entry_box,
                    sizeof(cl_mem), &a.entry_t, sizeof(cl_mem), &a.levelmap, sizeof(int), &a.map_w,
                    sizeof(int), &a.ltau, sizeof(cl_mem), &a.mip, sizeof(cl_mem), &a.levels, sizeof(int), &a.nlevels,
                    sizeof(float), &a.march_step, sizeof(float), &zmin, sizeof(float), &zmax,
                    sizeof(cl_mem), &rc->surf,
-                   sizeof(cl_mem), &rc->depth, sizeof(cl_mem), &rc->steps);
+                   sizeof(cl_mem), &rc->depth, sizeof(cl_mem), &rc->steps, sizeof(int), &want_surf);
     int lanes = tb_walk_lanes(walk) ? TB_RAYCAST_LANES : 1;
     size_t g[2] = {(size_t)(w + lanes - 1) / lanes, (size_t)h};
     size_t want[2] = {1, 16};

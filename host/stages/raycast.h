@@ -16,9 +16,11 @@ typedef enum { TB_WALK_BOXES = 0, TB_WALK_PLAIN = 1, TB_WALK_MAXMIP = 2, TB_WALK
 typedef struct tb_raycast {
     cl_program prog[TB_WALK_COUNT];  /* built on first use, with -DTB_METHOD and the heights' format */
     cl_kernel k[TB_WALK_COUNT];
-    int variant[TB_WALK_COUNT];      /* what each was built for: tb_terrain.z16, + 2 for a tile pool */
+    int variant[TB_WALK_COUNT];      /* what each was built for: tb_terrain.z16, + 2 for a tile pool,
+                                        + 4 for tb_terrain.novoid, + 8 without the fly-over */
     /* surf: three planes of w x h floats, the hit's height above zref and the
-     * surface gradient per grid unit in u and in v (the shade stage's input). */
+     * surface gradient per grid unit in u and in v (the shade stage's input);
+     * unspecified on a miss, whose depth is inf. */
     cl_mem surf, depth, steps, dummy;
     size_t surf_cap, depth_cap, steps_cap, dummy_cap;
 } tb_raycast;
@@ -40,6 +42,8 @@ typedef struct tb_raycast_inputs {
      * terrain's buffer, with its page table and per-level offsets; NULL:
      * the terrain's buffer. Only the lane walks (A, B) read a pool. */
     cl_mem pool, page, plev;
+    int no_surf; /* nothing reads surf this frame (no shade, shadow or AO stage): not written */
+    int no_flyover; /* A walks every cell, never flying over a box (the same image; for comparisons) */
 } tb_raycast_inputs;
 
 /* Casts every pixel with the given walk; frame: the view (tb_renderer_view).

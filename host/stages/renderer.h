@@ -45,6 +45,8 @@ typedef struct tb_render_params {
     size_t pool_bytes;    /* > 0: a tile pool of this many bytes (tb_renderer_opts) */
     int no_colour;        /* nobody reads the colour image: the frame skips the shade stage
                              (depth, steps, shadow and AO maps are unchanged) */
+    int no_flyover;       /* method boxes walks every cell of a box it passes above (the
+                             same image, slower: for comparisons) */
 } tb_render_params;
 
 /* Timings of one frame: wall time from the first enqueue to the finished

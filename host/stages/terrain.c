@@ -31,10 +31,13 @@ static void sample_stats(const tb_dem *dem, tb_terrain_stats *st)
 {
     size_t n = (size_t)dem->width * dem->height;
     double lo = INFINITY, hi = -INFINITY;
-    int integral = 1;
+    int integral = 1, novoid = 1;
     for (size_t i = 0; i < n; i++) {
         float h = dem->h[i];
-        if (isnan(h)) continue;
+        if (isnan(h)) {
+            novoid = 0;
+            continue;
+        }
         integral &= h == floorf(h);
         lo = fmin(lo, h);
         hi = fmax(hi, h);
@@ -42,6 +45,7 @@ static void sample_stats(const tb_dem *dem, tb_terrain_stats *st)
     st->W = dem->width;
     st->H = dem->height;
     st->integral = integral;
+    st->novoid = novoid;
     st->hmin = lo;
     st->hmax = hi;
 }
@@ -75,6 +79,7 @@ void tb_terrain_describe(const tb_terrain_stats *st, double sx, double sy, doubl
         t->zmax = any ? (float)(hmax * sz - t->zref) : NAN;
     }
     t->z16 = z16;
+    t->novoid = st->novoid;
     t->W = st->W;
     t->H = st->H;
     t->sx = sx;
@@ -145,7 +150,8 @@ tb_status tb_terrain_upload_keep(tb_cl *cl, const tb_dem *dem, double sx, double
 
 const char *tb_terrain_options(const tb_terrain *t)
 {
-    return t->z16 ? "-DTB_Z16" : "";
+    static const char *opts[2][2] = {{"", "-DTB_NO_VOIDS"}, {"-DTB_Z16", "-DTB_Z16 -DTB_NO_VOIDS"}};
+    return opts[!!t->z16][!!t->novoid];
 }
 
 const char *tb_terrain_format(const tb_terrain *t)

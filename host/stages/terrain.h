@@ -20,6 +20,7 @@ typedef struct tb_terrain {
     cl_mem z;            /* W*H samples, row v = 0 south. float: z = h * sz - zref (in double, then
                             rounded), NaN = nodata. z16: shorts q with z = q * zq (float product),
                             -32768 = nodata; q = h - zref / sz exactly */
+    int novoid;          /* no sample is nodata (kernels build with -DTB_NO_VOIDS) */
     int z16;             /* the samples are shorts (kernels build with -DTB_Z16, tb_terrain_options) */
     float zq;            /* z16: world units per raw step, (float)sz; 1 otherwise */
     int W, H;
@@ -42,6 +43,7 @@ tb_status tb_terrain_upload_keep(tb_cl *cl, const tb_dem *dem, double sx, double
 typedef struct tb_terrain_stats {
     int W, H;
     int integral;        /* every non-nodata raw sample is an integer */
+    int novoid;          /* no raw sample is nodata (0: unknown, or some are) */
     double hmin, hmax;   /* their raw range; hmin > hmax when all are nodata */
     double median;       /* raw, of the samples tb_dem_median_stride picks (0 if none) */
 } tb_terrain_stats;
