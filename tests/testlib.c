@@ -186,14 +186,6 @@ void tl_scene_check_cellwalk(tl_scene *s, const tb_camera *cam, const tb_render_
                              const char *name)
 {
     if (p->method != TB_METHOD_BOXES) return;
-    tb_error err = {0};
-    if (!s->cells_open) {
-        if (tb_renderer_init(&s->cells, s->r.cl, s->dem, s->sx, s->sy, s->sz, &err)) {
-            fprintf(stderr, "%s: cell walk: %s\n", name, err.msg);
-            exit(1);
-        }
-        s->cells_open = 1;
-    }
     size_t n = (size_t)cam->w * cam->h;
     float *d[2] = {malloc(n * sizeof(float)), malloc(n * sizeof(float))};
     uint32_t *st[2] = {malloc(n * sizeof(uint32_t)), malloc(n * sizeof(uint32_t))};
@@ -201,7 +193,7 @@ void tl_scene_check_cellwalk(tl_scene *s, const tb_camera *cam, const tb_render_
     tb_render_params pc = *p;
     pc.no_flyover = 1;
     render_into(&s->r, cam, p, d[0], st[0], name);
-    render_into(&s->cells, cam, &pc, d[1], st[1], name);
+    render_into(&s->r, cam, &pc, d[1], st[1], name);
     for (int k = 0; k < 2; k++) {
         size_t bad = 0, first = 0;
         for (size_t i = 0; i < n; i++)
@@ -235,7 +227,6 @@ void tl_scene_close(tl_scene *s)
         printf("  %ld frame%s of method A also by the cell walk (no fly-over): the same depth bit for bit, "
                "%.0f steps with the fly-over against %.0f\n",
                s->cells_frames, s->cells_frames == 1 ? "" : "s", s->fly_steps, s->cells_steps);
-    if (s->cells_open) tb_renderer_release(&s->cells);
     tb_renderer_release(&s->r);
     memset(s, 0, sizeof *s);
 }

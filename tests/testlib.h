@@ -47,10 +47,8 @@ typedef struct tl_scene {
     tb_renderer paged;
     int paged_open;
     long paged_frames;
-    /* The same DEM walked cell by cell (tl_scene_check_cellwalk), and the
-     * steps its frames took there and with the fly-over. */
-    tb_renderer cells;
-    int cells_open;
+    /* Frames also walked cell by cell (tl_scene_check_cellwalk), and the
+     * steps they took so and with the fly-over. */
     long cells_frames;
     double cells_steps, fly_steps;
     const tb_dem *dem;
@@ -70,10 +68,10 @@ void tl_scene_close(tl_scene *s);
 void tl_scene_check_paged(tl_scene *s, const tb_camera *cam, const tb_render_params *p, const float *depth,
                           const char *name);
 
-/* Method A's frame cam, p again with the fly-over (docs/DESIGN.md) and by
- * the plain cell walk (no_flyover) on a renderer of its own: both must give
- * depth, the caller's frame, bit for bit, else it says where (name) and exits
- * 1. Adds both frames' steps to s->fly_steps and s->cells_steps. */
+/* Method A's frame cam, p again on s->r, with the fly-over (docs/DESIGN.md)
+ * and by the plain cell walk (no_flyover): both must give depth, the
+ * caller's frame, bit for bit, else it says where (name) and exits 1. Adds
+ * both frames' steps to s->fly_steps and s->cells_steps. */
 void tl_scene_check_cellwalk(tl_scene *s, const tb_camera *cam, const tb_render_params *p, const float *depth,
                              const char *name);
 

@@ -29,24 +29,26 @@ static int tb_walk_lanes(tb_walk walk)
 static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, int paged,
                              int no_flyover, cl_kernel *k, tb_error *err)
 {
-    int variant = t->z16 + 2 * paged + 4 * t->novoid + 8 * !!no_flyover;
-    if (rc->k[walk] && rc->variant[walk] != variant) { /* another terrain's format, or a pool */
-        clReleaseKernel(rc->k[walk]);
-        clReleaseProgram(rc->prog[walk]);
-        rc->k[walk] = NULL;
-        rc->prog[walk] = NULL;
+    int variant = t->z16 + 2 * paged + 4 * t->novoid;
+    no_flyover = no_flyover && walk == TB_WALK_BOXES; /* only A flies over boxes */
+    int slot = walk + (no_flyover ? TB_WALK_COUNT : 0);
+    if (rc->k[slot] && rc->variant[slot] != variant) { /* another terrain's format, or a pool */
+        clReleaseKernel(rc->k[slot]);
+        clReleaseProgram(rc->prog[slot]);
+        rc->k[slot] = NULL;
+        rc->prog[slot] = NULL;
     }
-    if (!rc->k[walk]) {
-        rc->variant[walk] = variant;
+    if (!rc->k[slot]) {
+        rc->variant[slot] = variant;
         char opts[160];
         snprintf(opts, sizeof opts, "-DTB_METHOD=%d -DTB_LANES=%d %s%s%s", (int)walk, TB_RAYCAST_LANES,
                  tb_terrain_options(t), paged ? " -DTB_PAGED -DTB_TILE_LOG=" TB_STR(TB_TILE_LOG) : "",
                  no_flyover ? " -DTB_NO_FLYOVER" : "");
-        tb_status s = tb_cl_build(cl, "raycast", opts, &rc->prog[walk], err);
-        if (!s) s = tb_cl_kernel(rc->prog[walk], tb_walk_lanes(walk) ? "raycast_lanes" : "raycast", STAGE, &rc->k[walk], err);
+        tb_status s = tb_cl_build(cl, "raycast", opts, &rc->prog[slot], err);
+        if (!s) s = tb_cl_kernel(rc->prog[slot], tb_walk_lanes(walk) ? "raycast_lanes" : "raycast", STAGE, &rc->k[slot], err);
         if (s) return s;
     }
-    *k = rc->k[walk];
+    *k = rc->k[slot];
     return TB_OK;
 }
 
@@ -92,7 +94,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
 
 void tb_raycast_release(tb_raycast *rc)
 {
-    for (int i = 0; i < TB_WALK_COUNT; i++) {
+    for (int i = 0; i < 2 * TB_WALK_COUNT; i++) {
         if (rc->k[i]) clReleaseKernel(rc->k[i]);
         if (rc->prog[i]) clReleaseProgram(rc->prog[i]);
     }

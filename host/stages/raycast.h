@@ -14,10 +14,12 @@ typedef enum { TB_WALK_BOXES = 0, TB_WALK_PLAIN = 1, TB_WALK_MAXMIP = 2, TB_WALK
 #define TB_RAYCAST_LANES 16
 
 typedef struct tb_raycast {
-    cl_program prog[TB_WALK_COUNT];  /* built on first use, with -DTB_METHOD and the heights' format */
-    cl_kernel k[TB_WALK_COUNT];
-    int variant[TB_WALK_COUNT];      /* what each was built for: tb_terrain.z16, + 2 for a tile pool,
-                                        + 4 for tb_terrain.novoid, + 8 without the fly-over */
+    /* Per walk, and for A once more without the fly-over (slot walk +
+     * TB_WALK_COUNT), so that frames alternating the two build neither twice. */
+    cl_program prog[2 * TB_WALK_COUNT];  /* built on first use, with -DTB_METHOD and the heights' format */
+    cl_kernel k[2 * TB_WALK_COUNT];
+    int variant[2 * TB_WALK_COUNT];      /* what each was built for: tb_terrain.z16, + 2 for a tile pool,
+                                            + 4 for tb_terrain.novoid */
     /* surf: three planes of w x h floats, the hit's height above zref and the
      * surface gradient per grid unit in u and in v (the shade stage's input);
      * unspecified on a miss, whose depth is inf. */
