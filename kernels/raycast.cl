@@ -306,6 +306,36 @@ __attribute__((always_inline)) lint tb_map_level_l(global const int *levelmap, i
     *skip = m < 0;
     return select(m, (lint)(ltau), m < 0);
 }
+
+/* Cells per row and column of level m, for the cw0 x ch0 cells of the
+ * caller's scope: recomputed where needed, since every vector kept across
+ * the walk competes for the 32 registers. */
+#define TB_NA(m) ((((lint)(cw0 - 1)) >> (m)) + 1)
+#define TB_NB(m) ((((lint)(ch0 - 1)) >> (m)) + 1)
+
+/* Where a lane crosses into another block: the exact boundary `crossed` on
+ * the axis it crossed (u where step_u), its position (qx, qy) on the other.
+ * Lanes of `rebin` that reach another level, or another side of the frame's
+ * skipped regions, take the block's level and the cell holding the point;
+ * lanes of `force` take them always. Returns the lanes that took them. */
+__attribute__((always_inline)) lint tb_enter_block_l(global const int *levelmap, int map_w, int map_h, int ltau,
+                                                   int cw0, int ch0, lint step_u, lint crossed, lfloat qx,
+                                                   lfloat qy, lfloat dx, lfloat dy, lint rebin, lint force, lint *m,
+                                                   lint *skip, lint *a, lint *c)
+{
+    lfloat bx = select(qx, lto_float(crossed), step_u);
+    lfloat by = select(lto_float(crossed), qy, step_u);
+    lint skip_n, mn = tb_map_level_l(levelmap, map_w, map_h, ltau, bx, by, dx, dy, &skip_n);
+    lint take = force || (rebin && (mn != *m || skip_n != *skip));
+    *m = select(*m, mn, take);
+    *skip = select(*skip, skip_n, take);
+    *a = select(*a, tb_start_cell_l(bx, dx, *m, TB_NA(*m)), take);
+    *c = select(*c, tb_start_cell_l(by, dy, *m, TB_NB(*m)), take);
+    return take;
+}
+#else
+#define TB_NA(m) ((((lint)(cw0 - 1)) >> (m)) + 1)
+#define TB_NB(m) ((((lint)(ch0 - 1)) >> (m)) + 1)
 #endif
 
 kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *page, global const int *plev, int W, int H, constant tb_frame *frame, int w, int h,
@@ -331,17 +361,6 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     }
 #endif
     lint valid = lload(0, tb_lane_ids) < nlive;
-#if TB_METHOD == TB_BOXES
-    if (nlive == TB_LANES && all(lload(0, entry_box + pix0) < 0)) { /* EXPERIMENT no box: sky */
-        size_t npix = (size_t)w * h;
-        lstore((lfloat)(INFINITY), 0, surf + pix0);
-        lstore((lfloat)(0.0f), 0, surf + npix + pix0);
-        lstore((lfloat)(0.0f), 0, surf + 2 * npix + pix0);
-        lstore((lfloat)(INFINITY), 0, depth + pix0);
-        lstore((TB_CAT(uint, TB_LANES))(0), 0, steps + pix0);
-        return;
-    }
-#endif
     lrays r = lpixel_rays(frame, px0, py, w, h);
     lfloat ox = r.ox, oy = r.oy, oz = r.oz, dx = r.dx, dy = r.dy, dz = r.dz;
     int cw0 = W - 1, ch0 = H - 1;
@@ -382,10 +401,6 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
 #else
     lint skip = (lint)(0), m = (lint)(0);
 #endif
-    /* Cells per row and column of level m: recomputed where needed, since
-     * every vector kept across the loop competes for the 32 registers. */
-#define TB_NA(m) ((((lint)(cw0 - 1)) >> (m)) + 1)
-#define TB_NB(m) ((((lint)(ch0 - 1)) >> (m)) + 1)
     lint a = tb_start_cell_l(sx0, dx, m, TB_NA(m)), c = tb_start_cell_l(sy0, dy, m, TB_NB(m));
     lfloat t_in = t_start;
     lfloat f_prev = (lfloat)(0.0f); /* the carry of tb_cell_test */
@@ -395,6 +410,10 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     /* As tb_cell_exit's bound: each step enters a new cell or re-levels. */
     int max_steps = 2 * (cw0 + ch0) + 4;
 #ifdef TB_FLYOVER
+    /* The mipmap level of the node a lane at level m flies over: its leaf
+     * (level ltau + m), or the tau-texel block (ltau) where the leaf's cells
+     * are finer than that. */
+#define TB_FLY_LEVEL(m) select((lint)(ltau), (m) + ltau, (m) >= ltau)
     /* Where the walk starts, inside its first box, only a block finer than
      * the leaf may be flown over: the ray entered the leaf below its max. */
     lint fresh = walking && m < ltau;
@@ -404,8 +423,6 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
         lint wk = walking; /* the lanes that step a cell in this iteration */
 #ifdef TB_FLYOVER
         lint flew = (lint)(0);
-#endif
-#ifdef TB_FLYOVER
         /* Fly-over (the hybrid the paper leaves to future work): a lane
          * entering its leaf's box (tau x tau cells of level m, the mipmap's
          * node of level ltau + m) tests the node's max first, and when it
@@ -416,7 +433,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
          * only for DEMs without voids: across a void cell the walk drops the
          * carry, which the skip would not; and only a leaf is flown over, since
          * a larger node may hold regions the frame skips, which drop it too. */
-        lint lb = select((lint)(ltau), m + ltau, m >= ltau);
+        lint lb = TB_FLY_LEVEL(m);
         lint fly = fresh && walking && !skip && lb < nlev;
         fresh = (lint)(0);
         if (any(fly)) {
@@ -447,13 +464,8 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
                 lint crossedb = select(bv, bu, stepb);
                 lint go = over && tbe < t_end &&
                           !select(select(bv <= 0, bv >= ch0, dy > 0.0f), select(bu <= 0, bu >= cw0, dx > 0.0f), stepb);
-                lfloat px = select(ox + tbe * dx, lto_float(crossedb), stepb);
-                lfloat py = select(lto_float(crossedb), oy + tbe * dy, stepb);
-                lint skip_n, mn = tb_map_level_l(levelmap, map_w, map_h, ltau, px, py, dx, dy, &skip_n);
-                m = select(m, mn, go);
-                skip = select(skip, skip_n, go);
-                a = select(a, tb_start_cell_l(px, dx, m, TB_NA(m)), go);
-                c = select(c, tb_start_cell_l(py, dy, m, TB_NB(m)), go);
+                tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, stepb, crossedb, ox + tbe * dx,
+                                 oy + tbe * dy, dx, dy, (lint)(0), go, &m, &skip, &a, &c);
                 t_in = select(t_in, tbe, go);
                 walking = select(walking, go, over);
                 fresh = go;
@@ -532,17 +544,11 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
         lint rebin = wk && (crossed & ((1 << ltau) - 1)) == 0;
 #ifdef TB_FLYOVER
         /* Into another leaf: its box's boundary, or another level. */
-        fresh = fresh || (rebin && (crossed & ((((lint)(1)) << select((lint)(ltau), m + ltau, m >= ltau)) - 1)) == 0);
+        fresh = fresh || (rebin && (crossed & ((((lint)(1)) << TB_FLY_LEVEL(m)) - 1)) == 0);
 #endif
         if (any(rebin)) {
-            lfloat bx = select(ox + t_out * dx, lto_float(crossed), step_u);
-            lfloat by = select(lto_float(crossed), oy + t_out * dy, step_u);
-            lint skip_n, mn = tb_map_level_l(levelmap, map_w, map_h, ltau, bx, by, dx, dy, &skip_n);
-            lint relevel = rebin && (mn != m || skip_n != skip);
-            m = select(m, mn, relevel);
-            skip = select(skip, skip_n, relevel);
-            a = select(a, tb_start_cell_l(bx, dx, m, TB_NA(m)), relevel);
-            c = select(c, tb_start_cell_l(by, dy, m, TB_NB(m)), relevel);
+            lint relevel = tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, step_u, crossed, ox + t_out * dx,
+                                            oy + t_out * dy, dx, dy, rebin, (lint)(0), &m, &skip, &a, &c);
 #ifdef TB_FLYOVER
             fresh = fresh || relevel;
 #endif
@@ -559,6 +565,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     lfloat t_hit = hit_t; /* inf where no lane hit */
 #undef TB_NA
 #undef TB_NB
+#undef TB_FLY_LEVEL
     lfloat zh = oz + t_hit * dz, dep = r.t0 + t_hit; /* from the eye; inf stays inf */
     TB_CAT(uint, TB_LANES) ns = lto_uint(nsteps);
     if (nlive == TB_LANES) {

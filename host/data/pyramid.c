@@ -943,10 +943,16 @@ int tb_pyramid_matches(const tb_pyramid *p, const tb_pyramid_source *src, int ti
     return !tb_pyramid_stale(p, NULL);
 }
 
+/* Whether tile (tx, ty) of level exists. */
+static int has_tile(const tb_pyramid *p, int level, int tx, int ty)
+{
+    return level >= 0 && level < p->nlevels && tx >= 0 && ty >= 0 && tx < p->levels[level].tiles_x &&
+           ty < p->levels[level].tiles_y;
+}
+
 tb_status tb_pyramid_tile_get(tb_pyramid *p, int level, int tx, int ty, tb_pyramid_tile *t, tb_error *err)
 {
-    if (level < 0 || level >= p->nlevels || tx < 0 || ty < 0 || tx >= p->levels[level].tiles_x ||
-        ty >= p->levels[level].tiles_y)
+    if (!has_tile(p, level, tx, ty))
         return tb_fail(err, TB_EUSAGE, "%s: no tile (%d, %d) at level %d", p->path, tx, ty, level);
     const tb_pyramid_level *l = &p->levels[level];
     uint64_t i = l->first_tile + (uint64_t)ty * l->tiles_x + tx;
@@ -1031,9 +1037,7 @@ static void tile_pages(const tb_pyramid *p, int level, int tx, int ty, size_t *a
 
 void tb_pyramid_tile_drop(tb_pyramid *p, int level, int tx, int ty)
 {
-    if (level < 0 || level >= p->nlevels || tx < 0 || ty < 0 || tx >= p->levels[level].tiles_x ||
-        ty >= p->levels[level].tiles_y)
-        return;
+    if (!has_tile(p, level, tx, ty)) return;
     size_t a, n;
     tile_pages(p, level, tx, ty, &a, &n);
     /* A read-only private mapping of a file: its pages come back from the file when touched again. */
@@ -1052,9 +1056,7 @@ static void tile_pages(const tb_pyramid *p, int level, int tx, int ty, size_t *a
 
 int tb_pyramid_tile_prefetch(tb_pyramid *p, int level, int tx, int ty)
 {
-    if (level < 0 || level >= p->nlevels || tx < 0 || ty < 0 || tx >= p->levels[level].tiles_x ||
-        ty >= p->levels[level].tiles_y)
-        return 0;
+    if (!has_tile(p, level, tx, ty)) return 0;
     size_t a, n;
     tile_pages(p, level, tx, ty, &a, &n);
     /* The kernel reads the pages ahead, while the caller goes on. */
