@@ -1,6 +1,8 @@
 #define _POSIX_C_SOURCE 200809L
 #include "clctx.h"
 
+#include "kcache.h"
+
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -245,6 +247,12 @@ tb_status tb_cl_build(tb_cl *cl, const char *name, const char *options, cl_progr
             *prog = cl->built[i].prog;
             return TB_OK;
         }
+    tb_kcache_entry entry;
+    int cached = e == CL_SUCCESS && tb_kcache_entry_for(cl, name, src, opts, &entry);
+    if (cached && (*prog = tb_kcache_load(cl, &entry, opts))) {
+        cl->kcache_loaded++;
+        goto built;
+    }
     cl_int ce;
     *prog = clCreateProgramWithSource(cl->context, 1, &src, NULL, &ce);
     if (ce != CL_SUCCESS)
@@ -266,6 +274,8 @@ tb_status tb_cl_build(tb_cl *cl, const char *name, const char *options, cl_progr
         *prog = NULL;
         return TB_ECL;
     }
+    if (cached) cl->kcache_stored += tb_kcache_store(&entry, *prog);
+built:
     if (keyed && cl->nbuilt < TB_CL_MAX_PROGRAMS) {
         memcpy(cl->built[cl->nbuilt].key, key, sizeof key);
         cl->built[cl->nbuilt++].prog = *prog;

@@ -37,6 +37,9 @@ typedef struct tb_cl {
      * a frame on some implementations (seconds on Intel's CPU runtime). */
     struct { char key[96]; cl_program prog; } built[TB_CL_MAX_PROGRAMS];
     int nbuilt;
+    /* Programs loaded from the on-disk kernel cache, and stored into it
+     * (host/core/kcache.h). */
+    int kcache_loaded, kcache_stored;
     /* Fault injection: the fault_at-th call of kind fault fails (0: never). */
     tb_fault fault;
     long fault_at, fault_calls;

@@ -4,6 +4,8 @@
 
 #include "pyramid.h"
 
+#include "cachedir.h"
+
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
@@ -99,13 +101,6 @@ static uint32_t fnv1a_words(const unsigned char *b, size_t n)
 {
     uint32_t h = FNV_INIT;
     for (size_t i = 0; i < n; i += 4) h = (h ^ get_u32(b + i)) * 16777619u;
-    return h;
-}
-
-static uint64_t fnv1a64(uint64_t h, const void *p, size_t n)
-{
-    const unsigned char *b = p;
-    for (size_t i = 0; i < n; i++) h = (h ^ b[i]) * 1099511628211ull;
     return h;
 }
 
@@ -1116,29 +1111,19 @@ tb_status tb_dem_pyramid_read(const char *path, tb_dem *dem, int header_only, tb
 
 /* The cache. */
 
-static tb_status make_dir(const char *dir, tb_error *err)
-{
-    if (mkdir(dir, 0755) != 0 && errno != EEXIST)
-        return tb_fail(err, TB_EIO, "%s: cannot make the cache directory: %s", dir, strerror(errno));
-    return TB_OK;
-}
-
 tb_status tb_pyramid_cache_path(const tb_pyramid_source *src, int tile_size, char *buf, size_t size, tb_error *err)
 {
     if (!src->nfiles) return tb_fail(err, TB_EUSAGE, "%s: a DEM in memory has no cache file", src->name);
-    const char *xdg = getenv("XDG_CACHE_HOME"), *home = getenv("HOME");
     char dir[PATH_MAX];
-    if (xdg && xdg[0] == '/') snprintf(dir, sizeof dir, "%s", xdg);
-    else if (home && home[0]) snprintf(dir, sizeof dir, "%s/.cache", home);
-    else return tb_fail(err, TB_EUSAGE, "no cache directory: neither XDG_CACHE_HOME nor HOME is set (give -o FILE)");
-    tb_status st = make_dir(dir, err);
-    if (st == TB_OK && strlen(dir) + 10 < sizeof dir) strcat(dir, "/terrabox");
-    if (st == TB_OK) st = make_dir(dir, err);
-    if (st != TB_OK) return st;
-    uint64_t h = 14695981039346656037ull;
-    for (int i = 0; i < src->nfiles; i++) h = fnv1a64(h, src->files[i].path, strlen(src->files[i].path) + 1);
+    tb_status st = tb_cache_dir(NULL, dir, sizeof dir, err);
+    if (st != TB_OK) {
+        if (err) snprintf(err->msg + strlen(err->msg), sizeof err->msg - strlen(err->msg), " (give -o FILE)");
+        return st;
+    }
+    uint64_t h = TB_FNV64_INIT;
+    for (int i = 0; i < src->nfiles; i++) h = tb_fnv1a64(h, src->files[i].path, strlen(src->files[i].path) + 1);
     int t = tile_size ? tile_size : TB_PYRAMID_TILE_DEFAULT;
-    h = fnv1a64(h, &t, sizeof t);
+    h = tb_fnv1a64(h, &t, sizeof t);
     /* A readable prefix: the first file's name without its extension. */
     const char *base = strrchr(src->files[0].path, '/');
     base = base ? base + 1 : src->files[0].path;
