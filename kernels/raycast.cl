@@ -1,7 +1,9 @@
 /* The ray cast: walk the cells along a ray and intersect each cell's
  * bilinear patch exactly (docs/DESIGN.md). TB_METHOD picks the walk:
  *   TB_BOXES  (A) from the pixel's first box, each region at its leaf's level
- *             (the frame's level map), a 2D DDA that re-levels at blocks;
+ *             (the frame's level map), a 2D DDA that re-levels at blocks and,
+ *             on DEMs without voids, flies over a leaf's box or a tau-texel
+ *             block it passes above (TB_FLYOVER, below);
  *   TB_PLAIN  (B) from the terrain box, every level-0 cell, a 2D DDA;
  *   TB_MAXMIP (C) from the terrain box, a per-ray descent of the maximum
  *             mipmap (Tevs et al. 2008) down to each region's level;
@@ -289,7 +291,8 @@ __attribute__((always_inline)) void tb_gather_cell(global const tb_zs *pool, flo
 __attribute__((always_inline)) lint tb_start_cell_l(lfloat x, lfloat dir, lint m, lint n)
 {
     lfloat cs = lto_float((lint)(1) << m);
-    lint c = lto_int(floor(x / cs));
+    /* x / cs as x * 2^-m: the same real number, so the same rounding */
+    lint c = lto_int(floor(x * TB_CAT(as_float, TB_LANES)((127 - m) << 23)));
     c = select(c, c - 1, dir < 0.0f && lto_float(c) * cs == x);
     return clamp(c, (lint)(0), n - 1);
 }
@@ -336,6 +339,29 @@ __attribute__((always_inline)) lint tb_enter_block_l(global const int *levelmap,
 #else
 #define TB_NA(m) ((((lint)(cw0 - 1)) >> (m)) + 1)
 #define TB_NB(m) ((((lint)(ch0 - 1)) >> (m)) + 1)
+#endif
+
+#ifdef TB_FLYOVER
+/* Along one axis (origin o, 1 / direction inv, direction d, cells of 2^m
+ * texels, n of them, the last ending at cmax), the cell a lane's walk is in
+ * at time t when it steps on the other axis, from an estimate e at most one
+ * cell off: the walk steps u first at a tie, so on the u axis (lanes is_u) it has
+ * left a cell whose exit time is <= t, on the v axis one whose exit is < t.
+ * The exit times are tb_cell_exit's, to the bit. */
+__attribute__((always_inline)) lint tb_walk_cell_l(lint e, lfloat o, lfloat inv, lfloat d, lint m, lint n, lint cmax,
+                                                 lfloat t, lint is_u)
+{
+#define TB_EXIT_T(k) ((lto_float(select((k) << m, min(((k) + 1) << m, cmax), d > 0.0f)) - o) * inv)
+    lint fwd = select((lint)(-1), (lint)(1), d > 0.0f), moving = d != 0.0f;
+    lfloat te = TB_EXIT_T(e);
+    lint left = moving && (te < t || (is_u && te == t)) && e + fwd >= 0 && e + fwd < n;
+    e = select(e, e + fwd, left);
+    lint p = e - fwd;
+    lfloat tp = TB_EXIT_T(p);
+    lint before = moving && p >= 0 && p < n && (tp > t || (!is_u && tp == t));
+#undef TB_EXIT_T
+    return select(e, p, before);
+}
 #endif
 
 kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *page, global const int *plev, int W, int H, constant tb_frame *frame, int w, int h,
@@ -464,8 +490,27 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
                 lint crossedb = select(bv, bu, stepb);
                 lint go = over && tbe < t_end &&
                           !select(select(bv <= 0, bv >= ch0, dy > 0.0f), select(bu <= 0, bu >= cw0, dx > 0.0f), stepb);
-                tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, stepb, crossedb, ox + tbe * dx,
-                                 oy + tbe * dy, dx, dy, (lint)(0), go, &m, &skip, &a, &c);
+                /* The cell the cell walk would step into: across the
+                 * boundary crossed, the boundary's; along the other axis, the
+                 * one the walk is in at tbe by its own comparisons, not by
+                 * the position, which can round into the neighbour near a
+                 * corner. Then the walk's own re-levelling at that boundary. */
+                lfloat qx = ox + tbe * dx, qy = oy + tbe * dy;
+                /* per lane, the axis not crossed: v where stepb */
+                lfloat qo = select(qx, qy, stepb), oo = select(ox, oy, stepb), io = select(iu, iv, stepb);
+                lfloat dd = select(dx, dy, stepb);
+                lint no = select(TB_NA(m), TB_NB(m), stepb);
+                lint wo = tb_walk_cell_l(tb_start_cell_l(qo, dd, m, no), oo, io, dd, m, no,
+                                         select((lint)(cw0), (lint)(ch0), stepb), tbe, !stepb);
+                /* and on the axis crossed, the cell past the boundary */
+                lint cb = select(select((bv >> m) - 1, bv >> m, dy > 0.0f), select((bu >> m) - 1, bu >> m, dx > 0.0f),
+                                 stepb);
+                a = select(a, select(wo, cb, stepb), go);
+                c = select(c, select(cb, wo, stepb), go);
+                lint rebinb = go && (crossedb & ((1 << ltau) - 1)) == 0;
+                if (any(rebinb))
+                    tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, stepb, crossedb, qx, qy, dx, dy, rebinb,
+                                     (lint)(0), &m, &skip, &a, &c);
                 t_in = select(t_in, tbe, go);
                 walking = select(walking, go, over);
                 fresh = go;

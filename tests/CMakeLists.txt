@@ -89,10 +89,13 @@ endforeach()
 # The command line: exit statuses, messages, no partial output.
 add_executable(shadow-mask-check shadow-mask-check.c)
 target_link_libraries(shadow-mask-check PRIVATE tbcore)
-add_test(NAME cli COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:terrabox>
-         SHADOW_MASK_CHECK=$<TARGET_FILE:shadow-mask-check>
-         TB_TEST_DIR=${CMAKE_CURRENT_SOURCE_DIR} bash ${CMAKE_CURRENT_SOURCE_DIR}/test-cli.sh)
-set_tests_properties(cli PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+# In three parts of about equal time (test-cli.sh), which ctest runs side by side.
+foreach(part 1 2 3)
+  add_test(NAME cli-${part} COMMAND ${CMAKE_COMMAND} -E env TERRABOX=$<TARGET_FILE:terrabox>
+           SHADOW_MASK_CHECK=$<TARGET_FILE:shadow-mask-check> TB_CLI_PART=${part}
+           TB_TEST_DIR=${CMAKE_CURRENT_SOURCE_DIR} bash ${CMAKE_CURRENT_SOURCE_DIR}/test-cli.sh)
+  set_tests_properties(cli-${part} PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+endforeach()
 # A path's frames through the binary: --pipe's y4m against the PNGs, --resume.
 tb_test(frames)
 set_tests_properties(frames PROPERTIES ENVIRONMENT "TERRABOX=$<TARGET_FILE:terrabox>")

@@ -33,6 +33,19 @@ small="--size 64x36"
 # Renders that take a cache directory of their own (for the pyramid) keep
 # PoCL's kernel cache where it is, or they would compile every kernel anew.
 pocl_cache=${POCL_CACHE_DIR:-${XDG_CACHE_HOME:-$HOME/.cache}/pocl/kcache}
+# The script runs in three parts of about equal time, so that ctest runs
+# them side by side: TB_CLI_PART=1 (usage errors, failures, paths, faults),
+# 2 (outputs, heights, colour, the look) or 3 (shadows, AO, loaders,
+# mosaics, pyramids, voids); unset, all three.
+part() { [ -z "${TB_CLI_PART:-}" ] || [ "$TB_CLI_PART" = "$1" ]; }
+# Inputs the parts share.
+printf 'garbage, not a DEM' > "$tmp/junk.tif"
+: > "$tmp/empty.png"
+head -c 1000 /dev/zero > "$tmp/short.hgt"
+printf '# two keyframes over the default terrain\n15000,-20000,9000  15000,15000,500  45\n20000,-15000,8000, 15000,15000,500, 40\n' > "$tmp/ok.path"
+printf '15000,-20000,9000 15000,15000,500 45\n1 2 3 4 5\n' > "$tmp/bad.path"
+
+if part 1; then
 # Usage errors: status 2.
 expect 2 "unknown command"            -- frobnicate
 expect 2 "usage"                      --
@@ -76,19 +89,14 @@ expect 2 "info takes a DEM, several DEMs or a directory" -- info
 expect 2 "info: unknown option '--band'" -- info --band 2 x.tif
 # Failures: status 1, the file named.
 expect 1 "$tmp/missing.tif"           -- render "$tmp/missing.tif" -o "$tmp/out.png"
-printf 'garbage, not a DEM' > "$tmp/junk.tif"
 expect 1 "$tmp/junk.tif"              -- render "$tmp/junk.tif" $small -o "$tmp/out.png"
-: > "$tmp/empty.png"
 expect 1 "$tmp/empty.png"             -- render "$tmp/empty.png" $small -o "$tmp/out.png"
-head -c 1000 /dev/zero > "$tmp/short.hgt"
 expect 1 "$tmp/short.hgt"             -- render "$tmp/short.hgt" $small -o "$tmp/out.png"
 expect 1 "$tmp/nodir/x.png"           -- render $small -o "$tmp/nodir/x.png"
 expect 1 "$tmp/nodir/d.tif"           -- render $small -o "$tmp/out.png" --depth "$tmp/nodir/d.tif"
 expect 1 "$tmp/junk.tif"              -- info "$tmp/junk.tif"
 
 # Camera paths.
-printf '# two keyframes over the default terrain\n15000,-20000,9000  15000,15000,500  45\n20000,-15000,8000, 15000,15000,500, 40\n' > "$tmp/ok.path"
-printf '15000,-20000,9000 15000,15000,500 45\n1 2 3 4 5\n' > "$tmp/bad.path"
 expect 1 "$tmp/missing.path"          -- render --path "$tmp/missing.path" --no-output
 expect 1 "$tmp/bad.path:2: expected 7 numbers, got 5" -- render --path "$tmp/bad.path" --no-output $small
 expect 2 "needs one of -o DIR"        -- render --path "$tmp/ok.path" $small
@@ -179,6 +187,9 @@ TERRABOX_FAULT=finish:2 expect 1 "render: clFinish failed: CL_DEVICE_NOT_AVAILAB
 TERRABOX_FAULT=finish:3 expect 1 "CL_DEVICE_NOT_AVAILABLE" -- render $small --path "$tmp/ok.path" --frames 3 -o "$tmp/ff"
 TERRABOX_FAULT=bogus expect 2 "TERRABOX_FAULT=bogus" -- render $small -o "$tmp/out.png"
 
+fi
+
+if part 2; then
 # Successes: the default scene, every output, stats as one JSON line.
 expect 0 "" -- render $small -o "$tmp/ok.png" --depth "$tmp/ok.tif" --steps "$tmp/steps.png"
 # That depth map, sky (+inf) in its top rows, as a float32 DEM: its infinite
@@ -339,6 +350,12 @@ else fail=$((fail + 1)); echo "FAIL: --shading flat/--fog changing the depth or 
 if "$tb" render --help | grep -q -- "--shading S" && "$tb" render --help | grep -q -- "--texture FILE" &&
    "$tb" render --help | grep -q -- "--fog DIST"; then
     pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --help lacks --shading, --texture or --fog"; fi
+fi
+
+if part 3; then
+# The default image, as part 2 renders it too: the shadows and AO leave its
+# depth map as it is.
+expect 0 "" -- render $small --depth "$tmp/c0.tif" -o "$tmp/c0.png"
 # Shadows: --shadow FILE implies --shadows and writes float32 0 / 1 / NaN,
 # NaN exactly where the depth is +inf (shadow-mask-check); shadows change
 # the colours, not the depth; without them the image is the default's, byte
@@ -607,6 +624,8 @@ if [ -f "$data/pyhgtmap/N43E006.hgt" ]; then
     expect 0 "" -- render "$data/pyhgtmap/N43E006.hgt" $small -o "$tmp/ok.png"
     if ! grep -q "no georeferencing" "$tmp/stderr"; then pass=$((pass + 1));
     else fail=$((fail + 1)); echo "FAIL: a georeferenced DEM got chosen scales: $(cat "$tmp/stderr")"; fi
+fi
+
 fi
 
 echo "cli: $pass passed, $fail failed"

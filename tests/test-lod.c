@@ -358,6 +358,35 @@ static void check_scene(tb_cl *cl, const tb_dem *dem, double sx, double sy, doub
     tl_scene_close(&sc);
 }
 
+/* A fly-over that leaves its node within rounding of a cell corner must
+ * resume in the cell the cell walk is in there, not the one the exit point
+ * rounds into: on these two views (found by a search over 120 random
+ * cameras, the benchmarks' scales; 400x225, default LOD) a fly-over that
+ * took its next cell from the position changed one pixel each. */
+static void check_corners(tb_cl *cl, const tb_dem *dem)
+{
+    static const double cams[][6] = {{105692, 144640, 4122, 96407.13271911134, 148241.36267500964, 3215.6741980221987},
+                                     {267521, 263830, 5485, 258235.81297439005, 260902.39177631034, 3201.491298893443}};
+    tl_scene sc;
+    tl_scene_open(&sc, cl, dem, 73.4, 92.6, 1, "sierra_4096 at the benchmarks' scales");
+    CHECK(sc.r.terrain.novoid);
+    enum { W = 400, H = 225 };
+    static float depth[W * H];
+    for (size_t i = 0; i < sizeof cams / sizeof cams[0]; i++) {
+        tb_camera cam = {{cams[i][0], cams[i][1], cams[i][2]}, {cams[i][3], cams[i][4], cams[i][5]}, {0, 0, 1}, 60, W, H};
+        tb_render_params p = {.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4, .sun = {0, 0, 1}};
+        tb_frame_stats st;
+        tb_error err = {0};
+        if (tb_renderer_frame(&sc.r, &cam, &p, &st, &err) || tb_renderer_read(&sc.r, NULL, depth, NULL, &err)) {
+            fprintf(stderr, "corner view %zu: %s\n", i, err.msg);
+            exit(1);
+        }
+        tl_scene_check_cellwalk(&sc, &cam, &p, depth, "fly-over exits at cell corners");
+        printf("fly-over exits at cell corners, view %zu: the cell walk's depth, bit for bit\n", i);
+    }
+    tl_scene_close(&sc);
+}
+
 int main(void)
 {
     tb_cl cl;
@@ -384,6 +413,7 @@ int main(void)
         if (!tl_dem_shared(&dem, real[i].rel)) continue;
         double sx = real[i].sx ? real[i].sx : dem.sx, sy = real[i].sy ? real[i].sy : dem.sy;
         check_scene(&cl, &dem, sx, sy, real[i].sz, real[i].rel);
+        if (strstr(real[i].rel, "sierra")) check_corners(&cl, &dem);
         tb_dem_free(&dem);
     }
     tb_cl_close(&cl);
