@@ -44,6 +44,8 @@ printf 'garbage, not a DEM' > "$tmp/junk.tif"
 head -c 1000 /dev/zero > "$tmp/short.hgt"
 printf '# two keyframes over the default terrain\n15000,-20000,9000  15000,15000,500  45\n20000,-15000,8000, 15000,15000,500, 40\n' > "$tmp/ok.path"
 printf '15000,-20000,9000 15000,15000,500 45\n1 2 3 4 5\n' > "$tmp/bad.path"
+printf 'lonlat 6.2 43.2 3000 6.5 43.5 1000 50\n' > "$tmp/ll.path"
+printf '<gpx><trk><trkseg>\n<trkpt lat="43.2" lon="6.3"><ele>1500</ele></trkpt>\n<trkpt lat="43.6" lon="6.6"/>\n</trkseg></trk></gpx>\n' > "$tmp/t.gpx"
 
 if part 1; then
 # Usage errors: status 2.
@@ -113,9 +115,7 @@ expect 2 "--gpx-height/--gpx-ahead go with --path" -- render --gpx-height 10 $sm
 expect 2 "--eye-lonlat: procedural has no geographic" -- render --eye-lonlat 6,43,100 --at-lonlat 6.1,43.1,0 -o "$tmp/out.png"
 expect 2 "the eye given twice"        -- render --eye 1,2,3 --eye-lonlat 6,43,100 --at 0,0,0 -o "$tmp/out.png"
 expect 2 "--eye and --at go together" -- render --eye-lonlat 6,43,100 -o "$tmp/out.png"
-printf 'lonlat 6.2 43.2 3000 6.5 43.5 1000 50\n' > "$tmp/ll.path"
 expect 2 "ll.path:1: a lonlat keyframe needs a DEM with geographic" -- render --path "$tmp/ll.path" --no-output $small
-printf '<gpx><trk><trkseg>\n<trkpt lat="43.2" lon="6.3"><ele>1500</ele></trkpt>\n<trkpt lat="43.6" lon="6.6"/>\n</trkseg></trk></gpx>\n' > "$tmp/t.gpx"
 printf '<gpx>\n<trk/>\n</gpx>\n' > "$tmp/none.gpx"
 printf '<gpx>\n\n<trkpt lat="4,3" lon="6.6"/>\n</gpx>\n' > "$tmp/bad.gpx"
 expect 2 "t.gpx has no geographic|procedural has no geographic" -- render --path "$tmp/t.gpx" --no-output $small
@@ -427,7 +427,7 @@ else
     else fail=$((fail + 1)); echo "FAIL: info of an ASCII grid: $(cat "$tmp/stdout")"; fi
     expect 0 "" -- render "$tmp/grid.asc" $small --depth "$tmp/grid.tif"
     if [ -s "$tmp/grid.tif" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: grid.asc not rendered"; fi
-    expect 0 "" -- info --loader gdal "$tmp/ok.png"
+    expect 0 "" -- info --loader gdal "$tmp/c0.png"
     if grep -q "format: GDAL PNG" "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --loader gdal"; fi
     expect 2 "--band 2: .*grid.asc has 1 band" -- render --band 2 "$tmp/grid.asc" $small -o "$tmp/out.png"
     printf 'not a raster\n' > "$tmp/words.txt"
