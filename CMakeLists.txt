@@ -48,7 +48,9 @@ add_library(tbcore STATIC
   ${TB_KERNEL_C})
 target_include_directories(tbcore PUBLIC ${CMAKE_SOURCE_DIR}/host/core ${CMAKE_SOURCE_DIR}/host/data
                            ${CMAKE_SOURCE_DIR}/host/stages ${CMAKE_SOURCE_DIR}/host/app)
-target_link_libraries(tbcore PUBLIC OpenCL::OpenCL TIFF::TIFF PNG::PNG m)
+# Threads: the procedural terrain is generated one band of rows per core.
+find_package(Threads REQUIRED)
+target_link_libraries(tbcore PUBLIC OpenCL::OpenCL TIFF::TIFF PNG::PNG Threads::Threads m)
 
 # GDAL, where installed, reads every raster format the built-in loaders do
 # not (host/data/dem_gdal.c); TERRABOX_GDAL=OFF builds without it even so.

@@ -7,10 +7,13 @@
  * contraction, so every compiler and machine produces the same samples. The
  * terrain at a sample depends only on its (column, row) and the seed, so a
  * larger DEM extends a smaller one. */
+#define _DEFAULT_SOURCE /* sysconf(_SC_NPROCESSORS_ONLN) */
 #include "dem.h"
 
+#include <pthread.h>
 #include <stdio.h>
 #include <string.h>
+#include <unistd.h>
 
 #define ONE ((int64_t)1 << 16) /* 1.0 in Q16 */
 
@@ -181,6 +184,24 @@ static int64_t terrain_height(const terrain *t, int c, int r)
     return shape(mulq(ridged(t->oct, xq, yq), mask)) * MAX_HEIGHT;
 }
 
+/* Rows r0 .. r1 - 1 of the terrain into dem. */
+typedef struct rows_job {
+    const terrain *t;
+    tb_dem *dem;
+    int r0, r1;
+} rows_job;
+
+static void *rows_thread(void *arg)
+{
+    const rows_job *j = arg;
+    int w = j->dem->width;
+    for (int r = j->r0; r < j->r1; r++)
+        for (int c = 0; c < w; c++)
+            /* int64 -> double is exact here and /65536 is exact: one rounding. */
+            j->dem->h[(size_t)r * w + c] = (float)((double)terrain_height(j->t, c, r) / 65536.0);
+    return NULL;
+}
+
 tb_status tb_dem_procedural(int width, int height, uint32_t seed, tb_dem *dem, tb_error *err)
 {
     memset(dem, 0, sizeof *dem);
@@ -192,10 +213,24 @@ tb_status tb_dem_procedural(int width, int height, uint32_t seed, tb_dem *dem, t
     t.warp_salt[0] = hash32(seed ^ 0x2c1b3c6dU);
     t.warp_salt[1] = hash32(seed ^ 0x297a2d39U);
     t.mask_salt = hash32(seed ^ 0x6a09e667U);
-    for (int r = 0; r < height; r++)
-        for (int c = 0; c < width; c++)
-            /* int64 -> double is exact here and /65536 is exact: one rounding. */
-            dem->h[(size_t)r * width + c] = (float)((double)terrain_height(&t, c, r) / 65536.0);
+    /* Rows in bands, one thread a core: every sample depends on its position
+     * alone, so the bands give the one-thread terrain bit for bit (a
+     * thread that cannot start leaves its band to this one). */
+    enum { MAX_THREADS = 16 };
+    long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    int nt = cores < 1 ? 1 : cores > MAX_THREADS ? MAX_THREADS : (int)cores;
+    if (nt > height) nt = height;
+    rows_job job[MAX_THREADS];
+    pthread_t th[MAX_THREADS];
+    int started[MAX_THREADS] = {0};
+    for (int k = 0; k < nt; k++)
+        job[k] = (rows_job){&t, dem, (int)((long long)height * k / nt), (int)((long long)height * (k + 1) / nt)};
+    for (int k = 1; k < nt; k++) started[k] = pthread_create(&th[k], NULL, rows_thread, &job[k]) == 0;
+    rows_thread(&job[0]);
+    for (int k = 1; k < nt; k++) {
+        if (started[k]) pthread_join(th[k], NULL);
+        else rows_thread(&job[k]);
+    }
     dem->sx = dem->sy = 30;
     dem->sz = 1;
     dem->scale_from_file = 0;
