@@ -14,7 +14,6 @@
 
 #include "test.h"
 #include "test_tmpdir.h"
-#include "kcache.h"
 #include "testlib.h"
 
 /* Builds the mipmap of dem as `heights` stores it; 1 when every level equals
@@ -69,28 +68,19 @@ static counts both(const tb_dem *dem, const char *what)
     return c;
 }
 
-/* The entries (NAME-HASH.bin) in dir, at most 8; returns how many, and the
- * number of PoCL's first-build marks (.seen) in *seen. */
-static int entries(const char *dir, char names[8][512], int *seen)
+/* The entries in dir, at most 8; returns how many. */
+static int entries(const char *dir, char names[8][512])
 {
     DIR *d = opendir(dir);
     CHECK(d != NULL);
-    int n = 0, m = 0;
+    int n = 0;
     struct dirent *e;
-    while ((e = readdir(d)) != NULL) {
-        size_t len = strlen(e->d_name);
-        if (len > 4 && !strcmp(e->d_name + len - 4, ".bin")) {
+    while ((e = readdir(d)) != NULL)
+        if (e->d_name[0] != '.') {
             CHECK(n < 8);
             snprintf(names[n++], 512, "%s/%s", dir, e->d_name);
-        } else if (len > 5 && !strcmp(e->d_name + len - 5, ".seen")) {
-            m++;
-        } else if (e->d_name[0] != '.') {
-            fprintf(stderr, "%s: unexpected file %s (a temporary left behind?)\n", dir, e->d_name);
-            exit(1);
         }
-    }
     closedir(d);
-    if (seen) *seen = m;
     return n;
 }
 
@@ -152,31 +142,17 @@ int main(void)
     tl_dem_hills(&dem, 67, 45, 900, 0, 11);
     for (size_t k = 0; k < (size_t)dem.width * dem.height; k++) dem.h[k] = rintf(dem.h[k]);
 
-    tb_cl probe;
-    tl_open_device(&probe);
-    int defer = tb_kcache_defers(&probe);
-    tb_cl_close(&probe);
-    /* Empty: both programs built from source and stored, one entry each;
-     * on PoCL only marked at that first build, and stored at the second. */
+    /* Empty: both programs built from source and stored, one entry each. */
     counts c = both(&dem, "empty cache");
     CHECK_INT_EQ(c.loaded, 0);
-    char names[8][512];
-    int seen = 0;
-    if (defer) {
-        CHECK_INT_EQ(c.stored, 0);
-        CHECK_INT_EQ(entries(dir, names, &seen), 0);
-        CHECK_INT_EQ(seen, 2);
-        c = both(&dem, "built a second time (PoCL)");
-        CHECK_INT_EQ(c.loaded, 0);
-    }
     CHECK_INT_EQ(c.stored, 2);
-    CHECK_INT_EQ(entries(dir, names, &seen), 2);
-    CHECK_INT_EQ(seen, 0);
+    char names[8][512];
+    CHECK_INT_EQ(entries(dir, names), 2);
     /* Filled: both loaded, nothing stored. */
     c = both(&dem, "filled cache");
     CHECK_INT_EQ(c.loaded, 2);
     CHECK_INT_EQ(c.stored, 0);
-    CHECK_INT_EQ(entries(dir, names, NULL), 2);
+    CHECK_INT_EQ(entries(dir, names), 2);
 
     /* Damaged entries, each kind on both: rejected, rebuilt, stored again
      * whole (the next context loads them). */
@@ -184,7 +160,7 @@ int main(void)
                                         "binary's first byte altered", "header's key hash altered", "empty entry",
                                         "entries swapped"};
     for (int kind = 0; kind < 7; kind++) {
-        CHECK_INT_EQ(entries(dir, names, NULL), 2);
+        CHECK_INT_EQ(entries(dir, names), 2);
         for (int i = 0; i < 2; i++) {
             long n = file_size(names[i]);
             switch (kind) {
@@ -215,7 +191,7 @@ int main(void)
     setenv("TERRABOX_KERNEL_CACHE", bad, 1);
     c = both(&dem, "cache directory not writable");
     CHECK_INT_EQ(c.loaded + c.stored, 0);
-    CHECK_INT_EQ(entries(dir, names, NULL), 2);
+    CHECK_INT_EQ(entries(dir, names), 2);
 
     tb_dem_free(&dem);
     tb_test_remove_tree(dir);

@@ -26,11 +26,6 @@ static void device_key(const tb_cl *cl, const char *opts, char *buf, size_t size
              cl->driver_version);
 }
 
-int tb_kcache_defers(const tb_cl *cl)
-{
-    return strstr(cl->platform_name, "Portable Computing Language") != NULL;
-}
-
 int tb_kcache_entry_for(const tb_cl *cl, const char *name, const char *src, const char *opts, tb_kcache_entry *e)
 {
     e->path[0] = '\0';
@@ -52,7 +47,6 @@ int tb_kcache_entry_for(const tb_cl *cl, const char *name, const char *src, cons
      * round, so that one collision does not make the other. */
     uint64_t c = tb_fnv1a64(tb_fnv1a64(0x9e3779b97f4a7c15ull, src, ns), key, nk);
     e->check = c;
-    e->defer = tb_kcache_defers(cl);
     return (size_t)snprintf(e->path, sizeof e->path, "%s/%s-%016llx.bin", dir, name, (unsigned long long)h) <
            sizeof e->path;
 }
@@ -94,14 +88,6 @@ int tb_kcache_store(const tb_kcache_entry *e, cl_program prog)
 {
     int stored = 0;
     if (!e->path[0]) return 0;
-    char seen[PATH_MAX + 8];
-    if ((size_t)snprintf(seen, sizeof seen, "%s.seen", e->path) >= sizeof seen) return 0;
-    /* An entry already there (stale or damaged) was built before. */
-    if (e->defer && access(seen, F_OK) != 0 && access(e->path, F_OK) != 0) {
-        FILE *m = fopen(seen, "wb");
-        if (m) fclose(m);
-        return 0;
-    }
     size_t size = 0;
     if (clGetProgramInfo(prog, CL_PROGRAM_BINARY_SIZES, sizeof size, &size, NULL) != CL_SUCCESS || !size) return 0;
     unsigned char *bin = malloc(size);
@@ -130,7 +116,6 @@ int tb_kcache_store(const tb_kcache_entry *e, cl_program prog)
     ok = fclose(f) == 0 && ok;
     if (ok && rename(tmp, e->path) == 0) stored = 1;
     else unlink(tmp);
-    if (stored && e->defer) unlink(seen);
 done:
     free(bin);
     return stored;

@@ -10,13 +10,6 @@
  * checksum of the binary, and anything that does not match (a torn file, a
  * collision, another driver) is ignored and rebuilt from source.
  *
- * PoCL keeps a cache of its own, and asking it for a binary compiles every
- * kernel of the program (a cold test-methods took 87 s with the binaries
- * stored against 52 s without, 2026-12-17); so on PoCL a program is stored
- * the second time a process builds it, which a first build marks with an
- * empty NAME-HASH.seen beside the entry (or an entry already there, stale or
- * damaged), and a program built once costs nothing more.
- *
  * $TERRABOX_KERNEL_CACHE names the directory (default: the cache directory's
  * kernels/), or `off` to build every program from source. The cache is only
  * a shortcut: failing to read or write it is never an error. */
@@ -30,12 +23,7 @@
 typedef struct tb_kcache_entry {
     char path[PATH_MAX];    /* "" when the cache is off */
     unsigned long long check; /* the key's second hash */
-    int defer;              /* store at the second build only (PoCL) */
 } tb_kcache_entry;
-
-/* Whether cl's implementation has its programs stored at their second build
- * only (PoCL, above). */
-int tb_kcache_defers(const tb_cl *cl);
 
 /* Names the entry of (kernel name, source, options) on cl's device; returns
  * 0 when the cache is off or has no directory. */
@@ -45,9 +33,8 @@ int tb_kcache_entry_for(const tb_cl *cl, const char *name, const char *src, cons
  * NULL when there is none that loads and builds. */
 cl_program tb_kcache_load(tb_cl *cl, const tb_kcache_entry *e, const char *opts);
 
-/* Stores prog's binary at e (atomically: a temporary file renamed), or for
- * a deferred entry seen for the first time only marks it; returns 1 when it
- * stored the binary. */
+/* Stores prog's binary at e (atomically: a temporary file renamed); returns
+ * 1 when it did. */
 int tb_kcache_store(const tb_kcache_entry *e, cl_program prog);
 
 #endif
