@@ -319,17 +319,17 @@ __attribute__((always_inline)) lint tb_map_level_l(global const int *levelmap, i
 /* Where a lane crosses into another block: the exact boundary `crossed` on
  * the axis it crossed (u where step_u), its position (qx, qy) on the other.
  * Lanes of `rebin` that reach another level, or another side of the frame's
- * skipped regions, take the block's level and the cell holding the point;
- * lanes of `force` take them always. Returns the lanes that took them. */
+ * skipped regions, take the block's level and the cell holding the point.
+ * Returns the lanes that took them. */
 __attribute__((always_inline)) lint tb_enter_block_l(global const int *levelmap, int map_w, int map_h, int ltau,
                                                    int cw0, int ch0, lint step_u, lint crossed, lfloat qx,
-                                                   lfloat qy, lfloat dx, lfloat dy, lint rebin, lint force, lint *m,
+                                                   lfloat qy, lfloat dx, lfloat dy, lint rebin, lint *m,
                                                    lint *skip, lint *a, lint *c)
 {
     lfloat bx = select(qx, lto_float(crossed), step_u);
     lfloat by = select(lto_float(crossed), qy, step_u);
     lint skip_n, mn = tb_map_level_l(levelmap, map_w, map_h, ltau, bx, by, dx, dy, &skip_n);
-    lint take = force || (rebin && (mn != *m || skip_n != *skip));
+    lint take = rebin && (mn != *m || skip_n != *skip);
     *m = select(*m, mn, take);
     *skip = select(*skip, skip_n, take);
     *a = select(*a, tb_start_cell_l(bx, dx, *m, TB_NA(*m)), take);
@@ -510,7 +510,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
                 lint rebinb = go && (crossedb & ((1 << ltau) - 1)) == 0;
                 if (any(rebinb))
                     tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, stepb, crossedb, qx, qy, dx, dy, rebinb,
-                                     (lint)(0), &m, &skip, &a, &c);
+                                     &m, &skip, &a, &c);
                 t_in = select(t_in, tbe, go);
                 walking = select(walking, go, over);
                 fresh = go;
@@ -593,7 +593,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
 #endif
         if (any(rebin)) {
             lint relevel = tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, step_u, crossed, ox + t_out * dx,
-                                            oy + t_out * dy, dx, dy, rebin, (lint)(0), &m, &skip, &a, &c);
+                                            oy + t_out * dy, dx, dy, rebin, &m, &skip, &a, &c);
 #ifdef TB_FLYOVER
             fresh = fresh || relevel;
 #endif
