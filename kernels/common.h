@@ -130,6 +130,29 @@ constant int tb_lane_ids[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14
 TB_LANE_RAYS(8)
 TB_LANE_RAYS(16)
 
+/* any() and all() of a lane mask (a lane is set where its sign bit is, as for
+ * any() and all()), narrowed to one byte a lane and tested at once. PoCL 3.1's
+ * own any() and all() test the lanes pair by pair with a branch each (about
+ * 40 instructions for 16 lanes against 2), and a walk asks several times a step. */
+__attribute__((always_inline)) int tb_any8(int8 m)
+{
+    return as_ulong(convert_char8(m < 0)) != 0;
+}
+__attribute__((always_inline)) int tb_any16(int16 m)
+{
+    ulong2 b = as_ulong2(convert_char16(m < 0));
+    return (b.x | b.y) != 0;
+}
+__attribute__((always_inline)) int tb_all8(int8 m)
+{
+    return as_ulong(convert_char8(m < 0)) == ~0UL;
+}
+__attribute__((always_inline)) int tb_all16(int16 m)
+{
+    ulong2 b = as_ulong2(convert_char16(m < 0));
+    return (b.x & b.y) == ~0UL;
+}
+
 /* p[i] for every lane of an index vector, as a TYPEn vector. Built from
  * components, which LLVM turns into a gather instruction where the target
  * has one; through a private array it went by the stack, 1.5x slower. */

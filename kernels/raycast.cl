@@ -254,6 +254,21 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const tb_zs 
 #define lpixel_rays TB_CAT(tb_pixel_rays, TB_LANES)
 #define linv_dir TB_CAT(tb_inv_dir, TB_LANES)
 #define lray_box TB_CAT(tb_ray_box, TB_LANES)
+#define lany TB_CAT(tb_any, TB_LANES)
+#define lall TB_CAT(tb_all, TB_LANES)
+
+/* min and max of lane values by one compare and select. fmin's NaN rule costs
+ * PoCL four instructions a vector; where these are used no value a walking
+ * lane keeps is NaN (void corners are masked as holes, a zero direction gives
+ * inf), so the result is fmin's and fmax's. */
+__attribute__((always_inline)) lfloat lmin(lfloat a, lfloat b)
+{
+    return select(b, a, a < b);
+}
+__attribute__((always_inline)) lfloat lmax(lfloat a, lfloat b)
+{
+    return select(b, a, a > b);
+}
 
 /* Sample (u, v) of each lane; a lane outside `live` reads sample 0. */
 __attribute__((always_inline)) lfloat tb_gather_z(global const tb_zs *z, float zq, int W, lint u, lint v, lint live)
@@ -262,6 +277,34 @@ __attribute__((always_inline)) lfloat tb_gather_z(global const tb_zs *z, float z
                                TB_CAT(convert_long, TB_LANES)(select((lint)(0), u, live));
     return TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, z, i), zq);
 }
+
+#if defined(TB_Z16) && !defined(TB_PAGED)
+/* Samples (u, v) and (u + 1, v) of each lane, both from one 32-bit load a
+ * lane: a level-0 cell's four corners in two gathers instead of four (the
+ * gathers are most of a step's instructions, PoCL builds them lane by lane). */
+__attribute__((always_inline)) void tb_gather_pair(global const short *z, float zq, int W, lint u, lint v, lint live,
+                                                   lfloat *h0, lfloat *h1)
+{
+    TB_CAT(long, TB_LANES) i = TB_CAT(convert_long, TB_LANES)(select((lint)(0), v, live)) * W +
+                               TB_CAT(convert_long, TB_LANES)(select((lint)(0), u, live));
+#define TB_P(k) as_int(vload2(0, z + i.s##k))
+#if TB_LANES == 16
+    lint w = (lint)(TB_P(0), TB_P(1), TB_P(2), TB_P(3), TB_P(4), TB_P(5), TB_P(6), TB_P(7), TB_P(8), TB_P(9), TB_P(a),
+                    TB_P(b), TB_P(c), TB_P(d), TB_P(e), TB_P(f));
+#else
+    lint w = (lint)(TB_P(0), TB_P(1), TB_P(2), TB_P(3), TB_P(4), TB_P(5), TB_P(6), TB_P(7));
+#endif
+#undef TB_P
+#ifdef __ENDIAN_LITTLE__
+    lint q0 = (w << 16) >> 16, q1 = w >> 16; /* the sample at the lower address is the low half */
+#else
+    lint q0 = w >> 16, q1 = (w << 16) >> 16;
+#endif
+    /* TB_ZDECN of the sign-extended samples: the same floats */
+    *h0 = select(lto_float(q0) * zq, (lfloat)(NAN), q0 == TB_Z_NODATA);
+    *h1 = select(lto_float(q1) * zq, (lfloat)(NAN), q1 == TB_Z_NODATA);
+}
+#endif
 
 #ifdef TB_PAGED
 /* The four corners of level-m cell (a, c) from a tile pool (host/stages/
@@ -292,7 +335,11 @@ __attribute__((always_inline)) lint tb_start_cell_l(lfloat x, lfloat dir, lint m
 {
     lfloat cs = lto_float((lint)(1) << m);
     /* x / cs as x * 2^-m: the same real number, so the same rounding */
-    lint c = lto_int(floor(x * TB_CAT(as_float, TB_LANES)((127 - m) << 23)));
+    lfloat y = x * TB_CAT(as_float, TB_LANES)((127 - m) << 23);
+    /* floor(y) by truncation and a correction below zero: floor's own range
+     * checks cost PoCL 13 instructions, and |y| < 2^31 here */
+    lint c = lto_int(y);
+    c = select(c, c - 1, lto_float(c) > y);
     c = select(c, c - 1, dir < 0.0f && lto_float(c) * cs == x);
     return clamp(c, (lint)(0), n - 1);
 }
@@ -377,7 +424,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     int nlive = min(w - px0, TB_LANES);
     size_t npix = (size_t)w * h;
 #if TB_METHOD == TB_BOXES
-    if (nlive == TB_LANES && all(lload(0, entry_box + pix0) < 0)) {
+    if (nlive == TB_LANES && lall(lload(0, entry_box + pix0) < 0)) {
         /* No box under any lane (sky, or beside the terrain): misses, with
          * no ray to set up. surf is unspecified on a miss. */
         if (want_surf) lstore((lfloat)(INFINITY), 0, surf + pix0);
@@ -444,7 +491,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
      * the leaf may be flown over: the ray entered the leaf below its max. */
     lint fresh = walking && m < ltau;
 #endif
-    for (int it = 0; it < max_steps && any(walking); it++) {
+    for (int it = 0; it < max_steps && lany(walking); it++) {
         nsteps -= walking; /* a true mask is -1 */
         lint wk = walking; /* the lanes that step a cell in this iteration */
 #ifdef TB_FLYOVER
@@ -462,9 +509,9 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
         lint lb = TB_FLY_LEVEL(m);
         lint fly = fresh && walking && !skip && lb < nlev;
         fresh = (lint)(0);
-        if (any(fly)) {
+        if (lany(fly)) {
             lint lvo, lvw; /* the node level's (offset, cells per row) */
-            if (all(!fly || lb == ltau)) { /* blocks finer than their leaves: one level */
+            if (lall(!fly || lb == ltau)) { /* blocks finer than their leaves: one level */
                 uint4 lv = levels[ltau];
                 lvo = (lint)((int)lv.x);
                 lvw = (lint)((int)lv.y);
@@ -479,11 +526,11 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
             lint bv = select(by << lb, min((by + 1) << lb, (lint)(ch0)), dy > 0.0f);
             lfloat tbx = select((lto_float(bu) - ox) * iu, (lfloat)(INFINITY), dx == 0.0f);
             lfloat tby = select((lto_float(bv) - oy) * iv, (lfloat)(INFINITY), dy == 0.0f);
-            lfloat tbe = fmax(fmin(fmin(tbx, tby), t_end), t_in);
+            lfloat tbe = lmax(lmin(lmin(tbx, tby), t_end), t_in);
             lfloat zi = oz + t_in * dz, ze = oz + tbe * dz;
             lfloat tolb = 4.0f * FLT_EPSILON * (fabs(oz) + fabs(t_in * dz) + fabs(M));
-            lint over = fly && fmin(zi, ze) - M > tolb && !(have_prev && f_prev < 0.0f);
-            if (any(over)) {
+            lint over = fly && lmin(zi, ze) - M > tolb && !(have_prev && f_prev < 0.0f);
+            if (lany(over)) {
                 f_prev = select(f_prev, ze - M, over);
                 have_prev = select(have_prev, (lint)(1), over);
                 lint stepb = tbx <= tby;
@@ -508,7 +555,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
                 a = select(a, select(wo, cb, stepb), go);
                 c = select(c, select(cb, wo, stepb), go);
                 lint rebinb = go && (crossedb & ((1 << ltau) - 1)) == 0;
-                if (any(rebinb))
+                if (lany(rebinb))
                     tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, stepb, crossedb, qx, qy, dx, dy, rebinb,
                                      &m, &skip, &a, &c);
                 t_in = select(t_in, tbe, go);
@@ -524,7 +571,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
         lint v0 = c << m, v1 = min((c + 1) << m, (lint)(ch0));
         lfloat tu = select((lto_float(select(u0, u1, dx > 0.0f)) - ox) * iu, (lfloat)(INFINITY), dx == 0.0f);
         lfloat tv = select((lto_float(select(v0, v1, dy > 0.0f)) - oy) * iv, (lfloat)(INFINITY), dy == 0.0f);
-        lfloat t_out = fmax(fmin(fmin(tu, tv), t_end), t_in);
+        lfloat t_out = lmax(lmin(lmin(tu, tv), t_end), t_in);
         lint last = t_out >= t_end;
         lint step_u = tu <= tv;
         lint crossed = select(select(v0, v1, dy > 0.0f), select(u0, u1, dx > 0.0f), step_u);
@@ -533,23 +580,33 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
 #ifdef TB_PAGED
         lfloat h00, h10, h01, h11;
         tb_gather_cell(z, zq, page, plev, m, a, c, wk, &h00, &h10, &h01, &h11);
+#elif defined(TB_Z16)
+        /* u1 is u0 + 1 at level 0: the pairs hold all four corners there */
+        lfloat h00, h10, h01, h11;
+        tb_gather_pair(z, zq, W, u0, v0, wk, &h00, &h10);
+        tb_gather_pair(z, zq, W, u0, v1, wk, &h01, &h11);
+        lint coarse = wk && m > 0;
+        if (lany(coarse)) {
+            h10 = select(h10, tb_gather_z(z, zq, W, u1, v0, coarse), coarse);
+            h11 = select(h11, tb_gather_z(z, zq, W, u1, v1, coarse), coarse);
+        }
 #else
         lfloat h00 = tb_gather_z(z, zq, W, u0, v0, wk), h10 = tb_gather_z(z, zq, W, u1, v0, wk);
         lfloat h01 = tb_gather_z(z, zq, W, u0, v1, wk), h11 = tb_gather_z(z, zq, W, u1, v1, wk);
 #endif
         lint hole = skip || isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11);
         have_prev = select(have_prev, (lint)(0), wk && hole);
-        lfloat hmax = fmax(fmax(h00, h10), fmax(h01, h11)), hmin = fmin(fmin(h00, h10), fmin(h01, h11));
+        lfloat hmax = lmax(lmax(h00, h10), lmax(h01, h11)), hmin = lmin(lmin(h00, h10), lmin(h01, h11));
         lfloat z_in = oz + t_in * dz, z_out = oz + t_out * dz;
-        lfloat tol = 4.0f * FLT_EPSILON * (fabs(oz) + fabs(t_in * dz) + fmax(fabs(hmax), fabs(hmin)));
-        lint clear = (fmin(z_in, z_out) - hmax > tol && !(have_prev && f_prev < 0.0f)) ||
-                     (hmin - fmax(z_in, z_out) > tol && !(have_prev && f_prev >= 0.0f));
+        lfloat tol = 4.0f * FLT_EPSILON * (fabs(oz) + fabs(t_in * dz) + lmax(fabs(hmax), fabs(hmin)));
+        lint clear = (lmin(z_in, z_out) - hmax > tol && !(have_prev && f_prev < 0.0f)) ||
+                     (hmin - lmax(z_in, z_out) > tol && !(have_prev && f_prev >= 0.0f));
         lint culled = wk && !hole && clear;
         f_prev = select(f_prev, z_out - select(hmin, hmax, z_out > hmax), culled);
         have_prev = select(have_prev, (lint)(1), culled);
         lint test = wk && !hole && !clear;
         lint hit = (lint)(0);
-        if (any(test)) { /* most steps are culled: the patch is the rare path */
+        if (lany(test)) { /* most steps are culled: the patch is the rare path */
             lfloat wu = lto_float(u1 - u0), wv = lto_float(v1 - v0);
             lfloat qx = ox + t_in * dx, qy = oy + t_in * dy, qz = oz + t_in * dz;
             lfloat s0 = (qx - lto_float(u0)) / wu, q0 = (qy - lto_float(v0)) / wv;
@@ -591,7 +648,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
         /* Into another leaf: its box's boundary, or another level. */
         fresh = fresh || (rebin && (crossed & ((((lint)(1)) << TB_FLY_LEVEL(m)) - 1)) == 0);
 #endif
-        if (any(rebin)) {
+        if (lany(rebin)) {
             lint relevel = tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, step_u, crossed, ox + t_out * dx,
                                             oy + t_out * dy, dx, dy, rebin, &m, &skip, &a, &c);
 #ifdef TB_FLYOVER
