@@ -270,23 +270,29 @@ __attribute__((always_inline)) lfloat lmax(lfloat a, lfloat b)
     return select(b, a, a > b);
 }
 
+/* The index of sample (u, v) of each lane in a W-wide grid; 0 for a lane
+ * outside `live`, whose cell may lie off the grid. */
+__attribute__((always_inline)) TB_CAT(long, TB_LANES) tb_index_l(int W, lint u, lint v, lint live)
+{
+    return TB_CAT(convert_long, TB_LANES)(select((lint)(0), v, live)) * W +
+           TB_CAT(convert_long, TB_LANES)(select((lint)(0), u, live));
+}
+
 /* Sample (u, v) of each lane; a lane outside `live` reads sample 0. */
 __attribute__((always_inline)) lfloat tb_gather_z(global const tb_zs *z, float zq, int W, lint u, lint v, lint live)
 {
-    TB_CAT(long, TB_LANES) i = TB_CAT(convert_long, TB_LANES)(select((lint)(0), v, live)) * W +
-                               TB_CAT(convert_long, TB_LANES)(select((lint)(0), u, live));
+    TB_CAT(long, TB_LANES) i = tb_index_l(W, u, v, live);
     return TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, z, i), zq);
 }
 
-#if defined(TB_Z16) && !defined(TB_PAGED)
-/* Samples (u, v) and (u + 1, v) of each lane, both from one 32-bit load a
- * lane: a level-0 cell's four corners in two gathers instead of four (the
- * gathers are most of a step's instructions, PoCL builds them lane by lane). */
-__attribute__((always_inline)) void tb_gather_pair(global const short *z, float zq, int W, lint u, lint v, lint live,
-                                                   lfloat *h0, lfloat *h1)
+#ifdef TB_Z16
+/* Samples i and i + 1 of each lane, both from one 32-bit load a lane: a
+ * cell's four corners in two gathers instead of four where its corners are
+ * neighbours in a row (level 0 in one buffer, every level in a tile pool). The
+ * gathers are most of a step's instructions: PoCL builds them lane by lane. */
+__attribute__((always_inline)) void tb_gather_pairs(global const short *z, float zq, TB_CAT(long, TB_LANES) i,
+                                                    lfloat *h0, lfloat *h1)
 {
-    TB_CAT(long, TB_LANES) i = TB_CAT(convert_long, TB_LANES)(select((lint)(0), v, live)) * W +
-                               TB_CAT(convert_long, TB_LANES)(select((lint)(0), u, live));
 #define TB_P(k) as_int(vload2(0, z + i.s##k))
 #if TB_LANES == 16
     lint w = (lint)(TB_P(0), TB_P(1), TB_P(2), TB_P(3), TB_P(4), TB_P(5), TB_P(6), TB_P(7), TB_P(8), TB_P(9), TB_P(a),
@@ -323,10 +329,15 @@ __attribute__((always_inline)) void tb_gather_cell(global const tb_zs *pool, flo
     lint tm = (1 << TB_TILE_LOG) - 1;
     TB_CAT(long, TB_LANES) i = TB_CAT(convert_long, TB_LANES)(slot) * (TB_TP * TB_TP) +
                                TB_CAT(convert_long, TB_LANES)((c & tm) * TB_TP + (a & tm));
+#ifdef TB_Z16
+    tb_gather_pairs(pool, zq, i, h00, h10);
+    tb_gather_pairs(pool, zq, i + TB_TP, h01, h11);
+#else
     *h00 = TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, pool, i), zq);
     *h10 = TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, pool, i + 1), zq);
     *h01 = TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, pool, i + TB_TP), zq);
     *h11 = TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, pool, i + TB_TP + 1), zq);
+#endif
 }
 #endif
 
@@ -583,8 +594,8 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
 #elif defined(TB_Z16)
         /* u1 is u0 + 1 at level 0: the pairs hold all four corners there */
         lfloat h00, h10, h01, h11;
-        tb_gather_pair(z, zq, W, u0, v0, wk, &h00, &h10);
-        tb_gather_pair(z, zq, W, u0, v1, wk, &h01, &h11);
+        tb_gather_pairs(z, zq, tb_index_l(W, u0, v0, wk), &h00, &h10);
+        tb_gather_pairs(z, zq, tb_index_l(W, u0, v1, wk), &h01, &h11);
         lint coarse = wk && m > 0;
         if (lany(coarse)) {
             h10 = select(h10, tb_gather_z(z, zq, W, u1, v0, coarse), coarse);
