@@ -90,12 +90,23 @@ constant int tb_lane_ids[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14
         return 1.0f / select(d, copysign((float##N)(1e-30f), d), d == (float##N)(0.0f));       \
     }                                                                                          \
                                                                                                \
+    /* min and max by one compare and select: fmin's NaN rule costs PoCL four                \
+     * instructions a vector, and no value here is NaN (tb_inv_dir is finite). */              \
+    __attribute__((always_inline)) float##N tb_min##N(float##N a, float##N b)                  \
+    {                                                                                          \
+        return select(b, a, a < b);                                                            \
+    }                                                                                          \
+    __attribute__((always_inline)) float##N tb_max##N(float##N a, float##N b)                  \
+    {                                                                                          \
+        return select(b, a, a > b);                                                            \
+    }                                                                                          \
+                                                                                               \
     void tb_slab##N(float##N o, float##N inv, float lo, float hi, float##N *a, float##N *b)    \
     {                                                                                          \
         float##N t0 = (lo - o) * inv, t1 = (hi - o) * inv;                                     \
         int##N along = fabs(inv) >= (float##N)(1e30f) && o >= lo && o <= hi;                  \
-        *a = select(fmin(t0, t1), (float##N)(-INFINITY), along);                               \
-        *b = select(fmax(t0, t1), (float##N)(INFINITY), along);                                \
+        *a = select(tb_min##N(t0, t1), (float##N)(-INFINITY), along);                          \
+        *b = select(tb_max##N(t0, t1), (float##N)(INFINITY), along);                           \
     }                                                                                          \
                                                                                                \
     /* tb_ray_box for N rays against one box: the entry in *tn, the exit in                    \
@@ -107,8 +118,8 @@ constant int tb_lane_ids[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14
         tb_slab##N(r.ox, ix, lo.x, hi.x, &ax, &bx);                                            \
         tb_slab##N(r.oy, iy, lo.y, hi.y, &ay, &by);                                            \
         tb_slab##N(r.oz, iz, lo.z, hi.z, &az, &bz);                                            \
-        *tn = fmax(fmax(ax, ay), fmax(az, 0.0f));                                              \
-        *tf = fmin(fmin(bx, by), bz);                                                          \
+        *tn = tb_max##N(tb_max##N(ax, ay), tb_max##N(az, (float##N)(0.0f)));                   \
+        *tf = tb_min##N(tb_min##N(bx, by), bz);                                                \
         return *tn <= *tf;                                                                     \
     }                                                                                          \
                                                                                                \

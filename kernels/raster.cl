@@ -155,7 +155,7 @@ kernel void raster_resolve(global const float8 *boxes, constant tb_frame *frame,
     /* The stop is tested every 8 entries: a test per entry slowed the short
      * lists of the high view (about 2 entries a tile) by a few ms. */
     for (uint c = begin; c < end; c += 8) {
-        if (c > begin && all(best_t + r.t0 < tile_near[c])) break;
+        if (c > begin && tb_all16(best_t + r.t0 < tile_near[c])) break;
         for (uint e = c; e < min(c + 8, end); e++) {
             int b = (int)tile_list[e];
             float8 bx = boxes[b];
