@@ -28,20 +28,24 @@ void tb_node_box(int k, int i, int j, int cw0, int ch0, float zmin, float zmax,
 }
 
 /* 1 when all eight corners lie strictly outside one of the four side planes
- * of the view frustum (planes through the eye and the image edges). */
+ * of the view frustum (planes through the eye and the image edges). Per
+ * plane only the corner farthest along its normal is tested: its dot product
+ * is the largest of the eight, and stays so after rounding (each term and
+ * each sum rounds monotonically), so the answer is the eight corners' one.
+ * Testing all eight made this most of an exact frame's split. */
+__attribute__((always_inline)) int tb_outside_plane(float3 lo, float3 hi, float3 eye, float3 n)
+{
+    float3 P = (float3)(n.x > 0.0f ? hi.x : lo.x, n.y > 0.0f ? hi.y : lo.y, n.z > 0.0f ? hi.z : lo.z);
+    return !(dot(P - eye, n) >= 0.0f);
+}
+
 int tb_outside_frustum(float3 lo, float3 hi, float16 cam, float16 proj)
 {
-    float3 n[4] = {proj.s3 * proj.s012 + proj.s456, proj.s3 * proj.s012 - proj.s456,
-                   proj.s7 * proj.s012 + proj.s89a, proj.s7 * proj.s012 - proj.s89a};
-    for (int p = 0; p < 4; p++) {
-        int inside = 0;
-        for (int c = 0; c < 8; c++) {
-            float3 P = (float3)((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
-            inside |= dot(P - cam.s012, n[p]) >= 0.0f;
-        }
-        if (!inside) return 1;
-    }
-    return 0;
+    float3 e = cam.s012;
+    return tb_outside_plane(lo, hi, e, proj.s3 * proj.s012 + proj.s456) ||
+           tb_outside_plane(lo, hi, e, proj.s3 * proj.s012 - proj.s456) ||
+           tb_outside_plane(lo, hi, e, proj.s7 * proj.s012 + proj.s89a) ||
+           tb_outside_plane(lo, hi, e, proj.s7 * proj.s012 - proj.s89a);
 }
 
 /* Area in pixels of the projected bottom face; infinite when a corner is at
