@@ -14,32 +14,30 @@
 int tb_box_tiles(float8 box, constant tb_frame *frame, int w, int h, int tiles_x, int tiles_y, int4 *rect)
 {
     float16 cam = frame->cam, proj = frame->proj;
-    float xmin = INFINITY, xmax = -INFINITY, ymin = INFINITY, ymax = -INFINITY;
-    int near = 0, ahead = 0;
-    for (int c = 0; c < 8; c++) {
-        float3 P = (float3)((c & 1) ? box.s4 : box.s0, (c & 2) ? box.s5 : box.s1,
-                            (c & 4) ? box.s6 : box.s2);
-        float3 D = P - cam.s012;
-        float depth = dot(D, proj.s012);
-        float len = length((float3)(D.x * proj.sb, D.y * proj.sf, D.z));
-        ahead |= depth > 0.0f;
-        if (depth <= 1e-6f * len) {
-            near = 1;
-            continue;
-        }
-        float xn = dot(D, proj.s456) / (depth * proj.s3);
-        float yn = dot(D, proj.s89a) / (depth * proj.s7);
-        float px = (xn + 1.0f) * 0.5f * (float)w, py = (1.0f - yn) * 0.5f * (float)h;
-        xmin = fmin(xmin, px); xmax = fmax(xmax, px);
-        ymin = fmin(ymin, py); ymax = fmax(ymax, py);
-    }
+    /* The eight corners as the lanes of float8 vectors (corner c takes hi on
+     * x, y, z where bits 0, 1, 2 of c are set): one vector division instead
+     * of eight scalar ones for each projected coordinate. */
+    int8 c = vload8(0, tb_lane_ids);
+    float8 Dx = select((float8)(box.s0), (float8)(box.s4), (c & 1) != 0) - cam.s0;
+    float8 Dy = select((float8)(box.s1), (float8)(box.s5), (c & 2) != 0) - cam.s1;
+    float8 Dz = select((float8)(box.s2), (float8)(box.s6), (c & 4) != 0) - cam.s2;
+    float8 depth = Dx * proj.s0 + Dy * proj.s1 + Dz * proj.s2;
+    float8 lx = Dx * proj.sb, ly = Dy * proj.sf;
+    float8 len = sqrt(lx * lx + ly * ly + Dz * Dz);
     /* Pixel rays all have a positive forward component: a box wholly behind
      * the eye plane is never entered. */
-    if (!ahead) return 0;
-    if (near) {
+    if (!tb_any8(depth > 0.0f)) return 0;
+    /* A corner at or behind the eye plane: the box may cover any pixel. */
+    if (tb_any8(depth <= 1e-6f * len)) {
         *rect = (int4)(0, 0, tiles_x - 1, tiles_y - 1);
         return 1;
     }
+    float8 xn = (Dx * proj.s4 + Dy * proj.s5 + Dz * proj.s6) / (depth * proj.s3);
+    float8 yn = (Dx * proj.s8 + Dy * proj.s9 + Dz * proj.sa) / (depth * proj.s7);
+    float8 px = (xn + 1.0f) * 0.5f * (float)w, py = (1.0f - yn) * 0.5f * (float)h;
+    float4 x4 = fmin(px.lo, px.hi), X4 = fmax(px.lo, px.hi), y4 = fmin(py.lo, py.hi), Y4 = fmax(py.lo, py.hi);
+    float2 x2 = fmin(x4.lo, x4.hi), X2 = fmax(X4.lo, X4.hi), y2 = fmin(y4.lo, y4.hi), Y2 = fmax(Y4.lo, Y4.hi);
+    float xmin = fmin(x2.x, x2.y), xmax = fmax(X2.x, X2.y), ymin = fmin(y2.x, y2.y), ymax = fmax(Y2.x, Y2.y);
     if (xmax < -1.0f || ymax < -1.0f || xmin > (float)w + 1.0f || ymin > (float)h + 1.0f) return 0;
     int x0 = clamp((int)floor(xmin - 1.0f), 0, w - 1), x1 = clamp((int)floor(xmax + 1.0f), 0, w - 1);
     int y0 = clamp((int)floor(ymin - 1.0f), 0, h - 1), y1 = clamp((int)floor(ymax + 1.0f), 0, h - 1);
