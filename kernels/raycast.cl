@@ -427,7 +427,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
                           global const int *levelmap, int map_w, int ltau,
                           global const tb_zs *mip, global const uint4 *levels, int nlev, float march_step,
                           float zmin, float zmax, global float *surf, global float *depth, global uint *steps,
-                          int want_surf)
+                          int want_surf, int one_level)
 {
     int px0 = TB_LANES * (int)get_global_id(0), py = get_global_id(1);
     if (px0 >= w || py >= h) return;
@@ -482,6 +482,13 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     lfloat sx0 = ox + t_start * dx, sy0 = oy + t_start * dy;
 #if TB_METHOD == TB_BOXES
     lint skip, m = tb_map_level_l(levelmap, map_w, map_h, ltau, sx0, sy0, dx, dy, &skip);
+    /* In one level (one_level) no lane starts in a skipped block either: the
+     * entry point, on its box's face, can round into a neighbour the frustum
+     * test dropped, which a walk that never re-levels would never leave. */
+    if (one_level) {
+        m = (lint)(0);
+        skip = (lint)(0);
+    }
 #else
     lint skip = (lint)(0), m = (lint)(0);
 #endif
@@ -566,7 +573,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
                 a = select(a, select(wo, cb, stepb), go);
                 c = select(c, select(cb, wo, stepb), go);
                 lint rebinb = go && (crossedb & ((1 << ltau) - 1)) == 0;
-                if (lany(rebinb))
+                if (!one_level && lany(rebinb))
                     tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, stepb, crossedb, qx, qy, dx, dy, rebinb,
                                      &m, &skip, &a, &c);
                 t_in = select(t_in, tbe, go);
@@ -659,7 +666,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
         /* Into another leaf: its box's boundary, or another level. */
         fresh = fresh || (rebin && (crossed & ((((lint)(1)) << TB_FLY_LEVEL(m)) - 1)) == 0);
 #endif
-        if (lany(rebin)) {
+        if (!one_level && lany(rebin)) { /* one_level: raycast.h */
             lint relevel = tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, step_u, crossed, ox + t_out * dx,
                                             oy + t_out * dy, dx, dy, rebin, &m, &skip, &a, &c);
 #ifdef TB_FLYOVER
@@ -772,7 +779,7 @@ kernel void raycast(global const tb_zs *z, float zq, global const int *page, glo
                     global const int *levelmap, int map_w, int ltau,
                     global const tb_zs *mip, global const uint4 *levels, int nlev, float march_step,
                     float zmin, float zmax, global float *surf, global float *depth, global uint *steps,
-                    int want_surf)
+                    int want_surf, int one_level)
 {
     int px = get_global_id(0), py = get_global_id(1);
     if (px >= w || py >= h) return;

@@ -77,14 +77,15 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     if (t->zmin != t->zmin) W = H = 0;
     cl_mem heights = paged ? a.pool : t->z;
     int want_surf = !a.no_surf;
-    s = tb_cl_args(k, STAGE, err, 24, sizeof(cl_mem), &heights, sizeof(float), &t->zq, sizeof(cl_mem), &a.page,
+    s = tb_cl_args(k, STAGE, err, 25, sizeof(cl_mem), &heights, sizeof(float), &t->zq, sizeof(cl_mem), &a.page,
                    sizeof(cl_mem), &a.plev, sizeof(int), &W, sizeof(int), &H,
                    sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem), &a.entry_box,
                    sizeof(cl_mem), &a.entry_t, sizeof(cl_mem), &a.levelmap, sizeof(int), &a.map_w,
                    sizeof(int), &a.ltau, sizeof(cl_mem), &a.mip, sizeof(cl_mem), &a.levels, sizeof(int), &a.nlevels,
                    sizeof(float), &a.march_step, sizeof(float), &zmin, sizeof(float), &zmax,
                    sizeof(cl_mem), &rc->surf,
-                   sizeof(cl_mem), &rc->depth, sizeof(cl_mem), &rc->steps, sizeof(int), &want_surf);
+                   sizeof(cl_mem), &rc->depth, sizeof(cl_mem), &rc->steps, sizeof(int), &want_surf,
+                   sizeof(int), &a.one_level);
     int lanes = tb_walk_lanes(walk) ? TB_RAYCAST_LANES : 1;
     size_t g[2] = {(size_t)(w + lanes - 1) / lanes, (size_t)h};
     size_t want[2] = {1, 16};

@@ -46,6 +46,12 @@ typedef struct tb_raycast_inputs {
     cl_mem pool, page, plev;
     int no_surf; /* nothing reads surf this frame (no shade, shadow or AO stage): not written */
     int no_flyover; /* A walks every cell, never flying over a box (the same image; for comparisons) */
+    /* A: the frame's level map holds level 0 wherever a leaf is (an exact
+     * frame, --no-lod), so a lane crossing into another block keeps its level
+     * and the walk skips the level map there. Its other entries, -1, mark
+     * blocks outside the view frustum, which no pixel ray enters, or all
+     * void, whose cells are holes anyway. */
+    int one_level;
 } tb_raycast_inputs;
 
 /* Casts every pixel with the given walk; frame: the view (tb_renderer_view).
