@@ -387,6 +387,43 @@ static void check_corners(tb_cl *cl, const tb_dem *dem)
     tl_scene_close(&sc);
 }
 
+/* An exact frame's lanes never consult the level map (one_level,
+ * host/stages/raycast.h), so none may start in a block the split dropped: on
+ * the high view of bench/views.txt, 6 rays of the bottom row enter their
+ * first box at a point that rounds into such a neighbour, and a lane that
+ * started skipped there walked holes to the end and missed. The row's hits
+ * and misses must be the reference's. */
+static void check_exact_start(tb_cl *cl, const tb_dem *dem)
+{
+    tl_scene sc;
+    tl_scene_open(&sc, cl, dem, 73.4, 92.6, 1, "sierra_4096, the high view exact");
+    enum { W = 1600, H = 900 };
+    static float depth[W * H];
+    tb_camera cam = {{150000, -120000, 160000}, {150000, 190000, 1500}, {0, 0, 1}, 50, W, H};
+    tb_render_params p = {.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4, .no_lod = 1, .sun = {0, 0, 1}};
+    tb_frame_stats st;
+    tb_error err = {0};
+    if (tb_renderer_frame(&sc.r, &cam, &p, &st, &err) || tb_renderer_read(&sc.r, NULL, depth, NULL, &err)) {
+        fprintf(stderr, "exact start: %s\n", err.msg);
+        exit(1);
+    }
+    ref_camera rc = tl_to_ref_camera(&cam);
+    long hits = 0, wrong = 0;
+    for (int px = 0; px < W; px++) {
+        double o[3], d[3];
+        ref_pixel_ray(&rc, 73.4, 92.6, px, H - 1, o, d);
+        int ref_hit = isfinite(ref_cast(&sc.rt, &sc.rm, o, d, 0, 0.0, NULL));
+        hits += ref_hit;
+        wrong += ref_hit != (isfinite(depth[(size_t)(H - 1) * W + px]) != 0);
+    }
+    /* (the row's far corners pass beside the DEM: 13 of its rays miss) */
+    int ok = hits > W / 2 && wrong == 0;
+    printf("exact frame, high view, bottom row: %ld of %d rays hit in the reference, %ld differ on the device%s\n",
+           hits, W, wrong, ok ? "" : "  FAIL");
+    g_failed += !ok;
+    tl_scene_close(&sc);
+}
+
 int main(void)
 {
     tb_cl cl;
@@ -413,7 +450,10 @@ int main(void)
         if (!tl_dem_shared(&dem, real[i].rel)) continue;
         double sx = real[i].sx ? real[i].sx : dem.sx, sy = real[i].sy ? real[i].sy : dem.sy;
         check_scene(&cl, &dem, sx, sy, real[i].sz, real[i].rel);
-        if (strstr(real[i].rel, "sierra")) check_corners(&cl, &dem);
+        if (strstr(real[i].rel, "sierra")) {
+            check_corners(&cl, &dem);
+            check_exact_start(&cl, &dem);
+        }
         tb_dem_free(&dem);
     }
     tb_cl_close(&cl);
