@@ -256,19 +256,11 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const tb_zs 
 #define lray_box TB_CAT(tb_ray_box, TB_LANES)
 #define lany TB_CAT(tb_any, TB_LANES)
 #define lall TB_CAT(tb_all, TB_LANES)
-
-/* min and max of lane values by one compare and select. fmin's NaN rule costs
- * PoCL four instructions a vector; where these are used no value a walking
- * lane keeps is NaN (void corners are masked as holes, a zero direction gives
- * inf), so the result is fmin's and fmax's. */
-__attribute__((always_inline)) lfloat lmin(lfloat a, lfloat b)
-{
-    return select(b, a, a < b);
-}
-__attribute__((always_inline)) lfloat lmax(lfloat a, lfloat b)
-{
-    return select(b, a, a > b);
-}
+/* common.h's compare-and-select min and max: where the walk uses them no value
+ * a walking lane keeps is NaN (void corners are masked as holes, a zero
+ * direction gives inf), so the result is fmin's and fmax's. */
+#define lmin TB_CAT(tb_min, TB_LANES)
+#define lmax TB_CAT(tb_max, TB_LANES)
 
 /* The index of sample (u, v) of each lane in a W-wide grid; 0 for a lane
  * outside `live`, whose cell may lie off the grid. */
@@ -481,14 +473,11 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     lfloat iu = 1.0f / dx, iv = 1.0f / dy;
     lfloat sx0 = ox + t_start * dx, sy0 = oy + t_start * dy;
 #if TB_METHOD == TB_BOXES
-    lint skip, m = tb_map_level_l(levelmap, map_w, map_h, ltau, sx0, sy0, dx, dy, &skip);
     /* In one level (one_level) no lane starts in a skipped block either: the
      * entry point, on its box's face, can round into a neighbour the frustum
      * test dropped, which a walk that never re-levels would never leave. */
-    if (one_level) {
-        m = (lint)(0);
-        skip = (lint)(0);
-    }
+    lint skip = (lint)(0), m = (lint)(0);
+    if (!one_level) m = tb_map_level_l(levelmap, map_w, map_h, ltau, sx0, sy0, dx, dy, &skip);
 #else
     lint skip = (lint)(0), m = (lint)(0);
 #endif
