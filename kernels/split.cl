@@ -79,7 +79,7 @@ kernel void split_classify(global const int2 *nodes, uint n, int k,
                            uint off_c, int cwc, int chc,
                            int cw0, int ch0, float zmin,
                            constant tb_frame *frame, int w, int h,
-                           float split_area, int ltau, int no_lod,
+                           float split_area, int ltau,
                            global uint *counts, global uchar *flags)
 {
     uint idx = get_global_id(0);
@@ -92,7 +92,7 @@ kernel void split_classify(global const int2 *nodes, uint n, int k,
     float16 cam = frame->cam, proj = frame->proj;
     uint flag = 0, nchild = 0;
     if (zmax != -INFINITY && !tb_outside_frustum(lo, hi, cam, proj)) {
-        int split = k > ltau && (no_lod || tb_bottom_area(lo, hi, cam, proj, w, h) >= split_area);
+        int split = k > ltau && tb_bottom_area(lo, hi, cam, proj, w, h) >= split_area;
         if (split) {
             for (int c = 0; c < 4; c++) {
                 int ci = 2 * nd.x + (c & 1), cj = 2 * nd.y + (c >> 1);
@@ -115,7 +115,7 @@ kernel void split_classify(global const int2 *nodes, uint n, int k,
 kernel void split_scatter(global const int2 *nodes, uint n, int k,
                           global const uchar *flags, global const uint *scan,
                           global const tb_zs *mip, float zq, uint off_k, int cwk,
-                          int cw0, int ch0, float zmin, int ltau,
+                          int cw0, int ch0, float zmin, int ltau, int no_lod,
                           global int2 *next, global int4 *leaves, global float8 *boxes,
                           uint leaf_base)
 {
@@ -125,7 +125,7 @@ kernel void split_scatter(global const int2 *nodes, uint n, int k,
     int2 nd = nodes[idx];
     if (flag == TB_FLAG_LEAF) {
         uint slot = leaf_base + scan[n + idx] - scan[n];
-        int m = max(0, k - ltau);
+        int m = no_lod ? 0 : max(0, k - ltau); /* an exact frame casts every leaf at level 0 */
         float3 lo, hi;
         tb_node_box(k, nd.x, nd.y, cw0, ch0, zmin, tb_mipdec(mip[off_k + (size_t)nd.y * cwk + nd.x], zq), &lo, &hi);
         leaves[slot] = (int4)(k, nd.x, nd.y, m);

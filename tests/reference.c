@@ -241,7 +241,7 @@ typedef struct split_ctx {
     cam_basis b;
     double n[4][3]; /* unit inward normals of the side planes through the eye */
     int ltau, no_lod;
-    double thr;     /* lod_factor * tau^2 */
+    double thr;     /* lod_factor (no_lod: REF_EXACT_BOX_FACTOR) * tau^2 */
     ref_leaf *out[2];
     long len[2], cap[2];
     int fail;
@@ -345,24 +345,20 @@ static void split_visit(split_ctx *c, int k, int i, int j, double path_m)
     }
     int split = 0;
     if (k > c->ltau) {
-        if (c->no_lod) {
-            split = 1; /* integer test only: no margin */
-        } else {
-            double eye_m, area = split_area(c, lo, hi, &eye_m), area_m;
-            split = area >= c->thr;
-            if (isinf(area) || !(c->thr > 0.0) || isinf(c->thr))
-                area_m = INFINITY; /* the comparison cannot flip */
-            else
-                area_m = fabs(area - c->thr) / c->thr;
-            if (area_m < here)
-                here = area_m;
-            if (eye_m < here)
-                here = eye_m;
-        }
+        double eye_m, area = split_area(c, lo, hi, &eye_m), area_m;
+        split = area >= c->thr;
+        if (isinf(area) || !(c->thr > 0.0) || isinf(c->thr))
+            area_m = INFINITY; /* the comparison cannot flip */
+        else
+            area_m = fabs(area - c->thr) / c->thr;
+        if (area_m < here)
+            here = area_m;
+        if (eye_m < here)
+            here = eye_m;
     }
     if (!split) {
         int mlev = k - c->ltau;
-        split_emit(c, 0, k, i, j, mlev > 0 ? mlev : 0, here);
+        split_emit(c, 0, k, i, j, mlev > 0 && !c->no_lod ? mlev : 0, here);
         return;
     }
     int pcw = c->mm->cw[k - 1], pch = c->mm->ch[k - 1];
@@ -392,7 +388,7 @@ long ref_split_ex(const ref_terrain *t, const ref_mipmap *mm, const ref_camera *
     c.sx = t->sx;
     c.sy = t->sy;
     c.no_lod = no_lod;
-    c.thr = lod_factor * (double)tau * (double)tau;
+    c.thr = (no_lod ? REF_EXACT_BOX_FACTOR : lod_factor) * (double)tau * (double)tau;
     while ((1 << c.ltau) < tau)
         c.ltau++;
     cam_basis_make(cam, &c.b);

@@ -44,7 +44,7 @@ void ref_mipmap_free(ref_mipmap *mm);
  *   8 corners of (signed distance to p) / |P - E| (sine of the angle, > 0
  *   inside); the node is dropped iff some r_p < 0. Kept: margin
  *   min_p r_p. Dropped (ref_split_ex): max of |r_p| over the dropping planes.
- * - LOD, only where evaluated (k > log2 tau and not no_lod), split or leaf:
+ * - LOD, only where evaluated (k > log2 tau), split or leaf:
  *   |area - thr| / thr with thr = lod_factor tau^2 (inf when area is inf or
  *   thr <= 0, where the comparison cannot flip), and the eye-plane test's
  *   |min over the 4 bottom corners of (P-E).f / |P-E|  -  1e-6|.
@@ -54,6 +54,12 @@ typedef struct ref_leaf {
     int k, i, j, m;
     double margin;
 } ref_leaf;
+
+/* An exact frame's (no_lod) split factor, DESIGN.md's: its boxes split by the
+ * same area rule with this factor in place of lod_factor, and every leaf
+ * casts at level 0 (m = 0). test-split checks that the renderer's
+ * TB_EXACT_BOX_FACTOR is this one. */
+#define REF_EXACT_BOX_FACTOR 1.0
 
 /* Recursive traversal with the split rule of DESIGN.md. Returns the number of
  * leaves (in *leaves, malloc'd, in any order; NULL when none), or -1 on

@@ -942,10 +942,9 @@ static void check_split_partition(const split_dem *s, const ref_camera *cam, int
     while ((1 << ltau) < tau)
         ltau++;
     for (long q = 0; q < n; q++) {
-        CHECK_INT_EQ(lv[q].m, lv[q].k > ltau ? lv[q].k - ltau : 0);
+        CHECK_INT_EQ(lv[q].m, lv[q].k > ltau && !no_lod ? lv[q].k - ltau : 0);
         CHECK_GE(lv[q].margin, 0);
-        if (no_lod)
-            CHECK_INT_EQ(lv[q].k, ltau < s->mm.nlevels - 1 ? ltau : s->mm.nlevels - 1);
+        CHECK_GE(lv[q].k, ltau < s->mm.nlevels - 1 ? ltau : s->mm.nlevels - 1);
     }
     for (int j = 0; j < ch0; j++)
         for (int i = 0; i < cw0; i++) {
@@ -989,6 +988,14 @@ static void check_split_partition(const split_dem *s, const ref_camera *cam, int
     *nleaves_out = n;
 }
 
+static int cmp_ref_leaf(const void *a, const void *b)
+{
+    const ref_leaf *x = a, *y = b;
+    if (x->k != y->k) return x->k - y->k;
+    if (x->j != y->j) return x->j - y->j;
+    return x->i - y->i;
+}
+
 /* Whether every leaf of `fine` lies within some leaf of `coarse`. */
 static int nested(const ref_leaf *fine, long nf, const ref_leaf *coarse, long nc)
 {
@@ -1012,23 +1019,40 @@ static void test_split(void)
     long n;
 
     /* Camera A sees the whole terrain: with --no-lod nothing is dropped,
-     * the leaves are the level-3 nodes that exist. */
+     * and the leaves are those of the LOD rule at REF_EXACT_BOX_FACTOR, each
+     * cast at level 0. With a factor of 1e-30 every node down to level 3
+     * splits: the leaves are the level-3 nodes that exist. */
     ref_camera ca = {{128, 144 - 700, 600}, {128, 144, 0}, {0, 0, 1}, 50, 200, 150};
     CHECK(sees_all(&s, &ca));
     {
-        ref_leaf *lv, *dr;
+        ref_leaf *lv, *dr, *ll;
         long nd;
         n = ref_split_ex(&s.t, &s.mm, &ca, 8, 1, 1, &lv, &dr, &nd);
         CHECK_INT_EQ(nd, 0);
+        CHECK_INT_EQ(ref_split(&s.t, &s.mm, &ca, 8, REF_EXACT_BOX_FACTOR, 0, &ll), n);
+        qsort(lv, (size_t)n, sizeof *lv, cmp_ref_leaf);
+        qsort(ll, (size_t)n, sizeof *ll, cmp_ref_leaf);
+        int coarse = 0;
+        for (long q = 0; q < n; q++) {
+            CHECK_INT_EQ(lv[q].k, ll[q].k);
+            CHECK_INT_EQ(lv[q].i, ll[q].i);
+            CHECK_INT_EQ(lv[q].j, ll[q].j);
+            CHECK_INT_EQ(lv[q].m, 0);
+            coarse += lv[q].k > 3;
+        }
+        CHECK_GE(coarse, 1); /* the view's far nodes stay whole */
+        free(lv);
+        free(ll);
+        free(dr);
+        n = ref_split(&s.t, &s.mm, &ca, 8, 1e-30, 0, &lv);
         long want = 0;
         for (int j = 0; j < s.mm.ch[3]; j++)
             for (int i = 0; i < s.mm.cw[3]; i++)
                 want += s.mm.data[s.mm.offset[3] + (size_t)j * s.mm.cw[3] + i] != -INFINITY;
         CHECK_INT_EQ(n, want);
         for (long q = 0; q < n; q++)
-            CHECK_GE(lv[q].margin, 0.005); /* the view has slack on every side */
+            CHECK_INT_EQ(lv[q].k, 3);
         free(lv);
-        free(dr);
     }
     check_split_partition(&s, &ca, 8, 1, 1, &n);
     check_split_partition(&s, &ca, 1, 1, 1, &n);
@@ -1240,9 +1264,8 @@ static int direct_level(const lod_dem *s, const lod_cam *c, int tau, double lod,
                 return -1;
         }
         int split = 0;
-        if (k > ltau && no_lod) {
-            split = 1;
-        } else if (k > ltau) {
+        double fac = no_lod ? REF_EXACT_BOX_FACTOR : lod;
+        if (k > ltau) {
             /* Pixel area of the bottom face, shoelace over the 4 corners. */
             const double cu[4] = {u0, u1, u1, u0}, cv[4] = {v0, v0, v1, v1};
             double px[4], py[4], area = 0;
@@ -1264,12 +1287,12 @@ static int direct_level(const lod_dem *s, const lod_cam *c, int tau, double lod,
                 for (int q = 0; q < 4; q++)
                     area += px[q] * py[(q + 1) % 4] - px[(q + 1) % 4] * py[q];
                 area = fabs(area) / 2;
-                *margin = fmin(*margin, fabs(area - lod * tau * tau) / (lod * tau * tau));
+                *margin = fmin(*margin, fabs(area - fac * tau * tau) / (fac * tau * tau));
             }
-            split = area >= lod * tau * tau;
+            split = area >= fac * tau * tau;
         }
         if (!split)
-            return k > ltau ? k - ltau : 0;
+            return k > ltau && !no_lod ? k - ltau : 0;
     }
 }
 

@@ -279,6 +279,8 @@ static void run_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double s
 
 int main(void)
 {
+    /* The reference's exact-frame factor is the renderer's (reference.h). */
+    CHECK(TB_EXACT_BOX_FACTOR == REF_EXACT_BOX_FACTOR);
     tb_cl cl;
     tl_open_device(&cl);
     tb_dem dem;

@@ -50,7 +50,8 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
         return tb_fail(err, TB_EUSAGE, "%s: tau %d reads mipmap level %d, which this mipmap does not store (its finest "
                        "is level %d: tau %d or more)", STAGE, p->tau, ltau, mm->first, 1 << mm->first);
 
-    float zmin = t->zmin, split_area = (float)(p->lod_factor * p->tau * p->tau);
+    double factor = no_lod ? TB_EXACT_BOX_FACTOR : p->lod_factor;
+    float zmin = t->zmin, split_area = (float)(factor * p->tau * p->tau);
     size_t n = 1;
     cl_mem cur = sp->root;
     int nxt = 0;
@@ -65,12 +66,12 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
         /* A level-0 pass has no children; its child-level arguments are unused. */
         int kc = k > 0 ? k - 1 : 0;
         cl_uint off_c = (cl_uint)mm->offset[kc];
-        s = tb_cl_args(sp->k_classify, STAGE, err, 21, sizeof(cl_mem), &cur, sizeof(cl_uint), &nn,
+        s = tb_cl_args(sp->k_classify, STAGE, err, 20, sizeof(cl_mem), &cur, sizeof(cl_uint), &nn,
                        sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(float), &t->zq, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
                        sizeof(cl_uint), &off_c, sizeof(int), &mm->cw[kc], sizeof(int), &mm->ch[kc],
                        sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin,
                        sizeof(cl_mem), &p->frame, sizeof(int), &p->w,
-                       sizeof(int), &p->h, sizeof(float), &split_area, sizeof(int), &ltau, sizeof(int), &no_lod,
+                       sizeof(int), &p->h, sizeof(float), &split_area, sizeof(int), &ltau,
                        sizeof(cl_mem), &sp->counts, sizeof(cl_mem), &sp->flags);
         if (!s) s = tb_cl_run(cl, sp->k_classify, 1, &n, NULL, ms, STAGE, err);
         if (!s) s = tb_scan_run(cl, sc, sp->counts, sp->counts, 2 * n, 2 * n + 1, ms, err);
@@ -91,11 +92,11 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
                                leaf_total * sizeof(cl_float8), STAGE, err);
         if (s) return s;
         cl_uint base = (cl_uint)leaf_total;
-        s = tb_cl_args(sp->k_scatter, STAGE, err, 17, sizeof(cl_mem), &cur, sizeof(cl_uint), &nn,
+        s = tb_cl_args(sp->k_scatter, STAGE, err, 18, sizeof(cl_mem), &cur, sizeof(cl_uint), &nn,
                        sizeof(int), &k, sizeof(cl_mem), &sp->flags, sizeof(cl_mem), &sp->counts,
                        sizeof(cl_mem), &mm->buf, sizeof(float), &t->zq, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
                        sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin, sizeof(int), &ltau,
-                       sizeof(cl_mem), &sp->nodes[nxt], sizeof(cl_mem), &sp->leaves, sizeof(cl_mem), &sp->boxes,
+                       sizeof(int), &no_lod, sizeof(cl_mem), &sp->nodes[nxt], sizeof(cl_mem), &sp->leaves, sizeof(cl_mem), &sp->boxes,
                        sizeof(cl_uint), &base);
         if (!s) s = tb_cl_run(cl, sp->k_scatter, 1, &n, NULL, ms, STAGE, err);
         if (s) return s;

@@ -16,8 +16,16 @@ typedef struct tb_split_params {
     int w, h;              /* image size */
     int tau;               /* texels per box side, a power of two */
     double lod_factor;     /* split when bottom area >= lod_factor * tau^2 pixels */
-    int no_lod;            /* split down to tau x tau texels of level 0 */
+    int no_lod;            /* exact: every leaf casts at level 0, and the rule's factor is
+                              TB_EXACT_BOX_FACTOR instead of lod_factor */
 } tb_split_params;
+
+/* The split rule's factor in an exact frame (no_lod), where it shapes only
+ * the boxes, not the surface: smaller boxes start rays nearer the surface,
+ * larger ones cost the split and the rasterizer less. Boxes covering about
+ * tau^2 pixels ran 7% to 17% faster a frame than splitting every box down
+ * to tau x tau texels (bench/RESULTS.md, "What was tried"). */
+#define TB_EXACT_BOX_FACTOR 1.0
 
 typedef struct tb_split {
     cl_program prog;
