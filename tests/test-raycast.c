@@ -241,6 +241,37 @@ static int check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, c
     return ok;
 }
 
+/* A frame nobody reads the colour of (no_colour: no shade, shadow or AO
+ * stage) allocates no surface buffer, 12 bytes a pixel; a colour frame then
+ * does, and both give the same depth to the bit. */
+static void check_surf_on_demand(tb_cl *cl)
+{
+    tb_dem dem;
+    tl_dem_hills(&dem, 129, 129, 20, 0, 3);
+    tb_renderer r;
+    tb_error err = {0};
+    CHECK(tb_renderer_init(&r, cl, &dem, 1, 1, 1, &err) == TB_OK);
+    tb_camera cam = tl_camera_orbit(&dem, 1, 1, 1, 0, 25, 0.9, 160, 90);
+    tb_render_params p = {.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4, .sun = {0, 0, 1}, .no_colour = 1};
+    tb_frame_stats st;
+    size_t n = (size_t)cam.w * cam.h, per_dem, depth_frame, colour_frame;
+    float *d0 = malloc(n * sizeof *d0), *d1 = malloc(n * sizeof *d1);
+    CHECK(d0 && d1);
+    CHECK(tb_renderer_frame(&r, &cam, &p, &st, &err) == TB_OK && tb_renderer_read(&r, NULL, d0, NULL, &err) == TB_OK);
+    CHECK(r.raycast.surf == NULL);
+    tb_renderer_device_bytes(&r, &per_dem, &depth_frame);
+    p.no_colour = 0;
+    CHECK(tb_renderer_frame(&r, &cam, &p, &st, &err) == TB_OK && tb_renderer_read(&r, NULL, d1, NULL, &err) == TB_OK);
+    CHECK(r.raycast.surf != NULL);
+    tb_renderer_device_bytes(&r, &per_dem, &colour_frame);
+    CHECK_GE((double)(colour_frame - depth_frame), (double)(3 * n * sizeof(float))); /* surf, and the colour */
+    CHECK(memcmp(d0, d1, n * sizeof *d0) == 0);
+    free(d0);
+    free(d1);
+    tb_renderer_release(&r);
+    tb_dem_free(&dem);
+}
+
 int main(void)
 {
     tb_cl cl;
@@ -284,6 +315,7 @@ int main(void)
         tb_renderer_release(&r);
         tb_dem_free(&dem);
     }
+    check_surf_on_demand(&cl);
     tb_cl_close(&cl);
     CHECK(ok);
     return 0;

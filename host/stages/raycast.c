@@ -62,11 +62,16 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     tb_status s0 = walk_kernel(cl, rc, walk, t, paged, in && in->no_flyover, &k, err);
     if (s0) return s0;
     size_t npix = (size_t)w * h;
-    tb_status s = tb_cl_reserve(cl, &rc->surf, &rc->surf_cap, 3 * npix * sizeof(cl_float), STAGE, err);
+    tb_raycast_inputs a = in ? *in : (tb_raycast_inputs){0};
+    int want_surf = !a.no_surf;
+    /* surf (12 bytes a pixel) exists only once a frame reads it: a depth
+     * frame never allocates it. */
+    tb_status s = want_surf ? tb_cl_reserve(cl, &rc->surf, &rc->surf_cap, 3 * npix * sizeof(cl_float), STAGE, err)
+                            : TB_OK;
     if (!s) s = tb_cl_reserve(cl, &rc->depth, &rc->depth_cap, npix * sizeof(cl_float), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &rc->steps, &rc->steps_cap, npix * sizeof(cl_uint), STAGE, err);
     if (s) return s;
-    tb_raycast_inputs a = in ? *in : (tb_raycast_inputs){0};
+    cl_mem surf = want_surf ? rc->surf : rc->dummy;
     cl_mem *bufs[] = {&a.entry_box, &a.entry_t, &a.levelmap, &a.mip, &a.levels, &a.page, &a.plev};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (!*bufs[i]) *bufs[i] = rc->dummy;
@@ -76,14 +81,13 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     int W = t->W, H = t->H;
     if (t->zmin != t->zmin) W = H = 0;
     cl_mem heights = paged ? a.pool : t->z;
-    int want_surf = !a.no_surf;
     s = tb_cl_args(k, STAGE, err, 25, sizeof(cl_mem), &heights, sizeof(float), &t->zq, sizeof(cl_mem), &a.page,
                    sizeof(cl_mem), &a.plev, sizeof(int), &W, sizeof(int), &H,
                    sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem), &a.entry_box,
                    sizeof(cl_mem), &a.entry_t, sizeof(cl_mem), &a.levelmap, sizeof(int), &a.map_w,
                    sizeof(int), &a.ltau, sizeof(cl_mem), &a.mip, sizeof(cl_mem), &a.levels, sizeof(int), &a.nlevels,
                    sizeof(float), &a.march_step, sizeof(float), &zmin, sizeof(float), &zmax,
-                   sizeof(cl_mem), &rc->surf,
+                   sizeof(cl_mem), &surf,
                    sizeof(cl_mem), &rc->depth, sizeof(cl_mem), &rc->steps, sizeof(int), &want_surf,
                    sizeof(int), &a.one_level);
     int lanes = tb_walk_lanes(walk) ? TB_RAYCAST_LANES : 1;

@@ -22,7 +22,8 @@ typedef struct tb_raycast {
                                             + 4 for tb_terrain.novoid */
     /* surf: three planes of w x h floats, the hit's height above zref and the
      * surface gradient per grid unit in u and in v (the shade stage's input);
-     * unspecified on a miss, whose depth is inf. */
+     * unspecified on a miss, whose depth is inf. NULL until a frame without
+     * no_surf (tb_raycast_inputs) needs it. */
     cl_mem surf, depth, steps, dummy;
     size_t surf_cap, depth_cap, steps_cap, dummy_cap;
 } tb_raycast;
