@@ -23,8 +23,8 @@ typedef struct tb_split_params {
 /* The split rule's factor in an exact frame (no_lod), where it shapes only
  * the boxes, not the surface: smaller boxes start rays nearer the surface,
  * larger ones cost the split and the rasterizer less. Boxes covering about
- * tau^2 pixels ran 7% to 17% faster a frame than splitting every box down
- * to tau x tau texels (bench/RESULTS.md, "What was tried"). */
+ * tau^2 pixels took 10% to 33% off a frame against splitting every node
+ * down to tau x tau texels (bench/RESULTS.md, "What was tried"). */
 #define TB_EXACT_BOX_FACTOR 1.0
 
 typedef struct tb_split {
