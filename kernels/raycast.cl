@@ -647,13 +647,15 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
         c = select(c, c + select((lint)(-1), (lint)(1), dy > 0.0f), wk && !step_u);
         wk = wk && a >= 0 && a < TB_NA(m) && c >= 0 && c < TB_NB(m);
 #if TB_METHOD == TB_BOXES
-        /* Only a boundary on a multiple of tau can lead into another block;
-         * the block being entered comes from the exact boundary just crossed
-         * on one axis and the ray's position on the other. */
-        lint rebin = wk && (crossed & ((1 << ltau) - 1)) == 0;
+        /* Only a leaf's boundary can lead into another level: a lane at
+         * level m is in a leaf of level ltau + m (DESIGN.md), one in a skipped
+         * block in a block of tau texels. The block being entered comes from
+         * the exact boundary just crossed on one axis and the ray's position
+         * on the other. */
+        lint rebin = wk && (crossed & ((((lint)(1)) << select(m + ltau, (lint)(ltau), skip)) - 1)) == 0;
 #ifdef TB_FLYOVER
         /* Into another leaf: its box's boundary, or another level. */
-        fresh = fresh || (rebin && (crossed & ((((lint)(1)) << TB_FLY_LEVEL(m)) - 1)) == 0);
+        fresh = fresh || (wk && (crossed & ((((lint)(1)) << TB_FLY_LEVEL(m)) - 1)) == 0);
 #endif
         if (!one_level && lany(rebin)) { /* one_level: raycast.h */
             lint relevel = tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, step_u, crossed, ox + t_out * dx,
