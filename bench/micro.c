@@ -619,15 +619,16 @@ static tb_status run_classify(micro *m, int k, double *dev, tb_error *err)
     cl_uint off_k = (cl_uint)mm->offset[k];
     int kc = k > 0 ? k - 1 : 0, ltau = log2_int(p->tau), cw0 = mm->cw[0], ch0 = mm->ch[0];
     cl_uint off_c = (cl_uint)mm->offset[kc];
-    float zmin = m->r.terrain.zmin, area = (float)(p->lod_factor * p->tau * p->tau);
+    double factor = p->no_lod ? TB_EXACT_BOX_FACTOR : p->lod_factor;
+    float zmin = m->r.terrain.zmin, area = (float)(factor * p->tau * p->tau);
     size_t g = m->c_n;
-    tb_status s = tb_cl_args(m->r.split.k_classify, "split", err, 21, sizeof(cl_mem), &m->c_nodes, sizeof(cl_uint),
+    tb_status s = tb_cl_args(m->r.split.k_classify, "split", err, 20, sizeof(cl_mem), &m->c_nodes, sizeof(cl_uint),
                              &m->c_n, sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(float), &m->r.terrain.zq,
                              sizeof(cl_uint), &off_k, sizeof(int),
                              &mm->cw[k], sizeof(cl_uint), &off_c, sizeof(int), &mm->cw[kc], sizeof(int), &mm->ch[kc],
                              sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin, sizeof(cl_mem), &p->frame,
                              sizeof(int), &p->w, sizeof(int), &p->h, sizeof(float),
-                             &area, sizeof(int), &ltau, sizeof(int), &p->no_lod, sizeof(cl_mem), &m->c_counts,
+                             &area, sizeof(int), &ltau, sizeof(cl_mem), &m->c_counts,
                              sizeof(cl_mem), &m->c_flags);
     if (!s) s = tb_cl_run(&m->cl, m->r.split.k_classify, 1, &g, NULL, dev, "split", err);
     if (!s) s = tb_cl_finish(&m->cl, "split", err);

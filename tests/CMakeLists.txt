@@ -152,3 +152,11 @@ target_link_libraries(test-bigdem PRIVATE tbcore)
 target_compile_definitions(test-bigdem PRIVATE TB_DEFAULT_DATA_DIR="${TB_DATA_DEFAULT}")
 add_test(NAME bigdem COMMAND test-bigdem $<TARGET_FILE:tb-bigdem>)
 set_tests_properties(bigdem PROPERTIES TIMEOUT 120)
+
+# bench/tb-micro once, on the procedural terrain: every benchmark runs and
+# checks its own result (the mipmap against the host, the split census
+# against the loop, the rasterizer's cover, the floor's depth against B's),
+# so that a change to a stage's kernel arguments cannot leave it broken
+# until the next run-all.
+add_test(NAME micro COMMAND tb-micro --runs 1)
+set_tests_properties(micro PROPERTIES TIMEOUT 300)
