@@ -5,10 +5,15 @@
  * everything as without a cache. Every program's work is checked against the
  * host reference: the max mipmap of integer hills, stored as 16-bit and as
  * float heights (two builds of one kernel file that differ in their options
- * only, so that an entry keyed without them gives wrong levels). */
+ * only, so that an entry keyed without them gives wrong levels). The
+ * directory stays bounded: a store removes the least recently used entries
+ * (a load counts as a use) and stale temporary files, nothing else. */
 #define _POSIX_C_SOURCE 200809L
 #include <dirent.h>
+#include <fcntl.h>
 #include <math.h>
+#include <sys/stat.h>
+#include <time.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -133,6 +138,118 @@ static void swap_files(const char *a, const char *b)
     CHECK(rename(a, t) == 0 && rename(b, a) == 0 && rename(t, b) == 0);
 }
 
+static void set_age(const char *p, long seconds)
+{
+    struct timespec t[2];
+    t[0].tv_sec = t[1].tv_sec = time(NULL) - seconds;
+    t[0].tv_nsec = t[1].tv_nsec = 0;
+    CHECK(utimensat(AT_FDCWD, p, t, 0) == 0);
+}
+
+static void write_file(const char *p, long size, long age)
+{
+    FILE *f = fopen(p, "wb");
+    CHECK(f != NULL);
+    CHECK(fseek(f, size - 1, SEEK_SET) == 0 && fputc(0, f) == 0);
+    fclose(f);
+    set_age(p, age);
+}
+
+static int exists(const char *p)
+{
+    struct stat sb;
+    return stat(p, &sb) == 0;
+}
+
+/* The entries' bytes in dir (files ending in .bin). */
+static long entry_bytes(const char *dir)
+{
+    char names[8][512];
+    int n = entries(dir, names);
+    long total = 0;
+    for (int i = 0; i < n; i++) {
+        size_t l = strlen(names[i]);
+        if (l > 4 && !strcmp(names[i] + l - 4, ".bin")) total += file_size(names[i]);
+    }
+    return total;
+}
+
+/* The real entries (not ours) in dir, into real; returns how many. */
+static int real_entries(const char *dir, char real[8][512])
+{
+    char names[8][512];
+    int n = entries(dir, names), k = 0;
+    for (int i = 0; i < n; i++) {
+        size_t l = strlen(names[i]);
+        if (l > 4 && !strcmp(names[i] + l - 4, ".bin") && !strstr(names[i], "/fake"))
+            snprintf(real[k++], 512, "%s", names[i]);
+    }
+    return k;
+}
+
+/* The bound, with entries real_bytes large when built. */
+static void check_prune(const tb_dem *dem, long real_bytes)
+{
+    char dir[] = "/tmp/tb-kcache-bound-XXXXXX";
+    CHECK(mkdtemp(dir) != NULL);
+    setenv("TERRABOX_KERNEL_CACHE", dir, 1);
+    long mib = real_bytes / (1L << 20) + 2, cap = mib << 20;
+    char v[32];
+    snprintf(v, sizeof v, "%ld", mib);
+    setenv("TERRABOX_KERNEL_CACHE_MIB", v, 1);
+    /* Entries of other programs, cap / 3 bytes each, 4 to 1 days unused;
+     * temporary files of 2 hours and of a minute; a file of another kind. */
+    char fake[4][600], tmp_old[600], tmp_new[600], other[600];
+    for (int i = 0; i < 4; i++) {
+        snprintf(fake[i], sizeof fake[i], "%s/fake%d-%016x.bin", dir, i, i);
+        write_file(fake[i], cap / 3, (4 - i) * 86400L);
+    }
+    snprintf(tmp_old, sizeof tmp_old, "%s/fake-0123456789abcdef.bin.AbCdEf", dir);
+    snprintf(tmp_new, sizeof tmp_new, "%s/fake-0123456789abcdef.bin.GhIjKl", dir);
+    snprintf(other, sizeof other, "%s/notes.txt", dir);
+    write_file(tmp_old, 100, 7200);
+    write_file(tmp_new, 100, 60);
+    write_file(other, cap, 864000);
+
+    /* Two stores: the least recently used fakes go, each prune down to 3/4 of
+     * the bound. */
+    counts c = both(dem, "bounded cache: two stores");
+    CHECK_INT_EQ(c.stored, 2);
+    char real[8][512];
+    CHECK_INT_EQ(real_entries(dir, real), 2);
+    CHECK(entry_bytes(dir) <= cap); /* 3/4 after the store that pruned, then one more */
+    CHECK(!exists(fake[0]));
+    for (int i = 1; i < 4; i++)
+        if (!exists(fake[i])) CHECK(!exists(fake[i - 1])); /* oldest first */
+    CHECK(!exists(tmp_old));
+    CHECK(exists(tmp_new) && exists(other));
+
+    /* A load is a use: an entry unused for 10 days, loaded, outlives a fake
+     * of 5 days when the next store prunes. both() builds the 16-bit
+     * program first: which entry is whose comes from building each alone. */
+    CHECK(unlink(real[0]) == 0 && unlink(real[1]) == 0);
+    tb_cl cl;
+    tl_open_device(&cl);
+    CHECK(mip_ok(&cl, dem, TB_HEIGHTS_AUTO));
+    tb_cl_close(&cl);
+    CHECK_INT_EQ(real_entries(dir, real), 1); /* real[0]: the 16-bit one */
+    set_age(real[0], 864000);
+    char z16[512];
+    snprintf(z16, sizeof z16, "%s", real[0]);
+    char big[600];
+    snprintf(big, sizeof big, "%s/fake9-%016x.bin", dir, 9);
+    write_file(big, cap, 5 * 86400L);
+    c = both(dem, "bounded cache: one load, one store");
+    CHECK_INT_EQ(c.loaded, 1);
+    CHECK_INT_EQ(c.stored, 1);
+    CHECK(exists(z16));
+    CHECK_INT_EQ(real_entries(dir, real), 2);
+    CHECK(!exists(big));
+    CHECK(entry_bytes(dir) <= cap / 4 * 3);
+    unsetenv("TERRABOX_KERNEL_CACHE_MIB");
+    tb_test_remove_tree(dir);
+}
+
 int main(void)
 {
     char dir[] = "/tmp/tb-kcache-XXXXXX";
@@ -180,6 +297,9 @@ int main(void)
         CHECK_INT_EQ(c.loaded, 2);
         CHECK_INT_EQ(c.stored, 0);
     }
+
+    CHECK_INT_EQ(entries(dir, names), 2);
+    check_prune(&dem, file_size(names[0]) + file_size(names[1]));
 
     /* Off: neither read nor written. */
     setenv("TERRABOX_KERNEL_CACHE", "off", 1);

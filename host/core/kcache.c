@@ -1,11 +1,14 @@
 #define _POSIX_C_SOURCE 200809L
 #include "kcache.h"
 
+#include <dirent.h>
+#include <fcntl.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "cachedir.h"
@@ -78,6 +81,7 @@ cl_program tb_kcache_load(tb_cl *cl, const tb_kcache_entry *e, const char *opts)
         if (prog) clReleaseProgram(prog);
         prog = NULL;
     }
+    if (prog) utimensat(AT_FDCWD, e->path, NULL, 0); /* used now: the last to go (tb_kcache_prune) */
 done:
     free(bin);
     fclose(f);
@@ -118,5 +122,92 @@ int tb_kcache_store(const tb_kcache_entry *e, cl_program prog)
     else unlink(tmp);
 done:
     free(bin);
+    if (stored) {
+        const char *env = getenv("TERRABOX_KERNEL_CACHE_MIB");
+        char *end = NULL;
+        unsigned long long mib = env && env[0] ? strtoull(env, &end, 10) : 256;
+        if (end && *end) mib = 256; /* not a number: the default */
+        tb_kcache_prune(e->path, mib << 20);
+    }
     return stored;
+}
+
+typedef struct kc_file {
+    char name[256];
+    unsigned long long size;
+    time_t used;
+} kc_file;
+
+static int older_first(const void *a, const void *b)
+{
+    const kc_file *x = a, *y = b;
+    return x->used < y->used ? -1 : x->used > y->used;
+}
+
+/* An entry is "NAME-<16 hex digits>.bin"; a temporary one has ".XXXXXX" after. */
+static int entry_kind(const char *n)
+{
+    const char *b = strstr(n, ".bin");
+    if (!b || b - n < 17 || b[-17] != '-') return 0;
+    for (int i = 1; i <= 16; i++)
+        if (!strchr("0123456789abcdef", b[-i])) return 0;
+    if (!b[4]) return 1;
+    return b[4] == '.' && strlen(b + 5) == 6 ? 2 : 0;
+}
+
+int tb_kcache_prune(const char *keep, unsigned long long cap_bytes)
+{
+    char dir[PATH_MAX];
+    const char *slash = strrchr(keep, '/');
+    if (!slash || (size_t)(slash - keep) >= sizeof dir) return 0;
+    memcpy(dir, keep, (size_t)(slash - keep));
+    dir[slash - keep] = '\0';
+    DIR *d = opendir(dir);
+    if (!d) return 0;
+    kc_file *f = NULL;
+    size_t n = 0, cap = 0;
+    unsigned long long total = 0;
+    int removed = 0;
+    time_t now = time(NULL);
+    char path[PATH_MAX + 256];
+    struct dirent *de;
+    while ((de = readdir(d)) != NULL) {
+        int kind = entry_kind(de->d_name);
+        struct stat sb;
+        if (!kind || strlen(de->d_name) >= sizeof f->name ||
+            (size_t)snprintf(path, sizeof path, "%s/%s", dir, de->d_name) >= sizeof path || stat(path, &sb) ||
+            !S_ISREG(sb.st_mode))
+            continue;
+        if (kind == 2) { /* a store that never finished, or one under way */
+            if (now - sb.st_mtime > 3600 && unlink(path) == 0) removed++;
+            continue;
+        }
+        if (!strcmp(path, keep)) continue; /* just stored: stays, and counts */
+        if (n == cap) {
+            kc_file *g = realloc(f, (cap = cap ? 2 * cap : 64) * sizeof *f);
+            if (!g) break;
+            f = g;
+        }
+        snprintf(f[n].name, sizeof f[n].name, "%s", de->d_name);
+        f[n].size = (unsigned long long)sb.st_size;
+        f[n].used = sb.st_mtime;
+        total += f[n].size;
+        n++;
+    }
+    closedir(d);
+    struct stat ks;
+    if (stat(keep, &ks) == 0) total += (unsigned long long)ks.st_size;
+    if (total > cap_bytes) {
+        /* Down to three quarters, so that the next stores do not prune again. */
+        qsort(f, n, sizeof *f, older_first);
+        for (size_t i = 0; i < n && total > cap_bytes / 4 * 3; i++) {
+            snprintf(path, sizeof path, "%s/%s", dir, f[i].name);
+            if (unlink(path) == 0) {
+                total -= f[i].size;
+                removed++;
+            }
+        }
+    }
+    free(f);
+    return removed;
 }

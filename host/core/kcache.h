@@ -12,7 +12,14 @@
  *
  * $TERRABOX_KERNEL_CACHE names the directory (default: the cache directory's
  * kernels/), or `off` to build every program from source. The cache is only
- * a shortcut: failing to read or write it is never an error. */
+ * a shortcut: failing to read or write it is never an error.
+ *
+ * Every new release, driver or option set adds entries, so the directory is
+ * bounded: a load marks its entry used (its modification time), and a store
+ * that takes the entries past $TERRABOX_KERNEL_CACHE_MIB (default 256) MiB
+ * removes the least recently used ones until they fill three quarters of it.
+ * Temporary files older than an hour (a process killed while storing) go
+ * too. */
 #ifndef TB_KCACHE_H
 #define TB_KCACHE_H
 
@@ -33,8 +40,12 @@ int tb_kcache_entry_for(const tb_cl *cl, const char *name, const char *src, cons
  * NULL when there is none that loads and builds. */
 cl_program tb_kcache_load(tb_cl *cl, const tb_kcache_entry *e, const char *opts);
 
-/* Stores prog's binary at e (atomically: a temporary file renamed); returns
- * 1 when it did. */
+/* Stores prog's binary at e (atomically: a temporary file renamed), then
+ * bounds the directory (above); returns 1 when it stored it. */
 int tb_kcache_store(const tb_kcache_entry *e, cl_program prog);
+
+/* Bounds the directory holding entry path `keep` (which stays) to cap_bytes,
+ * as tb_kcache_store does; returns the entries removed. */
+int tb_kcache_prune(const char *keep, unsigned long long cap_bytes);
 
 #endif
