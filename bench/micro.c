@@ -619,8 +619,7 @@ static tb_status run_classify(micro *m, int k, double *dev, tb_error *err)
     cl_uint off_k = (cl_uint)mm->offset[k];
     int kc = k > 0 ? k - 1 : 0, ltau = log2_int(p->tau), cw0 = mm->cw[0], ch0 = mm->ch[0];
     cl_uint off_c = (cl_uint)mm->offset[kc];
-    double factor = p->no_lod ? TB_EXACT_BOX_FACTOR : p->lod_factor;
-    float zmin = m->r.terrain.zmin, area = (float)(factor * p->tau * p->tau);
+    float zmin = m->r.terrain.zmin, area = (float)tb_split_area(p);
     size_t g = m->c_n;
     tb_status s = tb_cl_args(m->r.split.k_classify, "split", err, 20, sizeof(cl_mem), &m->c_nodes, sizeof(cl_uint),
                              &m->c_n, sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(float), &m->r.terrain.zq,

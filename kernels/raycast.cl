@@ -365,6 +365,10 @@ __attribute__((always_inline)) lint tb_map_level_l(global const int *levelmap, i
  * the walk competes for the 32 registers. */
 #define TB_NA(m) ((((lint)(cw0 - 1)) >> (m)) + 1)
 #define TB_NB(m) ((((lint)(ch0 - 1)) >> (m)) + 1)
+/* Whether boundary x is one of the lane's leaf, the only kind that can lead
+ * into another level: a lane at level m is in a leaf of level ltau + m
+ * (DESIGN.md), one in a skipped block in a block of tau texels. */
+#define TB_LEAF_EDGE(x, m, skip) (((x) & ((((lint)(1)) << select((m) + ltau, (lint)(ltau), (skip))) - 1)) == 0)
 
 /* Where a lane crosses into another block: the exact boundary `crossed` on
  * the axis it crossed (u where step_u), its position (qx, qy) on the other.
@@ -472,14 +476,12 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     /* The walk's start: the cell holding o + t_start d, at its region's level. */
     lfloat iu = 1.0f / dx, iv = 1.0f / dy;
     lfloat sx0 = ox + t_start * dx, sy0 = oy + t_start * dy;
+    lint skip = (lint)(0), m = (lint)(0);
 #if TB_METHOD == TB_BOXES
     /* In one level (one_level) no lane starts in a skipped block either: the
      * entry point, on its box's face, can round into a neighbour the frustum
      * test dropped, which a walk that never re-levels would never leave. */
-    lint skip = (lint)(0), m = (lint)(0);
     if (!one_level) m = tb_map_level_l(levelmap, map_w, map_h, ltau, sx0, sy0, dx, dy, &skip);
-#else
-    lint skip = (lint)(0), m = (lint)(0);
 #endif
     lint a = tb_start_cell_l(sx0, dx, m, TB_NA(m)), c = tb_start_cell_l(sy0, dy, m, TB_NB(m));
     lfloat t_in = t_start;
@@ -561,7 +563,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
                                  stepb);
                 a = select(a, select(wo, cb, stepb), go);
                 c = select(c, select(cb, wo, stepb), go);
-                lint rebinb = go && (crossedb & ((1 << ltau) - 1)) == 0;
+                lint rebinb = go && TB_LEAF_EDGE(crossedb, m, skip);
                 if (!one_level && lany(rebinb))
                     tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, stepb, crossedb, qx, qy, dx, dy, rebinb,
                                      &m, &skip, &a, &c);
@@ -647,22 +649,22 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
         c = select(c, c + select((lint)(-1), (lint)(1), dy > 0.0f), wk && !step_u);
         wk = wk && a >= 0 && a < TB_NA(m) && c >= 0 && c < TB_NB(m);
 #if TB_METHOD == TB_BOXES
-        /* Only a leaf's boundary can lead into another level: a lane at
-         * level m is in a leaf of level ltau + m (DESIGN.md), one in a skipped
-         * block in a block of tau texels. The block being entered comes from
-         * the exact boundary just crossed on one axis and the ray's position
-         * on the other. */
-        lint rebin = wk && (crossed & ((((lint)(1)) << select(m + ltau, (lint)(ltau), skip)) - 1)) == 0;
 #ifdef TB_FLYOVER
         /* Into another leaf: its box's boundary, or another level. */
         fresh = fresh || (wk && (crossed & ((((lint)(1)) << TB_FLY_LEVEL(m)) - 1)) == 0);
 #endif
-        if (!one_level && lany(rebin)) { /* one_level: raycast.h */
-            lint relevel = tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, step_u, crossed, ox + t_out * dx,
-                                            oy + t_out * dy, dx, dy, rebin, &m, &skip, &a, &c);
+        /* Only on its leaf's boundary; the block being entered comes from the
+         * exact boundary just crossed on one axis and the ray's position on
+         * the other. one_level: raycast.h. */
+        if (!one_level) {
+            lint rebin = wk && TB_LEAF_EDGE(crossed, m, skip);
+            if (lany(rebin)) {
+                lint relevel = tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, step_u, crossed,
+                                                ox + t_out * dx, oy + t_out * dy, dx, dy, rebin, &m, &skip, &a, &c);
 #ifdef TB_FLYOVER
-            fresh = fresh || relevel;
+                fresh = fresh || relevel;
 #endif
+            }
         }
 #endif
 #ifdef TB_FLYOVER
@@ -677,6 +679,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
 #undef TB_NA
 #undef TB_NB
 #undef TB_FLY_LEVEL
+#undef TB_LEAF_EDGE
     lfloat zh = oz + t_hit * dz, dep = r.t0 + t_hit; /* from the eye; inf stays inf */
     TB_CAT(uint, TB_LANES) ns = lto_uint(nsteps);
     if (nlive == TB_LANES) {

@@ -81,12 +81,14 @@ cl_program tb_kcache_load(tb_cl *cl, const tb_kcache_entry *e, const char *opts)
         if (prog) clReleaseProgram(prog);
         prog = NULL;
     }
-    if (prog) utimensat(AT_FDCWD, e->path, NULL, 0); /* used now: the last to go (tb_kcache_prune) */
+    if (prog) utimensat(AT_FDCWD, e->path, NULL, 0); /* used now: the last to go (prune) */
 done:
     free(bin);
     fclose(f);
     return prog;
 }
+
+static int prune(const char *keep, unsigned long long cap_bytes);
 
 int tb_kcache_store(const tb_kcache_entry *e, cl_program prog)
 {
@@ -127,7 +129,7 @@ done:
         char *end = NULL;
         unsigned long long mib = env && env[0] ? strtoull(env, &end, 10) : 256;
         if (end && *end) mib = 256; /* not a number: the default */
-        tb_kcache_prune(e->path, mib << 20);
+        prune(e->path, mib << 20);
     }
     return stored;
 }
@@ -155,7 +157,9 @@ static int entry_kind(const char *n)
     return b[4] == '.' && strlen(b + 5) == 6 ? 2 : 0;
 }
 
-int tb_kcache_prune(const char *keep, unsigned long long cap_bytes)
+/* Bounds the directory holding entry path `keep` (which stays) to cap_bytes
+ * (kcache.h); returns the entries removed. */
+static int prune(const char *keep, unsigned long long cap_bytes)
 {
     char dir[PATH_MAX];
     const char *slash = strrchr(keep, '/');

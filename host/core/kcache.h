@@ -44,8 +44,4 @@ cl_program tb_kcache_load(tb_cl *cl, const tb_kcache_entry *e, const char *opts)
  * bounds the directory (above); returns 1 when it stored it. */
 int tb_kcache_store(const tb_kcache_entry *e, cl_program prog);
 
-/* Bounds the directory holding entry path `keep` (which stays) to cap_bytes,
- * as tb_kcache_store does; returns the entries removed. */
-int tb_kcache_prune(const char *keep, unsigned long long cap_bytes);
-
 #endif

@@ -50,8 +50,7 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
         return tb_fail(err, TB_EUSAGE, "%s: tau %d reads mipmap level %d, which this mipmap does not store (its finest "
                        "is level %d: tau %d or more)", STAGE, p->tau, ltau, mm->first, 1 << mm->first);
 
-    double factor = no_lod ? TB_EXACT_BOX_FACTOR : p->lod_factor;
-    float zmin = t->zmin, split_area = (float)(factor * p->tau * p->tau);
+    float zmin = t->zmin, split_area = (float)tb_split_area(p);
     size_t n = 1;
     cl_mem cur = sp->root;
     int nxt = 0;

@@ -27,6 +27,12 @@ typedef struct tb_split_params {
  * down to tau x tau texels (bench/RESULTS.md, "What was tried"). */
 #define TB_EXACT_BOX_FACTOR 1.0
 
+/* The pixels a node's bottom face must cover to split, for p's frame. */
+static inline double tb_split_area(const tb_split_params *p)
+{
+    return (p->no_lod ? TB_EXACT_BOX_FACTOR : p->lod_factor) * p->tau * p->tau;
+}
+
 typedef struct tb_split {
     cl_program prog;
     cl_kernel k_classify, k_scatter, k_levelmap;
