@@ -801,7 +801,7 @@ static tb_status run_floor(micro *m, int arg, double *dev, tb_error *err)
                              sizeof(cl_mem), &m->r.frame, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem),
                              &m->near_t, sizeof(float), &t->zmin, sizeof(float), &t->zmax, sizeof(cl_mem),
                              &m->cell_out);
-    size_t g[2] = {(IMG_W + 15) / 16, IMG_H}, want[2] = {1, 16}; /* 16 pixels per work-item, as raycast_lanes */
+    size_t g[2] = {(IMG_W + 15) / 16, IMG_H}, want[2] = {1, 16}; /* 16 pixels per work-item, as raycast_lanes on AVX-512 */
     if (!s) s = tb_cl_run(&m->cl, m->k_cell, 2, g, want, dev, "floor", err);
     if (!s) s = tb_cl_finish(&m->cl, "floor", err);
     return s;

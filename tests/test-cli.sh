@@ -54,6 +54,7 @@ expect 2 "usage"                      --
 expect 2 "unknown option '--bogus'"   -- render --bogus -o "$tmp/out.png"
 expect 2 "--tau: 3 is not a power of two" -- render --tau 3 -o "$tmp/out.png"
 expect 2 "--tau"                      -- render --tau 0 -o "$tmp/out.png"
+expect 2 "--lanes: 12 is not 8 or 16" -- render --lanes 12 -o "$tmp/out.png"
 expect 2 "--method: 'fast' is not boxes, plain, maxmip or march" -- render --method fast -o "$tmp/out.png"
 expect 2 "--eye: '1,2' is not three"  -- render --eye 1,2 --at 0,0,0 -o "$tmp/out.png"
 expect 2 "--heights: int8 is neither auto nor float32" -- render --heights int8 -o "$tmp/out.png"

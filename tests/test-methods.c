@@ -9,18 +9,54 @@
 #include "test.h"
 #include "testlib.h"
 
-static float *render_depth_step(tb_renderer *r, const tb_camera *cam, tb_method m, double step)
+static float *render_with(tb_renderer *r, const tb_camera *cam, const tb_render_params *p)
 {
     tb_error err = {0};
-    tb_render_params p = {.method = m, .tau = 16, .lod_factor = 4, .no_lod = 1, .march_step = step, .sun = {0, 0, 1}};
     tb_frame_stats st;
     float *depth = malloc((size_t)cam->w * cam->h * sizeof *depth);
     CHECK(depth != NULL);
-    if (tb_renderer_frame(r, cam, &p, &st, &err) || tb_renderer_read(r, NULL, depth, NULL, &err)) {
+    if (tb_renderer_frame(r, cam, p, &st, &err) || tb_renderer_read(r, NULL, depth, NULL, &err)) {
         fprintf(stderr, "%s\n", err.msg);
         exit(1);
     }
     return depth;
+}
+
+static float *render_depth_step(tb_renderer *r, const tb_camera *cam, tb_method m, double step)
+{
+    tb_render_params p = {.method = m, .tau = 16, .lod_factor = 4, .no_lod = 1, .march_step = step, .sun = {0, 0, 1}};
+    return render_with(r, cam, &p);
+}
+
+/* A (exact, and with the default LOD) and B at both lane widths, the
+ * device's and the other (raycast.h): the same image to the bit, since each
+ * lane computes its own ray's walk. The other tests run the device's width
+ * only. exact_a, b: the device's width, exact. */
+static int check_lanes(tb_renderer *r, const tb_camera *cam, const float *exact_a, const float *b, const char *name)
+{
+    int native = tb_raycast_lanes(&r->raycast, 0), other = native == 16 ? 8 : 16;
+    size_t n = (size_t)cam->w * cam->h;
+    int ok = 1;
+    for (int k = 0; k < 3; k++) {
+        tb_render_params p = {.method = k == 2 ? TB_METHOD_PLAIN : TB_METHOD_BOXES, .tau = 16, .lod_factor = 4,
+                              .no_lod = k != 1, .march_step = 1, .sun = {0, 0, 1}};
+        float *want = NULL;
+        if (k == 1) {
+            p.lanes = native;
+            want = render_with(r, cam, &p);
+        }
+        p.lanes = other;
+        float *got = render_with(r, cam, &p);
+        const float *ref = k == 0 ? exact_a : k == 1 ? want : b;
+        size_t bad = 0;
+        for (size_t i = 0; i < n; i++) bad += memcmp(&got[i], &ref[i], sizeof(float)) != 0;
+        const char *what = k == 0 ? "exact A" : k == 1 ? "A" : "B";
+        printf("%s: %s with %d lanes against %d: %zu of %zu pixels differ\n", name, what, other, native, bad, n);
+        ok &= bad == 0;
+        free(got);
+        free(want);
+    }
+    return ok;
 }
 
 static float *render_depth(tb_renderer *r, const tb_camera *cam, tb_method m)
@@ -49,6 +85,7 @@ static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double 
                                    .sun = {0, 0, 1}};
             tl_scene_check_paged(&sc, &cam, &pa, a, what); /* A's depth again, through a tile pool */
             tl_scene_check_cellwalk(&sc, &cam, &pa, a, what); /* and by the cell walk */
+            ok &= check_lanes(r, &cam, a, b, what);         /* and at the other lane width */
         }
         long n = (long)cam.w * cam.h;
         double *bd = malloc((size_t)n * sizeof *bd), *ex = malloc((size_t)n * sizeof *ex);

@@ -13,12 +13,21 @@ static const char *STAGE = "raycast";
 tb_status tb_raycast_init(tb_cl *cl, tb_raycast *rc, tb_error *err)
 {
     memset(rc, 0, sizeof *rc);
+    cl_uint width = 0;
+    if (clGetDeviceInfo(cl->device, CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT, sizeof width, &width, NULL) != CL_SUCCESS)
+        width = 0; /* the smaller vectors, which no device is slow at */
+    rc->native_lanes = width >= 16 ? 16 : 8;
     tb_status s = tb_cl_reserve(cl, &rc->dummy, &rc->dummy_cap, 64, STAGE, err);
     if (s) tb_raycast_release(rc);
     return s;
 }
 
-/* A and B walk TB_RAYCAST_LANES rays per work-item (kernels/raycast.cl). */
+int tb_raycast_lanes(const tb_raycast *rc, int want)
+{
+    return want == 8 || want == 16 ? want : rc->native_lanes;
+}
+
+/* A and B walk 8 or 16 rays per work-item (kernels/raycast.cl). */
 static int tb_walk_lanes(tb_walk walk)
 {
     return walk == TB_WALK_BOXES || walk == TB_WALK_PLAIN;
@@ -27,9 +36,9 @@ static int tb_walk_lanes(tb_walk walk)
 /* Each walk is its own program variant, built the first time a frame needs
  * it: a render with one method compiles one. */
 static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, int paged,
-                             int no_flyover, cl_kernel *k, tb_error *err)
+                             int no_flyover, int lanes, cl_kernel *k, tb_error *err)
 {
-    int variant = t->z16 + 2 * paged + 4 * t->novoid;
+    int variant = t->z16 + 2 * paged + 4 * t->novoid + 8 * (lanes == 16);
     no_flyover = no_flyover && walk == TB_WALK_BOXES; /* only A flies over boxes */
     int slot = walk + (no_flyover ? TB_WALK_COUNT : 0);
     if (rc->k[slot] && rc->variant[slot] != variant) { /* another terrain's format, or a pool */
@@ -41,7 +50,7 @@ static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_t
     if (!rc->k[slot]) {
         rc->variant[slot] = variant;
         char opts[160];
-        snprintf(opts, sizeof opts, "-DTB_METHOD=%d -DTB_LANES=%d %s%s%s", (int)walk, TB_RAYCAST_LANES,
+        snprintf(opts, sizeof opts, "-DTB_METHOD=%d -DTB_LANES=%d %s%s%s", (int)walk, lanes,
                  tb_terrain_options(t), paged ? " -DTB_PAGED -DTB_TILE_LOG=" TB_STR(TB_TILE_LOG) : "",
                  no_flyover ? " -DTB_NO_FLYOVER" : "");
         tb_status s = tb_cl_build(cl, "raycast", opts, &rc->prog[slot], err);
@@ -59,7 +68,9 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     int paged = in && in->pool;
     if (paged && !tb_walk_lanes(walk))
         return tb_fail(err, TB_EUSAGE, "%s: only the lane walks (A, B) read heights from a tile pool", STAGE);
-    tb_status s0 = walk_kernel(cl, rc, walk, t, paged, in && in->no_flyover, &k, err);
+    int lanes = tb_raycast_lanes(rc, in ? in->lanes : 0);
+    tb_status s0 = walk_kernel(cl, rc, walk, t, paged, in && in->no_flyover, lanes, &k, err);
+    if (!tb_walk_lanes(walk)) lanes = 1; /* C and march: a ray per work-item */
     if (s0) return s0;
     size_t npix = (size_t)w * h;
     tb_raycast_inputs a = in ? *in : (tb_raycast_inputs){0};
@@ -90,7 +101,6 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
                    sizeof(cl_mem), &surf,
                    sizeof(cl_mem), &rc->depth, sizeof(cl_mem), &rc->steps, sizeof(int), &want_surf,
                    sizeof(int), &a.one_level);
-    int lanes = tb_walk_lanes(walk) ? TB_RAYCAST_LANES : 1;
     size_t g[2] = {(size_t)(w + lanes - 1) / lanes, (size_t)h};
     size_t want[2] = {1, 16};
     if (!s) s = tb_cl_run(cl, k, 2, g, lanes > 1 ? want : NULL, ms, STAGE, err);

@@ -47,6 +47,8 @@ typedef struct tb_render_params {
                              (depth, steps, shadow and AO maps are unchanged) */
     int no_flyover;       /* method boxes walks every cell of a box it passes above (the
                              same image, slower: for comparisons) */
+    int lanes;            /* rays per work-item of methods boxes and plain, 8 or 16 (the
+                             same image); 0: the device's choice (raycast.h) */
 } tb_render_params;
 
 /* Timings of one frame: wall time from the first enqueue to the finished
