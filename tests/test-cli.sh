@@ -143,7 +143,8 @@ stage_check() { # $1: "zero" or "positive"
         BEGIN { split("split_ms raster_ms raycast_ms shade_ms shadow_ms", st, " ") }
         END { if (n != 3) bad = 1
               for (i = 1; i <= 5; i++) { a = v[i, 1]; b = v[i, 2]; c = v[i, 3]
-                  med = (a >= b) == (a <= c) ? a : (b >= a) == (b <= c) ? b : c
+                  # the middle value, ties included (one of the three, never a sum)
+                  med = a >= b ? (b >= c ? b : (a >= c ? c : a)) : (a >= c ? a : (b >= c ? c : b))
                   if (sum[i] != med) bad = 1 }
               exit bad }' "$tmp/stdout"
 }
