@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# bench/'s C tools that otherwise run only in bench/run-all.sh, once each on
+# a small image: tb-table1 (fps against tau), tb-fig8 (the steps image) and
+# tb-pareto (error against time). Each must finish and write its file with
+# the rows it promises, so that a change to the renderer's interface cannot
+# leave one broken until the next run-all (as tb-micro once was). Times are
+# not checked: speed is measured in bench/, not asserted here.
+# Needs the benchmark DEM (derived/sierra_4096.tif in $TERRABOX_DATA); skips
+# (77) without it. env: TABLE1 FIG8 PARETO (the binaries), TERRABOX_DATA or
+# TB_DEFAULT_DATA (CMake's default).
+set -euo pipefail
+data=${TERRABOX_DATA:-${TB_DEFAULT_DATA:-$(dirname "$0")/../../shared/data}}
+dem=$data/derived/sierra_4096.tif
+if [ ! -f "$dem" ]; then
+    echo "SKIP: $dem not found (set TERRABOX_DATA to the shared data folder)"
+    exit 77
+fi
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/bench-tools.XXXXXX")
+trap 'rm -rf "$tmp"' EXIT
+fail=0
+run() { # name binary args...
+    local name=$1
+    shift
+    local rc=0
+    "$@" --dem "$dem" --size 160x90 --rounds 1 --frames 1 --out "$tmp/$name" > "$tmp/$name.out" 2>&1 || rc=$?
+    if [ $rc -ne 0 ]; then
+        echo "FAIL: $name exited with $rc:"
+        cat "$tmp/$name.out"
+        fail=1
+    fi
+    return $rc
+}
+rows() { # file: its data lines (not comments, not the header)
+    grep -v '^#' "$1" | tail -n +2 | wc -l
+}
+if run table1 "$TABLE1"; then
+    # one row per tau from 4 to 4096
+    n=$(rows "$tmp/table1_low.csv")
+    if [ "$n" -eq 11 ]; then echo "table1: 11 rows"; else echo "FAIL: table1 wrote $n rows, want 11"; fail=1; fi
+fi
+if run fig8 "$FIG8"; then
+    if [ -s "$tmp/fig8_low.png" ]; then echo "fig8: the steps image written"; else echo "FAIL: fig8 wrote no image"; fail=1; fi
+fi
+if run pareto "$PARETO"; then
+    # every setting measured, and at least one on the front
+    n=$(rows "$tmp/pareto_low.csv")
+    front=$(grep -v '^#' "$tmp/pareto_low.csv" | tail -n +2 | awk -F, '$NF == 1' | wc -l)
+    if [ "$n" -ge 10 ] && [ "$front" -ge 1 ]; then echo "pareto: $n settings, $front on the front"
+    else echo "FAIL: pareto wrote $n settings ($front on the front)"; fail=1; fi
+fi
+exit $fail
