@@ -17,6 +17,15 @@
 #ifndef TB_KERNEL_COMMON_H
 #define TB_KERNEL_COMMON_H
 
+/* clang warns, once per call, that a 512-bit vector argument "changes the
+ * ABI" on a target without AVX-512 (PoCL on AVX2: hundreds of lines on a
+ * user's first render). Caller and callee are always in one program built
+ * for one target, so no ABI boundary is crossed; the build options cannot
+ * name the warning (PoCL 3.1 refuses -Wno-psabi as an invalid option). */
+#ifdef __clang__
+#pragma clang diagnostic ignored "-Wpsabi"
+#endif
+
 typedef struct tb_frame {
     float16 cam, proj;
     float4 org, org_x, org_y, sun;
