@@ -11,7 +11,7 @@ typedef enum { TB_WALK_BOXES = 0, TB_WALK_PLAIN = 1, TB_WALK_MAXMIP = 2, TB_WALK
 
 /* Rays per work-item of the lane walks (A and B), in float vectors of 8 or
  * 16: by default the device's native float vector width, 16 where it is 16 or
- * more, else 8. 16 lanes ran about 20% faster than 8 on AVX-512, 8 about 25%
+ * more, else 8. 16 lanes ran about 20% faster than 8 on AVX-512, 8 up to 30%
  * faster than 16 on AVX2, where a float16 is two registers and the walk's
  * state no longer fits in 16 (bench/RESULTS.md). */
 
