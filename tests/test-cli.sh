@@ -55,6 +55,12 @@ expect 2 "unknown option '--bogus'"   -- render --bogus -o "$tmp/out.png"
 expect 2 "--tau: 3 is not a power of two" -- render --tau 3 -o "$tmp/out.png"
 expect 2 "--tau"                      -- render --tau 0 -o "$tmp/out.png"
 expect 2 "--lanes: 12 is not 8 or 16" -- render --lanes 12 -o "$tmp/out.png"
+# A render that compiles its kernels says nothing on stderr: no compiler
+# diagnostic reaches the user (clang's -Wpsabi printed hundreds of lines on
+# AVX2). Both kernel caches are bypassed, so that every kernel compiles.
+if TERRABOX_KERNEL_CACHE=off POCL_CACHE_DIR="$tmp/pocl-fresh" "$tb" render $small -o "$tmp/quiet.png" \
+       2>"$tmp/quiet.err" && [ ! -s "$tmp/quiet.err" ]; then pass=$((pass + 1))
+else fail=$((fail + 1)); echo "FAIL: a compiling render wrote to stderr: $(head -c 300 "$tmp/quiet.err")"; fi
 expect 2 "--method: 'fast' is not boxes, plain, maxmip or march" -- render --method fast -o "$tmp/out.png"
 expect 2 "--eye: '1,2' is not three"  -- render --eye 1,2 --at 0,0,0 -o "$tmp/out.png"
 expect 2 "--heights: int8 is neither auto nor float32" -- render --heights int8 -o "$tmp/out.png"
