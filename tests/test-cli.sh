@@ -58,8 +58,11 @@ expect 2 "--lanes: 12 is not 8 or 16" -- render --lanes 12 -o "$tmp/out.png"
 # A render that compiles its kernels says nothing on stderr: no compiler
 # diagnostic reaches the user (clang's -Wpsabi printed hundreds of lines on
 # AVX2). Both kernel caches are bypassed, so that every kernel compiles.
-if TERRABOX_KERNEL_CACHE=off POCL_CACHE_DIR="$tmp/pocl-fresh" "$tb" render $small -o "$tmp/quiet.png" \
-       2>"$tmp/quiet.err" && [ ! -s "$tmp/quiet.err" ]; then pass=$((pass + 1))
+# Under AddressSanitizer, LeakSanitizer reports what PoCL's compiler (LLVM)
+# never frees when it builds from source; leak detection is off for this
+# one render, whose point is its stderr.
+if TERRABOX_KERNEL_CACHE=off POCL_CACHE_DIR="$tmp/pocl-fresh" ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0" \
+       "$tb" render $small -o "$tmp/quiet.png" 2>"$tmp/quiet.err" && [ ! -s "$tmp/quiet.err" ]; then pass=$((pass + 1))
 else fail=$((fail + 1)); echo "FAIL: a compiling render wrote to stderr: $(head -c 300 "$tmp/quiet.err")"; fi
 expect 2 "--method: 'fast' is not boxes, plain, maxmip or march" -- render --method fast -o "$tmp/out.png"
 expect 2 "--eye: '1,2' is not three"  -- render --eye 1,2 --at 0,0,0 -o "$tmp/out.png"
