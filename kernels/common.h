@@ -110,7 +110,8 @@ constant int tb_lane_ids[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14
         return select(b, a, a > b);                                                            \
     }                                                                                          \
                                                                                                \
-    __attribute__((always_inline)) void tb_slab##N(float##N o, float##N inv, float lo, float hi, float##N *a, float##N *b)    \
+    __attribute__((always_inline)) void tb_slab##N(float##N o, float##N inv, float lo,         \
+                                                   float hi, float##N *a, float##N *b)         \
     {                                                                                          \
         float##N t0 = (lo - o) * inv, t1 = (hi - o) * inv;                                     \
         int##N along = fabs(inv) >= (float##N)(1e30f) && o >= lo && o <= hi;                  \
@@ -120,8 +121,9 @@ constant int tb_lane_ids[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14
                                                                                                \
     /* tb_ray_box for N rays against one box: the entry in *tn, the exit in                    \
      * *tf, and a lane mask of the rays that meet it. */                                       \
-    __attribute__((always_inline)) int##N tb_ray_box##N(tb_rays##N r, float##N ix, float##N iy, float##N iz, float3 lo,        \
-                         float3 hi, float##N *tn, float##N *tf)                                \
+    __attribute__((always_inline)) int##N tb_ray_box##N(tb_rays##N r, float##N ix,             \
+                                                        float##N iy, float##N iz, float3 lo,   \
+                                                        float3 hi, float##N *tn, float##N *tf) \
     {                                                                                          \
         float##N ax, bx, ay, by, az, bz;                                                       \
         tb_slab##N(r.ox, ix, lo.x, hi.x, &ax, &bx);                                            \

@@ -15,7 +15,7 @@ tb_status tb_raycast_init(tb_cl *cl, tb_raycast *rc, tb_error *err)
     memset(rc, 0, sizeof *rc);
     cl_uint width = 0;
     if (clGetDeviceInfo(cl->device, CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT, sizeof width, &width, NULL) != CL_SUCCESS)
-        width = 0; /* the smaller vectors, which no device is slow at */
+        width = 0; /* unknown: the narrower choice */
     rc->native_lanes = width >= 16 ? 16 : 8;
     tb_status s = tb_cl_reserve(cl, &rc->dummy, &rc->dummy_cap, 64, STAGE, err);
     if (s) tb_raycast_release(rc);
@@ -70,8 +70,8 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
         return tb_fail(err, TB_EUSAGE, "%s: only the lane walks (A, B) read heights from a tile pool", STAGE);
     int lanes = tb_raycast_lanes(rc, in ? in->lanes : 0);
     tb_status s0 = walk_kernel(cl, rc, walk, t, paged, in && in->no_flyover, lanes, &k, err);
-    if (!tb_walk_lanes(walk)) lanes = 1; /* C and march: a ray per work-item */
     if (s0) return s0;
+    if (!tb_walk_lanes(walk)) lanes = 1; /* C and march: a ray per work-item */
     size_t npix = (size_t)w * h;
     tb_raycast_inputs a = in ? *in : (tb_raycast_inputs){0};
     int want_surf = !a.no_surf;

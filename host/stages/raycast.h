@@ -9,12 +9,6 @@
 /* The walks of kernels/raycast.cl (its TB_METHOD values). */
 typedef enum { TB_WALK_BOXES = 0, TB_WALK_PLAIN = 1, TB_WALK_MAXMIP = 2, TB_WALK_MARCH = 3, TB_WALK_COUNT } tb_walk;
 
-/* Rays per work-item of the lane walks (A and B), in float vectors of 8 or
- * 16: by default the device's native float vector width, 16 where it is 16 or
- * more, else 8. 16 lanes ran about 20% faster than 8 on AVX-512, 8 up to 30%
- * faster than 16 on AVX2, where a float16 is two registers and the walk's
- * state no longer fits in 16 (bench/RESULTS.md). */
-
 typedef struct tb_raycast {
     /* Per walk, and for A once more without the fly-over (slot walk +
      * TB_WALK_COUNT), so that frames alternating the two build neither twice. */
@@ -28,13 +22,17 @@ typedef struct tb_raycast {
      * no_surf (tb_raycast_inputs) needs it. */
     cl_mem surf, depth, steps, dummy;
     size_t surf_cap, depth_cap, steps_cap, dummy_cap;
-    int native_lanes; /* the device's choice of lanes, 8 or 16 (above) */
+    int native_lanes; /* the device's choice of lanes, 8 or 16 (tb_raycast_lanes) */
 } tb_raycast;
 
 tb_status tb_raycast_init(tb_cl *cl, tb_raycast *rc, tb_error *err);
 
-/* The lanes a lane walk runs with: want (8 or 16), or the device's choice
- * where want is 0. */
+/* Rays per work-item of the lane walks (A and B), in float vectors of 8 or
+ * 16: want (8 or 16), or where want is 0 the device's choice, its native
+ * float vector width: 16 where that is 16 or more, else 8. 16 lanes ran
+ * about 20% faster than 8 on AVX-512, 8 up to 30% faster than 16 on AVX2,
+ * where a float16 is two registers and the walk's state no longer fits in
+ * the 16 there (bench/RESULTS.md). */
 int tb_raycast_lanes(const tb_raycast *rc, int want);
 
 /* What the walks read besides the terrain; NULL buffers where a walk does not
@@ -60,7 +58,7 @@ typedef struct tb_raycast_inputs {
      * blocks outside the view frustum, which no pixel ray enters, or all
      * void, whose cells are holes anyway. */
     int one_level;
-    int lanes; /* rays per work-item of A and B, 8 or 16; 0: the device's choice (above) */
+    int lanes; /* rays per work-item of A and B, 8 or 16; 0: the device's choice (tb_raycast_lanes) */
 } tb_raycast_inputs;
 
 /* Casts every pixel with the given walk; frame: the view (tb_renderer_view).
