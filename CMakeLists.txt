@@ -36,7 +36,7 @@ add_custom_command(
 # mosaics, the pyramid file, image files), stages (the pipeline, each beside
 # its kernels/*.cl), app (the command line, camera paths).
 add_library(tbcore STATIC
-  host/core/status.c host/core/args.c host/core/clctx.c host/core/cachedir.c host/core/kcache.c
+  host/core/status.c host/core/args.c host/core/clctx.c host/core/cachedir.c host/core/kcache.c host/core/clock.c
   host/data/dem.c host/data/dem_tiff.c host/data/dem_hgt.c host/data/dem_png.c host/data/dem_procedural.c
   host/data/dem_mosaic.c host/data/dem_fill.c host/data/dem_scale.c host/data/pyramid.c host/data/georef.c
   host/data/image_io.c host/data/tiff_log.c host/data/heatmap.c host/data/ramp.c host/data/texture.c host/data/texture_georef.c

@@ -32,10 +32,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 #include <unistd.h>
 
 #include "args.h"
+#include "clock.h"
 #include "benchlib.h"
 #include "image_io.h"
 
@@ -92,13 +92,6 @@ typedef struct eb_result {
     int have_ref;
     bl_errors e; /* against --ref */
 } eb_result;
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 /* ---- command line ---------------------------------------------------- */
 
@@ -385,9 +378,9 @@ static tb_status scene_build(RTCDevice dev, const eb_terrain *t, const eb_opts *
     rtcCommitGeometry(g);
     rtcAttachGeometry(scene, g);
     if ((s = embree_check(dev, "setting up the grid geometry", err))) goto done;
-    double t0 = now_ms();
+    double t0 = tb_now_ms();
     rtcCommitScene(scene);
-    *ms = now_ms() - t0;
+    *ms = tb_now_ms() - t0;
     s = embree_check(dev, "rtcCommitScene (the BVH build)", err);
 done:
     rtcReleaseGeometry(g);
@@ -512,14 +505,14 @@ static void *worker(void *arg)
 static double frame(eb_job *job, int n)
 {
     pthread_t th[1024];
-    double t0 = now_ms();
+    double t0 = tb_now_ms();
     atomic_store(&job->next_row, 0);
     int started = 0;
     for (; started < n - 1; started++)
         if (pthread_create(&th[started], NULL, worker, job)) break;
     worker(job); /* this thread is the n-th */
     for (int k = 0; k < started; k++) pthread_join(th[k], NULL);
-    return started == n - 1 ? now_ms() - t0 : -1;
+    return started == n - 1 ? tb_now_ms() - t0 : -1;
 }
 
 static tb_status frames_time(eb_job *job, const eb_opts *o, double *median_ms, tb_error *err)

@@ -24,6 +24,7 @@
 #include <unistd.h>
 
 #include "renderer.h"
+#include "clock.h"
 #include "views.h"
 
 #define MAX_RUNS 99
@@ -213,13 +214,6 @@ static tb_status parse_opts(int argc, char **argv, opts *o, tb_error *err)
 
 /* ---- statistics and timing ------------------------------------------- */
 
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
 static int cmp_double(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
@@ -257,9 +251,9 @@ static tb_status bench(micro *m, run_fn fn, int arg, timing *t, tb_error *err)
     t->n = 0;
     for (int i = 0; i < m->runs && !s; i++) {
         dev = 0;
-        double t0 = now_ms();
+        double t0 = tb_now_ms();
         s = fn(m, arg, &dev, err);
-        t->wall[i] = now_ms() - t0;
+        t->wall[i] = tb_now_ms() - t0;
         t->dev[i] = dev;
         t->n++;
     }

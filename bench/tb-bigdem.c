@@ -20,6 +20,7 @@
 #define _POSIX_C_SOURCE 200809L
 
 #include "bigdem.h"
+#include "clock.h"
 #include "tiff_log.h"
 
 #include <math.h>
@@ -38,13 +39,6 @@ static const TIFFFieldInfo geotiff_fields[] = {
     {33922, -1, -1, TIFF_DOUBLE, FIELD_CUSTOM, 1, 1, "ModelTiepointTag"},
     {34735, -1, -1, TIFF_SHORT, FIELD_CUSTOM, 1, 1, "GeoKeyDirectoryTag"},
 };
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
 
 static int usage(void)
 {
@@ -107,7 +101,7 @@ int main(int argc, char **argv)
              TIFFSetField(tif, 34735, (uint32_t)(sizeof keys / sizeof keys[0]), keys);
     if (ok && deflate) ok = TIFFSetField(tif, TIFFTAG_PREDICTOR, PREDICTOR_HORIZONTAL) && TIFFSetField(tif, TIFFTAG_ZIPQUALITY, 1);
 
-    double t0 = now_s();
+    double t0 = tb_now_s();
     clock_t cpu0 = clock();
     int16_t lo = INT16_MAX, hi = INT16_MIN;
     uint32_t index = 0;
@@ -144,7 +138,7 @@ int main(int argc, char **argv)
         }
     if (ok) ok = TIFFWriteDirectory(tif);
     TIFFClose(tif);
-    double secs = now_s() - t0, cpu = (double)(clock() - cpu0) / CLOCKS_PER_SEC;
+    double secs = tb_now_s() - t0, cpu = (double)(clock() - cpu0) / CLOCKS_PER_SEC;
     free(cs);
     free(tile);
     free(r0);

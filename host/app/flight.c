@@ -1,11 +1,11 @@
 #define _POSIX_C_SOURCE 200809L
 #include "flight.h"
+#include "clock.h"
 
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <time.h>
 #include <unistd.h>
 
 #include "image_io.h"
@@ -16,13 +16,6 @@ static const char *STAGE = "path";
 /* A run shorter than this prints no progress lines when stderr is not a
  * terminal (logs of short runs stay clean). */
 static const double PROGRESS_QUIET_S = 3.0;
-
-static double now_s(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return t.tv_sec + 1e-9 * t.tv_nsec;
-}
 
 static int cmp_d(const void *a, const void *b)
 {
@@ -101,7 +94,7 @@ tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *si
     if (sum->skipped && fo->progress)
         fprintf(fo->progress, "terrabox: --resume: %d of %d frames exist in %s, rendering %d\n", sum->skipped, n,
                 fo->out_dir, todo);
-    double total = 0, start = now_s();
+    double total = 0, start = tb_now_s();
     int done_frames = 0;
     for (int i = 0; i < n && !s; i++) {
         int f = fo->first + i;
@@ -128,7 +121,7 @@ tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *si
                     f, st.frame_ms, st.split_ms, st.raster_ms, st.raycast_ms, st.shade_ms, st.shadow_ms, st.ao_ms, st.boxes,
                     st.binned, st.split_passes, st.tiles_needed, st.tiles_loaded, st.tile_load_ms, st.tiles_prefetched, cam.eye[0],
                     cam.eye[1], cam.eye[2], cam.at[0], cam.at[1], cam.at[2]);
-        progress(fo->progress, done_frames, todo, st.frame_ms, now_s() - start);
+        progress(fo->progress, done_frames, todo, st.frame_ms, tb_now_s() - start);
     }
     n = done_frames;
     if (!s && n > 0) {

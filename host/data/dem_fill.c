@@ -4,20 +4,13 @@
  * void finds its four quadrants' nearest samples in O(radius) steps. */
 #define _POSIX_C_SOURCE 200809L
 #include "dem_fill.h"
+#include "clock.h"
 
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
-#include <time.h>
 
 enum { VALID = 0, INTERIOR = 1, EDGE = 2, FILLED = 3 };
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
-}
 
 /* Marks as EDGE every void reachable from a border void through 4-neighbour
  * voids (the nodata outside a coverage), counting them. Sample indices fit in uint32_t:
@@ -143,7 +136,7 @@ static void smooth_pass(tb_dem *dem, const uint8_t *state, const uint32_t *fille
 
 tb_status tb_dem_fill_voids(tb_dem *dem, int radius, int smooth, tb_fill_report *report, tb_error *err)
 {
-    double t0 = now_ms();
+    double t0 = tb_now_ms();
     *report = (tb_fill_report){0};
     if (radius < 1 || radius > TB_FILL_RADIUS_MAX)
         return tb_fail(err, TB_EUSAGE, "--fill-voids: radius %d is outside [1, %d] samples", radius, TB_FILL_RADIUS_MAX);
@@ -240,6 +233,6 @@ done:
     free(void_rows);
     free(filled);
     free(next);
-    report->ms = now_ms() - t0;
+    report->ms = tb_now_ms() - t0;
     return s;
 }

@@ -3,6 +3,7 @@
 #define _DEFAULT_SOURCE  /* madvise (posix_madvise ignores DONTNEED on glibc) */
 
 #include "pyramid.h"
+#include "clock.h"
 
 #include "cachedir.h"
 
@@ -14,7 +15,6 @@
 #include <string.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
-#include <time.h>
 #include <unistd.h>
 
 const unsigned char tb_pyramid_magic[8] = {'T', 'B', 'P', 'Y', 'R', '\r', '\n', 0x1a};
@@ -102,13 +102,6 @@ static uint32_t fnv1a_words(const unsigned char *b, size_t n)
     uint32_t h = FNV_INIT;
     for (size_t i = 0; i < n; i += 4) h = (h ^ get_u32(b + i)) * 16777619u;
     return h;
-}
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
 /* Level sides and tile counts (pyramid.h). */
@@ -639,7 +632,7 @@ static tb_status build(builder *b, FILE *progress, tb_error *err)
     if (!rows && chunk > t) rows = malloc(sizeof *rows * (size_t)(chunk = t < hgt ? t : hgt) * (size_t)w);
     if (!rows) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate %d rows of %d samples", b->out, chunk, w);
     b->buffer_bytes += sizeof *rows * (size_t)chunk * (size_t)w;
-    double t0 = now_s();
+    double t0 = tb_now_s();
     int decile = 0;
     tb_status st = TB_OK;
     for (int first = 0; first < hgt && st == TB_OK;) {
@@ -666,7 +659,7 @@ static tb_status build(builder *b, FILE *progress, tb_error *err)
         if (st == TB_OK && progress && 10 * (int64_t)first / hgt > decile) {
             decile = (int)(10 * (int64_t)first / hgt);
             fprintf(progress, "terrabox: pyramid %s: %d%% (%d of %d rows, %.1f s)\n", src->name, 10 * decile, first,
-                    hgt, now_s() - t0);
+                    hgt, tb_now_s() - t0);
             fflush(progress);
         }
     }
@@ -679,7 +672,7 @@ static tb_status build(builder *b, FILE *progress, tb_error *err)
 tb_status tb_pyramid_build(const tb_pyramid_source *src, const char *out_path, int tile_size, FILE *progress,
                            tb_pyramid_build_stats *stats, tb_error *err)
 {
-    double t0 = now_s();
+    double t0 = tb_now_s();
     if (stats) memset(stats, 0, sizeof *stats);
     int t = tile_size ? tile_size : TB_PYRAMID_TILE_DEFAULT;
     if (t < 1 || t > TB_PYRAMID_TILE_MAX)
@@ -738,7 +731,7 @@ tb_status tb_pyramid_build(const tb_pyramid_source *src, const char *out_path, i
         stats->file_bytes = b.mip_data + b.mip_bytes;
         stats->samples = (uint64_t)src->width * src->height;
         stats->buffer_bytes = b.buffer_bytes;
-        stats->seconds = now_s() - t0;
+        stats->seconds = tb_now_s() - t0;
     }
     return st;
 }

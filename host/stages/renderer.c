@@ -1,10 +1,10 @@
 #define _POSIX_C_SOURCE 200809L
 #include "renderer.h"
+#include "clock.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 static const char *STAGE = "render";
 
@@ -24,13 +24,6 @@ tb_method tb_method_from_name(const char *name)
     for (int m = 0; m < TB_METHOD_COUNT; m++)
         if (strcmp(name, METHOD_NAMES[m]) == 0) return (tb_method)m;
     return TB_METHOD_COUNT;
-}
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
 tb_status tb_renderer_init(tb_renderer *r, tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz,
@@ -116,7 +109,7 @@ tb_status tb_renderer_init_pyramid(tb_renderer *r, tb_cl *cl, tb_pyramid *p, dou
                        STAGE, p->path);
     tb_status s = pool_refusals(o, err);
     if (s) return s;
-    double t0 = now_ms();
+    double t0 = tb_now_ms();
     const tb_dem *m = &p->meta;
     int any = !isnan(m->min);
     tb_terrain_stats st = {.W = p->width, .H = p->height, .integral = p->integral, .hmin = any ? m->min : INFINITY,
@@ -131,7 +124,7 @@ tb_status tb_renderer_init_pyramid(tb_renderer *r, tb_cl *cl, tb_pyramid *p, dou
         if (!s) s = tb_mipmap_write_level(cl, &r->mip, &r->terrain, k, raw, err);
         tb_pyramid_mip_drop(p, k);
     }
-    r->mipmap_ms = now_ms() - t0; /* read and encoded on the host */
+    r->mipmap_ms = tb_now_ms() - t0; /* read and encoded on the host */
     if (!s) s = tb_tilepool_init_pyramid(cl, &r->terrain, p, r->mip.nlevels, o->pool_bytes, &r->tiles, err);
     if (s) {
         tb_renderer_release(r);
@@ -198,7 +191,7 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
                             tb_error *err)
 {
     memset(st, 0, sizeof *st);
-    double t0 = now_ms();
+    double t0 = tb_now_ms();
     tb_status s = tb_renderer_view(r, cam, p->sun, err);
     if (s) return s;
     tb_split_params sp = {.frame = r->frame, .w = cam->w, .h = cam->h, .tau = p->tau, .lod_factor = p->lod_factor,
@@ -243,7 +236,7 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
         s = tb_shade_run(r->cl, &r->shade, &r->terrain, r->frame, cam->w, cam->h, r->raycast.depth, r->raycast.surf,
                          r->shadow.mask, r->ao.out, &st->shade_ms, err);
     tb_status fs = tb_cl_finish(r->cl, STAGE, s ? NULL : err);
-    st->frame_ms = now_ms() - t0;
+    st->frame_ms = tb_now_ms() - t0;
     return s ? s : fs;
 }
 

@@ -1,22 +1,15 @@
 #define _POSIX_C_SOURCE 200809L
 #include "tilepool.h"
+#include "clock.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 static const char *STAGE = "tile pool";
 
 #define TB_TILE (1 << TB_TILE_LOG)
 #define TB_PITCH (TB_TILE + 1)
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 size_t tb_tilepool_tile_bytes(const tb_tilepool *tp)
 {
@@ -220,7 +213,7 @@ static void prefetch_neighbours(tb_tilepool *tp)
 
 tb_status tb_tilepool_frame(tb_cl *cl, tb_tilepool *tp, const cl_int4 *leaves, size_t n, tb_error *err)
 {
-    double t0 = now_ms();
+    double t0 = tb_now_ms();
     tp->frame++;
     tp->needed = tp->loaded = tp->evicted = 0;
     int cw0 = tp->W - 1, ch0 = tp->H - 1, changed = 0;
@@ -282,7 +275,7 @@ out:
     if (changed)
         TB_CL_TRY(clEnqueueWriteBuffer(cl->queue, tp->page, CL_TRUE, 0, (size_t)tp->npages * sizeof(cl_int),
                                        tp->page_slot, 0, NULL, NULL), STAGE, err);
-    tp->load_ms = now_ms() - t0;
+    tp->load_ms = tb_now_ms() - t0;
     return s;
 fail:
     return TB_ECL;
