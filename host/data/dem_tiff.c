@@ -63,6 +63,19 @@ static TIFF *tiff_open(const char *path, tb_tiff_log *log)
     return tif;
 }
 
+/* Opens path as a TIFF, telling "cannot open" (TB_EIO) apart from "not a
+ * TIFF" (TB_EFORMAT, with libtiff's reason). */
+static tb_status tiff_open_checked(const char *path, tb_tiff_log *log, TIFF **tif, tb_error *err)
+{
+    *tif = NULL;
+    FILE *probe = fopen(path, "rb");
+    if (!probe) return tb_fail(err, TB_EIO, "%s: cannot open: %s", path, strerror(errno));
+    fclose(probe);
+    *tif = tiff_open(path, log);
+    if (!*tif) return tb_fail(err, TB_EFORMAT, "%s: truncated or corrupt TIFF: %s", path, tb_tiff_log_why(log));
+    return TB_OK;
+}
+
 /* Fetches a tag of the given type whether libtiff knows it or registered it
  * on the fly as anonymous (GeoTIFF tags are unknown to plain libtiff). */
 static int tiff_get_array(TIFF *tif, uint32_t tag, TIFFDataType type, uint32_t *count,
@@ -457,12 +470,11 @@ tb_status tb_dem_tiff_georef(const char *path, tb_dem *dem, tb_error *err)
 {
     memset(dem, 0, sizeof *dem);
     tb_tiff_log log = {path, {0}};
-    TIFF *tif = tiff_open(path, &log);
-    if (!tif)
-        return tb_fail(err, TB_EFORMAT, "%s: truncated or corrupt TIFF: %s", path, tb_tiff_log_why(&log));
+    TIFF *tif;
+    tb_status st = tiff_open_checked(path, &log, &tif, err);
+    if (st) return st;
     tiff_layout lay;
     memset(&lay, 0, sizeof lay);
-    tb_status st = TB_OK;
     if (!TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &lay.width) || !TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &lay.height))
         st = tb_fail(err, TB_EFORMAT, "%s: TIFF has no image width or length", path);
     if (!st) {
@@ -483,19 +495,13 @@ tb_status tb_dem_tiff_read(const char *path, tb_dem *dem, int header_only, tb_er
 tb_status tb_dem_tiff_read_band(const char *path, tb_dem *dem, int header_only, int band, tb_error *err)
 {
     memset(dem, 0, sizeof *dem);
-    /* Tell "cannot open" (TB_EIO) apart from "not a TIFF" (TB_EFORMAT). */
-    FILE *probe = fopen(path, "rb");
-    if (!probe)
-        return tb_fail(err, TB_EIO, "%s: cannot open: %s", path, strerror(errno));
-    fclose(probe);
-
     tb_tiff_log log = {path, {0}};
-    TIFF *tif = tiff_open(path, &log);
-    if (!tif)
-        return tb_fail(err, TB_EFORMAT, "%s: truncated or corrupt TIFF: %s", path, tb_tiff_log_why(&log));
+    TIFF *tif;
+    tb_status st = tiff_open_checked(path, &log, &tif, err);
+    if (st) return st;
     tiff_layout lay;
     memset(&lay, 0, sizeof lay);
-    tb_status st = tiff_header(tif, path, &lay, dem, band, header_only, header_only, err);
+    st = tiff_header(tif, path, &lay, dem, band, header_only, header_only, err);
     if (st == TB_OK && !header_only) st = tiff_size_plausible(tif, path, &lay, err);
     if (st == TB_OK && !header_only) {
         log.text[0] = '\0'; /* a complaint about some tag must not mask a decode error */
@@ -604,19 +610,13 @@ tb_status tb_dem_tiff_window_open(const char *path, size_t strip_max, tb_dem_win
 {
     *out = NULL;
     if (strip_max == 0) strip_max = WINDOW_STRIP_MAX;
-    FILE *probe = fopen(path, "rb");
-    if (!probe) return tb_fail(err, TB_EIO, "%s: cannot open: %s", path, strerror(errno));
-    fclose(probe);
     tb_dem_window *w = calloc(1, sizeof *w);
     if (!w || !(w->path = strdup(path))) {
         free(w);
         return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a window reader", path);
     }
     w->log.name = w->path;
-    w->tif = tiff_open(path, &w->log);
-    tb_status st = TB_OK;
-    if (!w->tif)
-        st = tb_fail(err, TB_EFORMAT, "%s: truncated or corrupt TIFF: %s", path, tb_tiff_log_why(&w->log));
+    tb_status st = tiff_open_checked(path, &w->log, &w->tif, err);
     if (st == TB_OK) st = tiff_header(w->tif, path, &w->lay, &w->meta, 0, 0, 1, err);
     if (st == TB_OK) st = tiff_size_plausible(w->tif, path, &w->lay, err);
     if (st == TB_OK) st = window_layout(w, strip_max, err);
