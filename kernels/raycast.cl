@@ -362,7 +362,7 @@ __attribute__((always_inline)) lint tb_map_level_l(global const int *levelmap, i
 
 /* Cells per row and column of level m, for the cw0 x ch0 cells of the
  * caller's scope: recomputed where needed, since every vector kept across
- * the walk competes for the 32 registers. */
+ * the walk competes for the vector registers (16 on AVX2, 32 on AVX-512). */
 #define TB_NA(m) ((((lint)(cw0 - 1)) >> (m)) + 1)
 #define TB_NB(m) ((((lint)(ch0 - 1)) >> (m)) + 1)
 /* Whether boundary x is one of the lane's leaf, the only kind that can lead

@@ -88,7 +88,7 @@ done:
     return prog;
 }
 
-static int prune(const char *keep, unsigned long long cap_bytes);
+static void prune(const char *keep, unsigned long long cap_bytes);
 
 int tb_kcache_store(const tb_kcache_entry *e, cl_program prog)
 {
@@ -158,20 +158,19 @@ static int entry_kind(const char *n)
 }
 
 /* Bounds the directory holding entry path `keep` (which stays) to cap_bytes
- * (kcache.h); returns the entries removed. */
-static int prune(const char *keep, unsigned long long cap_bytes)
+ * (kcache.h). */
+static void prune(const char *keep, unsigned long long cap_bytes)
 {
     char dir[PATH_MAX];
     const char *slash = strrchr(keep, '/');
-    if (!slash || (size_t)(slash - keep) >= sizeof dir) return 0;
+    if (!slash || (size_t)(slash - keep) >= sizeof dir) return;
     memcpy(dir, keep, (size_t)(slash - keep));
     dir[slash - keep] = '\0';
     DIR *d = opendir(dir);
-    if (!d) return 0;
+    if (!d) return;
     kc_file *f = NULL;
     size_t n = 0, cap = 0;
     unsigned long long total = 0;
-    int removed = 0;
     time_t now = time(NULL);
     char path[PATH_MAX + 256];
     struct dirent *de;
@@ -183,7 +182,7 @@ static int prune(const char *keep, unsigned long long cap_bytes)
             !S_ISREG(sb.st_mode))
             continue;
         if (kind == 2) { /* a store that never finished, or one under way */
-            if (now - sb.st_mtime > 3600 && unlink(path) == 0) removed++;
+            if (now - sb.st_mtime > 3600) unlink(path);
             continue;
         }
         if (!strcmp(path, keep)) continue; /* just stored: stays, and counts */
@@ -206,12 +205,8 @@ static int prune(const char *keep, unsigned long long cap_bytes)
         qsort(f, n, sizeof *f, older_first);
         for (size_t i = 0; i < n && total > cap_bytes / 4 * 3; i++) {
             snprintf(path, sizeof path, "%s/%s", dir, f[i].name);
-            if (unlink(path) == 0) {
-                total -= f[i].size;
-                removed++;
-            }
+            if (unlink(path) == 0) total -= f[i].size;
         }
     }
     free(f);
-    return removed;
 }

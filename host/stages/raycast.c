@@ -49,9 +49,9 @@ static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_t
     }
     if (!rc->k[slot]) {
         rc->variant[slot] = variant;
-        char opts[160];
-        snprintf(opts, sizeof opts, "-DTB_METHOD=%d -DTB_LANES=%d %s%s%s", (int)walk, lanes,
-                 tb_terrain_options(t), paged ? " -DTB_PAGED -DTB_TILE_LOG=" TB_STR(TB_TILE_LOG) : "",
+        char opts[160], lane_opt[24] = "";
+        if (lanes > 1) snprintf(lane_opt, sizeof lane_opt, " -DTB_LANES=%d", lanes); /* the lane walks' width */
+        snprintf(opts, sizeof opts, "-DTB_METHOD=%d%s %s%s%s", (int)walk, lane_opt, tb_terrain_options(t), paged ? " -DTB_PAGED -DTB_TILE_LOG=" TB_STR(TB_TILE_LOG) : "",
                  no_flyover ? " -DTB_NO_FLYOVER" : "");
         tb_status s = tb_cl_build(cl, "raycast", opts, &rc->prog[slot], err);
         if (!s) s = tb_cl_kernel(rc->prog[slot], tb_walk_lanes(walk) ? "raycast_lanes" : "raycast", STAGE, &rc->k[slot], err);
@@ -68,10 +68,10 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     int paged = in && in->pool;
     if (paged && !tb_walk_lanes(walk))
         return tb_fail(err, TB_EUSAGE, "%s: only the lane walks (A, B) read heights from a tile pool", STAGE);
-    int lanes = tb_raycast_lanes(rc, in ? in->lanes : 0);
+    /* C and march: a ray per work-item, one program whatever the lanes */
+    int lanes = tb_walk_lanes(walk) ? tb_raycast_lanes(rc, in ? in->lanes : 0) : 1;
     tb_status s0 = walk_kernel(cl, rc, walk, t, paged, in && in->no_flyover, lanes, &k, err);
     if (s0) return s0;
-    if (!tb_walk_lanes(walk)) lanes = 1; /* C and march: a ray per work-item */
     size_t npix = (size_t)w * h;
     tb_raycast_inputs a = in ? *in : (tb_raycast_inputs){0};
     int want_surf = !a.no_surf;
