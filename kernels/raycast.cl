@@ -425,6 +425,13 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
                           float zmin, float zmax, global float *surf, global float *depth, global uint *steps,
                           int want_surf, int one_level)
 {
+#ifdef TB_ONE_LEVEL
+    /* An exact frame's own program (host/stages/raycast.c): with one_level a
+     * constant, no lane ever re-levels, so m and skip stay the constant 0 and
+     * the compiler folds them out of every step (6% to 16% of exact frames'
+     * ray cast on PoCL, bench/RESULTS.md). */
+    one_level = 1;
+#endif
     int px0 = TB_LANES * (int)get_global_id(0), py = get_global_id(1);
     if (px0 >= w || py >= h) return;
     size_t pix0 = (size_t)py * w + px0;

@@ -36,11 +36,12 @@ static int tb_walk_lanes(tb_walk walk)
 /* Each walk is its own program variant, built the first time a frame needs
  * it: a render with one method compiles one. */
 static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, int paged,
-                             int no_flyover, int lanes, cl_kernel *k, tb_error *err)
+                             int no_flyover, int one_level, int lanes, cl_kernel *k, tb_error *err)
 {
     int variant = t->z16 + 2 * paged + 4 * t->novoid + 8 * (lanes == 16);
     no_flyover = no_flyover && walk == TB_WALK_BOXES; /* only A flies over boxes */
-    int slot = walk + (no_flyover ? TB_WALK_COUNT : 0);
+    one_level = one_level && walk == TB_WALK_BOXES;   /* and only A's walk compiles it in */
+    int slot = walk + (no_flyover ? TB_WALK_COUNT : 0) + (one_level ? 2 * TB_WALK_COUNT : 0);
     if (rc->k[slot] && rc->variant[slot] != variant) { /* another terrain's format, or a pool */
         clReleaseKernel(rc->k[slot]);
         clReleaseProgram(rc->prog[slot]);
@@ -49,10 +50,11 @@ static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_t
     }
     if (!rc->k[slot]) {
         rc->variant[slot] = variant;
-        char opts[160], lane_opt[24] = "";
+        char opts[256], lane_opt[24] = "";
         if (lanes > 1) snprintf(lane_opt, sizeof lane_opt, " -DTB_LANES=%d", lanes); /* the lane walks' width */
-        snprintf(opts, sizeof opts, "-DTB_METHOD=%d%s %s%s%s", (int)walk, lane_opt, tb_terrain_options(t), paged ? " -DTB_PAGED -DTB_TILE_LOG=" TB_STR(TB_TILE_LOG) : "",
-                 no_flyover ? " -DTB_NO_FLYOVER" : "");
+        snprintf(opts, sizeof opts, "-DTB_METHOD=%d%s %s%s%s%s", (int)walk, lane_opt, tb_terrain_options(t),
+                 paged ? " -DTB_PAGED -DTB_TILE_LOG=" TB_STR(TB_TILE_LOG) : "", no_flyover ? " -DTB_NO_FLYOVER" : "",
+                 one_level ? " -DTB_ONE_LEVEL" : "");
         tb_status s = tb_cl_build(cl, "raycast", opts, &rc->prog[slot], err);
         if (!s) s = tb_cl_kernel(rc->prog[slot], tb_walk_lanes(walk) ? "raycast_lanes" : "raycast", STAGE, &rc->k[slot], err);
         if (s) return s;
@@ -70,7 +72,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
         return tb_fail(err, TB_EUSAGE, "%s: only the lane walks (A, B) read heights from a tile pool", STAGE);
     /* C and march: a ray per work-item, one program whatever the lanes */
     int lanes = tb_walk_lanes(walk) ? tb_raycast_lanes(rc, in ? in->lanes : 0) : 1;
-    tb_status s0 = walk_kernel(cl, rc, walk, t, paged, in && in->no_flyover, lanes, &k, err);
+    tb_status s0 = walk_kernel(cl, rc, walk, t, paged, in && in->no_flyover, in && in->one_level, lanes, &k, err);
     if (s0) return s0;
     size_t npix = (size_t)w * h;
     tb_raycast_inputs a = in ? *in : (tb_raycast_inputs){0};
@@ -109,7 +111,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
 
 void tb_raycast_release(tb_raycast *rc)
 {
-    for (int i = 0; i < 2 * TB_WALK_COUNT; i++) {
+    for (int i = 0; i < 4 * TB_WALK_COUNT; i++) {
         if (rc->k[i]) clReleaseKernel(rc->k[i]);
         if (rc->prog[i]) clReleaseProgram(rc->prog[i]);
     }

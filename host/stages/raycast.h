@@ -11,10 +11,12 @@ typedef enum { TB_WALK_BOXES = 0, TB_WALK_PLAIN = 1, TB_WALK_MAXMIP = 2, TB_WALK
 
 typedef struct tb_raycast {
     /* Per walk, and for A once more without the fly-over (slot walk +
-     * TB_WALK_COUNT), so that frames alternating the two build neither twice. */
-    cl_program prog[2 * TB_WALK_COUNT];  /* built on first use, with -DTB_METHOD and the heights' format */
-    cl_kernel k[2 * TB_WALK_COUNT];
-    int variant[2 * TB_WALK_COUNT];      /* what each was built for: tb_terrain.z16, + 2 for a tile pool,
+     * TB_WALK_COUNT) and twice more for exact frames (+ 2 TB_WALK_COUNT:
+     * one_level below, compiled in), so that frames alternating them build
+     * none twice. */
+    cl_program prog[4 * TB_WALK_COUNT];  /* built on first use, with -DTB_METHOD and the heights' format */
+    cl_kernel k[4 * TB_WALK_COUNT];
+    int variant[4 * TB_WALK_COUNT];      /* what each was built for: tb_terrain.z16, + 2 for a tile pool,
                                             + 4 for tb_terrain.novoid, + 8 for 16 lanes */
     /* surf: three planes of w x h floats, the hit's height above zref and the
      * surface gradient per grid unit in u and in v (the shade stage's input);
@@ -56,7 +58,8 @@ typedef struct tb_raycast_inputs {
      * frame, --no-lod), so a lane crossing into another block keeps its level
      * and the walk skips the level map there. Its other entries, -1, mark
      * blocks outside the view frustum, which no pixel ray enters, or all
-     * void, whose cells are holes anyway. */
+     * void, whose cells are holes anyway. A builds a program of its own for
+     * these frames, in which the level is the constant 0 (-DTB_ONE_LEVEL). */
     int one_level;
     int lanes; /* rays per work-item of A and B, 8 or 16; 0: the device's choice (tb_raycast_lanes) */
 } tb_raycast_inputs;
