@@ -67,6 +67,7 @@ typedef struct results {
     double copy_bytes;
     int passes;
     unsigned boxes;
+    unsigned raster_boxes; /* the boxes the rasterizer took: leaves' or their children's */
     double nodes;            /* nodes classified over all passes */
     timed split;
     int nlev;
@@ -353,7 +354,8 @@ static tb_status setup(micro *m, const opts *o, const tb_dem *dem, tb_error *err
                                .sun = {0.4082482904638631, 0.4082482904638631, 0.8164965809277261}};
     /* Every stage timed on its own reads this view; full frames upload the same. */
     if ((s = tb_renderer_view(&m->r, &m->cam, m->rp.sun, err))) return s;
-    m->sp = (tb_split_params){.frame = m->r.frame, .w = IMG_W, .h = IMG_H, .tau = TAU, .lod_factor = LOD_FACTOR};
+    m->sp = (tb_split_params){.frame = m->r.frame, .w = IMG_W, .h = IMG_H, .tau = TAU, .lod_factor = LOD_FACTOR,
+                              .subboxes = 1}; /* a frame's split: the rasterizer's boxes too */
     s = tb_cl_build(&m->cl, "microbench", tb_terrain_options(&m->r.terrain), &m->prog, err);
     if (!s) s = tb_cl_kernel(m->prog, "mb_copy", "microbench", &m->k_copy, err);
     if (!s) s = tb_cl_kernel(m->prog, "mb_cell_test", "microbench", &m->k_cell, err);
@@ -740,13 +742,14 @@ static tb_status bench_split(micro *m, results *res, tb_error *err)
 
 static tb_status run_raster(micro *m, int arg, double *dev, tb_error *err)
 {
-    tb_status s = tb_raster_run(&m->cl, &m->r.raster, &m->r.scan, m->r.split.boxes, m->r.split.nboxes, m->r.frame,
-                                IMG_W, IMG_H, dev, err);
+    unsigned nb;
+    cl_mem boxes = tb_split_raster_list(&m->r.split, &nb);
+    tb_status s = tb_raster_run(&m->cl, &m->r.raster, &m->r.scan, boxes, nb, m->r.frame, IMG_W, IMG_H, dev, err);
     if (!s) s = tb_cl_finish(&m->cl, "raster", err);
     return s;
 }
 
-/* Every first box is a box of the split or -1; and the boxes bound the
+/* Every first box is a box of the split's raster list or -1; and the boxes bound the
  * surface, so every pixel the plain cast hits has a first box, entered at
  * or before the hit (the frustum never drops the box of a visible point). */
 static tb_status check_raster(micro *m, results *res, tb_error *err)
@@ -759,7 +762,7 @@ static tb_status check_raster(micro *m, results *res, tb_error *err)
     size_t out_of_range = 0, hits = 0, covered = 0;
     for (size_t i = 0; i < m->npix; i++) {
         int b = m->entry_box[i];
-        out_of_range += b < -1 || b >= (int)m->r.split.nboxes;
+        out_of_range += b < -1 || b >= (int)(m->r.split.nrboxes ? m->r.split.nrboxes : m->r.split.nboxes);
         if (!isfinite(m->plain_depth[i])) continue;
         hits++;
         covered += b >= 0 && m->entry_t[i] <= m->plain_depth[i] * (1.0f + 1e-4f);
@@ -782,6 +785,7 @@ static tb_status bench_raster(micro *m, results *res, tb_error *err)
     if (!s) s = check_raster(m, res, err);
     res->raster = summarize(&t);
     res->binned = m->r.raster.binned;
+    res->raster_boxes = m->r.split.raster_boxes;
     return s;
 }
 
@@ -896,8 +900,9 @@ static void print_table(FILE *f, const micro *m, const results *r, const meta *m
         snprintf(name, sizeof name, "  classify level %d", l->k);
         print_row(f, name, &l->t, fig);
     }
-    snprintf(fig, sizeof fig, "%.3f Mboxes/s, %.1f Mpixels/s; %u box-tile pairs", mrate(r->boxes, r->raster.dev_med),
-             mrate((double)IMG_W * IMG_H, r->raster.dev_med), r->binned);
+    snprintf(fig, sizeof fig, "%.3f Mboxes/s, %.1f Mpixels/s; %u boxes, %u box-tile pairs",
+             mrate(r->raster_boxes, r->raster.dev_med), mrate((double)IMG_W * IMG_H, r->raster.dev_med), r->raster_boxes,
+             r->binned);
     print_row(f, "raster", &r->raster, fig);
     for (int meth = 0; meth < 2; meth++) {
         double rays = (double)IMG_W * IMG_H;
@@ -1011,7 +1016,7 @@ static void json_stages(FILE *f, const results *r)
         json_rate(f, "mnodes_per_s", l->nodes, &l->t, 1e6);
         fputs("}}", f);
     }
-    fprintf(f, "}},\n \"raster\": {\"boxes\": %u, \"binned\": %u, \"pixels\": %d, \"cover_fraction\": %.6g, ", r->boxes,
+    fprintf(f, "}},\n \"raster\": {\"boxes\": %u, \"binned\": %u, \"pixels\": %d, \"cover_fraction\": %.6g, ", r->raster_boxes,
             r->binned, IMG_W * IMG_H, r->raster_cover);
     json_timed(f, &r->raster, "wall_ms");
     json_rate(f, "mboxes_per_s", r->boxes, &r->raster, 1e6);

@@ -14,6 +14,7 @@
 int tb_box_tiles(float8 box, constant tb_frame *frame, int w, int h, int tiles_x, int tiles_y, int4 *rect)
 {
     float16 cam = frame->cam, proj = frame->proj;
+    if (!(box.s6 >= box.s2)) return 0; /* an empty slot of split_raster_boxes (top -inf) */
     /* The eight corners as the lanes of float8 vectors (corner c takes hi on
      * x, y, z where bits 0, 1, 2 of c are set): one vector division instead
      * of eight scalar ones for each projected coordinate. */

@@ -152,3 +152,66 @@ kernel void split_levelmap(global const int4 *leaves, uint n, int ltau, int cw0,
         for (int bi = u0 >> ltau; bi <= (u1 - 1) >> ltau; bi++)
             map[bj * bw + bi] = f.w;
 }
+
+/* The rasterizer's boxes (the paper's occlusion-culling pass casts the
+ * leaves' boxes): four slots per leaf, holding the leaf's own box or, where
+ * that pays, its four children's, each with its own max as its top. A ray
+ * entering the leaf's box at its top would cross `drop / slope` of horizontal
+ * distance before it could reach the lowest child's top: where that is more
+ * than `gain` cells of the leaf's cast level, the children start such rays
+ * nearer the surface and save the walk those cells. The rays' slope is the
+ * one from the eye to the leaf's top at its centre, so grazing views gain
+ * and steep ones, whose rays cross few cells anyway, keep the leaf's box and
+ * the rasterizer its smaller lists. A void child (top -inf) always pays:
+ * nothing lies there. Children are a level finer than the leaf, so its
+ * cells (2^m texels, m <= k - ltau) stay whole in them, and the LOD surface,
+ * made of samples under each child's max, under its top. Unused slots get
+ * an empty box (top -inf), which the rasterizer skips. Children only of
+ * level min_level or coarser (TB_SUBBOX_MIN_LEVEL, host/stages/split.h).
+ * counter: the boxes written that are not empty. levels: (offset, cw, ch, 0)
+ * per mipmap level, offset 0xffffffff for one not stored. */
+kernel void split_raster_boxes(global const int4 *leaves, uint n, global const tb_zs *mip, float zq,
+                               global const uint4 *levels, int cw0, int ch0, float zmin, constant tb_frame *frame,
+                               float gain, int min_level, global float8 *boxes, global uint *counter)
+{
+    uint l = get_global_id(0);
+    if (l >= n) return;
+    int4 f = leaves[l];
+    int k = f.x, m = f.w;
+    uint4 lv = levels[k];
+    float top = tb_mipdec(mip[lv.x + (size_t)f.z * lv.y + f.y], zq);
+    float3 lo, hi;
+    tb_node_box(k, f.y, f.z, cw0, ch0, zmin, top, &lo, &hi);
+    float ct[4];
+    int sub = 0;
+    if (k - 1 >= min_level && levels[k - 1].x != 0xffffffffu) {
+        uint4 lc = levels[k - 1];
+        float drop = 0.0f;
+        for (int q = 0; q < 4; q++) {
+            int ci = 2 * f.y + (q & 1), cj = 2 * f.z + (q >> 1);
+            ct[q] = ci < (int)lc.y && cj < (int)lc.z ? tb_mipdec(mip[lc.x + (size_t)cj * lc.y + ci], zq) : -INFINITY;
+            drop = fmax(drop, top - ct[q]);
+        }
+        float16 cam = frame->cam, proj = frame->proj; /* proj.sb, proj.sf: sx, sy */
+        float2 c = 0.5f * (lo.xy + hi.xy);
+        float dist = length((float2)((c.x - cam.s0) * proj.sb, (c.y - cam.s1) * proj.sf));
+        float slope = fabs(cam.s2 - top) / fmax(dist, FLT_MIN);
+        sub = drop > gain * slope * (float)(1 << m) * fmax(proj.sb, proj.sf);
+    }
+    float8 empty = (float8)(lo, (float)m, lo.xy, -INFINITY, (float)k);
+    global float8 *out = boxes + 4 * (size_t)l;
+    uint written = 0;
+    if (!sub) {
+        out[0] = (float8)(lo, (float)m, hi, (float)k);
+        written = 1;
+    } else {
+        for (int q = 0; q < 4; q++) {
+            if (ct[q] == -INFINITY) continue;
+            float3 clo, chi;
+            tb_node_box(k - 1, 2 * f.y + (q & 1), 2 * f.z + (q >> 1), cw0, ch0, zmin, ct[q], &clo, &chi);
+            out[written++] = (float8)(clo, (float)m, chi, (float)(k - 1));
+        }
+    }
+    for (uint q = written; q < 4; q++) out[q] = empty;
+    atomic_add(counter, written);
+}

@@ -430,6 +430,43 @@ long ref_split(const ref_terrain *t, const ref_mipmap *mm, const ref_camera *cam
     return ref_split_ex(t, mm, cam, tau, lod_factor, no_lod, leaves, NULL, NULL);
 }
 
+long ref_raster_boxes(const ref_terrain *t, const ref_mipmap *mm, const ref_camera *cam, const ref_leaf *leaves,
+                      long n, double gain, int first, ref_leaf **out)
+{
+    ref_leaf *o = malloc((size_t)(4 * n + 1) * sizeof *o);
+    if (!o) return -1;
+    long no = 0;
+    for (long l = 0; l < n; l++) {
+        ref_leaf f = leaves[l];
+        double lo[3], hi[3];
+        ref_node_box(mm, f.k, f.i, f.j, lo, hi);
+        double top = hi[2], ct[4], drop = 0.0, need = 0.0, margin = INFINITY;
+        int sub = 0;
+        if (f.k >= 1 && f.k - 1 >= first) {
+            for (int q = 0; q < 4; q++) {
+                int ci = 2 * f.i + (q & 1), cj = 2 * f.j + (q >> 1);
+                ct[q] = ci < mm->cw[f.k - 1] && cj < mm->ch[f.k - 1] ? mip_at(mm, f.k - 1, ci, cj) : -INFINITY;
+                drop = fmax(drop, top - ct[q]);
+            }
+            double dx = 0.5 * (lo[0] + hi[0]) * t->sx - cam->eye[0], dy = 0.5 * (lo[1] + hi[1]) * t->sy - cam->eye[1];
+            double slope = fabs(cam->eye[2] - top) / fmax(sqrt(dx * dx + dy * dy), DBL_MIN);
+            need = gain * slope * (double)(1LL << f.m) * fmax(t->sx, t->sy);
+            sub = drop > need;
+            if (isfinite(drop) && need > 0.0) margin = fabs(drop - need) / need;
+        }
+        if (!sub) {
+            f.margin = margin;
+            o[no++] = f;
+            continue;
+        }
+        for (int q = 0; q < 4; q++)
+            if (ct[q] != -INFINITY)
+                o[no++] = (ref_leaf){f.k - 1, 2 * f.i + (q & 1), 2 * f.j + (q >> 1), f.m, margin};
+    }
+    *out = o;
+    return no;
+}
+
 /* -------------------------------------------------------------------- cast */
 
 /* Mip level m's point-sampled grid (DESIGN.md "Coarse surfaces"): step s =

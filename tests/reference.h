@@ -77,6 +77,18 @@ long ref_split_ex(const ref_terrain *t, const ref_mipmap *mm, const ref_camera *
                   int tau, double lod_factor, int no_lod, ref_leaf **leaves,
                   ref_leaf **dropped, long *ndropped);
 
+/* The rasterizer's boxes for the split's leaves (DESIGN.md, "Boxes for the
+ * rasterizer"): each leaf's own node, or its children that are not void
+ * where max over the children of (Mleaf - Mchild) exceeds gain * slope *
+ * 2^m * max(sx, sy), slope = |eye z - Mleaf| / the world horizontal distance
+ * from the eye to the leaf's centre (a void child's drop is infinite);
+ * children only where their level is at least `first` (the finest level a
+ * child box may have on the device). Out: nodes (k, i, j, m) of the boxes, margin = the
+ * decision's |drop - need| / need (inf where it cannot flip). Returns their
+ * number (*out malloc'd), or -1 when out of memory. */
+long ref_raster_boxes(const ref_terrain *t, const ref_mipmap *mm, const ref_camera *cam, const ref_leaf *leaves,
+                      long n, double gain, int first, ref_leaf **out);
+
 /* Grid-space box of node (k, i, j): lo = {u0, v0, zmin}, hi = {u1, v1, Mk}. */
 void ref_node_box(const ref_mipmap *mm, int k, int i, int j, double lo[3], double hi[3]);
 

@@ -220,6 +220,17 @@ expect 0 "" -- render $small --method plain --stats --frames 2
 if grep -q '"method": "plain"' "$tmp/stdout" && grep -q '"frame_ms"' "$tmp/stdout" &&
    grep -Eq '"peak_rss_mib": [1-9][0-9]*\.[0-9]' "$tmp/stdout"; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: --stats JSON: $(cat "$tmp/stdout")"; fi
+# --no-subboxes: the rasterizer takes the leaves' own boxes, as many as the
+# split's; by default the default view (at a size where it has leaves to
+# split) rasterizes some leaves' children.
+expect 0 "" -- render --size 320x180 --no-subboxes --stats
+nb=$(sed -n 's/.*"boxes": \([0-9]*\), "raster_boxes": \([0-9]*\).*/\1 \2/p' "$tmp/stdout")
+if [ -n "$nb" ] && [ "${nb% *}" = "${nb#* }" ]; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --no-subboxes: boxes and raster_boxes differ: $(cat "$tmp/stdout")"; fi
+expect 0 "" -- render --size 320x180 --stats
+nb=$(sed -n 's/.*"boxes": \([0-9]*\), "raster_boxes": \([0-9]*\).*/\1 \2/p' "$tmp/stdout")
+if [ -n "$nb" ] && [ "${nb#* }" -gt "${nb% *}" ]; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: default render: no leaf's children rasterized: $(cat "$tmp/stdout")"; fi
 for m in maxmip march; do
     expect 0 "" -- render $small --method $m --stats
     if grep -q "\"method\": \"$m\"" "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --method $m stats"; fi

@@ -28,10 +28,13 @@ static int cmp_key(const void *a, const void *b)
     return x->i - y->i;
 }
 
-/* The reference's leaves for the frame (its own split of its own mipmap),
- * their boxes, and for each device leaf the reference leaf of the same node
- * (-1: none). The leaves in one set only (test-split accepts those only at
- * a decision within 1e-4 of a threshold) go to diff_lo, diff_hi. */
+/* The reference's boxes for the frame's rasterizer (its own split of its own
+ * mipmap, and ref_raster_boxes where the device rasterized children: first,
+ * the finest mipmap level the device stores), and for each device box the
+ * reference box of the same node (-1: none, or an empty slot: k < 0). The
+ * boxes in one set only (test-split accepts leaves only at a decision within
+ * 1e-4 of a threshold; the children's rule is a float comparison too) go to
+ * diff_lo, diff_hi. */
 typedef struct ref_boxes {
     long n, ndiff;
     double (*lo)[3], (*hi)[3], (*diff_lo)[3], (*diff_hi)[3];
@@ -45,11 +48,18 @@ static void node_box_checked(const ref_mipmap *rm, int k, int i, int j, double l
 }
 
 static ref_boxes ref_boxes_make(const ref_terrain *rt, const ref_mipmap *rm, const ref_camera *rc,
-                                const tb_render_params *p, const cl_int4 *dev, long nd)
+                                const tb_render_params *p, const cl_int4 *dev, long nd, int subboxes, int first)
 {
     ref_leaf *rl = NULL;
     long nr = ref_split(rt, rm, rc, p->tau, p->lod_factor, p->no_lod, &rl);
     CHECK(nr >= 0);
+    if (subboxes) {
+        ref_leaf *rb = NULL;
+        nr = ref_raster_boxes(rt, rm, rc, rl, nr, TB_SUBBOX_GAIN, first, &rb);
+        CHECK(nr >= 0);
+        free(rl);
+        rl = rb;
+    }
     ref_boxes B = {nr, 0, NULL, NULL, NULL, NULL, NULL};
     size_t cap = (size_t)(nr + nd + 1);
     B.lo = malloc(cap * sizeof *B.lo);
@@ -67,6 +77,10 @@ static ref_boxes ref_boxes_make(const ref_terrain *rt, const ref_mipmap *rm, con
     qsort(keys, (size_t)nr, sizeof *keys, cmp_key);
     for (long l = 0; l < nd; l++) {
         node_key q = {dev[l].s[0], dev[l].s[1], dev[l].s[2], -1};
+        if (q.k < 0) { /* an empty slot */
+            B.dev2ref[l] = -1;
+            continue;
+        }
         const node_key *hit = bsearch(&q, keys, (size_t)nr, sizeof *keys, cmp_key);
         B.dev2ref[l] = hit ? hit->idx : -1;
         if (hit) {
@@ -98,17 +112,19 @@ static void ref_boxes_free(ref_boxes *B)
 }
 
 /* Method A's first box per pixel (eb, et: the device's, et from the ray's
- * start) against a brute-force search over the reference's leaves, within
+ * start; nodes: its rasterizer's boxes as nodes) against a brute-force search
+ * over the reference's boxes, within
  * float32 (tl_entry_slack). A pixel whose ray comes within that slack of a
  * leaf the two splits do not share is not judged; there may be at most 0.1%
  * of them. Returns 1 on pass. */
 static int check_first_boxes(tb_renderer *r, const ref_terrain *rt, const ref_mipmap *rm, const tb_camera *cam,
-                             const tb_render_params *p, const cl_int4 *leaves, long nd, const cl_int *eb,
+                             const tb_render_params *p, const cl_int4 *nodes, long nd, const cl_int *eb,
                              const cl_float *et, const char *what)
 {
     ref_camera rc = tl_to_ref_camera(cam);
     tb_frame_consts fc = tl_read_view(r);
-    ref_boxes B = ref_boxes_make(rt, rm, &rc, p, leaves, nd);
+    int finest = r->mip.first > TB_SUBBOX_MIN_LEVEL ? r->mip.first : TB_SUBBOX_MIN_LEVEL;
+    ref_boxes B = ref_boxes_make(rt, rm, &rc, p, nodes, nd, r->split.nrboxes > 0, finest);
     const double tlo[3] = {0, 0, rm->zmin}, thi[3] = {rt->W - 1, rt->H - 1, rm->zmax};
     tl_entry_slack slack = tl_entry_slack_for(&rc, rt->sx, rt->sy, tlo, thi);
     long npix = (long)cam->w * cam->h, covered = 0, bad = 0, unjudged = 0;
@@ -140,10 +156,90 @@ static int check_first_boxes(tb_renderer *r, const ref_terrain *rt, const ref_mi
                         "(grown %.9g shrunk %.9g): %s\n", px, py, b, t, e.t, e.t_grown, e.t_shrunk,
                         tl_entry_verdict_name(v));
         }
-    printf("%-44s first box: reference leaves %ld, not shared %ld; covered %ld, wrong %ld, not judged %ld\n", what,
+    printf("%-44s first box: reference boxes %ld, not shared %ld; covered %ld, wrong %ld, not judged %ld\n", what,
            B.n, B.ndiff, covered, bad, unjudged);
     ref_boxes_free(&B);
     return bad == 0 && unjudged <= npix / 1000;
+}
+
+/* The device rasterizer's boxes as nodes (k, i, j, m), k = -1 for an empty
+ * slot: the leaves' own with no children rasterized, else split.rboxes,
+ * each of which must be a leaf's node or one of its children, with the
+ * node's extent, its leaf's cast level and the reference mipmap's max as its
+ * top (the device's heights are the reference's less zref, to float
+ * rounding). Clears *ok on a box that is not. */
+static cl_int4 *raster_nodes(tb_renderer *r, const ref_mipmap *rm, const cl_int4 *leaves, long nl, long *nn,
+                             const char *what, int *ok)
+{
+    long ns = r->split.nrboxes;
+    if (ns == 0) {
+        cl_int4 *n = malloc((size_t)(nl ? nl : 1) * sizeof *n);
+        CHECK(n != NULL);
+        memcpy(n, leaves, (size_t)nl * sizeof *n);
+        *nn = nl;
+        return n;
+    }
+    CHECK(ns == 4 * nl);
+    cl_float8 *b = malloc((size_t)ns * sizeof *b);
+    cl_int4 *n = malloc((size_t)ns * sizeof *n);
+    CHECK(b && n);
+    CHECK(clEnqueueReadBuffer(r->cl->queue, r->split.rboxes, CL_TRUE, 0, (size_t)ns * sizeof *b, b, 0, NULL, NULL) ==
+          CL_SUCCESS);
+    long bad = 0, used = 0;
+    for (long s = 0; s < ns; s++) {
+        const cl_int4 f = leaves[s / 4];
+        const float *x = b[s].s;
+        if (!(x[6] >= x[2])) { /* empty */
+            n[s] = (cl_int4){{-1, 0, 0, 0}};
+            continue;
+        }
+        used++;
+        int k = (int)x[7], i = k >= 0 && k < 31 ? (int)x[0] >> k : -1, j = k >= 0 && k < 31 ? (int)x[1] >> k : -1;
+        n[s] = (cl_int4){{k, i, j, (int)x[3]}};
+        int is_leaf = k == f.s[0] && i == f.s[1] && j == f.s[2];
+        int is_child = k == f.s[0] - 1 && i >> 1 == f.s[1] && j >> 1 == f.s[2];
+        double lo[3], hi[3];
+        int fits = (is_leaf || is_child) && i < rm->cw[k] && j < rm->ch[k];
+        if (fits) {
+            ref_node_box(rm, k, i, j, lo, hi);
+            double top = (double)x[6] + r->terrain.zref;
+            fits = x[0] == lo[0] && x[1] == lo[1] && x[4] == hi[0] && x[5] == hi[1] && (int)x[3] == f.s[3] &&
+                   fabs(top - hi[2]) <= 1e-6 * (fabs(hi[2]) + fabs(r->terrain.zref)) + 1e-6;
+        }
+        if (!fits && bad++ < 5)
+            fprintf(stderr, "  raster box %ld (leaf %d,%d,%d m %d): node %d,%d,%d m %d, top %.9g: not the leaf or a "
+                    "child with its extent, level and max\n", s, f.s[0], f.s[1], f.s[2], f.s[3], k, i, j, (int)x[3],
+                    (double)x[6]);
+    }
+    /* A leaf rasterized as children: all of them that are not void. */
+    for (long l = 0; l < nl; l++) {
+        int seen = 0, kids = 0;
+        for (int q = 0; q < 4; q++) {
+            const cl_int4 *x = &n[4 * l + q];
+            if (x->s[0] == leaves[l].s[0] - 1) seen |= 1 << ((x->s[1] & 1) + 2 * (x->s[2] & 1));
+        }
+        if (!seen) continue;
+        int k = leaves[l].s[0] - 1;
+        for (int q = 0; q < 4; q++) {
+            int ci = 2 * leaves[l].s[1] + (q & 1), cj = 2 * leaves[l].s[2] + (q >> 1);
+            if (ci < rm->cw[k] && cj < rm->ch[k] && rm->data[rm->offset[k] + (size_t)cj * rm->cw[k] + ci] != -INFINITY)
+                kids |= 1 << q;
+        }
+        if (seen != kids && bad++ < 5)
+            fprintf(stderr, "  leaf %d,%d,%d: children rasterized %#x, not void %#x\n", leaves[l].s[0], leaves[l].s[1],
+                    leaves[l].s[2], seen, kids);
+    }
+    if (used != (long)r->split.raster_boxes) {
+        fprintf(stderr, "  %ld raster boxes used, the split counted %u\n", used, r->split.raster_boxes);
+        bad++;
+    }
+    if (bad) {
+        printf("%-44s raster boxes: %ld wrong\n", what, bad);
+        *ok = 0;
+    }
+    free(b);
+    *nn = ns;
+    return n;
 }
 
 static int check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, const tb_render_params *p,
@@ -195,9 +291,15 @@ static int check_case(tb_renderer *r, const tb_dem *dem, const tb_camera *cam, c
     CHECK(ref_mipmap_build(&rt, &rm) == 0);
     ref_camera rc = tl_to_ref_camera(cam);
     char line[160];
-    snprintf(line, sizeof line, "%s [%s%s]", what, tb_method_name(p->method), p->no_lod ? " no-lod" : "");
+    snprintf(line, sizeof line, "%s [%s%s%s]", what, tb_method_name(p->method), p->no_lod ? " no-lod" : "",
+             p->no_subboxes ? " no-subboxes" : "");
     int ok = 1;
-    if (boxes_method) ok &= check_first_boxes(r, &rt, &rm, cam, p, leaves, nb, eb, et, line);
+    if (boxes_method) {
+        long nn;
+        cl_int4 *nodes = raster_nodes(r, &rm, leaves, nb, &nn, line, &ok);
+        ok &= check_first_boxes(r, &rt, &rm, cam, p, nodes, nn, eb, et, line);
+        free(nodes);
+    }
     double lo[3] = {0, 0, rm.zmin}, hi[3] = {dem->width - 1, dem->height - 1, rm.zmax};
     for (int py = 0; py < cam->h; py++)
         for (int px = 0; px < cam->w; px++) {
@@ -295,6 +397,11 @@ int main(void)
             snprintf(what, sizeof what, "%s view %zu", dems[k].name, v);
             tb_render_params p = {.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4, .sun = {0, 0, 1}};
             ok &= check_case(&r, &dem, &cam, &p, what);
+            if (v == 1) { /* the leaves' own boxes only (--no-subboxes) */
+                p.no_subboxes = 1;
+                ok &= check_case(&r, &dem, &cam, &p, what);
+                p.no_subboxes = 0;
+            }
             p.no_lod = 1;
             ok &= check_case(&r, &dem, &cam, &p, what);
             p.method = TB_METHOD_PLAIN;

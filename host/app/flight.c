@@ -115,11 +115,11 @@ tb_status tb_flight_run(tb_renderer *r, const tb_path *path, const tb_camera *si
         if (fo->stats)
             fprintf(fo->stats,
                     "{\"frame\": %d, \"frame_ms\": %.3f, \"split_ms\": %.3f, \"raster_ms\": %.3f, "
-                    "\"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"shadow_ms\": %.3f, \"ao_ms\": %.3f, \"boxes\": %u, \"binned\": %u, "
+                    "\"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"shadow_ms\": %.3f, \"ao_ms\": %.3f, \"boxes\": %u, \"raster_boxes\": %u, \"binned\": %u, "
                     "\"split_passes\": %d, \"tiles_needed\": %u, \"tiles_loaded\": %u, \"tile_load_ms\": %.3f, "
                     "\"tiles_prefetched\": %u, \"eye\": [%.3f, %.3f, %.3f], \"at\": [%.3f, %.3f, %.3f]}\n",
                     f, st.frame_ms, st.split_ms, st.raster_ms, st.raycast_ms, st.shade_ms, st.shadow_ms, st.ao_ms, st.boxes,
-                    st.binned, st.split_passes, st.tiles_needed, st.tiles_loaded, st.tile_load_ms, st.tiles_prefetched, cam.eye[0],
+                    st.raster_boxes, st.binned, st.split_passes, st.tiles_needed, st.tiles_loaded, st.tile_load_ms, st.tiles_prefetched, cam.eye[0],
                     cam.eye[1], cam.eye[2], cam.at[0], cam.at[1], cam.at[2]);
         progress(fo->progress, done_frames, todo, st.frame_ms, tb_now_s() - start);
     }

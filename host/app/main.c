@@ -482,7 +482,7 @@ static int cmd_render(int argc, char **argv)
         printf(", \"dem\": ");
         json_string(stdout, name);
         printf(", \"dem_size\": \"%dx%d\", \"method\": \"%s\", \"tau\": %d, \"lod_factor\": %g, \"no_lod\": %s, "
-               "\"lanes\": %d, \"march_step\": %g, \"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
+               "\"lanes\": %d, \"march_step\": %g, \"size\": \"%dx%d\", \"frames\": %d, \"boxes\": %u, \"raster_boxes\": %u, \"binned\": %u, \"split_passes\": %d, "
                "\"hit_fraction\": %.6f, \"steps_mean\": %.3f, \"steps_max\": %u, \"frame_ms\": %.3f, "
                "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"shadow_ms\": %.3f, \"ao_ms\": %.3f, \"ao_rays\": %d, \"mipmap_ms\": %.3f, "
                "\"dem_mib\": %.1f, \"frame_mib\": %.1f, \"heights\": \"%s\", \"peak_rss_mib\": %.1f, \"voids_filled\": %zu, \"voids_left\": %zu, "
@@ -490,7 +490,7 @@ static int cmd_render(int argc, char **argv)
                "\"tiles_loaded_last\": %u, \"tile_load_ms_last\": %.3f, \"tiles_prefetched_last\": %u}\n",
                dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
                o.params.no_lod ? "true" : "false",
-               tb_raycast_lanes(&r.raycast, o.params.lanes), o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.binned, st.split_passes,
+               tb_raycast_lanes(&r.raycast, o.params.lanes), o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.raster_boxes, st.binned, st.split_passes,
                (double)hits / npix, sum / npix, smax, median(ms, o.frames), median(ms + o.frames, o.frames),
                median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames),
                median(ms + 4 * o.frames, o.frames), median(ms + 5 * o.frames, o.frames),

@@ -6,6 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+_Static_assert(TB_SUBBOX_MIN_LEVEL >= TB_PYRAMID_MIP_FIRST, "split.h's child boxes read mipmap levels a pyramid stores");
+
 static const char *STAGE = "render";
 
 _Static_assert((int)TB_METHOD_BOXES == (int)TB_WALK_BOXES && (int)TB_METHOD_PLAIN == (int)TB_WALK_PLAIN &&
@@ -195,7 +197,7 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
     tb_status s = tb_renderer_view(r, cam, p->sun, err);
     if (s) return s;
     tb_split_params sp = {.frame = r->frame, .w = cam->w, .h = cam->h, .tau = p->tau, .lod_factor = p->lod_factor,
-                          .no_lod = p->no_lod};
+                          .no_lod = p->no_lod, .subboxes = p->method == TB_METHOD_BOXES && !p->no_subboxes};
     int uses_split = p->method == TB_METHOD_BOXES || p->method == TB_METHOD_MAXMIP;
     if (r->paged && p->method != TB_METHOD_BOXES)
         return tb_fail(err, TB_EUSAGE, "%s: a tile pool serves method boxes only, not %s", STAGE,
@@ -214,8 +216,10 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
         st->split_passes = r->split.passes;
     }
     if (!s && p->method == TB_METHOD_BOXES) {
-        s = tb_raster_run(r->cl, &r->raster, &r->scan, r->split.boxes, r->split.nboxes, r->frame, cam->w, cam->h,
-                          &st->raster_ms, err);
+        unsigned nb;
+        cl_mem boxes = tb_split_raster_list(&r->split, &nb);
+        st->raster_boxes = r->split.raster_boxes;
+        s = tb_raster_run(r->cl, &r->raster, &r->scan, boxes, nb, r->frame, cam->w, cam->h, &st->raster_ms, err);
         in.entry_box = r->raster.entry_box;
         in.entry_t = r->raster.entry_t;
         st->binned = r->raster.binned;
@@ -292,7 +296,7 @@ void tb_renderer_device_bytes(const tb_renderer *r, size_t *per_dem, size_t *per
     const tb_split *sp = &r->split;
     const tb_raster *ra = &r->raster;
     const tb_raycast *rc = &r->raycast;
-    cl_mem frame[] = {r->frame, sp->root, sp->nodes[0], sp->nodes[1], sp->counts, sp->flags, sp->leaves, sp->boxes,
+    cl_mem frame[] = {r->frame, sp->root, sp->nodes[0], sp->nodes[1], sp->counts, sp->flags, sp->leaves, sp->boxes, sp->rboxes, sp->counter,
                       sp->levelmap, ra->tile_count, ra->tile_cursor, ra->tile_list, ra->tile_near, ra->entry_box, ra->entry_t,
                       rc->surf, rc->depth, rc->steps, rc->dummy, r->shade.colour, r->shadow.mask, r->ao.out};
     size_t n = 0;

@@ -47,6 +47,9 @@ typedef struct tb_render_params {
                              (depth, steps, shadow and AO maps are unchanged) */
     int no_flyover;       /* method boxes walks every cell of a box it passes above (the
                              same image, slower: for comparisons) */
+    int no_subboxes;      /* method boxes rasterizes every leaf's own box, never its
+                             children's (the same surface, slower on grazing views: for
+                             comparisons; split.h) */
     int lanes;            /* rays per work-item of methods boxes and plain, 8 or 16 (the
                              same image); 0: the device's choice (raycast.h) */
 } tb_render_params;
@@ -58,6 +61,7 @@ typedef struct tb_frame_stats {
     double shadow_ms;     /* 0 without shadows */
     double ao_ms;         /* 0 without ambient occlusion */
     unsigned boxes, binned;
+    unsigned raster_boxes; /* method boxes: the boxes rasterized (leaves' or their children's) */
     int split_passes;
     unsigned tiles_needed, tiles_loaded; /* with a tile pool: tiles the frame read, and loaded */
     double tile_load_ms;                 /* host time of those loads */

@@ -12,11 +12,13 @@ tb_status tb_split_init(tb_cl *cl, const tb_terrain *t, tb_split *sp, tb_error *
     if (!s) s = tb_cl_kernel(sp->prog, "split_classify", STAGE, &sp->k_classify, err);
     if (!s) s = tb_cl_kernel(sp->prog, "split_scatter", STAGE, &sp->k_scatter, err);
     if (!s) s = tb_cl_kernel(sp->prog, "split_levelmap", STAGE, &sp->k_levelmap, err);
+    if (!s) s = tb_cl_kernel(sp->prog, "split_raster_boxes", STAGE, &sp->k_raster_boxes, err);
     /* The first pass reads the root from a buffer of its own, written once
      * here: a frame enqueues no host write, and the passes' ping-pong
      * buffers are written by kernels only. */
     cl_int root[2] = {0, 0};
     if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof root, root, &sp->root, STAGE, err);
+    if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_WRITE, sizeof(cl_uint), NULL, &sp->counter, STAGE, err);
     if (s) tb_split_release(sp);
     return s;
 }
@@ -28,10 +30,40 @@ static int log2_int(int v)
     return l;
 }
 
+/* split_raster_boxes: four slots per leaf, and the count of those used. */
+static tb_status raster_boxes(tb_cl *cl, tb_split *sp, const tb_terrain *t, const tb_mipmap *mm,
+                              const tb_split_params *p, double *ms, tb_error *err)
+{
+    size_t nl = sp->nboxes, ns = 4 * nl;
+    const cl_uint zero = 0;
+    cl_uint n = sp->nboxes, used = 0;
+    int cw0 = mm->cw[0], ch0 = mm->ch[0];
+    float zmin = t->zmin, gain = TB_SUBBOX_GAIN;
+    int min_level = TB_SUBBOX_MIN_LEVEL;
+    tb_status s = tb_cl_reserve(cl, &sp->rboxes, &sp->rboxes_cap, ns * sizeof(cl_float8), STAGE, err);
+    if (s) return s;
+    TB_CL_TRY(clEnqueueFillBuffer(cl->queue, sp->counter, &zero, sizeof zero, 0, sizeof zero, 0, NULL, NULL), STAGE,
+              err);
+    s = tb_cl_args(sp->k_raster_boxes, STAGE, err, 13, sizeof(cl_mem), &sp->leaves, sizeof(cl_uint), &n,
+                   sizeof(cl_mem), &mm->buf, sizeof(float), &t->zq, sizeof(cl_mem), &mm->levels, sizeof(int), &cw0,
+                   sizeof(int), &ch0, sizeof(float), &zmin, sizeof(cl_mem), &p->frame, sizeof(float), &gain,
+                   sizeof(int), &min_level, sizeof(cl_mem), &sp->rboxes, sizeof(cl_mem), &sp->counter);
+    if (!s) s = tb_cl_run(cl, sp->k_raster_boxes, 1, &nl, NULL, ms, STAGE, err);
+    if (s) return s;
+    TB_CL_TRY(clEnqueueReadBuffer(cl->queue, sp->counter, CL_TRUE, 0, sizeof used, &used, 0, NULL, NULL), STAGE, err);
+    sp->nrboxes = (unsigned)ns;
+    sp->raster_boxes = used;
+    return TB_OK;
+fail:
+    return TB_ECL;
+}
+
 tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t, const tb_mipmap *mm,
                        const tb_split_params *p, double *ms, tb_error *err)
 {
     sp->nboxes = 0;
+    sp->nrboxes = 0;
+    sp->raster_boxes = 0;
     sp->passes = 0;
     int ltau = log2_int(p->tau), no_lod = p->no_lod;
     int cw0 = mm->nlevels ? mm->cw[0] : 0, ch0 = mm->nlevels ? mm->ch[0] : 0;
@@ -110,6 +142,8 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
                    sizeof(int), &ltau, sizeof(int), &cw0, sizeof(int), &ch0, sizeof(int), &sp->map_w,
                    sizeof(cl_mem), &sp->levelmap);
     if (!s) s = tb_cl_run(cl, sp->k_levelmap, 1, &nl, NULL, ms, STAGE, err);
+    sp->raster_boxes = sp->nboxes;
+    if (!s && p->subboxes && nl) s = raster_boxes(cl, sp, t, mm, p, ms, err);
     return s;
 fail:
     return TB_ECL;
@@ -117,12 +151,14 @@ fail:
 
 void tb_split_release(tb_split *sp)
 {
-    cl_mem *bufs[] = {&sp->root, &sp->nodes[0], &sp->nodes[1], &sp->counts, &sp->flags, &sp->leaves, &sp->boxes, &sp->levelmap};
+    cl_mem *bufs[] = {&sp->root,   &sp->nodes[0], &sp->nodes[1], &sp->counts,  &sp->flags,
+                      &sp->leaves, &sp->boxes,    &sp->levelmap, &sp->rboxes, &sp->counter};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);
     if (sp->k_classify) clReleaseKernel(sp->k_classify);
     if (sp->k_scatter) clReleaseKernel(sp->k_scatter);
     if (sp->k_levelmap) clReleaseKernel(sp->k_levelmap);
+    if (sp->k_raster_boxes) clReleaseKernel(sp->k_raster_boxes);
     if (sp->prog) clReleaseProgram(sp->prog);
     memset(sp, 0, sizeof *sp);
 }

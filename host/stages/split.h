@@ -1,7 +1,8 @@
 /* The per-frame quadtree splitting loop (kernels/split.cl): from the root,
  * one pass per level, nodes are dropped (frustum), split (LOD rule) or kept
  * as leaves, compacted on the device by a prefix sum. The leaves are the
- * frame's boxes. */
+ * frame's boxes; the rasterizer's (raster_boxes) are each leaf's own or,
+ * where grazing rays gain, its four children's. */
 #ifndef TB_SPLIT_H
 #define TB_SPLIT_H
 
@@ -18,6 +19,9 @@ typedef struct tb_split_params {
     double lod_factor;     /* split when bottom area >= lod_factor * tau^2 pixels */
     int no_lod;            /* exact: every leaf casts at level 0, and the rule's factor is
                               TB_EXACT_BOX_FACTOR instead of lod_factor */
+    int subboxes;          /* write rboxes for the rasterizer: each leaf's own box, or its
+                              children's where grazing rays gain (TB_SUBBOX_GAIN); 0: it
+                              takes the leaves' boxes */
 } tb_split_params;
 
 /* The split rule's factor in an exact frame (no_lod), where it shapes only
@@ -33,13 +37,34 @@ static inline double tb_split_area(const tb_split_params *p)
     return (p->no_lod ? TB_EXACT_BOX_FACTOR : p->lod_factor) * p->tau * p->tau;
 }
 
+/* A leaf's children replace its box for the rasterizer where a ray entering
+ * the leaf at its top would cross more than this many cells of the leaf's
+ * cast level before it could reach the lowest child's top (kernels/split.cl,
+ * split_raster_boxes). Each box costs the rasterizer; fewer cells cost the
+ * walk less: 2 kept most of what every leaf's children saved on the horizon
+ * views and little of what they cost the high view (bench/RESULTS.md, "What
+ * was tried"). */
+#define TB_SUBBOX_GAIN 4.0f
+/* The finest level a child box may have: a pyramid's mipmap starts there
+ * (TB_PYRAMID_MIP_FIRST, asserted in renderer.c), so that a frame's boxes,
+ * and its image bit for bit, are the same whether the DEM is in memory or
+ * paged from its pyramid (test-tiles). Boxes of 4 x 4 texels at least. */
+#define TB_SUBBOX_MIN_LEVEL 2
+
 typedef struct tb_split {
     cl_program prog;
-    cl_kernel k_classify, k_scatter, k_levelmap;
+    cl_kernel k_classify, k_scatter, k_levelmap, k_raster_boxes;
     cl_mem root, nodes[2], counts, flags; /* root: the node (0, 0), read by the first pass */
     size_t nodes_cap[2], counts_cap, flags_cap;
     cl_mem leaves, boxes;  /* int4 (k, i, j, m) and float8 (lo, m, hi, k) per box */
     size_t leaves_cap, boxes_cap;
+    /* The rasterizer's boxes, float8 (lo, m, hi, k) of the leaf or child node
+     * (k, lo.x >> k, lo.y >> k): 4 slots per leaf, the unused ones empty
+     * (top -inf). */
+    cl_mem rboxes, counter;
+    size_t rboxes_cap;
+    unsigned nrboxes;      /* slots of rboxes: 4 per leaf, 0 without subboxes */
+    unsigned raster_boxes; /* boxes the rasterizer gets: the slots not empty, or nboxes */
     cl_mem levelmap;       /* int per tau x tau block: its leaf's cast level, -1 if none */
     size_t levelmap_cap;
     int map_w, map_h, ltau;/* blocks per row and column, log2(tau) */
@@ -52,6 +77,13 @@ tb_status tb_split_init(tb_cl *cl, const tb_terrain *t, tb_split *sp, tb_error *
 /* Runs the loop for one frame; adds device time to *ms. */
 tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t, const tb_mipmap *mm,
                        const tb_split_params *p, double *ms, tb_error *err);
+
+/* The boxes the rasterizer takes after tb_split_run, and their slots. */
+static inline cl_mem tb_split_raster_list(const tb_split *sp, unsigned *n)
+{
+    *n = sp->nrboxes ? sp->nrboxes : sp->nboxes;
+    return sp->nrboxes ? sp->rboxes : sp->boxes;
+}
 
 void tb_split_release(tb_split *sp);
 
