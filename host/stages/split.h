@@ -41,9 +41,9 @@ static inline double tb_split_area(const tb_split_params *p)
  * the leaf at its top would cross more than this many cells of the leaf's
  * cast level before it could reach the lowest child's top (kernels/split.cl,
  * split_raster_boxes). Each box costs the rasterizer; fewer cells cost the
- * walk less: 2 kept most of what every leaf's children saved on the horizon
- * views and little of what they cost the high view (bench/RESULTS.md, "What
- * was tried"). */
+ * walk less: 4 kept what every leaf's children saved on the horizon views
+ * and none of what they cost the high view's exact frame, where 2 still
+ * lost (bench/RESULTS.md, "What was tried"). */
 #define TB_SUBBOX_GAIN 4.0f
 /* The finest level a child box may have: a pyramid's mipmap starts there
  * (TB_PYRAMID_MIP_FIRST, asserted in renderer.c), so that a frame's boxes,
