@@ -760,9 +760,11 @@ static tb_status check_raster(micro *m, results *res, tb_error *err)
     TB_CL_TRY(clEnqueueReadBuffer(q, m->r.raster.entry_t, CL_TRUE, 0, m->npix * sizeof(float), m->entry_t, 0, NULL,
                                   NULL), "raster check", err);
     size_t out_of_range = 0, hits = 0, covered = 0;
+    unsigned nb;
+    tb_split_raster_list(&m->r.split, &nb);
     for (size_t i = 0; i < m->npix; i++) {
         int b = m->entry_box[i];
-        out_of_range += b < -1 || b >= (int)(m->r.split.nrboxes ? m->r.split.nrboxes : m->r.split.nboxes);
+        out_of_range += b < -1 || b >= (int)nb;
         if (!isfinite(m->plain_depth[i])) continue;
         hits++;
         covered += b >= 0 && m->entry_t[i] <= m->plain_depth[i] * (1.0f + 1e-4f);

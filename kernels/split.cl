@@ -170,18 +170,18 @@ kernel void split_levelmap(global const int4 *leaves, uint n, int ltau, int cw0,
  * level min_level or coarser (TB_SUBBOX_MIN_LEVEL, host/stages/split.h).
  * counter: the boxes written that are not empty. levels: (offset, cw, ch, 0)
  * per mipmap level, offset 0xffffffff for one not stored. */
-kernel void split_raster_boxes(global const int4 *leaves, uint n, global const tb_zs *mip, float zq,
-                               global const uint4 *levels, int cw0, int ch0, float zmin, constant tb_frame *frame,
-                               float gain, int min_level, global float8 *boxes, global uint *counter)
+kernel void split_raster_boxes(global const int4 *leaves, global const float8 *leaf_boxes, uint n,
+                               global const tb_zs *mip, float zq, global const uint4 *levels, int cw0, int ch0,
+                               float zmin, constant tb_frame *frame, float gain, int min_level,
+                               global float8 *boxes, global uint *counter)
 {
     uint l = get_global_id(0);
     if (l >= n) return;
     int4 f = leaves[l];
     int k = f.x, m = f.w;
-    uint4 lv = levels[k];
-    float top = tb_mipdec(mip[lv.x + (size_t)f.z * lv.y + f.y], zq);
-    float3 lo, hi;
-    tb_node_box(k, f.y, f.z, cw0, ch0, zmin, top, &lo, &hi);
+    float8 leaf = leaf_boxes[l]; /* split_scatter's (lo, m, hi, k) */
+    float3 lo = leaf.s012, hi = leaf.s456;
+    float top = hi.z;
     float ct[4];
     int sub = 0;
     if (k - 1 >= min_level && levels[k - 1].x != 0xffffffffu) {
@@ -202,7 +202,7 @@ kernel void split_raster_boxes(global const int4 *leaves, uint n, global const t
     global float8 *out = boxes + 4 * (size_t)l;
     uint written = 0;
     if (!sub) {
-        out[0] = (float8)(lo, (float)m, hi, (float)k);
+        out[0] = leaf;
         written = 1;
     } else {
         for (int q = 0; q < 4; q++) {

@@ -218,7 +218,6 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
     if (!s && p->method == TB_METHOD_BOXES) {
         unsigned nb;
         cl_mem boxes = tb_split_raster_list(&r->split, &nb);
-        st->raster_boxes = r->split.raster_boxes;
         s = tb_raster_run(r->cl, &r->raster, &r->scan, boxes, nb, r->frame, cam->w, cam->h, &st->raster_ms, err);
         in.entry_box = r->raster.entry_box;
         in.entry_t = r->raster.entry_t;
@@ -241,6 +240,7 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
                          r->shadow.mask, r->ao.out, &st->shade_ms, err);
     tb_status fs = tb_cl_finish(r->cl, STAGE, s ? NULL : err);
     st->frame_ms = tb_now_ms() - t0;
+    if (p->method == TB_METHOD_BOXES) st->raster_boxes = r->split.raster_boxes; /* read back during the frame */
     return s ? s : fs;
 }
 

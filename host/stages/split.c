@@ -36,7 +36,7 @@ static tb_status raster_boxes(tb_cl *cl, tb_split *sp, const tb_terrain *t, cons
 {
     size_t nl = sp->nboxes, ns = 4 * nl;
     const cl_uint zero = 0;
-    cl_uint n = sp->nboxes, used = 0;
+    cl_uint n = sp->nboxes;
     int cw0 = mm->cw[0], ch0 = mm->ch[0];
     float zmin = t->zmin, gain = TB_SUBBOX_GAIN;
     int min_level = TB_SUBBOX_MIN_LEVEL;
@@ -44,15 +44,17 @@ static tb_status raster_boxes(tb_cl *cl, tb_split *sp, const tb_terrain *t, cons
     if (s) return s;
     TB_CL_TRY(clEnqueueFillBuffer(cl->queue, sp->counter, &zero, sizeof zero, 0, sizeof zero, 0, NULL, NULL), STAGE,
               err);
-    s = tb_cl_args(sp->k_raster_boxes, STAGE, err, 13, sizeof(cl_mem), &sp->leaves, sizeof(cl_uint), &n,
-                   sizeof(cl_mem), &mm->buf, sizeof(float), &t->zq, sizeof(cl_mem), &mm->levels, sizeof(int), &cw0,
+    s = tb_cl_args(sp->k_raster_boxes, STAGE, err, 14, sizeof(cl_mem), &sp->leaves, sizeof(cl_mem), &sp->boxes,
+                   sizeof(cl_uint), &n, sizeof(cl_mem), &mm->buf, sizeof(float), &t->zq, sizeof(cl_mem), &mm->levels, sizeof(int), &cw0,
                    sizeof(int), &ch0, sizeof(float), &zmin, sizeof(cl_mem), &p->frame, sizeof(float), &gain,
                    sizeof(int), &min_level, sizeof(cl_mem), &sp->rboxes, sizeof(cl_mem), &sp->counter);
     if (!s) s = tb_cl_run(cl, sp->k_raster_boxes, 1, &nl, NULL, ms, STAGE, err);
     if (s) return s;
-    TB_CL_TRY(clEnqueueReadBuffer(cl->queue, sp->counter, CL_TRUE, 0, sizeof used, &used, 0, NULL, NULL), STAGE, err);
+    /* Only a statistic: read without waiting, valid once the frame is done
+     * (the rasterizer takes all 4 slots a leaf). */
+    TB_CL_TRY(clEnqueueReadBuffer(cl->queue, sp->counter, CL_FALSE, 0, sizeof sp->raster_boxes, &sp->raster_boxes, 0,
+                                  NULL, NULL), STAGE, err);
     sp->nrboxes = (unsigned)ns;
-    sp->raster_boxes = used;
     return TB_OK;
 fail:
     return TB_ECL;

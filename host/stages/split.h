@@ -64,7 +64,8 @@ typedef struct tb_split {
     cl_mem rboxes, counter;
     size_t rboxes_cap;
     unsigned nrboxes;      /* slots of rboxes: 4 per leaf, 0 without subboxes */
-    unsigned raster_boxes; /* boxes the rasterizer gets: the slots not empty, or nboxes */
+    cl_uint raster_boxes;  /* boxes the rasterizer gets: the slots not empty, or nboxes;
+                              read back without waiting, valid once the queue is finished */
     cl_mem levelmap;       /* int per tau x tau block: its leaf's cast level, -1 if none */
     size_t levelmap_cap;
     int map_w, map_h, ltau;/* blocks per row and column, log2(tau) */
