@@ -8,10 +8,11 @@
 #define TB_TILE 16
 #endif
 
-/* The tiles a box can cover: the bounds of its eight projected corners plus
- * a pixel of margin; every tile when a corner is at or behind the eye plane.
- * Returns 0 when no pixel ray can enter the box. */
-int tb_box_tiles(float8 box, constant tb_frame *frame, int w, int h, int tiles_x, int tiles_y, int4 *rect)
+/* The pixels a box can cover, as an inclusive rectangle (x0, y0, x1, y1): the
+ * bounds of its eight projected corners plus a pixel of margin; the whole
+ * image when a corner is at or behind the eye plane. Returns 0 when no pixel
+ * ray can enter the box. */
+int tb_box_pixels(float8 box, constant tb_frame *frame, int w, int h, int4 *rect)
 {
     float16 cam = frame->cam, proj = frame->proj;
     if (!(box.s6 >= box.s2)) return 0; /* an empty slot of split_raster_boxes (top -inf) */
@@ -30,7 +31,7 @@ int tb_box_tiles(float8 box, constant tb_frame *frame, int w, int h, int tiles_x
     if (!tb_any8(depth > 0.0f)) return 0;
     /* A corner at or behind the eye plane: the box may cover any pixel. */
     if (tb_any8(depth <= 1e-6f * len)) {
-        *rect = (int4)(0, 0, tiles_x - 1, tiles_y - 1);
+        *rect = (int4)(0, 0, w - 1, h - 1);
         return 1;
     }
     float8 xn = (Dx * proj.s4 + Dy * proj.s5 + Dz * proj.s6) / (depth * proj.s3);
@@ -42,17 +43,30 @@ int tb_box_tiles(float8 box, constant tb_frame *frame, int w, int h, int tiles_x
     if (xmax < -1.0f || ymax < -1.0f || xmin > (float)w + 1.0f || ymin > (float)h + 1.0f) return 0;
     int x0 = clamp((int)floor(xmin - 1.0f), 0, w - 1), x1 = clamp((int)floor(xmax + 1.0f), 0, w - 1);
     int y0 = clamp((int)floor(ymin - 1.0f), 0, h - 1), y1 = clamp((int)floor(ymax + 1.0f), 0, h - 1);
-    *rect = (int4)(x0 / TB_TILE, y0 / TB_TILE, x1 / TB_TILE, y1 / TB_TILE);
+    *rect = (int4)(x0, y0, x1, y1);
     return 1;
 }
 
+/* The tiles those pixels lie in. */
+int tb_box_tiles(float8 box, constant tb_frame *frame, int w, int h, int4 *rect)
+{
+    if (!tb_box_pixels(box, frame, w, h, rect)) return 0;
+    *rect /= TB_TILE;
+    return 1;
+}
+
+/* Also keeps each box's pixel rectangle for raster_resolve, which skips a
+ * box for the rows and row segments it cannot cover (on the horizon views
+ * a box covers a few of a tile's rows: most of a tile list's slab tests). */
 kernel void raster_count(global const float8 *boxes, uint nb, constant tb_frame *frame,
-                         int w, int h, int tiles_x, int tiles_y, global uint *tile_count)
+                         int w, int h, int tiles_x, global uint *tile_count, global int4 *box_rect)
 {
     uint b = get_global_id(0);
     if (b >= nb) return;
     int4 r;
-    if (!tb_box_tiles(boxes[b], frame, w, h, tiles_x, tiles_y, &r)) return;
+    if (!tb_box_pixels(boxes[b], frame, w, h, &r)) return;
+    box_rect[b] = r;
+    r /= TB_TILE;
     for (int ty = r.y; ty <= r.w; ty++)
         for (int tx = r.x; tx <= r.z; tx++)
             atomic_inc(&tile_count[ty * tiles_x + tx]);
@@ -75,7 +89,7 @@ float tb_box_near(float8 box, constant tb_frame *frame)
 }
 
 kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_frame *frame,
-                           int w, int h, int tiles_x, int tiles_y,
+                           int w, int h, int tiles_x,
                            global const uint *tile_offset, global uint *tile_cursor,
                            global uint *tile_list, global float *tile_near)
 {
@@ -83,7 +97,7 @@ kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_fram
     if (b >= nb) return;
     int4 r;
     float8 box = boxes[b];
-    if (!tb_box_tiles(box, frame, w, h, tiles_x, tiles_y, &r)) return;
+    if (!tb_box_tiles(box, frame, w, h, &r)) return;
     float near = tb_box_near(box, frame);
     for (int ty = r.y; ty <= r.w; ty++)
         for (int tx = r.x; tx <= r.z; tx++) {
@@ -139,8 +153,8 @@ kernel void raster_sort(global const uint *tile_offset, uint ntiles, global uint
 #if TB_TILE % 16
 #error "TB_TILE must be a multiple of the sixteen lanes of raster_resolve"
 #endif
-kernel void raster_resolve(global const float8 *boxes, constant tb_frame *frame, int w, int h, int tiles_x,
-                           global const uint *tile_offset, global const uint *tile_list,
+kernel void raster_resolve(global const float8 *boxes, global const int4 *box_rect, constant tb_frame *frame,
+                           int w, int h, int tiles_x, global const uint *tile_offset, global const uint *tile_list,
                            global const float *tile_near, global int *entry_box, global float *entry_t)
 {
     int px0 = 16 * (int)get_global_id(0), py = get_global_id(1);
@@ -157,6 +171,9 @@ kernel void raster_resolve(global const float8 *boxes, constant tb_frame *frame,
         if (c > begin && tb_all16(best_t + r.t0 < tile_near[c])) break;
         for (uint e = c; e < min(c + 8, end); e++) {
             int b = (int)tile_list[e];
+            /* outside its pixels no lane's ray enters it: tb_box_pixels */
+            int4 br = box_rect[b];
+            if (py < br.y || py > br.w || px0 + 15 < br.x || px0 > br.z) continue;
             float8 bx = boxes[b];
             float16 tn, tf;
             int16 take = tb_ray_box16(r, ix, iy, iz, bx.s012, bx.s456, &tn, &tf) &&

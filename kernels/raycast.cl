@@ -504,183 +504,27 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
      * are finer than that. */
 #define TB_FLY_LEVEL(m) select((lint)(ltau), (m) + ltau, (m) >= ltau)
     /* Where the walk starts, inside its first box, only a block finer than
-     * the leaf may be flown over: the ray entered the leaf below its max. */
-    lint fresh = walking && m < ltau;
+     * the leaf may be flown over: the ray entered the leaf below its max. At
+     * level 0 the block is the leaf (TB_FLY_LEVEL), so nothing may. */
+    lint fresh = walking && m > 0 && m < ltau;
 #endif
     for (int it = 0; it < max_steps && lany(walking); it++) {
-        nsteps -= walking; /* a true mask is -1 */
-        lint wk = walking; /* the lanes that step a cell in this iteration */
-#ifdef TB_FLYOVER
-        lint flew = (lint)(0);
-        /* Fly-over (the hybrid the paper leaves to future work): a lane
-         * entering its leaf's box (tau x tau cells of level m, the mipmap's
-         * node of level ltau + m) tests the node's max first, and when it
-         * passes above all of it, as the min/max cull would find in every
-         * cell, it goes to the box's exit in this one step. The exit is the
-         * same boundary formula the cell walk would reach it by, and the carry
-         * keeps its sign, so the image is bit for bit the cell walk's. Built
-         * only for DEMs without voids: across a void cell the walk drops the
-         * carry, which the skip would not; and only a leaf is flown over, since
-         * a larger node may hold regions the frame skips, which drop it too. */
-        lint lb = TB_FLY_LEVEL(m);
-        lint fly = fresh && walking && !skip && lb < nlev;
-        fresh = (lint)(0);
-        if (lany(fly)) {
-            lint lvo, lvw; /* the node level's (offset, cells per row) */
-            if (lall(!fly || lb == ltau)) { /* blocks finer than their leaves: one level */
-                uint4 lv = levels[ltau];
-                lvo = (lint)((int)lv.x);
-                lvw = (lint)((int)lv.y);
-            } else {
-                global const int *lvi = (global const int *)levels; /* (offset, cw, ch, 0) per level */
-                lvo = TB_CAT(TB_GATHER, TB_LANES)(int, lvi, select((lint)(0), 4 * lb, fly));
-                lvw = TB_CAT(TB_GATHER, TB_LANES)(int, lvi, select((lint)(0), 4 * lb + 1, fly));
-            }
-            lint bx = (a << m) >> lb, by = (c << m) >> lb;
-            lfloat M = TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, mip, select((lint)(0), lvo + by * lvw + bx, fly)), zq);
-            lint bu = select(bx << lb, min((bx + 1) << lb, (lint)(cw0)), dx > 0.0f);
-            lint bv = select(by << lb, min((by + 1) << lb, (lint)(ch0)), dy > 0.0f);
-            lfloat tbx = select((lto_float(bu) - ox) * iu, (lfloat)(INFINITY), dx == 0.0f);
-            lfloat tby = select((lto_float(bv) - oy) * iv, (lfloat)(INFINITY), dy == 0.0f);
-            lfloat tbe = lmax(lmin(lmin(tbx, tby), t_end), t_in);
-            lfloat zi = oz + t_in * dz, ze = oz + tbe * dz;
-            lfloat tolb = 4.0f * FLT_EPSILON * (fabs(oz) + fabs(t_in * dz) + fabs(M));
-            lint over = fly && lmin(zi, ze) - M > tolb && !(have_prev && f_prev < 0.0f);
-            if (lany(over)) {
-                f_prev = select(f_prev, ze - M, over);
-                have_prev = select(have_prev, (lint)(1), over);
-                lint stepb = tbx <= tby;
-                lint crossedb = select(bv, bu, stepb);
-                lint go = over && tbe < t_end &&
-                          !select(select(bv <= 0, bv >= ch0, dy > 0.0f), select(bu <= 0, bu >= cw0, dx > 0.0f), stepb);
-                /* The cell the cell walk would step into: across the
-                 * boundary crossed, the boundary's; along the other axis, the
-                 * one the walk is in at tbe by its own comparisons, not by
-                 * the position, which can round into the neighbour near a
-                 * corner. Then the walk's own re-levelling at that boundary. */
-                lfloat qx = ox + tbe * dx, qy = oy + tbe * dy;
-                /* per lane, the axis not crossed: v where stepb */
-                lfloat qo = select(qx, qy, stepb), oo = select(ox, oy, stepb), io = select(iu, iv, stepb);
-                lfloat dd = select(dx, dy, stepb);
-                lint no = select(TB_NA(m), TB_NB(m), stepb);
-                lint wo = tb_walk_cell_l(tb_start_cell_l(qo, dd, m, no), oo, io, dd, m, no,
-                                         select((lint)(cw0), (lint)(ch0), stepb), tbe, !stepb);
-                /* and on the axis crossed, the cell past the boundary */
-                lint cb = select(select((bv >> m) - 1, bv >> m, dy > 0.0f), select((bu >> m) - 1, bu >> m, dx > 0.0f),
-                                 stepb);
-                a = select(a, select(wo, cb, stepb), go);
-                c = select(c, select(cb, wo, stepb), go);
-                lint rebinb = go && TB_LEAF_EDGE(crossedb, m, skip);
-                if (!one_level && lany(rebinb))
-                    tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, stepb, crossedb, qx, qy, dx, dy, rebinb,
-                                     &m, &skip, &a, &c);
-                t_in = select(t_in, tbe, go);
-                walking = select(walking, go, over);
-                fresh = go;
-                flew = over;
-                wk = wk && !over;
-            }
+        /* The level folded out where every walking lane is at level 0
+         * outside skipped blocks (raycast_step.h); exact frames' program
+         * (TB_ONE_LEVEL) always takes the first copy. */
+        if (lall(!walking || (m == 0 && !skip))) {
+#define TB_SM ((lint)(0))
+#define TB_SS ((lint)(0))
+#include "raycast_step.h"
+#undef TB_SM
+#undef TB_SS
+        } else {
+#define TB_SM m
+#define TB_SS skip
+#include "raycast_step.h"
+#undef TB_SM
+#undef TB_SS
         }
-#endif
-        /* tb_cell_exit */
-        lint u0 = a << m, u1 = min((a + 1) << m, (lint)(cw0));
-        lint v0 = c << m, v1 = min((c + 1) << m, (lint)(ch0));
-        lfloat tu = select((lto_float(select(u0, u1, dx > 0.0f)) - ox) * iu, (lfloat)(INFINITY), dx == 0.0f);
-        lfloat tv = select((lto_float(select(v0, v1, dy > 0.0f)) - oy) * iv, (lfloat)(INFINITY), dy == 0.0f);
-        lfloat t_out = lmax(lmin(lmin(tu, tv), t_end), t_in);
-        lint last = t_out >= t_end;
-        lint step_u = tu <= tv;
-        lint crossed = select(select(v0, v1, dy > 0.0f), select(u0, u1, dx > 0.0f), step_u);
-
-        /* tb_cell_test: a hole breaks the carry; the min/max cull; the patch. */
-#ifdef TB_PAGED
-        lfloat h00, h10, h01, h11;
-        tb_gather_cell(z, zq, page, plev, m, a, c, wk, &h00, &h10, &h01, &h11);
-#elif defined(TB_Z16)
-        /* u1 is u0 + 1 at level 0: the pairs hold all four corners there */
-        lfloat h00, h10, h01, h11;
-        tb_gather_pairs(z, zq, tb_index_l(W, u0, v0, wk), &h00, &h10);
-        tb_gather_pairs(z, zq, tb_index_l(W, u0, v1, wk), &h01, &h11);
-        lint coarse = wk && m > 0;
-        if (lany(coarse)) {
-            h10 = select(h10, tb_gather_z(z, zq, W, u1, v0, coarse), coarse);
-            h11 = select(h11, tb_gather_z(z, zq, W, u1, v1, coarse), coarse);
-        }
-#else
-        lfloat h00 = tb_gather_z(z, zq, W, u0, v0, wk), h10 = tb_gather_z(z, zq, W, u1, v0, wk);
-        lfloat h01 = tb_gather_z(z, zq, W, u0, v1, wk), h11 = tb_gather_z(z, zq, W, u1, v1, wk);
-#endif
-        lint hole = skip || isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11);
-        have_prev = select(have_prev, (lint)(0), wk && hole);
-        lfloat hmax = lmax(lmax(h00, h10), lmax(h01, h11)), hmin = lmin(lmin(h00, h10), lmin(h01, h11));
-        lfloat z_in = oz + t_in * dz, z_out = oz + t_out * dz;
-        lfloat tol = 4.0f * FLT_EPSILON * (fabs(oz) + fabs(t_in * dz) + lmax(fabs(hmax), fabs(hmin)));
-        lint clear = (lmin(z_in, z_out) - hmax > tol && !(have_prev && f_prev < 0.0f)) ||
-                     (hmin - lmax(z_in, z_out) > tol && !(have_prev && f_prev >= 0.0f));
-        lint culled = wk && !hole && clear;
-        f_prev = select(f_prev, z_out - select(hmin, hmax, z_out > hmax), culled);
-        have_prev = select(have_prev, (lint)(1), culled);
-        lint test = wk && !hole && !clear;
-        lint hit = (lint)(0);
-        if (lany(test)) { /* most steps are culled: the patch is the rare path */
-            lfloat wu = lto_float(u1 - u0), wv = lto_float(v1 - v0);
-            lfloat qx = ox + t_in * dx, qy = oy + t_in * dy, qz = oz + t_in * dz;
-            lfloat s0 = (qx - lto_float(u0)) / wu, q0 = (qy - lto_float(v0)) / wv;
-            lfloat ds = dx / wu, dq = dy / wv;
-            lfloat bb = h10 - h00, cc = h01 - h00, ee = h00 - h10 - h01 + h11;
-            lfloat C = qz - (h00 + bb * s0 + cc * q0 + ee * s0 * q0);
-            lfloat B = dz - (bb * ds + cc * dq + ee * (s0 * dq + q0 * ds));
-            lfloat A = -ee * ds * dq;
-            lfloat L = t_out - t_in;
-            lfloat fb = C + L * (B + L * A);
-            lint first = t_in == t_start;
-            lint at_entry = C == 0.0f || (first && fabs(C) <= tol) || (have_prev && (f_prev < 0.0f) != (C < 0.0f));
-            lint crosses = !at_entry && ((C < 0.0f) != (fb < 0.0f) || fb == 0.0f);
-            lfloat tvx = -B / (2.0f * A);
-            lfloat fv = C + tvx * (B + tvx * A);
-            lint dips = !at_entry && !crosses && (B < 0.0f) != (B + 2.0f * A * L < 0.0f) &&
-                        ((fv < 0.0f) != (C < 0.0f) || fv == 0.0f);
-            lfloat rt = TB_CAT(tb_first_root, TB_LANES)(A, B, C, select(tvx, L, crosses), C, select(fv, fb, crosses));
-            lfloat root = select(select((lfloat)(-1.0f), rt, crosses || dips), (lfloat)(0.0f), at_entry);
-            root = select(root, L, root < 0.0f && last && fabs(fb) <= tol);
-            hit = test && root >= 0.0f;
-            lint miss = test && root < 0.0f;
-            f_prev = select(f_prev, fb, miss);
-            have_prev = select(have_prev, (lint)(1), miss);
-            hit_t = select(hit_t, t_in + root, hit);
-            hit_hs = select(hit_hs, (bb + ee * (q0 + root * dq)) / wu, hit);
-            hit_hq = select(hit_hq, (cc + ee * (s0 + root * ds)) / wv, hit);
-        }
-        wk = wk && !hit && !last;
-        a = select(a, a + select((lint)(-1), (lint)(1), dx > 0.0f), wk && step_u);
-        c = select(c, c + select((lint)(-1), (lint)(1), dy > 0.0f), wk && !step_u);
-        wk = wk && a >= 0 && a < TB_NA(m) && c >= 0 && c < TB_NB(m);
-#if TB_METHOD == TB_BOXES
-#ifdef TB_FLYOVER
-        /* Into another leaf: its box's boundary, or another level. */
-        fresh = fresh || (wk && (crossed & ((((lint)(1)) << TB_FLY_LEVEL(m)) - 1)) == 0);
-#endif
-        /* Only on its leaf's boundary; the block being entered comes from the
-         * exact boundary just crossed on one axis and the ray's position on
-         * the other. one_level: raycast.h. */
-        if (!one_level) {
-            lint rebin = wk && TB_LEAF_EDGE(crossed, m, skip);
-            if (lany(rebin)) {
-                lint relevel = tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, step_u, crossed,
-                                                ox + t_out * dx, oy + t_out * dy, dx, dy, rebin, &m, &skip, &a, &c);
-#ifdef TB_FLYOVER
-                fresh = fresh || relevel;
-#endif
-            }
-        }
-#endif
-#ifdef TB_FLYOVER
-        t_in = select(t_out, t_in, flew); /* a lane that flew keeps the block's exit */
-        walking = select(wk, walking, flew);
-#else
-        t_in = t_out;
-        walking = wk;
-#endif
     }
     lfloat t_hit = hit_t; /* inf where no lane hit */
 #undef TB_NA

@@ -29,6 +29,8 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
     if (!s) s = tb_cl_reserve(cl, &ra->tile_cursor, &ra->tile_cursor_cap, ntiles * sizeof(cl_uint), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &ra->entry_box, &ra->entry_box_cap, npix * sizeof(cl_int), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &ra->entry_t, &ra->entry_t_cap, npix * sizeof(cl_float), STAGE, err);
+    if (!s) s = tb_cl_reserve(cl, &ra->box_rect, &ra->box_rect_cap, (nboxes ? nboxes : 1) * sizeof(cl_int4), STAGE,
+                              err);
     if (s) return s;
     TB_CL_TRY(clEnqueueFillBuffer(cl->queue, ra->tile_count, &zero, sizeof zero, 0, (ntiles + 1) * sizeof(cl_uint),
                                   0, NULL, NULL), STAGE, err);
@@ -37,7 +39,7 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
     size_t nb = nboxes;
     s = tb_cl_args(ra->k_count, STAGE, err, 8, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
                    sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h,
-                   sizeof(int), &tx, sizeof(int), &ty, sizeof(cl_mem), &ra->tile_count);
+                   sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count, sizeof(cl_mem), &ra->box_rect);
     if (!s) s = tb_cl_run(cl, ra->k_count, 1, &nb, NULL, ms, STAGE, err);
     /* Counts become offsets in place; tile_count[ntiles] is then the total. */
     if (!s) s = tb_scan_run(cl, sc, ra->tile_count, ra->tile_count, ntiles, ntiles + 1, ms, err);
@@ -48,9 +50,9 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
     ra->binned = total;
     s = tb_cl_reserve(cl, &ra->tile_list, &ra->tile_list_cap, (size_t)total * sizeof(cl_uint), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &ra->tile_near, &ra->tile_near_cap, (size_t)total * sizeof(cl_float), STAGE, err);
-    if (!s) s = tb_cl_args(ra->k_scatter, STAGE, err, 11, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
+    if (!s) s = tb_cl_args(ra->k_scatter, STAGE, err, 10, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
                            sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h,
-                           sizeof(int), &tx, sizeof(int), &ty, sizeof(cl_mem), &ra->tile_count,
+                           sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count,
                            sizeof(cl_mem), &ra->tile_cursor, sizeof(cl_mem), &ra->tile_list,
                            sizeof(cl_mem), &ra->tile_near);
     if (!s) s = tb_cl_run(cl, ra->k_scatter, 1, &nb, NULL, ms, STAGE, err);
@@ -59,7 +61,8 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
     if (!s) s = tb_cl_args(ra->k_sort, STAGE, err, 4, sizeof(cl_mem), &ra->tile_count, sizeof(cl_uint), &nt,
                            sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->tile_near);
     if (!s) s = tb_cl_run(cl, ra->k_sort, 1, &ntiles, NULL, ms, STAGE, err);
-    if (!s) s = tb_cl_args(ra->k_resolve, STAGE, err, 10, sizeof(cl_mem), &boxes, sizeof(cl_mem), &frame,
+    if (!s) s = tb_cl_args(ra->k_resolve, STAGE, err, 11, sizeof(cl_mem), &boxes, sizeof(cl_mem), &ra->box_rect,
+                           sizeof(cl_mem), &frame,
                            sizeof(int), &w, sizeof(int), &h, sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count,
                            sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->tile_near, sizeof(cl_mem), &ra->entry_box,
                            sizeof(cl_mem), &ra->entry_t);
@@ -73,7 +76,8 @@ fail:
 
 void tb_raster_release(tb_raster *ra)
 {
-    cl_mem *bufs[] = {&ra->tile_count, &ra->tile_cursor, &ra->tile_list, &ra->tile_near, &ra->entry_box, &ra->entry_t};
+    cl_mem *bufs[] = {&ra->tile_count, &ra->tile_cursor, &ra->tile_list, &ra->tile_near,
+                      &ra->entry_box, &ra->entry_t, &ra->box_rect};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);
     cl_kernel ks[] = {ra->k_count, ra->k_scatter, ra->k_sort, ra->k_resolve};
