@@ -165,22 +165,22 @@ kernel void raster_resolve(global const float8 *boxes, global const int4 *box_re
     uint begin = tile_offset[t], end = tile_offset[t + 1];
     float16 best_t = (float16)(INFINITY);
     int16 best = (int16)(-1);
-    /* The stop is tested every 8 entries: a test per entry slowed the short
-     * lists of the high view (about 2 entries a tile) by a few ms. */
-    for (uint c = begin; c < end; c += 8) {
-        if (c > begin && tb_all16(best_t + r.t0 < tile_near[c])) break;
-        for (uint e = c; e < min(c + 8, end); e++) {
-            int b = (int)tile_list[e];
-            /* outside its pixels no lane's ray enters it: tb_box_pixels */
-            int4 br = box_rect[b];
-            if (py < br.y || py > br.w || px0 + 15 < br.x || px0 > br.z) continue;
-            float8 bx = boxes[b];
-            float16 tn, tf;
-            int16 take = tb_ray_box16(r, ix, iy, iz, bx.s012, bx.s456, &tn, &tf) &&
-                         (tn < best_t || (tn == best_t && b < best));
-            best_t = select(best_t, tn, take);
-            best = select(best, (int16)(b), take);
-        }
+    /* The stop is tested before each box a lane's ray may enter, not before
+     * every entry: a test per entry slowed the short lists of the high view
+     * (about 2 entries a tile), every 8 entries made the horizon views test
+     * boxes after their rows were resolved. */
+    for (uint e = begin; e < end; e++) {
+        int b = (int)tile_list[e];
+        /* outside its pixels no lane's ray enters it: tb_box_pixels */
+        int4 br = box_rect[b];
+        if (py < br.y || py > br.w || px0 + 15 < br.x || px0 > br.z) continue;
+        if (tb_all16(best_t + r.t0 < tile_near[e])) break;
+        float8 bx = boxes[b];
+        float16 tn, tf;
+        int16 take = tb_ray_box16(r, ix, iy, iz, bx.s012, bx.s456, &tn, &tf) &&
+                     (tn < best_t || (tn == best_t && b < best));
+        best_t = select(best_t, tn, take);
+        best = select(best, (int16)(b), take);
     }
     size_t at = (size_t)py * w + px0;
     if (px0 + 16 <= w) {

@@ -243,6 +243,13 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const tb_zs 
 #if TB_METHOD == TB_BOXES && defined(TB_NO_VOIDS) && !defined(TB_NO_FLYOVER)
 #define TB_FLYOVER /* the fly-over in the walk below (render --no-flyover leaves it out) */
 #endif
+/* No sample the walk reads can be nodata: a DEM without voids, read in
+ * core (a tile pool's void tile stands for regions the frame skips). The
+ * nodata decode and the hole test are left out, about 10% of a step's
+ * instructions. */
+#if defined(TB_NO_VOIDS) && !defined(TB_PAGED)
+#define TB_WALK_SOLID
+#endif
 #define lfloat TB_CAT(float, TB_LANES)
 #define lint TB_CAT(int, TB_LANES)
 #define lto_float TB_CAT(convert_float, TB_LANES)
@@ -263,18 +270,34 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const tb_zs 
 #define lmax TB_CAT(tb_max, TB_LANES)
 
 /* The index of sample (u, v) of each lane in a W-wide grid; 0 for a lane
- * outside `live`, whose cell may lie off the grid. */
-__attribute__((always_inline)) TB_CAT(long, TB_LANES) tb_index_l(int W, lint u, lint v, lint live)
+ * outside `live`, whose cell may lie off the grid. TB_INDEX32 (the host's,
+ * where the grid has fewer than 2^32 samples): in 32 bits, which the loads
+ * extend for free, instead of two 64-bit halves a vector. */
+#ifdef TB_INDEX32
+#define lidx TB_CAT(uint, TB_LANES)
+__attribute__((always_inline)) lidx tb_index_l(int W, lint u, lint v, lint live)
+{
+    return TB_CAT(convert_uint, TB_LANES)(select((lint)(0), v, live)) * (uint)W +
+           TB_CAT(convert_uint, TB_LANES)(select((lint)(0), u, live));
+}
+#else
+#define lidx TB_CAT(long, TB_LANES)
+__attribute__((always_inline)) lidx tb_index_l(int W, lint u, lint v, lint live)
 {
     return TB_CAT(convert_long, TB_LANES)(select((lint)(0), v, live)) * W +
            TB_CAT(convert_long, TB_LANES)(select((lint)(0), u, live));
 }
+#endif
 
 /* Sample (u, v) of each lane; a lane outside `live` reads sample 0. */
 __attribute__((always_inline)) lfloat tb_gather_z(global const tb_zs *z, float zq, int W, lint u, lint v, lint live)
 {
-    TB_CAT(long, TB_LANES) i = tb_index_l(W, u, v, live);
+    lidx i = tb_index_l(W, u, v, live);
+#if defined(TB_WALK_SOLID) && defined(TB_Z16)
+    return lto_float(TB_CAT(TB_GATHER, TB_LANES)(tb_zs, z, i)) * zq;
+#else
     return TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, z, i), zq);
+#endif
 }
 
 #ifdef TB_Z16
@@ -282,7 +305,7 @@ __attribute__((always_inline)) lfloat tb_gather_z(global const tb_zs *z, float z
  * cell's four corners in two gathers instead of four where its corners are
  * neighbours in a row (level 0 in one buffer, every level in a tile pool). The
  * gathers are most of a step's instructions: PoCL builds them lane by lane. */
-__attribute__((always_inline)) void tb_gather_pairs(global const short *z, float zq, TB_CAT(long, TB_LANES) i,
+__attribute__((always_inline)) void tb_gather_pairs(global const short *z, float zq, lidx i,
                                                     lfloat *h0, lfloat *h1)
 {
 #define TB_P(k) as_int(vload2(0, z + i.s##k))
@@ -299,8 +322,13 @@ __attribute__((always_inline)) void tb_gather_pairs(global const short *z, float
     lint q0 = w >> 16, q1 = (w << 16) >> 16;
 #endif
     /* TB_ZDECN of the sign-extended samples: the same floats */
+#ifdef TB_WALK_SOLID
+    *h0 = lto_float(q0) * zq;
+    *h1 = lto_float(q1) * zq;
+#else
     *h0 = select(lto_float(q0) * zq, (lfloat)(NAN), q0 == TB_Z_NODATA);
     *h1 = select(lto_float(q1) * zq, (lfloat)(NAN), q1 == TB_Z_NODATA);
+#endif
 }
 #endif
 

@@ -1,24 +1,24 @@
-/* One iteration of raycast_lanes' walk (kernels/raycast.cl), included there
- * twice: with TB_SM and TB_SS, the level and the skipped-block mask the step
- * reads, the lanes' own m and skip, and once as the constant 0, for a
- * work-item whose walking lanes are all at level 0 outside skipped blocks
- * (most of a LOD frame's near field), so that the compiler folds the level
- * out of that copy as it does for exact frames' program. What a step writes
- * always goes to the lanes' m and skip. Not a header of its own: it reads and
- * writes raycast_lanes' locals. */
+/* One step of raycast_lanes' walk (kernels/raycast.cl), which includes it
+ * twice. TB_SM and TB_SS are the level and the skipped-block mask the step
+ * reads: the lanes' m and skip in one copy; the constant 0 in the other,
+ * taken where every walking lane is at level 0 outside skipped blocks (most
+ * of a LOD frame's near field), so that the compiler folds the level out of
+ * it as out of exact frames' program (TB_ONE_LEVEL). What the step writes
+ * goes to m and skip in both. It reads and writes raycast_lanes' locals: no
+ * other file includes it. */
     nsteps -= walking; /* a true mask is -1 */
     lint wk = walking; /* the lanes that step a cell in this iteration */
 #ifdef TB_FLYOVER
     lint flew = (lint)(0);
     /* Fly-over (the hybrid the paper leaves to future work): a lane
-     * entering its leaf's box (tau x tau cells of level TB_SM, the mipmap's
-     * node of level ltau + TB_SM) tests the node's max first, and when it
+     * entering its leaf's box (tau x tau cells of level m, the mipmap's
+     * node of level ltau + m) tests the node's max first, and when it
      * passes above all of it, as the min/max cull would find in every
      * cell, it goes to the box's exit in this one step. The exit is the
      * same boundary formula the cell walk would reach it by, and the carry
      * keeps its sign, so the image is bit for bit the cell walk's. Built
      * only for DEMs without voids: across a void cell the walk drops the
-     * carry, which the TB_SS would not; and only a leaf is flown over, since
+     * carry, which the skip would not; and only a leaf is flown over, since
      * a larger node may hold regions the frame skips, which drop it too. */
     lint lb = TB_FLY_LEVEL(TB_SM);
     lint fly = fresh && walking && !TB_SS && lb < nlev;
@@ -108,7 +108,11 @@
     lfloat h00 = tb_gather_z(z, zq, W, u0, v0, wk), h10 = tb_gather_z(z, zq, W, u1, v0, wk);
     lfloat h01 = tb_gather_z(z, zq, W, u0, v1, wk), h11 = tb_gather_z(z, zq, W, u1, v1, wk);
 #endif
+#ifdef TB_WALK_SOLID
+    lint hole = TB_SS;
+#else
     lint hole = TB_SS || isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11);
+#endif
     have_prev = select(have_prev, (lint)(0), wk && hole);
     lfloat hmax = lmax(lmax(h00, h10), lmax(h01, h11)), hmin = lmin(lmin(h00, h10), lmin(h01, h11));
     lfloat z_in = oz + t_in * dz, z_out = oz + t_out * dz;

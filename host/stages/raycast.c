@@ -2,6 +2,7 @@
 
 #include "tilepool.h"
 
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -38,7 +39,9 @@ static int tb_walk_lanes(tb_walk walk)
 static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, int paged,
                              int no_flyover, int one_level, int lanes, cl_kernel *k, tb_error *err)
 {
-    int variant = t->z16 + 2 * paged + 4 * t->novoid + 8 * (lanes == 16);
+    /* 32-bit sample indices where the in-core grid has fewer than 2^32 samples */
+    int index32 = !paged && (uint64_t)t->W * (uint64_t)t->H < ((uint64_t)1 << 32);
+    int variant = t->z16 + 2 * paged + 4 * t->novoid + 8 * (lanes == 16) + 16 * index32;
     no_flyover = no_flyover && walk == TB_WALK_BOXES; /* only A flies over boxes */
     one_level = one_level && walk == TB_WALK_BOXES;   /* and only A's walk compiles it in */
     int slot = walk + (no_flyover ? TB_WALK_COUNT : 0) + (one_level ? 2 * TB_WALK_COUNT : 0);
@@ -52,9 +55,9 @@ static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_t
         rc->variant[slot] = variant;
         char opts[256], lane_opt[24] = "";
         if (lanes > 1) snprintf(lane_opt, sizeof lane_opt, " -DTB_LANES=%d", lanes); /* the lane walks' width */
-        snprintf(opts, sizeof opts, "-DTB_METHOD=%d%s %s%s%s%s", (int)walk, lane_opt, tb_terrain_options(t),
+        snprintf(opts, sizeof opts, "-DTB_METHOD=%d%s %s%s%s%s%s", (int)walk, lane_opt, tb_terrain_options(t),
                  paged ? " -DTB_PAGED -DTB_TILE_LOG=" TB_STR(TB_TILE_LOG) : "", no_flyover ? " -DTB_NO_FLYOVER" : "",
-                 one_level ? " -DTB_ONE_LEVEL" : "");
+                 one_level ? " -DTB_ONE_LEVEL" : "", index32 ? " -DTB_INDEX32" : "");
         tb_status s = tb_cl_build(cl, "raycast", opts, &rc->prog[slot], err);
         if (!s) s = tb_cl_kernel(rc->prog[slot], tb_walk_lanes(walk) ? "raycast_lanes" : "raycast", STAGE, &rc->k[slot], err);
         if (s) return s;
