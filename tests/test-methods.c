@@ -31,7 +31,9 @@ static float *render_depth_step(tb_renderer *r, const tb_camera *cam, tb_method 
 /* A (exact, and with the default LOD) and B at both lane widths, the
  * device's and the other (raycast.h): the same image to the bit, since each
  * lane computes its own ray's walk. The other tests run the device's width
- * only. exact_a, b: the device's width, exact. */
+ * only. The other width walks with 64-bit sample indices (the largest
+ * grids'), the device's with the 32-bit ones every grid here gets. exact_a,
+ * b: the device's width, exact. */
 static int check_lanes(tb_renderer *r, const tb_camera *cam, const float *exact_a, const float *b, const char *name)
 {
     int native = tb_raycast_lanes(&r->raycast, 0), other = native == 16 ? 8 : 16;
@@ -46,12 +48,14 @@ static int check_lanes(tb_renderer *r, const tb_camera *cam, const float *exact_
             want = render_with(r, cam, &p);
         }
         p.lanes = other;
+        p.index64 = 1;
         float *got = render_with(r, cam, &p);
         const float *ref = k == 0 ? exact_a : k == 1 ? want : b;
         size_t bad = 0;
         for (size_t i = 0; i < n; i++) bad += memcmp(&got[i], &ref[i], sizeof(float)) != 0;
         const char *what = k == 0 ? "exact A" : k == 1 ? "A" : "B";
-        printf("%s: %s with %d lanes against %d: %zu of %zu pixels differ\n", name, what, other, native, bad, n);
+        printf("%s: %s with %d lanes and 64-bit indices against %d lanes: %zu of %zu pixels differ\n", name, what,
+               other, native, bad, n);
         ok &= bad == 0;
         free(got);
         free(want);

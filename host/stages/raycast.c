@@ -37,10 +37,10 @@ static int tb_walk_lanes(tb_walk walk)
 /* Each walk is its own program variant, built the first time a frame needs
  * it: a render with one method compiles one. */
 static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, int paged,
-                             int no_flyover, int one_level, int lanes, cl_kernel *k, tb_error *err)
+                             int no_flyover, int one_level, int lanes, int index64, cl_kernel *k, tb_error *err)
 {
     /* 32-bit sample indices where the in-core grid has fewer than 2^32 samples */
-    int index32 = !paged && (uint64_t)t->W * (uint64_t)t->H < ((uint64_t)1 << 32);
+    int index32 = !paged && !index64 && (uint64_t)t->W * (uint64_t)t->H < ((uint64_t)1 << 32);
     int variant = t->z16 + 2 * paged + 4 * t->novoid + 8 * (lanes == 16) + 16 * index32;
     no_flyover = no_flyover && walk == TB_WALK_BOXES; /* only A flies over boxes */
     one_level = one_level && walk == TB_WALK_BOXES;   /* and only A's walk compiles it in */
@@ -75,7 +75,8 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
         return tb_fail(err, TB_EUSAGE, "%s: only the lane walks (A, B) read heights from a tile pool", STAGE);
     /* C and march: a ray per work-item, one program whatever the lanes */
     int lanes = tb_walk_lanes(walk) ? tb_raycast_lanes(rc, in ? in->lanes : 0) : 1;
-    tb_status s0 = walk_kernel(cl, rc, walk, t, paged, in && in->no_flyover, in && in->one_level, lanes, &k, err);
+    tb_status s0 = walk_kernel(cl, rc, walk, t, paged, in && in->no_flyover, in && in->one_level, lanes,
+                               in && in->index64, &k, err);
     if (s0) return s0;
     size_t npix = (size_t)w * h;
     tb_raycast_inputs a = in ? *in : (tb_raycast_inputs){0};

@@ -17,7 +17,8 @@ typedef struct tb_raycast {
     cl_program prog[4 * TB_WALK_COUNT];  /* built on first use, with -DTB_METHOD and the heights' format */
     cl_kernel k[4 * TB_WALK_COUNT];
     int variant[4 * TB_WALK_COUNT];      /* what each was built for: tb_terrain.z16, + 2 for a tile pool,
-                                            + 4 for tb_terrain.novoid, + 8 for 16 lanes */
+                                            + 4 for tb_terrain.novoid, + 8 for 16 lanes,
+                                            + 16 for 32-bit sample indices */
     /* surf: three planes of w x h floats, the hit's height above zref and the
      * surface gradient per grid unit in u and in v (the shade stage's input);
      * unspecified on a miss, whose depth is inf. NULL until a frame without
@@ -62,6 +63,10 @@ typedef struct tb_raycast_inputs {
      * these frames, in which the level is the constant 0 (-DTB_ONE_LEVEL). */
     int one_level;
     int lanes; /* rays per work-item of A and B, 8 or 16; 0: the device's choice (tb_raycast_lanes) */
+    /* 64-bit sample indices even where the grid has fewer than 2^32 samples,
+     * which otherwise get 32-bit ones (-DTB_INDEX32): the same image, for
+     * the tests, so that the wide indices of the largest grids run too */
+    int index64;
 } tb_raycast_inputs;
 
 /* Casts every pixel with the given walk; frame: the view (tb_renderer_view).

@@ -52,6 +52,8 @@ typedef struct tb_render_params {
                              comparisons; split.h) */
     int lanes;            /* rays per work-item of methods boxes and plain, 8 or 16 (the
                              same image); 0: the device's choice (raycast.h) */
+    int index64;          /* 64-bit sample indices in the walks of A and B wherever (the
+                             same image; for the tests, raycast.h) */
 } tb_render_params;
 
 /* Timings of one frame: wall time from the first enqueue to the finished
