@@ -245,8 +245,8 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const tb_zs 
 #endif
 /* No sample the walk reads can be nodata: a DEM without voids, read in
  * core (a tile pool's void tile stands for regions the frame skips). The
- * nodata decode and the hole test are left out, about 10% of a step's
- * instructions. */
+ * nodata decode and the hole test are left out (some 30 instructions a
+ * step in PoCL's build of the exact walk). */
 #if defined(TB_NO_VOIDS) && !defined(TB_PAGED)
 #define TB_WALK_SOLID
 #endif
