@@ -412,10 +412,12 @@ __attribute__((always_inline)) lint tb_enter_block_l(global const int *levelmap,
     lfloat by = select(lto_float(crossed), qy, step_u);
     lint skip_n, mn = tb_map_level_l(levelmap, map_w, map_h, ltau, bx, by, dx, dy, &skip_n);
     lint take = rebin && (mn != *m || skip_n != *skip);
-    *m = select(*m, mn, take);
-    *skip = select(*skip, skip_n, take);
-    *a = select(*a, tb_start_cell_l(bx, dx, *m, TB_NA(*m)), take);
-    *c = select(*c, tb_start_cell_l(by, dy, *m, TB_NB(*m)), take);
+    if (lany(take)) { /* most crossings lead into a block of the same level */
+        *m = select(*m, mn, take);
+        *skip = select(*skip, skip_n, take);
+        *a = select(*a, tb_start_cell_l(bx, dx, *m, TB_NA(*m)), take);
+        *c = select(*c, tb_start_cell_l(by, dy, *m, TB_NB(*m)), take);
+    }
     return take;
 }
 #else
