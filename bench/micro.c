@@ -1021,7 +1021,7 @@ static void json_stages(FILE *f, const results *r)
     fprintf(f, "}},\n \"raster\": {\"boxes\": %u, \"binned\": %u, \"pixels\": %d, \"cover_fraction\": %.6g, ", r->raster_boxes,
             r->binned, IMG_W * IMG_H, r->raster_cover);
     json_timed(f, &r->raster, "wall_ms");
-    json_rate(f, "mboxes_per_s", r->boxes, &r->raster, 1e6);
+    json_rate(f, "mboxes_per_s", r->raster_boxes, &r->raster, 1e6);
     json_rate(f, "mpixels_per_s", (double)IMG_W * IMG_H, &r->raster, 1e6);
     fputs("},\n \"raycast\": {", f);
     for (int meth = 0; meth < 2; meth++) {

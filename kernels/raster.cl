@@ -47,24 +47,20 @@ int tb_box_pixels(float8 box, constant tb_frame *frame, int w, int h, int4 *rect
     return 1;
 }
 
-/* The tiles those pixels lie in. */
-int tb_box_tiles(float8 box, constant tb_frame *frame, int w, int h, int4 *rect)
-{
-    if (!tb_box_pixels(box, frame, w, h, rect)) return 0;
-    *rect /= TB_TILE;
-    return 1;
-}
-
-/* Also keeps each box's pixel rectangle for raster_resolve, which skips a
- * box for the rows and row segments it cannot cover (on the horizon views
- * a box covers a few of a tile's rows: most of a tile list's slab tests). */
+/* Also keeps each box's pixel rectangle, empty (x1 < x0) for a box no ray
+ * enters: raster_scatter bins from it, and raster_resolve skips a box for
+ * the rows and row segments it cannot cover (on the horizon views a box
+ * covers a few of a tile's rows: most of a tile list's slab tests). */
 kernel void raster_count(global const float8 *boxes, uint nb, constant tb_frame *frame,
                          int w, int h, int tiles_x, global uint *tile_count, global int4 *box_rect)
 {
     uint b = get_global_id(0);
     if (b >= nb) return;
     int4 r;
-    if (!tb_box_pixels(boxes[b], frame, w, h, &r)) return;
+    if (!tb_box_pixels(boxes[b], frame, w, h, &r)) {
+        box_rect[b] = (int4)(1, 1, 0, 0);
+        return;
+    }
     box_rect[b] = r;
     r /= TB_TILE;
     for (int ty = r.y; ty <= r.w; ty++)
@@ -88,17 +84,16 @@ float tb_box_near(float8 box, constant tb_frame *frame)
     return d - 1e-5f * (d + m.x + m.y + m.z);
 }
 
-kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_frame *frame,
-                           int w, int h, int tiles_x,
-                           global const uint *tile_offset, global uint *tile_cursor,
+kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_frame *frame, int tiles_x,
+                           global const int4 *box_rect, global const uint *tile_offset, global uint *tile_cursor,
                            global uint *tile_list, global float *tile_near)
 {
     uint b = get_global_id(0);
     if (b >= nb) return;
-    int4 r;
-    float8 box = boxes[b];
-    if (!tb_box_tiles(box, frame, w, h, &r)) return;
-    float near = tb_box_near(box, frame);
+    int4 r = box_rect[b]; /* raster_count's: the same tiles it counted */
+    if (r.z < r.x) return;
+    r /= TB_TILE;
+    float near = tb_box_near(boxes[b], frame);
     for (int ty = r.y; ty <= r.w; ty++)
         for (int tx = r.x; tx <= r.z; tx++) {
             int t = ty * tiles_x + tx;

@@ -50,11 +50,10 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
     ra->binned = total;
     s = tb_cl_reserve(cl, &ra->tile_list, &ra->tile_list_cap, (size_t)total * sizeof(cl_uint), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &ra->tile_near, &ra->tile_near_cap, (size_t)total * sizeof(cl_float), STAGE, err);
-    if (!s) s = tb_cl_args(ra->k_scatter, STAGE, err, 10, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
-                           sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h,
-                           sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count,
-                           sizeof(cl_mem), &ra->tile_cursor, sizeof(cl_mem), &ra->tile_list,
-                           sizeof(cl_mem), &ra->tile_near);
+    if (!s) s = tb_cl_args(ra->k_scatter, STAGE, err, 9, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
+                           sizeof(cl_mem), &frame, sizeof(int), &tx, sizeof(cl_mem), &ra->box_rect,
+                           sizeof(cl_mem), &ra->tile_count, sizeof(cl_mem), &ra->tile_cursor,
+                           sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->tile_near);
     if (!s) s = tb_cl_run(cl, ra->k_scatter, 1, &nb, NULL, ms, STAGE, err);
     /* Front to back per tile, so that raster_resolve may stop early. */
     cl_uint nt = (cl_uint)ntiles;
