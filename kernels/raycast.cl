@@ -522,8 +522,10 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
 #endif
     lint a = tb_start_cell_l(sx0, dx, m, TB_NA(m)), c = tb_start_cell_l(sy0, dy, m, TB_NB(m));
     lfloat t_in = t_start;
-    lfloat f_prev = (lfloat)(0.0f); /* the carry of tb_cell_test */
-    lint have_prev = (lint)(0);
+    /* The carry of tb_cell_test, NaN where it has none (its have_prev): a
+     * comparison with NaN is false, so the tests need no mask of their own,
+     * one vector fewer across the walk. */
+    lfloat f_prev = (lfloat)(NAN);
     lint nsteps = (lint)(0);
     lfloat hit_t = (lfloat)(INFINITY), hit_hs = (lfloat)(0.0f), hit_hq = (lfloat)(0.0f);
     /* As tb_cell_exit's bound: each step enters a new cell or re-levels. */

@@ -43,10 +43,9 @@
         lfloat tbe = lmax(lmin(lmin(tbx, tby), t_end), t_in);
         lfloat zi = oz + t_in * dz, ze = oz + tbe * dz;
         lfloat tolb = 4.0f * FLT_EPSILON * (fabs(oz) + fabs(t_in * dz) + fabs(M));
-        lint over = fly && lmin(zi, ze) - M > tolb && !(have_prev && f_prev < 0.0f);
+        lint over = fly && lmin(zi, ze) - M > tolb && !(f_prev < 0.0f);
         if (lany(over)) {
             f_prev = select(f_prev, ze - M, over);
-            have_prev = select(have_prev, (lint)(1), over);
             lint stepb = tbx <= tby;
             lint crossedb = select(bv, bu, stepb);
             lint go = over && tbe < t_end &&
@@ -113,15 +112,13 @@
 #else
     lint hole = TB_SS || isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11);
 #endif
-    have_prev = select(have_prev, (lint)(0), wk && hole);
+    f_prev = select(f_prev, (lfloat)(NAN), wk && hole);
     lfloat hmax = lmax(lmax(h00, h10), lmax(h01, h11)), hmin = lmin(lmin(h00, h10), lmin(h01, h11));
     lfloat z_in = oz + t_in * dz, z_out = oz + t_out * dz;
     lfloat tol = 4.0f * FLT_EPSILON * (fabs(oz) + fabs(t_in * dz) + lmax(fabs(hmax), fabs(hmin)));
-    lint clear = (lmin(z_in, z_out) - hmax > tol && !(have_prev && f_prev < 0.0f)) ||
-                 (hmin - lmax(z_in, z_out) > tol && !(have_prev && f_prev >= 0.0f));
+    lint clear = (lmin(z_in, z_out) - hmax > tol && !(f_prev < 0.0f)) || (hmin - lmax(z_in, z_out) > tol && !(f_prev >= 0.0f));
     lint culled = wk && !hole && clear;
     f_prev = select(f_prev, z_out - select(hmin, hmax, z_out > hmax), culled);
-    have_prev = select(have_prev, (lint)(1), culled);
     lint test = wk && !hole && !clear;
     lint hit = (lint)(0);
     if (lany(test)) { /* most steps are culled: the patch is the rare path */
@@ -136,7 +133,7 @@
         lfloat L = t_out - t_in;
         lfloat fb = C + L * (B + L * A);
         lint first = t_in == t_start;
-        lint at_entry = C == 0.0f || (first && fabs(C) <= tol) || (have_prev && (f_prev < 0.0f) != (C < 0.0f));
+        lint at_entry = C == 0.0f || (first && fabs(C) <= tol) || (!isnan(f_prev) && (f_prev < 0.0f) != (C < 0.0f));
         lint crosses = !at_entry && ((C < 0.0f) != (fb < 0.0f) || fb == 0.0f);
         lfloat tvx = -B / (2.0f * A);
         lfloat fv = C + tvx * (B + tvx * A);
@@ -148,7 +145,6 @@
         hit = test && root >= 0.0f;
         lint miss = test && root < 0.0f;
         f_prev = select(f_prev, fb, miss);
-        have_prev = select(have_prev, (lint)(1), miss);
         hit_t = select(hit_t, t_in + root, hit);
         hit_hs = select(hit_hs, (bb + ee * (q0 + root * dq)) / wu, hit);
         hit_hq = select(hit_hq, (cc + ee * (s0 + root * ds)) / wv, hit);
