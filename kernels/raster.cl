@@ -9,9 +9,10 @@
 #endif
 
 /* The pixels a box can cover, as an inclusive rectangle (x0, y0, x1, y1): the
- * bounds of its eight projected corners plus a pixel of margin; the whole
- * image when a corner is at or behind the eye plane. Returns 0 when no pixel
- * ray can enter the box. */
+ * bounds of its eight projected corners plus a pixel of margin; where a
+ * corner is at or behind the eye plane, the bounds its corners in front give
+ * on the sides the whole box lies on, the screen's edges on the others.
+ * Returns 0 when no pixel ray can enter the box. */
 int tb_box_pixels(float8 box, constant tb_frame *frame, int w, int h, int4 *rect)
 {
     float16 cam = frame->cam, proj = frame->proj;
@@ -29,20 +30,41 @@ int tb_box_pixels(float8 box, constant tb_frame *frame, int w, int h, int4 *rect
     /* Pixel rays all have a positive forward component: a box wholly behind
      * the eye plane is never entered. */
     if (!tb_any8(depth > 0.0f)) return 0;
-    /* A corner at or behind the eye plane: the box may cover any pixel. */
+    float8 cx = Dx * proj.s4 + Dy * proj.s5 + Dz * proj.s6, cy = Dx * proj.s8 + Dy * proj.s9 + Dz * proj.sa;
+    float8 px = (cx / (depth * proj.s3) + 1.0f) * 0.5f * (float)w, py = (1.0f - cy / (depth * proj.s7)) * 0.5f * (float)h;
+    float8 px_lo = px, px_hi = px, py_lo = py, py_hi = py;
     if (tb_any8(depth <= 1e-6f * len)) {
-        *rect = (int4)(0, 0, w - 1, h - 1);
-        return 1;
+        /* A corner at or behind the eye plane, where the projection has no
+         * bound. On a side of the eye's plane through a screen axis that
+         * holds every corner (all of them left of the eye, say), it has
+         * one: along an edge through the eye plane a corner's screen x is
+         * monotonic in its depth and runs off the far side of the screen
+         * as the depth goes to 0, so the corners in front bound the box's
+         * pixels there. The margin keeps a corner whose side rounds off
+         * out of the test. Elsewhere, the screen's edge: a box under the
+         * eye of a low view covers the rows below its corners in front,
+         * not the whole image (most of the ground view's slab tests were
+         * of two such boxes, on no pixel at all). */
+        int8 front = depth > 0.0f;
+        float8 m = 1e-5f * len;
+        px_lo = select((float8)(INFINITY), px, front);
+        px_hi = select((float8)(-INFINITY), px, front);
+        py_lo = select((float8)(INFINITY), py, front);
+        py_hi = select((float8)(-INFINITY), py, front);
+        if (!tb_all8(cx > m)) px_lo = (float8)(-INFINITY);  /* left bounded where every corner is right of the eye */
+        if (!tb_all8(cx < -m)) px_hi = (float8)(INFINITY);  /* right bounded where every corner is left */
+        if (!tb_all8(cy < -m)) py_lo = (float8)(-INFINITY); /* top bounded where every corner is below */
+        if (!tb_all8(cy > m)) py_hi = (float8)(INFINITY);   /* bottom bounded where every corner is above */
     }
-    float8 xn = (Dx * proj.s4 + Dy * proj.s5 + Dz * proj.s6) / (depth * proj.s3);
-    float8 yn = (Dx * proj.s8 + Dy * proj.s9 + Dz * proj.sa) / (depth * proj.s7);
-    float8 px = (xn + 1.0f) * 0.5f * (float)w, py = (1.0f - yn) * 0.5f * (float)h;
-    float4 x4 = fmin(px.lo, px.hi), X4 = fmax(px.lo, px.hi), y4 = fmin(py.lo, py.hi), Y4 = fmax(py.lo, py.hi);
+    float4 x4 = fmin(px_lo.lo, px_lo.hi), X4 = fmax(px_hi.lo, px_hi.hi);
+    float4 y4 = fmin(py_lo.lo, py_lo.hi), Y4 = fmax(py_hi.lo, py_hi.hi);
     float2 x2 = fmin(x4.lo, x4.hi), X2 = fmax(X4.lo, X4.hi), y2 = fmin(y4.lo, y4.hi), Y2 = fmax(Y4.lo, Y4.hi);
     float xmin = fmin(x2.x, x2.y), xmax = fmax(X2.x, X2.y), ymin = fmin(y2.x, y2.y), ymax = fmax(Y2.x, Y2.y);
-    if (xmax < -1.0f || ymax < -1.0f || xmin > (float)w + 1.0f || ymin > (float)h + 1.0f) return 0;
-    int x0 = clamp((int)floor(xmin - 1.0f), 0, w - 1), x1 = clamp((int)floor(xmax + 1.0f), 0, w - 1);
-    int y0 = clamp((int)floor(ymin - 1.0f), 0, h - 1), y1 = clamp((int)floor(ymax + 1.0f), 0, h - 1);
+    if (!(xmax >= -1.0f && ymax >= -1.0f && xmin <= (float)w + 1.0f && ymin <= (float)h + 1.0f)) return 0;
+    /* clamped in float first: an unbounded side is infinite */
+    float fw = (float)w, fh = (float)h;
+    int x0 = clamp((int)floor(fmax(xmin, -2.0f) - 1.0f), 0, w - 1), x1 = clamp((int)floor(fmin(xmax, fw + 2.0f) + 1.0f), 0, w - 1);
+    int y0 = clamp((int)floor(fmax(ymin, -2.0f) - 1.0f), 0, h - 1), y1 = clamp((int)floor(fmin(ymax, fh + 2.0f) + 1.0f), 0, h - 1);
     *rect = (int4)(x0, y0, x1, y1);
     return 1;
 }

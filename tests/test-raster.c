@@ -136,6 +136,31 @@ int main(void)
         check_case(&r, &cam, 8, 2, 0, 1, views[v].what);
         check_case(&r, &cam, 16, 4, 1, 1, views[v].what);
     }
+    /* The eye over the terrain, among the boxes: those under, beside and
+     * behind it reach through its plane, and their rectangles are bounded by
+     * their corners in front on the sides of the eye they lie on
+     * (tb_box_pixels), the screen's edges on the others. */
+    /* Just above the highest sample (X = c, Y = H - 1 - r, SCENE.md), so
+     * that the lower rows' rays enter the box under the eye and its
+     * neighbours, some of them at once. */
+    long top = 0;
+    for (long i = 0; i < (long)dem.width * dem.height; i++)
+        if (dem.h[i] > dem.h[top]) top = i;
+    double tx = (double)(top % dem.width), ty = (double)(dem.height - 1 - top / dem.width), zt = dem.max;
+    struct { double eye[3], at[3]; double fov; const char *what; } over[] = {
+        {{tx - 0.3, ty + 0.2, zt + 0.5}, {tx + 300, ty + 40, zt}, 90, "above the highest sample, level"},
+        {{tx + 0.4, ty - 0.3, zt + 0.5}, {tx - 200, ty - 260, zt - 5}, 90, "above the highest sample, back"},
+        {{tx, ty, zt + 0.25}, {tx, ty + 300, zt - 20}, 100, "above the highest sample, along y"},
+        {{tx + 0.1, ty + 0.1, zt + 2}, {tx + 40, ty + 30, zt - 40}, 60, "above the highest sample, down"},
+        {{350, 216, zt + 3}, {650, 300, zt}, 60, "over the terrain, level"}};
+    for (size_t v = 0; v < sizeof over / sizeof over[0]; v++) {
+        tb_camera cam = {.fov = over[v].fov, .w = 256, .h = 144, .up = {0, 0, 1}};
+        memcpy(cam.eye, over[v].eye, sizeof cam.eye);
+        memcpy(cam.at, over[v].at, sizeof cam.at);
+        check_case(&r, &cam, 16, 4, 0, 1, over[v].what);
+        check_case(&r, &cam, 8, 2, 0, 1, over[v].what);
+        check_case(&r, &cam, 16, 4, 1, 1, over[v].what);
+    }
     /* Straight down with an axis-aligned basis: zero direction components. */
     tb_camera down = {.eye = {350, 216, 500}, .at = {350, 216, 0}, .up = {0, 1, 0}, .fov = 60, .w = 160, .h = 160};
     check_case(&r, &down, 16, 4, 0, 1, "straight down, axis-aligned");
