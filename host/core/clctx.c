@@ -172,6 +172,9 @@ tb_status tb_cl_open(tb_cl *cl, const char *sel, tb_error *err)
     clGetDeviceInfo(cl->device, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof cl->max_alloc, &cl->max_alloc, NULL);
     clGetDeviceInfo(cl->device, CL_DEVICE_LOCAL_MEM_SIZE, sizeof cl->local_mem, &cl->local_mem, NULL);
     clGetDeviceInfo(cl->device, CL_DEVICE_MAX_WORK_GROUP_SIZE, sizeof cl->max_wg, &cl->max_wg, NULL);
+    cl_device_type type = 0;
+    clGetDeviceInfo(cl->device, CL_DEVICE_TYPE, sizeof type, &type, NULL);
+    cl->cpu = (type & CL_DEVICE_TYPE_CPU) != 0;
 
     const char *fault = getenv("TERRABOX_FAULT");
     if (fault && *fault) {

@@ -28,6 +28,7 @@ typedef struct tb_cl {
     char driver_version[128];
     cl_ulong global_mem, max_alloc, local_mem;
     size_t max_wg;
+    int cpu; /* CL_DEVICE_TYPE_CPU: work-groups run one after another on a core */
     /* Kernels whose device time is still to be added to a stage's counter
      * (read from profiling events when the queue drains, not per launch). */
     struct { cl_event ev; double *ms; } pending[256];

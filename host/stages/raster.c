@@ -55,11 +55,17 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
                            sizeof(cl_mem), &ra->tile_count, sizeof(cl_mem), &ra->tile_cursor,
                            sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->tile_near);
     if (!s) s = tb_cl_run(cl, ra->k_scatter, 1, &nb, NULL, ms, STAGE, err);
-    /* Front to back per tile, so that raster_resolve may stop early. */
+    /* Front to back per tile, so that raster_resolve may stop early. A
+     * work-item per tile: on a CPU in groups of 4, since a tile row's long
+     * lists (the horizon's) in one group of 64 left a core idle (and
+     * Intel's runtime, which runs a group's work-items in SIMD lanes, each
+     * lane waiting for the longest list): 2.6 -> 2.2 ms on PoCL and 6.3 ->
+     * 2.2 ms on Intel's runtime on the ground view (bench/RESULTS.md). */
     cl_uint nt = (cl_uint)ntiles;
+    size_t sort_wg = cl->cpu ? 4 : 64;
     if (!s) s = tb_cl_args(ra->k_sort, STAGE, err, 4, sizeof(cl_mem), &ra->tile_count, sizeof(cl_uint), &nt,
                            sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->tile_near);
-    if (!s) s = tb_cl_run(cl, ra->k_sort, 1, &ntiles, NULL, ms, STAGE, err);
+    if (!s) s = tb_cl_run(cl, ra->k_sort, 1, &ntiles, &sort_wg, ms, STAGE, err);
     if (!s) s = tb_cl_args(ra->k_resolve, STAGE, err, 11, sizeof(cl_mem), &boxes, sizeof(cl_mem), &ra->box_rect,
                            sizeof(cl_mem), &frame,
                            sizeof(int), &w, sizeof(int), &h, sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count,
