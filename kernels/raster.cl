@@ -40,11 +40,11 @@ int tb_box_pixels(float8 box, constant tb_frame *frame, int w, int h, int4 *rect
          * one: along an edge through the eye plane a corner's screen x is
          * monotonic in its depth and runs off the far side of the screen
          * as the depth goes to 0, so the corners in front bound the box's
-         * pixels there. The margin keeps a corner whose side rounds off
-         * out of the test. Elsewhere, the screen's edge: a box under the
-         * eye of a low view covers the rows below its corners in front,
-         * not the whole image (most of the ground view's slab tests were
-         * of two such boxes, on no pixel at all). */
+         * pixels there. The margin m: a corner within rounding of that
+         * plane counts as on neither side. Elsewhere, the screen's edge:
+         * a box under the eye of a low view covers the rows below its
+         * corners in front, not the whole image (most of the ground view's
+         * slab tests were of two such boxes, on no pixel at all). */
         int8 front = depth > 0.0f;
         float8 m = 1e-5f * len;
         px_lo = select((float8)(INFINITY), px, front);
