@@ -139,10 +139,9 @@ int main(void)
     /* The eye over the terrain, among the boxes: those under, beside and
      * behind it reach through its plane, and their rectangles are bounded by
      * their corners in front on the sides of the eye they lie on
-     * (tb_box_pixels), the screen's edges on the others. */
-    /* Just above the highest sample (X = c, Y = H - 1 - r, SCENE.md), so
-     * that the lower rows' rays enter the box under the eye and its
-     * neighbours, some of them at once. */
+     * (tb_box_pixels), the screen's edges on the others. Most eyes are just
+     * above the highest sample (X = c, Y = H - 1 - r, SCENE.md), so that the
+     * lower rows' rays enter the box under the eye and its neighbours. */
     long top = 0;
     for (long i = 0; i < (long)dem.width * dem.height; i++)
         if (dem.h[i] > dem.h[top]) top = i;

@@ -59,7 +59,7 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
      * work-item per tile: on a CPU in groups of 4, since a tile row's long
      * lists (the horizon's) in one group of 64 left a core idle (and
      * Intel's runtime, which runs a group's work-items in SIMD lanes, each
-     * lane waiting for the longest list): 2.6 -> 2.2 ms on PoCL and 6.3 ->
+     * lane waiting for the longest list): 2.6 -> 2.3 ms on PoCL and 6.3 ->
      * 2.2 ms on Intel's runtime on the ground view (bench/RESULTS.md). */
     cl_uint nt = (cl_uint)ntiles;
     size_t sort_wg = cl->cpu ? 4 : 64;
