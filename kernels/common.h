@@ -114,7 +114,7 @@ constant int tb_lane_ids[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14
                                                    float hi, float##N *a, float##N *b)         \
     {                                                                                          \
         float##N t0 = (lo - o) * inv, t1 = (hi - o) * inv;                                     \
-        int##N along = fabs(inv) >= (float##N)(1e30f) && o >= lo && o <= hi;                  \
+        int##N along = (fabs(inv) >= (float##N)(1e30f)) & (o >= lo) & (o <= hi);               \
         *a = select(tb_min##N(t0, t1), (float##N)(-INFINITY), along);                          \
         *b = select(tb_max##N(t0, t1), (float##N)(INFINITY), along);                           \
     }                                                                                          \
@@ -143,8 +143,8 @@ constant int tb_lane_ids[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14
         float##N r1 = select((float##N)(INFINITY), C / qq, qq != 0.0f);                        \
         float##N r2 = select((float##N)(INFINITY), qq / A, A != 0.0f);                         \
         float##N tol = 1e-5f * tmax;                                                           \
-        float##N best = select((float##N)(INFINITY), r1, r1 >= -tol && r1 <= tmax + tol);      \
-        best = select(best, fmin(best, r2), r2 >= -tol && r2 <= tmax + tol);                   \
+        float##N best = select((float##N)(INFINITY), r1, (r1 >= -tol) & (r1 <= tmax + tol));   \
+        best = select(best, fmin(best, r2), (r2 >= -tol) & (r2 <= tmax + tol));                \
         best = select(best, fa / (fa - fb) * tmax, best == INFINITY);                          \
         return clamp(best, 0.0f, tmax);                                                        \
     }
@@ -152,27 +152,50 @@ constant int tb_lane_ids[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14
 TB_LANE_RAYS(8)
 TB_LANE_RAYS(16)
 
+#if defined(__has_builtin) && !defined(TB_NO_REDUCE) /* TB_NO_REDUCE: host/core/clctx.c */
+#if __has_builtin(__builtin_reduce_or) && __has_builtin(__builtin_reduce_and)
+#define TB_REDUCE
+#endif
+#endif
 /* any() and all() of a lane mask (a lane is set where its sign bit is, as for
- * any() and all()), narrowed to one byte a lane and tested at once. PoCL 3.1's
- * own any() and all() test the lanes pair by pair with a branch each (about
- * 40 instructions for 16 lanes against 2), and a walk asks several times a step. */
+ * any() and all()). PoCL 3.1's own any() and all() test the lanes pair by
+ * pair with a branch each (about 40 instructions for 16 lanes), and a walk
+ * asks several times a step. Clang's reductions of the comparison become one
+ * sign-bit mask instruction (vmovmskps) and a test; without them, the lanes
+ * narrowed to one byte each and tested at once (two packs more on AVX2). */
 __attribute__((always_inline)) int tb_any8(int8 m)
 {
+#ifdef TB_REDUCE
+    return __builtin_reduce_or(m < 0) != 0;
+#else
     return as_ulong(convert_char8(m < 0)) != 0;
+#endif
 }
 __attribute__((always_inline)) int tb_any16(int16 m)
 {
+#ifdef TB_REDUCE
+    return __builtin_reduce_or(m < 0) != 0;
+#else
     ulong2 b = as_ulong2(convert_char16(m < 0));
     return (b.x | b.y) != 0;
+#endif
 }
 __attribute__((always_inline)) int tb_all8(int8 m)
 {
+#ifdef TB_REDUCE
+    return __builtin_reduce_and(m < 0) != 0;
+#else
     return as_ulong(convert_char8(m < 0)) == ~0UL;
+#endif
 }
 __attribute__((always_inline)) int tb_all16(int16 m)
 {
+#ifdef TB_REDUCE
+    return __builtin_reduce_and(m < 0) != 0;
+#else
     ulong2 b = as_ulong2(convert_char16(m < 0));
     return (b.x & b.y) == ~0UL;
+#endif
 }
 
 /* p[i] for every lane of an index vector, as a TYPEn vector. Built from

@@ -194,8 +194,8 @@ kernel void raster_resolve(global const float8 *boxes, global const int4 *box_re
         if (tb_all16(best_t + r.t0 < tile_near[e])) break;
         float8 bx = boxes[b];
         float16 tn, tf;
-        int16 take = tb_ray_box16(r, ix, iy, iz, bx.s012, bx.s456, &tn, &tf) &&
-                     (tn < best_t || (tn == best_t && b < best));
+        int16 take = tb_ray_box16(r, ix, iy, iz, bx.s012, bx.s456, &tn, &tf) &
+                     ((tn < best_t) | ((tn == best_t) & (b < best)));
         best_t = select(best_t, tn, take);
         best = select(best, (int16)(b), take);
     }

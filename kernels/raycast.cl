@@ -263,6 +263,11 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const tb_zs 
 #define lray_box TB_CAT(tb_ray_box, TB_LANES)
 #define lany TB_CAT(tb_any, TB_LANES)
 #define lall TB_CAT(tb_all, TB_LANES)
+/* Lane masks (a comparison's lanes are -1 or 0) are combined with &, | and ~,
+ * not &&, || and !: clang lowers the logical operators through vectors of
+ * 1-bit lanes, which LLVM holds as 16-bit lanes on AVX2, a pack and an
+ * extract an operand. The bitwise ones left the ray cast 12% fewer
+ * instructions on PoCL (callgrind, bench/RESULTS.md). */
 /* common.h's compare-and-select min and max: where the walk uses them no value
  * a walking lane keeps is NaN (void corners are masked as holes, a zero
  * direction gives inf), so the result is fmin's and fmax's. */
@@ -371,7 +376,7 @@ __attribute__((always_inline)) lint tb_start_cell_l(lfloat x, lfloat dir, lint m
      * checks cost PoCL 13 instructions, and |y| < 2^31 here */
     lint c = lto_int(y);
     c = select(c, c - 1, lto_float(c) > y);
-    c = select(c, c - 1, dir < 0.0f && lto_float(c) * cs == x);
+    c = select(c, c - 1, (dir < 0.0f) & (lto_float(c) * cs == x));
     return clamp(c, (lint)(0), n - 1);
 }
 
@@ -411,7 +416,7 @@ __attribute__((always_inline)) lint tb_enter_block_l(global const int *levelmap,
     lfloat bx = select(qx, lto_float(crossed), step_u);
     lfloat by = select(lto_float(crossed), qy, step_u);
     lint skip_n, mn = tb_map_level_l(levelmap, map_w, map_h, ltau, bx, by, dx, dy, &skip_n);
-    lint take = rebin && (mn != *m || skip_n != *skip);
+    lint take = rebin & ((mn != *m) | (skip_n != *skip));
     if (lany(take)) { /* most crossings lead into a block of the same level */
         *m = select(*m, mn, take);
         *skip = select(*skip, skip_n, take);
@@ -438,11 +443,11 @@ __attribute__((always_inline)) lint tb_walk_cell_l(lint e, lfloat o, lfloat inv,
 #define TB_EXIT_T(k) ((lto_float(select((k) << m, min(((k) + 1) << m, cmax), d > 0.0f)) - o) * inv)
     lint fwd = select((lint)(-1), (lint)(1), d > 0.0f), moving = d != 0.0f;
     lfloat te = TB_EXIT_T(e);
-    lint left = moving && (te < t || (is_u && te == t)) && e + fwd >= 0 && e + fwd < n;
+    lint left = moving & ((te < t) | (is_u & (te == t))) & (e + fwd >= 0) & (e + fwd < n);
     e = select(e, e + fwd, left);
     lint p = e - fwd;
     lfloat tp = TB_EXIT_T(p);
-    lint before = moving && p >= 0 && p < n && (tp > t || (!is_u && tp == t));
+    lint before = moving & (p >= 0) & (p < n) & ((tp > t) | (~is_u & (tp == t)));
 #undef TB_EXIT_T
     return select(e, p, before);
 }
@@ -484,7 +489,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     int map_h = ((ch0 - 1) >> ltau) + 1;
 
     lfloat tb0, tb1;
-    lint walking = valid && lray_box(r, linv_dir(dx), linv_dir(dy), linv_dir(dz), (float3)(0.0f, 0.0f, zmin),
+    lint walking = valid & lray_box(r, linv_dir(dx), linv_dir(dy), linv_dir(dz), (float3)(0.0f, 0.0f, zmin),
                                      (float3)((float)cw0, (float)ch0, zmax), &tb0, &tb1);
     if (!(cw0 > 0 && ch0 > 0)) walking = (lint)(0);
 #if TB_METHOD == TB_BOXES
@@ -503,7 +508,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
         eb = lload(0, b);
         et = lload(0, t);
     }
-    walking = walking && eb >= 0;
+    walking = walking & (eb >= 0);
     lfloat t_start = select((lfloat)(0.0f), fmax(et, tb0), walking);
 #else
     lfloat t_start = tb0;
@@ -538,13 +543,13 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     /* Where the walk starts, inside its first box, only a block finer than
      * the leaf may be flown over: the ray entered the leaf below its max. At
      * level 0 the block is the leaf (TB_FLY_LEVEL), so nothing may. */
-    lint fresh = walking && m > 0 && m < ltau;
+    lint fresh = walking & (m > 0) & (m < ltau);
 #endif
     for (int it = 0; it < max_steps && lany(walking); it++) {
         /* The level folded out where every walking lane is at level 0
          * outside skipped blocks (raycast_step.h); exact frames' program
          * (TB_ONE_LEVEL) always takes the first copy. */
-        if (lall(!walking || (m == 0 && !skip))) {
+        if (lall(~walking | ((m == 0) & ~skip))) {
 #define TB_SM ((lint)(0))
 #define TB_SS ((lint)(0))
 #include "raycast_step.h"

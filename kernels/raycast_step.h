@@ -21,11 +21,11 @@
      * carry, which the skip would not; and only a leaf is flown over, since
      * a larger node may hold regions the frame skips, which drop it too. */
     lint lb = TB_FLY_LEVEL(TB_SM);
-    lint fly = fresh && walking && !TB_SS && lb < nlev;
+    lint fly = fresh & walking & ~TB_SS & (lb < nlev);
     fresh = (lint)(0);
     if (lany(fly)) {
         lint lvo, lvw; /* the node level's (offset, cells per row) */
-        if (lall(!fly || lb == ltau)) { /* blocks finer than their leaves: one level */
+        if (lall(~fly | (lb == ltau))) { /* blocks finer than their leaves: one level */
             uint4 lv = levels[ltau];
             lvo = (lint)((int)lv.x);
             lvw = (lint)((int)lv.y);
@@ -43,13 +43,13 @@
         lfloat tbe = lmax(lmin(lmin(tbx, tby), t_end), t_in);
         lfloat zi = oz + t_in * dz, ze = oz + tbe * dz;
         lfloat tolb = 4.0f * FLT_EPSILON * (fabs(oz) + fabs(t_in * dz) + fabs(M));
-        lint over = fly && lmin(zi, ze) - M > tolb && !(f_prev < 0.0f);
+        lint over = fly & (lmin(zi, ze) - M > tolb) & ~(f_prev < 0.0f);
         if (lany(over)) {
             f_prev = select(f_prev, ze - M, over);
             lint stepb = tbx <= tby;
             lint crossedb = select(bv, bu, stepb);
-            lint go = over && tbe < t_end &&
-                      !select(select(bv <= 0, bv >= ch0, dy > 0.0f), select(bu <= 0, bu >= cw0, dx > 0.0f), stepb);
+            lint go = over & (tbe < t_end) &
+                      ~select(select(bv <= 0, bv >= ch0, dy > 0.0f), select(bu <= 0, bu >= cw0, dx > 0.0f), stepb);
             /* The cell the cell walk would step into: across the
              * boundary crossed, the boundary's; along the other axis, the
              * one the walk is in at tbe by its own comparisons, not by
@@ -61,13 +61,13 @@
             lfloat dd = select(dx, dy, stepb);
             lint no = select(TB_NA(TB_SM), TB_NB(TB_SM), stepb);
             lint wo = tb_walk_cell_l(tb_start_cell_l(qo, dd, TB_SM, no), oo, io, dd, TB_SM, no,
-                                     select((lint)(cw0), (lint)(ch0), stepb), tbe, !stepb);
+                                     select((lint)(cw0), (lint)(ch0), stepb), tbe, ~stepb);
             /* and on the axis crossed, the cell past the boundary */
             lint cb = select(select((bv >> TB_SM) - 1, bv >> TB_SM, dy > 0.0f), select((bu >> TB_SM) - 1, bu >> TB_SM, dx > 0.0f),
                              stepb);
             a = select(a, select(wo, cb, stepb), go);
             c = select(c, select(cb, wo, stepb), go);
-            lint rebinb = go && TB_LEAF_EDGE(crossedb, TB_SM, TB_SS);
+            lint rebinb = go & TB_LEAF_EDGE(crossedb, TB_SM, TB_SS);
             if (!one_level && lany(rebinb))
                 tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, stepb, crossedb, qx, qy, dx, dy, rebinb,
                                  &m, &skip, &a, &c);
@@ -75,7 +75,7 @@
             walking = select(walking, go, over);
             fresh = go;
             flew = over;
-            wk = wk && !over;
+            wk = wk & ~over;
         }
     }
 #endif
@@ -98,7 +98,7 @@
     lfloat h00, h10, h01, h11;
     tb_gather_pairs(z, zq, tb_index_l(W, u0, v0, wk), &h00, &h10);
     tb_gather_pairs(z, zq, tb_index_l(W, u0, v1, wk), &h01, &h11);
-    lint coarse = wk && TB_SM > 0;
+    lint coarse = wk & (TB_SM > 0);
     if (lany(coarse)) {
         h10 = select(h10, tb_gather_z(z, zq, W, u1, v0, coarse), coarse);
         h11 = select(h11, tb_gather_z(z, zq, W, u1, v1, coarse), coarse);
@@ -110,16 +110,16 @@
 #ifdef TB_WALK_SOLID
     lint hole = TB_SS;
 #else
-    lint hole = TB_SS || isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11);
+    lint hole = TB_SS | isnan(h00) | isnan(h10) | isnan(h01) | isnan(h11);
 #endif
-    f_prev = select(f_prev, (lfloat)(NAN), wk && hole);
+    f_prev = select(f_prev, (lfloat)(NAN), wk & hole);
     lfloat hmax = lmax(lmax(h00, h10), lmax(h01, h11)), hmin = lmin(lmin(h00, h10), lmin(h01, h11));
     lfloat z_in = oz + t_in * dz, z_out = oz + t_out * dz;
     lfloat tol = 4.0f * FLT_EPSILON * (fabs(oz) + fabs(t_in * dz) + lmax(fabs(hmax), fabs(hmin)));
-    lint clear = (lmin(z_in, z_out) - hmax > tol && !(f_prev < 0.0f)) || (hmin - lmax(z_in, z_out) > tol && !(f_prev >= 0.0f));
-    lint culled = wk && !hole && clear;
+    lint clear = ((lmin(z_in, z_out) - hmax > tol) & ~(f_prev < 0.0f)) | ((hmin - lmax(z_in, z_out) > tol) & ~(f_prev >= 0.0f));
+    lint culled = wk & ~hole & clear;
     f_prev = select(f_prev, z_out - select(hmin, hmax, z_out > hmax), culled);
-    lint test = wk && !hole && !clear;
+    lint test = wk & ~hole & ~clear;
     lint hit = (lint)(0);
     if (lany(test)) { /* most steps are culled: the patch is the rare path */
         lfloat wu = lto_float(u1 - u0), wv = lto_float(v1 - v0);
@@ -133,41 +133,41 @@
         lfloat L = t_out - t_in;
         lfloat fb = C + L * (B + L * A);
         lint first = t_in == t_start;
-        lint at_entry = C == 0.0f || (first && fabs(C) <= tol) || (!isnan(f_prev) && (f_prev < 0.0f) != (C < 0.0f));
-        lint crosses = !at_entry && ((C < 0.0f) != (fb < 0.0f) || fb == 0.0f);
+        lint at_entry = (C == 0.0f) | (first & (fabs(C) <= tol)) | (~isnan(f_prev) & ((f_prev < 0.0f) ^ (C < 0.0f)));
+        lint crosses = ~at_entry & (((C < 0.0f) ^ (fb < 0.0f)) | (fb == 0.0f));
         lfloat tvx = -B / (2.0f * A);
         lfloat fv = C + tvx * (B + tvx * A);
-        lint dips = !at_entry && !crosses && (B < 0.0f) != (B + 2.0f * A * L < 0.0f) &&
-                    ((fv < 0.0f) != (C < 0.0f) || fv == 0.0f);
+        lint dips = ~at_entry & ~crosses & ((B < 0.0f) ^ (B + 2.0f * A * L < 0.0f)) &
+                    (((fv < 0.0f) ^ (C < 0.0f)) | (fv == 0.0f));
         lfloat rt = TB_CAT(tb_first_root, TB_LANES)(A, B, C, select(tvx, L, crosses), C, select(fv, fb, crosses));
-        lfloat root = select(select((lfloat)(-1.0f), rt, crosses || dips), (lfloat)(0.0f), at_entry);
-        root = select(root, L, root < 0.0f && last && fabs(fb) <= tol);
-        hit = test && root >= 0.0f;
-        lint miss = test && root < 0.0f;
+        lfloat root = select(select((lfloat)(-1.0f), rt, crosses | dips), (lfloat)(0.0f), at_entry);
+        root = select(root, L, (root < 0.0f) & last & (fabs(fb) <= tol));
+        hit = test & (root >= 0.0f);
+        lint miss = test & (root < 0.0f);
         f_prev = select(f_prev, fb, miss);
         hit_t = select(hit_t, t_in + root, hit);
         hit_hs = select(hit_hs, (bb + ee * (q0 + root * dq)) / wu, hit);
         hit_hq = select(hit_hq, (cc + ee * (s0 + root * ds)) / wv, hit);
     }
-    wk = wk && !hit && !last;
-    a = select(a, a + select((lint)(-1), (lint)(1), dx > 0.0f), wk && step_u);
-    c = select(c, c + select((lint)(-1), (lint)(1), dy > 0.0f), wk && !step_u);
-    wk = wk && a >= 0 && a < TB_NA(TB_SM) && c >= 0 && c < TB_NB(TB_SM);
+    wk = wk & ~hit & ~last;
+    a = select(a, a + select((lint)(-1), (lint)(1), dx > 0.0f), wk & step_u);
+    c = select(c, c + select((lint)(-1), (lint)(1), dy > 0.0f), wk & ~step_u);
+    wk = wk & (a >= 0) & (a < TB_NA(TB_SM)) & (c >= 0) & (c < TB_NB(TB_SM));
 #if TB_METHOD == TB_BOXES
 #ifdef TB_FLYOVER
     /* Into another leaf: its box's boundary, or another level. */
-    fresh = fresh || (wk && (crossed & ((((lint)(1)) << TB_FLY_LEVEL(TB_SM)) - 1)) == 0);
+    fresh = fresh | (wk & ((crossed & ((((lint)(1)) << TB_FLY_LEVEL(TB_SM)) - 1)) == 0));
 #endif
     /* Only on its leaf's boundary; the block being entered comes from the
      * exact boundary just crossed on one axis and the ray's position on
      * the other. one_level: raycast.h. */
     if (!one_level) {
-        lint rebin = wk && TB_LEAF_EDGE(crossed, TB_SM, TB_SS);
+        lint rebin = wk & TB_LEAF_EDGE(crossed, TB_SM, TB_SS);
         if (lany(rebin)) {
             lint relevel = tb_enter_block_l(levelmap, map_w, map_h, ltau, cw0, ch0, step_u, crossed,
                                             ox + t_out * dx, oy + t_out * dy, dx, dy, rebin, &m, &skip, &a, &c);
 #ifdef TB_FLYOVER
-            fresh = fresh || relevel;
+            fresh = fresh | relevel;
 #endif
         }
     }

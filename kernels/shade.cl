@@ -112,7 +112,7 @@ int16 tb_plane_hit(tb_rays16 r, float zp, float umax, float vmax, float16 *dist)
     float16 t = (zp - r.oz) / r.dz;
     float16 u = r.ox + t * r.dx, v = r.oy + t * r.dy;
     *dist = r.t0 + t;
-    return *dist > 0.0f && u >= 0.0f && u <= umax && v >= 0.0f && v <= vmax;
+    return (*dist > 0.0f) & (u >= 0.0f) & (u <= umax) & (v >= 0.0f) & (v <= vmax);
 }
 #endif
 
@@ -235,7 +235,7 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
                          convert_float16(min(ci + 2, wm) - ci), convert_float16(min(cj + 1, hm) - max(cj - 1, zero)),
                          convert_float16(min(cj + 2, hm) - cj), fs, fq, &gs, &gq);
         /* A void in the stencil: the patch's own gradient. */
-        int16 vd = isnan(gs) || isnan(gq);
+        int16 vd = isnan(gs) | isnan(gq);
         hs = select(gs, hs, vd);
         hq = select(gq, hq, vd);
     }
@@ -323,7 +323,7 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
 #endif
 #ifdef TB_NV
     float16 dist_nv;
-    int16 nv = !hit && tb_plane_hit(r, zmin, umax, vmax, &dist_nv);
+    int16 nv = ~hit & tb_plane_hit(r, zmin, umax, vmax, &dist_nv);
     float4 nvc = ramp[TB_RAMP_N];
     R = select(R, (float16)(nvc.y), nv);
     G = select(G, (float16)(nvc.z), nv);
@@ -336,8 +336,8 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
     /* The plane in front of the terrain hit (or of nothing), or a hit under
      * it (an eye below the water sees the terrain there tinted as water). */
     float16 dist_w;
-    int16 front_w = tb_plane_hit(r, water_z, umax, vmax, &dist_w) && dist_w < dep;
-    int16 wet = front_w || (hit && zh <= water_z);
+    int16 front_w = tb_plane_hit(r, water_z, umax, vmax, &dist_w) & (dist_w < dep);
+    int16 wet = front_w | (hit & (zh <= water_z));
     /* Two-sided, as the terrain: seen from below, lit from below. */
     float16 lit_w = 0.25f + 0.75f * fmax(select((float16)(sun.z), (float16)(-sun.z), wz > 0.0f), 0.0f);
     R = select(R, 0.20f * lit_w, wet);

@@ -175,6 +175,9 @@ tb_status tb_cl_open(tb_cl *cl, const char *sel, tb_error *err)
     cl_device_type type = 0;
     clGetDeviceInfo(cl->device, CL_DEVICE_TYPE, sizeof type, &type, NULL);
     cl->cpu = (type & CL_DEVICE_TYPE_CPU) != 0;
+    /* Oclgrind 21.10 compiles clang's vector reductions (common.h's lane
+     * any() and all()) to LLVM intrinsics its interpreter lacks. */
+    cl->device_opts = strstr(cl->platform_name, "Oclgrind") ? " -DTB_NO_REDUCE" : "";
 
     const char *fault = getenv("TERRABOX_FAULT");
     if (fault && *fault) {
@@ -239,7 +242,7 @@ tb_status tb_cl_build(tb_cl *cl, const char *name, const char *options, cl_progr
     if (!src) return tb_fail(err, TB_ECL, "%s: no embedded kernel source of that name", name);
     /* Kernels are written for OpenCL C 1.2 and nothing newer. */
     char opts[1024], key[sizeof cl->built[0].key];
-    snprintf(opts, sizeof opts, "-cl-std=CL1.2 %s", options ? options : "");
+    snprintf(opts, sizeof opts, "-cl-std=CL1.2%s %s", cl->device_opts ? cl->device_opts : "", options ? options : "");
     int keyed = snprintf(key, sizeof key, "%s %s", name, opts) < (int)sizeof key;
     /* The fault hook sees every build request, cached or not, so that
      * TERRABOX_FAULT=build:N counts the same whatever was built before. */

@@ -29,6 +29,9 @@ typedef struct tb_cl {
     cl_ulong global_mem, max_alloc, local_mem;
     size_t max_wg;
     int cpu; /* CL_DEVICE_TYPE_CPU: work-groups run one after another on a core */
+    /* Build options every program on this device gets, for what its
+     * implementation cannot run ("" for most; tb_cl_open). */
+    const char *device_opts;
     /* Kernels whose device time is still to be added to a stage's counter
      * (read from profiling events when the queue drains, not per launch). */
     struct { cl_event ev; double *ms; } pending[256];
