@@ -552,7 +552,9 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
         if (lall(~walking | ((m == 0) & ~skip))) {
 #define TB_SM ((lint)(0))
 #define TB_SS ((lint)(0))
+#define TB_L0
 #include "raycast_step.h"
+#undef TB_L0
 #undef TB_SM
 #undef TB_SS
         } else {

@@ -3,7 +3,9 @@
  * reads: the lanes' m and skip in one copy; the constant 0 in the other,
  * taken where every walking lane is at level 0 outside skipped blocks (most
  * of a LOD frame's near field), so that the compiler folds the level out of
- * it as out of exact frames' program (TB_ONE_LEVEL). What the step writes
+ * it as out of exact frames' program (TB_ONE_LEVEL); that copy also has
+ * TB_L0, for what the compiler cannot know there: a walking lane's cell is
+ * one texel wide and inside the grid. What the step writes
  * goes to m and skip in both. It reads and writes raycast_lanes' locals: no
  * other file includes it. */
     nsteps -= walking; /* a true mask is -1 */
@@ -80,8 +82,13 @@
     }
 #endif
     /* tb_cell_exit */
+#ifdef TB_L0
+    /* a walking lane's cell is inside the grid: its far corner needs no clamp */
+    lint u0 = a, u1 = a + 1, v0 = c, v1 = c + 1;
+#else
     lint u0 = a << TB_SM, u1 = min((a + 1) << TB_SM, (lint)(cw0));
     lint v0 = c << TB_SM, v1 = min((c + 1) << TB_SM, (lint)(ch0));
+#endif
     lfloat tu = select((lto_float(select(u0, u1, dx > 0.0f)) - ox) * iu, (lfloat)(INFINITY), dx == 0.0f);
     lfloat tv = select((lto_float(select(v0, v1, dy > 0.0f)) - oy) * iv, (lfloat)(INFINITY), dy == 0.0f);
     lfloat t_out = lmax(lmin(lmin(tu, tv), t_end), t_in);
@@ -96,6 +103,11 @@
 #elif defined(TB_Z16)
     /* u1 is u0 + 1 at level 0: the pairs hold all four corners there */
     lfloat h00, h10, h01, h11;
+#ifdef TB_L0
+    lidx i00 = tb_index_l(W, u0, v0, wk); /* and v1 = v0 + 1: the next row */
+    tb_gather_pairs(z, zq, i00, &h00, &h10);
+    tb_gather_pairs(z, zq, i00 + W, &h01, &h11);
+#else
     tb_gather_pairs(z, zq, tb_index_l(W, u0, v0, wk), &h00, &h10);
     tb_gather_pairs(z, zq, tb_index_l(W, u0, v1, wk), &h01, &h11);
     lint coarse = wk & (TB_SM > 0);
@@ -103,6 +115,7 @@
         h10 = select(h10, tb_gather_z(z, zq, W, u1, v0, coarse), coarse);
         h11 = select(h11, tb_gather_z(z, zq, W, u1, v1, coarse), coarse);
     }
+#endif
 #else
     lfloat h00 = tb_gather_z(z, zq, W, u0, v0, wk), h10 = tb_gather_z(z, zq, W, u1, v0, wk);
     lfloat h01 = tb_gather_z(z, zq, W, u0, v1, wk), h11 = tb_gather_z(z, zq, W, u1, v1, wk);
@@ -122,7 +135,11 @@
     lint test = wk & ~hole & ~clear;
     lint hit = (lint)(0);
     if (lany(test)) { /* most steps are culled: the patch is the rare path */
+#ifdef TB_L0
+        lfloat wu = (lfloat)(1.0f), wv = wu; /* the divisions by them fold away */
+#else
         lfloat wu = lto_float(u1 - u0), wv = lto_float(v1 - v0);
+#endif
         lfloat qx = ox + t_in * dx, qy = oy + t_in * dy, qz = oz + t_in * dz;
         lfloat s0 = (qx - lto_float(u0)) / wu, q0 = (qy - lto_float(v0)) / wv;
         lfloat ds = dx / wu, dq = dy / wv;
