@@ -156,8 +156,11 @@
         lfloat fv = C + tvx * (B + tvx * A);
         lint dips = ~at_entry & ~crosses & ((B < 0.0f) ^ (B + 2.0f * A * L < 0.0f)) &
                     (((fv < 0.0f) ^ (C < 0.0f)) | (fv == 0.0f));
-        lfloat rt = TB_CAT(tb_first_root, TB_LANES)(A, B, C, select(tvx, L, crosses), C, select(fv, fb, crosses));
-        lfloat root = select(select((lfloat)(-1.0f), rt, crosses | dips), (lfloat)(0.0f), at_entry);
+        lfloat root = select((lfloat)(-1.0f), (lfloat)(0.0f), at_entry);
+        lint solve = crosses | dips;
+        if (lany(solve)) /* a patch tested is often missed by every lane */
+            root = select(root, TB_CAT(tb_first_root, TB_LANES)(A, B, C, select(tvx, L, crosses), C, select(fv, fb, crosses)),
+                          solve);
         root = select(root, L, (root < 0.0f) & last & (fabs(fb) <= tol));
         hit = test & (root >= 0.0f);
         lint miss = test & (root < 0.0f);
