@@ -467,6 +467,11 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
      * ray cast on PoCL, bench/RESULTS.md). */
     one_level = 1;
 #endif
+#ifdef TB_NO_SURF
+    /* A frame that reads no surface (a depth map, a timing): its program
+     * leaves out the hits' gradients (host/stages/raycast.c). */
+    want_surf = 0;
+#endif
     int px0 = TB_LANES * (int)get_global_id(0), py = get_global_id(1);
     if (px0 >= w || py >= h) return;
     size_t pix0 = (size_t)py * w + px0;

@@ -166,8 +166,10 @@
         lint miss = test & (root < 0.0f);
         f_prev = select(f_prev, fb, miss);
         hit_t = select(hit_t, t_in + root, hit);
+#ifndef TB_NO_SURF
         hit_hs = select(hit_hs, (bb + ee * (q0 + root * dq)) / wu, hit);
         hit_hq = select(hit_hq, (cc + ee * (s0 + root * ds)) / wv, hit);
+#endif
     }
     wk = wk & ~hit & ~last;
     a = select(a, a + select((lint)(-1), (lint)(1), dx > 0.0f), wk & step_u);

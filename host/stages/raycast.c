@@ -37,11 +37,13 @@ static int tb_walk_lanes(tb_walk walk)
 /* Each walk is its own program variant, built the first time a frame needs
  * it: a render with one method compiles one. */
 static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, int paged,
-                             int no_flyover, int one_level, int lanes, int index64, cl_kernel *k, tb_error *err)
+                             int no_flyover, int one_level, int lanes, int index64, int no_surf, cl_kernel *k,
+                             tb_error *err)
 {
     /* 32-bit sample indices where the in-core grid has fewer than 2^32 samples */
     int index32 = !paged && !index64 && (uint64_t)t->W * (uint64_t)t->H < ((uint64_t)1 << 32);
-    int variant = t->z16 + 2 * paged + 4 * t->novoid + 8 * (lanes == 16) + 16 * index32;
+    no_surf = no_surf && tb_walk_lanes(walk); /* only the lane walks compile it out */
+    int variant = t->z16 + 2 * paged + 4 * t->novoid + 8 * (lanes == 16) + 16 * index32 + 32 * no_surf;
     no_flyover = no_flyover && walk == TB_WALK_BOXES; /* only A flies over boxes */
     one_level = one_level && walk == TB_WALK_BOXES;   /* and only A's walk compiles it in */
     int slot = walk + (no_flyover ? TB_WALK_COUNT : 0) + (one_level ? 2 * TB_WALK_COUNT : 0);
@@ -55,9 +57,9 @@ static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_t
         rc->variant[slot] = variant;
         char opts[256], lane_opt[24] = "";
         if (lanes > 1) snprintf(lane_opt, sizeof lane_opt, " -DTB_LANES=%d", lanes); /* the lane walks' width */
-        snprintf(opts, sizeof opts, "-DTB_METHOD=%d%s %s%s%s%s%s", (int)walk, lane_opt, tb_terrain_options(t),
+        snprintf(opts, sizeof opts, "-DTB_METHOD=%d%s %s%s%s%s%s%s", (int)walk, lane_opt, tb_terrain_options(t),
                  paged ? " -DTB_PAGED -DTB_TILE_LOG=" TB_STR(TB_TILE_LOG) : "", no_flyover ? " -DTB_NO_FLYOVER" : "",
-                 one_level ? " -DTB_ONE_LEVEL" : "", index32 ? " -DTB_INDEX32" : "");
+                 one_level ? " -DTB_ONE_LEVEL" : "", index32 ? " -DTB_INDEX32" : "", no_surf ? " -DTB_NO_SURF" : "");
         tb_status s = tb_cl_build(cl, "raycast", opts, &rc->prog[slot], err);
         if (!s) s = tb_cl_kernel(rc->prog[slot], tb_walk_lanes(walk) ? "raycast_lanes" : "raycast", STAGE, &rc->k[slot], err);
         if (s) return s;
@@ -76,7 +78,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     /* C and march: a ray per work-item, one program whatever the lanes */
     int lanes = tb_walk_lanes(walk) ? tb_raycast_lanes(rc, in ? in->lanes : 0) : 1;
     tb_status s0 = walk_kernel(cl, rc, walk, t, paged, in && in->no_flyover, in && in->one_level, lanes,
-                               in && in->index64, &k, err);
+                               in && in->index64, in && in->no_surf, &k, err);
     if (s0) return s0;
     size_t npix = (size_t)w * h;
     tb_raycast_inputs a = in ? *in : (tb_raycast_inputs){0};

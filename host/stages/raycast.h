@@ -18,7 +18,8 @@ typedef struct tb_raycast {
     cl_kernel k[4 * TB_WALK_COUNT];
     int variant[4 * TB_WALK_COUNT];      /* what each was built for: tb_terrain.z16, + 2 for a tile pool,
                                             + 4 for tb_terrain.novoid, + 8 for 16 lanes,
-                                            + 16 for 32-bit sample indices */
+                                            + 16 for 32-bit sample indices,
+                                            + 32 for a frame without surface */
     /* surf: three planes of w x h floats, the hit's height above zref and the
      * surface gradient per grid unit in u and in v (the shade stage's input);
      * unspecified on a miss, whose depth is inf. NULL until a frame without
