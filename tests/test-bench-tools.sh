@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
-# bench/'s C tools that otherwise run only in bench/run-all.sh, once each on
-# a small image: tb-table1 (fps against tau), tb-fig8 (the steps image) and
-# tb-pareto (error against time). Each must finish and write its file with
-# the rows it promises, so that a change to the renderer's interface cannot
+# bench/'s tools that otherwise run only in bench/run-all.sh or by hand, once
+# each on a small image: tb-table1 (fps against tau), tb-fig8 (the steps
+# image), tb-pareto (error against time) and bench/instr.sh (instruction
+# counts). Each must finish and write what it promises, so that a change to
+# the renderer's interface cannot
 # leave one broken until the next run-all (as tb-micro once was). Times are
 # not checked: speed is measured in bench/, not asserted here.
 # Needs the benchmark DEM (derived/sierra_4096.tif in $TERRABOX_DATA); skips
-# (77) without it. env: TABLE1 FIG8 PARETO (the binaries), TERRABOX_DATA or
+# (77) without it. env: TABLE1 FIG8 PARETO (the binaries), TB_BUILD (the
+# build folder holding terrabox), TERRABOX_DATA or
 # TB_DEFAULT_DATA (CMake's default).
 set -euo pipefail
 data=${TERRABOX_DATA:-${TB_DEFAULT_DATA:-$(dirname "$0")/../../shared/data}}
@@ -47,5 +49,18 @@ if run pareto "$PARETO"; then
     front=$(grep -v '^#' "$tmp/pareto_low.csv" | tail -n +2 | awk -F, '$NF == 1' | wc -l)
     if [ "$n" -ge 10 ] && [ "$front" -ge 1 ]; then echo "pareto: $n settings, $front on the front"
     else echo "FAIL: pareto wrote $n settings ($front on the front)"; fail=1; fi
+fi
+# bench/instr.sh: a frame's kernels counted by callgrind, the ray cast among
+# them with a positive count (valgrind: scripts/install-deps.sh)
+if out=$(TERRABOX_DATA=$data "$(dirname "$0")/../bench/instr.sh" "$TB_BUILD" low --size 160x90 2>&1); then
+    if echo "$out" | grep -Eq ' raycast_lanes [0-9]*\.[0-9]' && ! echo "$out" | grep -q ' raycast_lanes 0\.0 '; then
+        echo "instr: $out"
+    else
+        echo "FAIL: instr printed no count for the ray cast: $out"
+        fail=1
+    fi
+else
+    echo "FAIL: instr failed: $out"
+    fail=1
 fi
 exit $fail
