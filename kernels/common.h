@@ -163,40 +163,31 @@ TB_LANE_RAYS(16)
  * asks several times a step. Clang's reductions of the comparison become one
  * sign-bit mask instruction (vmovmskps) and a test; without them, the lanes
  * narrowed to one byte each and tested at once (two packs more on AVX2). */
+#ifdef TB_REDUCE
+__attribute__((always_inline)) int tb_any8(int8 m) { return __builtin_reduce_or(m < 0) != 0; }
+__attribute__((always_inline)) int tb_any16(int16 m) { return __builtin_reduce_or(m < 0) != 0; }
+__attribute__((always_inline)) int tb_all8(int8 m) { return __builtin_reduce_and(m < 0) != 0; }
+__attribute__((always_inline)) int tb_all16(int16 m) { return __builtin_reduce_and(m < 0) != 0; }
+#else
 __attribute__((always_inline)) int tb_any8(int8 m)
 {
-#ifdef TB_REDUCE
-    return __builtin_reduce_or(m < 0) != 0;
-#else
     return as_ulong(convert_char8(m < 0)) != 0;
-#endif
 }
 __attribute__((always_inline)) int tb_any16(int16 m)
 {
-#ifdef TB_REDUCE
-    return __builtin_reduce_or(m < 0) != 0;
-#else
     ulong2 b = as_ulong2(convert_char16(m < 0));
     return (b.x | b.y) != 0;
-#endif
 }
 __attribute__((always_inline)) int tb_all8(int8 m)
 {
-#ifdef TB_REDUCE
-    return __builtin_reduce_and(m < 0) != 0;
-#else
     return as_ulong(convert_char8(m < 0)) == ~0UL;
-#endif
 }
 __attribute__((always_inline)) int tb_all16(int16 m)
 {
-#ifdef TB_REDUCE
-    return __builtin_reduce_and(m < 0) != 0;
-#else
     ulong2 b = as_ulong2(convert_char16(m < 0));
     return (b.x & b.y) == ~0UL;
-#endif
 }
+#endif
 
 /* p[i] for every lane of an index vector, as a TYPEn vector. Built from
  * components, which LLVM turns into a gather instruction where the target
