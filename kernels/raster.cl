@@ -106,22 +106,36 @@ float tb_box_near(float8 box, constant tb_frame *frame)
     return d - 1e-5f * (d + m.x + m.y + m.z);
 }
 
+/* A list entry: the box's near bound in the high 32 bits, as an unsigned
+ * integer in the floats' order (tb_near_key), its index in the low 32; one
+ * 64-bit compare sorts by the bound with ties to the smaller index. */
+ulong tb_near_key(float near, uint b)
+{
+    uint u = as_uint(near);
+    u ^= (u >> 31) ? 0xffffffffu : 0x80000000u;
+    return ((ulong)u << 32) | b;
+}
+
+float tb_key_near(ulong key)
+{
+    uint u = (uint)(key >> 32);
+    return as_float(u ^ ((u >> 31) ? 0x80000000u : 0xffffffffu));
+}
+
 kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_frame *frame, int tiles_x,
                            global const int4 *box_rect, global const uint *tile_offset, global uint *tile_cursor,
-                           global uint *tile_list, global float *tile_near)
+                           global ulong *tile_list)
 {
     uint b = get_global_id(0);
     if (b >= nb) return;
     int4 r = box_rect[b]; /* raster_count's: the same tiles it counted */
     if (r.z < r.x) return;
     r /= TB_TILE;
-    float near = tb_box_near(boxes[b], frame);
+    ulong key = tb_near_key(tb_box_near(boxes[b], frame), b);
     for (int ty = r.y; ty <= r.w; ty++)
         for (int tx = r.x; tx <= r.z; tx++) {
             int t = ty * tiles_x + tx;
-            uint at = tile_offset[t] + atomic_inc(&tile_cursor[t]);
-            tile_list[at] = b;
-            tile_near[at] = near;
+            tile_list[tile_offset[t] + atomic_inc(&tile_cursor[t])] = key;
         }
 }
 
@@ -129,29 +143,25 @@ kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_fram
  * index, so the order does not depend on the scatter's atomics), so that
  * raster_resolve can stop at the first box no lane can still prefer. A
  * work-item per tile, a Shell sort in place (Ciura's gaps): the lists are a
- * few to a few thousand entries long. */
+ * few to a few thousand entries long. One 64-bit key per entry
+ * (tb_near_key): 16% fewer instructions than a float and an index compared
+ * and moved apart (bench/RESULTS.md). */
 constant uint tb_sort_gaps[10] = {3937, 1750, 701, 301, 132, 57, 23, 10, 4, 1};
 
-kernel void raster_sort(global const uint *tile_offset, uint ntiles, global uint *tile_list,
-                        global float *tile_near)
+kernel void raster_sort(global const uint *tile_offset, uint ntiles, global ulong *tile_list)
 {
     uint t = get_global_id(0);
     if (t >= ntiles) return;
     uint b0 = tile_offset[t], n = tile_offset[t + 1] - b0;
-    global uint *L = tile_list + b0;
-    global float *K = tile_near + b0;
+    global ulong *L = tile_list + b0;
     for (int g = 0; g < 10; g++) {
         uint gap = tb_sort_gaps[g];
         for (uint i = gap; i < n; i++) {
-            uint b = L[i];
-            float k = K[i];
+            ulong k = L[i];
             uint j = i;
-            for (; j >= gap && (K[j - gap] > k || (K[j - gap] == k && L[j - gap] > b)); j -= gap) {
+            for (; j >= gap && L[j - gap] > k; j -= gap)
                 L[j] = L[j - gap];
-                K[j] = K[j - gap];
-            }
-            L[j] = b;
-            K[j] = k;
+            L[j] = k;
         }
     }
 }
@@ -171,8 +181,8 @@ kernel void raster_sort(global const uint *tile_offset, uint ntiles, global uint
 #error "TB_TILE must be a multiple of the sixteen lanes of raster_resolve"
 #endif
 kernel void raster_resolve(global const float8 *boxes, global const int4 *box_rect, constant tb_frame *frame,
-                           int w, int h, int tiles_x, global const uint *tile_offset, global const uint *tile_list,
-                           global const float *tile_near, global int *entry_box, global float *entry_t)
+                           int w, int h, int tiles_x, global const uint *tile_offset, global const ulong *tile_list,
+                           global int *entry_box, global float *entry_t)
 {
     int px0 = 16 * (int)get_global_id(0), py = get_global_id(1);
     if (px0 >= w || py >= h) return;
@@ -187,11 +197,12 @@ kernel void raster_resolve(global const float8 *boxes, global const int4 *box_re
      * (about 2 entries a tile), every 8 entries made the horizon views test
      * boxes after their rows were resolved. */
     for (uint e = begin; e < end; e++) {
-        int b = (int)tile_list[e];
+        ulong key = tile_list[e];
+        int b = (int)(uint)key;
         /* outside its pixels no lane's ray enters it: tb_box_pixels */
         int4 br = box_rect[b];
         if (py < br.y || py > br.w || px0 + 15 < br.x || px0 > br.z) continue;
-        if (tb_all16(best_t + r.t0 < tile_near[e])) break;
+        if (tb_all16(best_t + r.t0 < tb_key_near(key))) break;
         float8 bx = boxes[b];
         float16 tn, tf;
         int16 take = tb_ray_box16(r, ix, iy, iz, bx.s012, bx.s456, &tn, &tf) &

@@ -48,12 +48,11 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
     TB_CL_TRY(clEnqueueReadBuffer(cl->queue, ra->tile_count, CL_TRUE, ntiles * sizeof(cl_uint), sizeof total, &total,
                                   0, NULL, NULL), STAGE, err);
     ra->binned = total;
-    s = tb_cl_reserve(cl, &ra->tile_list, &ra->tile_list_cap, (size_t)total * sizeof(cl_uint), STAGE, err);
-    if (!s) s = tb_cl_reserve(cl, &ra->tile_near, &ra->tile_near_cap, (size_t)total * sizeof(cl_float), STAGE, err);
-    if (!s) s = tb_cl_args(ra->k_scatter, STAGE, err, 9, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
+    s = tb_cl_reserve(cl, &ra->tile_list, &ra->tile_list_cap, (size_t)total * sizeof(cl_ulong), STAGE, err);
+    if (!s) s = tb_cl_args(ra->k_scatter, STAGE, err, 8, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
                            sizeof(cl_mem), &frame, sizeof(int), &tx, sizeof(cl_mem), &ra->box_rect,
                            sizeof(cl_mem), &ra->tile_count, sizeof(cl_mem), &ra->tile_cursor,
-                           sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->tile_near);
+                           sizeof(cl_mem), &ra->tile_list);
     if (!s) s = tb_cl_run(cl, ra->k_scatter, 1, &nb, NULL, ms, STAGE, err);
     /* Front to back per tile, so that raster_resolve may stop early. A
      * work-item per tile: on a CPU in groups of 4, since a tile row's long
@@ -63,13 +62,13 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
      * 2.2 ms on Intel's runtime on the ground view (bench/RESULTS.md). */
     cl_uint nt = (cl_uint)ntiles;
     size_t sort_wg = cl->cpu ? 4 : 64;
-    if (!s) s = tb_cl_args(ra->k_sort, STAGE, err, 4, sizeof(cl_mem), &ra->tile_count, sizeof(cl_uint), &nt,
-                           sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->tile_near);
+    if (!s) s = tb_cl_args(ra->k_sort, STAGE, err, 3, sizeof(cl_mem), &ra->tile_count, sizeof(cl_uint), &nt,
+                           sizeof(cl_mem), &ra->tile_list);
     if (!s) s = tb_cl_run(cl, ra->k_sort, 1, &ntiles, &sort_wg, ms, STAGE, err);
-    if (!s) s = tb_cl_args(ra->k_resolve, STAGE, err, 11, sizeof(cl_mem), &boxes, sizeof(cl_mem), &ra->box_rect,
+    if (!s) s = tb_cl_args(ra->k_resolve, STAGE, err, 10, sizeof(cl_mem), &boxes, sizeof(cl_mem), &ra->box_rect,
                            sizeof(cl_mem), &frame,
                            sizeof(int), &w, sizeof(int), &h, sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count,
-                           sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->tile_near, sizeof(cl_mem), &ra->entry_box,
+                           sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->entry_box,
                            sizeof(cl_mem), &ra->entry_t);
     /* raster_resolve: a work-item per 16 pixels of a row; a group per tile. */
     size_t g[2] = {(size_t)(w + 15) / 16, (size_t)h}, want[2] = {TB_RASTER_TILE / 16, TB_RASTER_TILE};
@@ -81,7 +80,7 @@ fail:
 
 void tb_raster_release(tb_raster *ra)
 {
-    cl_mem *bufs[] = {&ra->tile_count, &ra->tile_cursor, &ra->tile_list, &ra->tile_near,
+    cl_mem *bufs[] = {&ra->tile_count, &ra->tile_cursor, &ra->tile_list,
                       &ra->entry_box, &ra->entry_t, &ra->box_rect};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);

@@ -11,9 +11,9 @@
 typedef struct tb_raster {
     cl_program prog;
     cl_kernel k_count, k_scatter, k_sort, k_resolve;
-    cl_mem tile_count, tile_cursor, tile_list, tile_near, entry_box, entry_t;
+    cl_mem tile_count, tile_cursor, tile_list, entry_box, entry_t;
     cl_mem box_rect; /* each box's pixel rectangle (int4), raster_count's */
-    size_t tile_count_cap, tile_cursor_cap, tile_list_cap, tile_near_cap, entry_box_cap, entry_t_cap, box_rect_cap;
+    size_t tile_count_cap, tile_cursor_cap, tile_list_cap, entry_box_cap, entry_t_cap, box_rect_cap;
     unsigned binned;       /* box-tile pairs of the last frame */
 } tb_raster;
 

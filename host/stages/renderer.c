@@ -297,7 +297,7 @@ void tb_renderer_device_bytes(const tb_renderer *r, size_t *per_dem, size_t *per
     const tb_raster *ra = &r->raster;
     const tb_raycast *rc = &r->raycast;
     cl_mem frame[] = {r->frame, sp->root, sp->nodes[0], sp->nodes[1], sp->counts, sp->flags, sp->leaves, sp->boxes, sp->rboxes, sp->counter,
-                      sp->levelmap, ra->tile_count, ra->tile_cursor, ra->tile_list, ra->tile_near, ra->box_rect, ra->entry_box, ra->entry_t,
+                      sp->levelmap, ra->tile_count, ra->tile_cursor, ra->tile_list, ra->box_rect, ra->entry_box, ra->entry_t,
                       rc->surf, rc->depth, rc->steps, rc->dummy, r->shade.colour, r->shadow.mask, r->ao.out};
     size_t n = 0;
     for (size_t i = 0; i < sizeof frame / sizeof frame[0]; i++) n += mem_size(frame[i]);
