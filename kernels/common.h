@@ -110,25 +110,34 @@ constant int tb_lane_ids[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14
         return select(b, a, a > b);                                                            \
     }                                                                                          \
                                                                                                \
+    /* axial: whether some lane's ray may run along the axis (tb_ray_box's                   \
+     * rule); a constant 0 at a call site folds that rule away. */                             \
     __attribute__((always_inline)) void tb_slab##N(float##N o, float##N inv, float lo,         \
-                                                   float hi, float##N *a, float##N *b)         \
+                                                   float hi, int axial, float##N *a,           \
+                                                   float##N *b)                                \
     {                                                                                          \
         float##N t0 = (lo - o) * inv, t1 = (hi - o) * inv;                                     \
-        int##N along = (fabs(inv) >= (float##N)(1e30f)) & (o >= lo) & (o <= hi);               \
-        *a = select(tb_min##N(t0, t1), (float##N)(-INFINITY), along);                          \
-        *b = select(tb_max##N(t0, t1), (float##N)(INFINITY), along);                           \
+        *a = tb_min##N(t0, t1);                                                                \
+        *b = tb_max##N(t0, t1);                                                                \
+        if (axial) {                                                                           \
+            int##N along = (fabs(inv) >= (float##N)(1e30f)) & (o >= lo) & (o <= hi);           \
+            *a = select(*a, (float##N)(-INFINITY), along);                                     \
+            *b = select(*b, (float##N)(INFINITY), along);                                      \
+        }                                                                                      \
     }                                                                                          \
                                                                                                \
     /* tb_ray_box for N rays against one box: the entry in *tn, the exit in                    \
-     * *tf, and a lane mask of the rays that meet it. */                                       \
+     * *tf, and a lane mask of the rays that meet it. axial: tb_slab's, where                  \
+     * tb_axial is 0 for every box a loop tests (raster_resolve). */                           \
     __attribute__((always_inline)) int##N tb_ray_box##N(tb_rays##N r, float##N ix,             \
                                                         float##N iy, float##N iz, float3 lo,   \
-                                                        float3 hi, float##N *tn, float##N *tf) \
+                                                        float3 hi, int axial, float##N *tn,    \
+                                                        float##N *tf)                          \
     {                                                                                          \
         float##N ax, bx, ay, by, az, bz;                                                       \
-        tb_slab##N(r.ox, ix, lo.x, hi.x, &ax, &bx);                                            \
-        tb_slab##N(r.oy, iy, lo.y, hi.y, &ay, &by);                                            \
-        tb_slab##N(r.oz, iz, lo.z, hi.z, &az, &bz);                                            \
+        tb_slab##N(r.ox, ix, lo.x, hi.x, axial, &ax, &bx);                                     \
+        tb_slab##N(r.oy, iy, lo.y, hi.y, axial, &ay, &by);                                     \
+        tb_slab##N(r.oz, iz, lo.z, hi.z, axial, &az, &bz);                                     \
         *tn = tb_max##N(tb_max##N(ax, ay), tb_max##N(az, (float##N)(0.0f)));                   \
         *tf = tb_min##N(tb_min##N(bx, by), bz);                                                \
         return *tn <= *tf;                                                                     \
@@ -188,6 +197,13 @@ __attribute__((always_inline)) int tb_all16(int16 m)
     return (b.x & b.y) == ~0UL;
 }
 #endif
+
+/* Whether any of 16 lanes' rays runs along an axis (tb_inv_dir's 1e30):
+ * tb_ray_box16's axial. */
+__attribute__((always_inline)) int tb_axial16(float16 ix, float16 iy, float16 iz)
+{
+    return tb_any16((fabs(ix) >= (float16)(1e30f)) | (fabs(iy) >= (float16)(1e30f)) | (fabs(iz) >= (float16)(1e30f)));
+}
 
 /* p[i] for every lane of an index vector, as a TYPEn vector. Built from
  * components, which LLVM turns into a gather instruction where the target

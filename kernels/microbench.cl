@@ -35,7 +35,7 @@ kernel void mb_cell_test(global const tb_zs *z, float zq, int W, int H, constant
     float16 ix = tb_inv_dir16(r.dx), iy = tb_inv_dir16(r.dy), iz = tb_inv_dir16(r.dz);
     int cw0 = W - 1, ch0 = H - 1;
     float16 tb0, tb1;
-    int16 in_box = tb_ray_box16(r, ix, iy, iz, (float3)(0.0f, 0.0f, zmin), (float3)((float)cw0, (float)ch0, zmax),
+    int16 in_box = tb_ray_box16(r, ix, iy, iz, (float3)(0.0f, 0.0f, zmin), (float3)((float)cw0, (float)ch0, zmax), 1,
                                 &tb0, &tb1);
     float nt[16];
     for (int i = 0; i < 16; i++) nt[i] = i < nlive ? near_t[at + i] : INFINITY;

@@ -166,6 +166,36 @@ kernel void raster_sort(global const uint *tile_offset, uint ntiles, global ulon
     }
 }
 
+/* raster_resolve's walk of one row's list; axial is a constant at each
+ * call (tb_ray_box16). The stop is tested before each box a lane's ray may
+ * enter, not before every entry: a test per entry slowed the short lists of
+ * the high view (about 2 entries a tile), every 8 entries made the horizon
+ * views test boxes after their rows were resolved. */
+__attribute__((always_inline)) void tb_resolve_row(tb_rays16 r, float16 ix, float16 iy, float16 iz, int axial,
+                                                   global const float8 *boxes, global const int4 *box_rect,
+                                                   global const ulong *tile_list, uint begin, uint end, int px0,
+                                                   int py, float16 *best_t, int16 *best)
+{
+    float16 bt = *best_t;
+    int16 bb = *best;
+    for (uint e = begin; e < end; e++) {
+        ulong key = tile_list[e];
+        int b = (int)(uint)key;
+        /* outside its pixels no lane's ray enters it: tb_box_pixels */
+        int4 br = box_rect[b];
+        if (py < br.y || py > br.w || px0 + 15 < br.x || px0 > br.z) continue;
+        if (tb_all16(bt + r.t0 < tb_key_near(key))) break;
+        float8 bx = boxes[b];
+        float16 tn, tf;
+        int16 take = tb_ray_box16(r, ix, iy, iz, bx.s012, bx.s456, axial, &tn, &tf) &
+                     ((tn < bt) | ((tn == bt) & (b < bb)));
+        bt = select(bt, tn, take);
+        bb = select(bb, (int16)(b), take);
+    }
+    *best_t = bt;
+    *best = bb;
+}
+
 /* Per pixel: the first box entered (smallest entry t, ties to the smaller
  * index so the result does not depend on the scatter's atomic order), or -1.
  * entry_t is measured from the pixel's ray start (tb_pixel_ray), not the eye.
@@ -192,24 +222,12 @@ kernel void raster_resolve(global const float8 *boxes, global const int4 *box_re
     uint begin = tile_offset[t], end = tile_offset[t + 1];
     float16 best_t = (float16)(INFINITY);
     int16 best = (int16)(-1);
-    /* The stop is tested before each box a lane's ray may enter, not before
-     * every entry: a test per entry slowed the short lists of the high view
-     * (about 2 entries a tile), every 8 entries made the horizon views test
-     * boxes after their rows were resolved. */
-    for (uint e = begin; e < end; e++) {
-        ulong key = tile_list[e];
-        int b = (int)(uint)key;
-        /* outside its pixels no lane's ray enters it: tb_box_pixels */
-        int4 br = box_rect[b];
-        if (py < br.y || py > br.w || px0 + 15 < br.x || px0 > br.z) continue;
-        if (tb_all16(best_t + r.t0 < tb_key_near(key))) break;
-        float8 bx = boxes[b];
-        float16 tn, tf;
-        int16 take = tb_ray_box16(r, ix, iy, iz, bx.s012, bx.s456, &tn, &tf) &
-                     ((tn < best_t) | ((tn == best_t) & (b < best)));
-        best_t = select(best_t, tn, take);
-        best = select(best, (int16)(b), take);
-    }
+    /* A row whose rays all leave every axis (all but a few of a frame's)
+     * tests its boxes without tb_slab's rule for rays along one. */
+    if (tb_axial16(ix, iy, iz))
+        tb_resolve_row(r, ix, iy, iz, 1, boxes, box_rect, tile_list, begin, end, px0, py, &best_t, &best);
+    else
+        tb_resolve_row(r, ix, iy, iz, 0, boxes, box_rect, tile_list, begin, end, px0, py, &best_t, &best);
     size_t at = (size_t)py * w + px0;
     if (px0 + 16 <= w) {
         vstore16(best, 0, entry_box + at);

@@ -495,7 +495,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
 
     lfloat tb0, tb1;
     lint walking = valid & lray_box(r, linv_dir(dx), linv_dir(dy), linv_dir(dz), (float3)(0.0f, 0.0f, zmin),
-                                    (float3)((float)cw0, (float)ch0, zmax), &tb0, &tb1);
+                                    (float3)((float)cw0, (float)ch0, zmax), 1, &tb0, &tb1);
     if (!(cw0 > 0 && ch0 > 0)) walking = (lint)(0);
 #if TB_METHOD == TB_BOXES
     lint eb;
