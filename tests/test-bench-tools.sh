@@ -53,8 +53,11 @@ fi
 # bench/instr.sh: a frame's kernels counted by callgrind, the ray cast among
 # them with a positive count (valgrind: scripts/install-deps.sh). Valgrind
 # cannot run an AddressSanitizer build: scripts/test.sh's Release pass checks
-# it, its ASan pass says so here.
-if ldd "$TB_BUILD/terrabox" 2> /dev/null | grep -q libasan; then
+# it, its ASan pass says so here. ldd's list is read whole first: under
+# pipefail, grep -q leaving at the first match could kill ldd mid-write and
+# fail the test at random (it did once, 2026-12-17).
+libs=$(ldd "$TB_BUILD/terrabox" 2> /dev/null || true)
+if [[ $libs == *libasan* ]]; then
     echo "instr: not run on this AddressSanitizer build (valgrind cannot run it; the Release build's run checks it)"
 elif out=$(TERRABOX_DATA=$data "$(dirname "$0")/../bench/instr.sh" "$TB_BUILD" low --size 160x90 2>&1); then
     if echo "$out" | grep -Eq ' raycast_lanes [0-9]*\.[0-9]' && ! echo "$out" | grep -q ' raycast_lanes 0\.0 '; then
