@@ -127,6 +127,7 @@ static void check_dem_with(tb_cl *cl, const tb_dem *dem, double sx, double sy, d
     CHECK(memcmp(&r.terrain.zmin, &ref.terrain.zmin, sizeof(float)) == 0 &&
           memcmp(&r.terrain.zmax, &ref.terrain.zmax, sizeof(float)) == 0);
     CHECK(r.mip.top == ref.mip.top && r.mip.nlevels == ref.mip.nlevels);
+    CHECK(r.terrain.novoid == ref.terrain.novoid); /* which walk the pool gets: with the hole test or without */
     struct { double az, el, dist; } views[] = {{0, 25, 0.9}, {30, 4, 0.6}, {200, 70, 0.5}, {90, 2, 0.08}, {300, 12, 0.3}};
     char what[128];
     for (size_t v = 0; v < sizeof views / sizeof views[0]; v++) {

@@ -115,7 +115,7 @@ tb_status tb_renderer_init_pyramid(tb_renderer *r, tb_cl *cl, tb_pyramid *p, dou
     const tb_dem *m = &p->meta;
     int any = !isnan(m->min);
     tb_terrain_stats st = {.W = p->width, .H = p->height, .integral = p->integral, .hmin = any ? m->min : INFINITY,
-                           .hmax = any ? m->max : -INFINITY, .median = p->median};
+                           .hmax = any ? m->max : -INFINITY, .median = p->median, .novoid = m->nodata_count == 0};
     tb_terrain_describe(&st, sx, sy, sz, o->heights, &r->terrain);
     /* Level by level, each one's pages of the file dropped once on the
      * device, so that no more than a level is resident at a time. */
