@@ -243,11 +243,16 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const tb_zs 
 #if TB_METHOD == TB_BOXES && defined(TB_NO_VOIDS) && !defined(TB_NO_FLYOVER)
 #define TB_FLYOVER /* the fly-over in the walk below (render --no-flyover leaves it out) */
 #endif
-/* No sample the walk reads can be nodata: a DEM without voids, read in
- * core (a tile pool's void tile stands for regions the frame skips). The
- * nodata decode and the hole test are left out (some 30 instructions a
- * step in PoCL's build of the exact walk). */
-#if defined(TB_NO_VOIDS) && !defined(TB_PAGED)
+/* No sample the walk reads can be nodata: a DEM without voids. The nodata
+ * decode and the hole test are left out (some 30 instructions a step in
+ * PoCL's build of the exact walk). In a tile pool the void tile stands for
+ * tiles no leaf reads: a lane there is in a skipped block (a hole by its
+ * skip mask), or, in an exact frame's one level, above a block the frustum
+ * dropped, where its 16-bit samples, the lowest code, sit below the terrain
+ * box and every cell is culled as the in-core walk culls the real ones
+ * (float samples are NaN, which no cell test passes). test-tiles holds the
+ * two walks to one image. */
+#ifdef TB_NO_VOIDS
 #define TB_WALK_SOLID
 #endif
 #define lfloat TB_CAT(float, TB_LANES)
@@ -352,8 +357,13 @@ __attribute__((always_inline)) void tb_gather_cell(global const tb_zs *pool, flo
     lint at = select((lint)(0), pofs + (c >> TB_TILE_LOG) * ptw + (a >> TB_TILE_LOG), live);
     lint slot = TB_CAT(TB_GATHER, TB_LANES)(int, page, at);
     lint tm = (1 << TB_TILE_LOG) - 1;
-    TB_CAT(long, TB_LANES) i = TB_CAT(convert_long, TB_LANES)(slot) * (TB_TP * TB_TP) +
-                               TB_CAT(convert_long, TB_LANES)((c & tm) * TB_TP + (a & tm));
+#ifdef TB_INDEX32 /* the host's, where the pool has fewer than 2^32 samples */
+    lidx i = TB_CAT(convert_uint, TB_LANES)(slot) * (uint)(TB_TP * TB_TP) +
+             TB_CAT(convert_uint, TB_LANES)((c & tm) * TB_TP + (a & tm));
+#else
+    lidx i = TB_CAT(convert_long, TB_LANES)(slot) * (TB_TP * TB_TP) +
+             TB_CAT(convert_long, TB_LANES)((c & tm) * TB_TP + (a & tm));
+#endif
 #ifdef TB_Z16
     tb_gather_pairs(pool, zq, i, h00, h10);
     tb_gather_pairs(pool, zq, i + TB_TP, h01, h11);

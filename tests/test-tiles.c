@@ -133,8 +133,9 @@ static void check_dem_with(tb_cl *cl, const tb_dem *dem, double sx, double sy, d
     for (size_t v = 0; v < sizeof views / sizeof views[0]; v++) {
         tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, views[v].az, views[v].el, views[v].dist, IMG_W, IMG_H);
         for (int exact = 0; exact < 2; exact++) {
+            /* view 1 with 64-bit sample indices: every pool here gets 32-bit ones otherwise */
             tb_render_params p = {.method = TB_METHOD_BOXES, .tau = exact ? 4 : 16, .lod_factor = 4, .no_lod = exact,
-                                  .sun = {0.3, 0.4, 0.866}};
+                                  .sun = {0.3, 0.4, 0.866}, .index64 = v == 1};
             tb_frame_stats st;
             snprintf(what, sizeof what, "%s (%s): view %zu", name, tb_terrain_format(&ref.terrain), v);
             CHECK(same_frame(&ref, &r, &cam, &p, &st, what));
@@ -240,11 +241,63 @@ static void check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double
     unlink(path);
 }
 
+/* A ray that walks over a tile no leaf reads: the pool's void tile there,
+ * where the in-core walk reads the DEM. Level 0 of a 769x257 DEM is three
+ * tiles in a row, varying in x only: a ridge (tile 0), a flat valley (tile
+ * 1) and a wall (tile 2). The eye, west of the ridge, looks up at the wall,
+ * so that the valley lies below every ray: the frustum drops it, and in an
+ * exact frame, whose walk never consults the level map, the rays that pass
+ * above the ridge's boxes walk across it to the wall. Without the fly-over
+ * they read every cell there. Without voids the pool's walk has no hole
+ * test (raycast.cl, TB_WALK_SOLID): the frames must still be the in-core
+ * ones. */
+static void check_void_tile_walk(tb_cl *cl)
+{
+    tb_dem dem;
+    tb_error err = {0};
+    int W = 3 * (1 << TB_TILE_LOG) + 1, H = (1 << TB_TILE_LOG) + 1;
+    CHECK(tb_dem_alloc(&dem, W, H, "ridge, valley, wall", &err) == TB_OK);
+    for (int integral = 1; integral >= 0; integral--) {
+        for (int r = 0; r < H; r++)
+            for (int c = 0; c < W; c++) {
+                double ridge = 130 * exp(-pow((c - 150) / 30.0, 2));
+                double wall = c < 520 ? 0 : 400 * fmin((c - 520) / 60.0, 1.0);
+                double h = ridge + wall + 3 * sin(0.1 * c + 0.07 * r);
+                dem.h[(size_t)r * W + c] = (float)(integral ? rint(h) : h + 0.3);
+            }
+        dem.sx = dem.sy = dem.sz = 1;
+        tb_dem_update_stats(&dem);
+        tb_renderer ref, r;
+        tb_shade_opts flat = {.shading = TB_SHADING_FLAT};
+        CHECK(tb_renderer_init_with(&ref, cl, &dem, 1, 1, 1, &(tb_renderer_opts){.shade = &flat}, &err) == TB_OK);
+        tb_renderer_opts o = {.shade = &flat, .pool_bytes = (size_t)64 << 20};
+        CHECK(tb_renderer_init_with(&r, cl, &dem, 1, 1, 1, &o, &err) == TB_OK);
+        CHECK(r.terrain.novoid && r.terrain.z16 == integral);
+        tb_camera cam = {.eye = {-40, 128, 120}, .at = {700, 128, 220}, .up = {0, 0, 1}, .fov = 20, .w = IMG_W,
+                         .h = IMG_H};
+        for (int fly = 0; fly < 2; fly++) {
+            tb_render_params p = {.method = TB_METHOD_BOXES, .tau = 4, .lod_factor = 4, .no_lod = 1,
+                                  .no_flyover = !fly, .sun = {0.3, 0.4, 0.866}};
+            tb_frame_stats st;
+            char what[96];
+            snprintf(what, sizeof what, "ridge, valley, wall (%s), exact%s", tb_terrain_format(&r.terrain),
+                     fly ? "" : ", no fly-over");
+            CHECK(same_frame(&ref, &r, &cam, &p, &st, what));
+            /* the scene is what it says: the valley's level-0 tile not resident */
+            CHECK(r.tiles.page_slot[r.tiles.page_off[0] + 1] == 0 && r.tiles.page_slot[r.tiles.page_off[0] + 2] != 0);
+        }
+        tb_renderer_release(&r);
+        tb_renderer_release(&ref);
+    }
+    tb_dem_free(&dem);
+}
+
 int main(void)
 {
     tb_test_make_tmpdir(tmpdir, sizeof tmpdir, "tiles");
     tb_cl cl;
     tl_open_device(&cl);
+    check_void_tile_walk(&cl);
     tb_dem dem;
     /* Float heights with voids, several tiles per level 0 row (and an odd size). */
     tl_dem_hills(&dem, 701, 523, 60, 9, 21);
@@ -253,6 +306,16 @@ int main(void)
     for (size_t k = 0; k < (size_t)dem.width * dem.height; k++) dem.h[k] = rintf(dem.h[k] * 10);
     tb_dem_update_stats(&dem);
     check_dem(&cl, &dem, 10, 12, 0.1, "integer hills 701x523");
+    /* Without voids: the pool's walk leaves the nodata decode and the hole
+     * test out (TB_WALK_SOLID), so the void tile's samples must still give
+     * what the in-core walk gives, in both formats. */
+    for (size_t k = 0; k < (size_t)dem.width * dem.height; k++)
+        if (isnan(dem.h[k])) dem.h[k] = (float)(k % 7) - 40;
+    tb_dem_update_stats(&dem);
+    check_dem(&cl, &dem, 10, 12, 0.1, "integer hills 701x523 without voids");
+    for (size_t k = 0; k < (size_t)dem.width * dem.height; k++) dem.h[k] += 0.25f * (float)(k % 3);
+    tb_dem_update_stats(&dem);
+    check_dem(&cl, &dem, 10, 12, 0.1, "hills 701x523 without voids");
     tb_dem_free(&dem);
     if (tl_dem_shared(&dem, "pyhgtmap/N43E006.hgt")) {
         check_dem(&cl, &dem, dem.sx, dem.sy, 1, "N43E006.hgt");

@@ -37,11 +37,12 @@ static int tb_walk_lanes(tb_walk walk)
 /* Each walk is its own program variant, built the first time a frame needs
  * it: a render with one method compiles one. */
 static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, int paged,
-                             int no_flyover, int one_level, int lanes, int index64, int no_surf, cl_kernel *k,
-                             tb_error *err)
+                             size_t pool_samples, int no_flyover, int one_level, int lanes, int index64, int no_surf,
+                             cl_kernel *k, tb_error *err)
 {
-    /* 32-bit sample indices where the in-core grid has fewer than 2^32 samples */
-    int index32 = !paged && !index64 && (uint64_t)t->W * (uint64_t)t->H < ((uint64_t)1 << 32);
+    /* 32-bit sample indices where the grid, or the pool, has fewer than 2^32 samples */
+    uint64_t samples = paged ? (uint64_t)pool_samples : (uint64_t)t->W * (uint64_t)t->H;
+    int index32 = !index64 && samples < ((uint64_t)1 << 32);
     no_surf = no_surf && tb_walk_lanes(walk); /* only the lane walks compile it out */
     int variant = t->z16 + 2 * paged + 4 * t->novoid + 8 * (lanes == 16) + 16 * index32 + 32 * no_surf;
     no_flyover = no_flyover && walk == TB_WALK_BOXES; /* only A flies over boxes */
@@ -77,7 +78,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
         return tb_fail(err, TB_EUSAGE, "%s: only the lane walks (A, B) read heights from a tile pool", STAGE);
     /* C and march: a ray per work-item, one program whatever the lanes */
     int lanes = tb_walk_lanes(walk) ? tb_raycast_lanes(rc, in ? in->lanes : 0) : 1;
-    tb_status s0 = walk_kernel(cl, rc, walk, t, paged, in && in->no_flyover, in && in->one_level, lanes,
+    tb_status s0 = walk_kernel(cl, rc, walk, t, paged, paged ? in->pool_samples : 0, in && in->no_flyover, in && in->one_level, lanes,
                                in && in->index64, in && in->no_surf, &k, err);
     if (s0) return s0;
     size_t npix = (size_t)w * h;

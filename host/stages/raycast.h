@@ -54,6 +54,7 @@ typedef struct tb_raycast_inputs {
      * terrain's buffer, with its page table and per-level offsets; NULL:
      * the terrain's buffer. Only the lane walks (A, B) read a pool. */
     cl_mem pool, page, plev;
+    size_t pool_samples; /* the pool's (tb_tilepool_samples), for the width of its sample indices */
     int no_surf; /* nothing reads surf this frame (no shade, shadow or AO stage): not written */
     int no_flyover; /* A walks every cell, never flying over a box (the same image; for comparisons) */
     /* A: the frame's level map holds level 0 wherever a leaf is (an exact
@@ -64,7 +65,7 @@ typedef struct tb_raycast_inputs {
      * these frames, in which the level is the constant 0 (-DTB_ONE_LEVEL). */
     int one_level;
     int lanes; /* rays per work-item of A and B, 8 or 16; 0: the device's choice (tb_raycast_lanes) */
-    /* 64-bit sample indices even where the grid has fewer than 2^32 samples,
+    /* 64-bit sample indices even where the grid (or pool) has fewer than 2^32 samples,
      * which otherwise get 32-bit ones (-DTB_INDEX32): the same image, for
      * the tests, so that the wide indices of the largest grids run too */
     int index64;

@@ -182,6 +182,7 @@ static tb_status tiles_for_frame(tb_renderer *r, tb_raycast_inputs *in, tb_frame
     in->pool = r->tiles.pool;
     in->page = r->tiles.page;
     in->plev = r->tiles.plev;
+    in->pool_samples = tb_tilepool_samples(&r->tiles);
     st->tiles_needed = r->tiles.needed;
     st->tiles_loaded = r->tiles.loaded;
     st->tile_load_ms = r->tiles.load_ms;

@@ -16,6 +16,11 @@ size_t tb_tilepool_tile_bytes(const tb_tilepool *tp)
     return (size_t)TB_PITCH * TB_PITCH * (tp->z16 ? sizeof(cl_short) : sizeof(cl_float));
 }
 
+size_t tb_tilepool_samples(const tb_tilepool *tp)
+{
+    return (size_t)tp->nslots * TB_PITCH * TB_PITCH;
+}
+
 /* The staging tile from the pyramid: level m's tile (tx, ty) is the
  * pyramid's where it has level m; above its top level s (one tile), level-m
  * sample x is level-s sample min(x 2^(m-s), n_s - 1) (both are the grid's

@@ -78,6 +78,8 @@ tb_status tb_tilepool_frame(tb_cl *cl, tb_tilepool *tp, const cl_int4 *leaves, s
 /* Bytes of one tile and the pool's device bytes (pool, page table). */
 size_t tb_tilepool_tile_bytes(const tb_tilepool *tp);
 size_t tb_tilepool_device_bytes(const tb_tilepool *tp);
+/* Samples in the pool's slots: one past the largest index a walk reads. */
+size_t tb_tilepool_samples(const tb_tilepool *tp);
 unsigned tb_tilepool_resident(const tb_tilepool *tp);
 
 void tb_tilepool_release(tb_tilepool *tp);
