@@ -744,7 +744,7 @@ static tb_status run_raster(micro *m, int arg, double *dev, tb_error *err)
 {
     unsigned nb;
     cl_mem boxes = tb_split_raster_list(&m->r.split, &nb);
-    tb_status s = tb_raster_run(&m->cl, &m->r.raster, &m->r.scan, boxes, nb, m->r.frame, IMG_W, IMG_H, dev, err);
+    tb_status s = tb_raster_run(&m->cl, &m->r.raster, &m->r.scan, boxes, nb, m->r.frame, IMG_W, IMG_H, 0, dev, err);
     if (!s) s = tb_cl_finish(&m->cl, "raster", err);
     return s;
 }

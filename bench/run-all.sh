@@ -8,7 +8,7 @@
 # 65537^2 generated once into BIG_DIR, their pyramids built and rendered
 # through a 1 GiB pool: about 20 of those minutes, and 45 GB of disk), the
 # heights' storage and the tile pool, the gallery and the kernel
-# microbenchmarks. Writes its outputs
+# microbenchmarks, and where the LOD is left out (lodcut.py). Writes its outputs
 # into bench/ and a log to bench/run-all.log (peers.sh's raw measurements:
 # bench/peers.log).
 #   usage: bench/run-all.sh [BUILD_DIR]   (env: TERRABOX_DATA, ROUNDS=3, FRAMES=3, PATH_FRAMES=60)
@@ -44,6 +44,8 @@ echo "# run-all $(date -u +%Y-%m-%dT%H:%M:%SZ), commit $TB_COMMIT"
 
 echo "## Peers: A, exact A, B, C and Embree on every view, PoCL and Intel's runtime"
 ROUNDS=$rounds FRAMES=$frames RAW=$here/peers.log "$here/peers.sh" "$build"
+echo "## Where the LOD is left out: the default LOD against the level-0 cast, by coarse share"
+ROUNDS=$rounds FRAMES=5 python3 "$here/lodcut.py" "$build"
 echo "## Table 1 (low and ground views)"
 for v in low ground; do "$build/bench/tb-table1" --view $v "${common[@]}"; done
 echo "## Camera paths ($path_frames frames each, 1600x900, tau 16)"

@@ -210,9 +210,27 @@ __attribute__((always_inline)) void tb_resolve_row(tb_rays16 r, float16 ix, floa
 #if TB_TILE % 16
 #error "TB_TILE must be a multiple of the sixteen lanes of raster_resolve"
 #endif
+/* The lanes set in a mask (a true lane is -1). */
+int tb_count16(int16 m)
+{
+    int8 s8 = m.lo + m.hi;
+    int4 s4 = s8.lo + s8.hi;
+    return -(s4.x + s4.y + s4.z + s4.w);
+}
+
+/* With count_levels (a LOD frame), the work-items of every fourth row also
+ * write to level_count how many of their pixels enter a box and, in the
+ * high byte, how many of those enter one cast at a coarse level (the box's
+ * s3, split.cl): the host's measure of how much the frame coarsens
+ * (renderer.c). A quarter of the rows measure it as well as all of them, at
+ * a quarter of the box loads (all rows cost a LOD frame 0.5 to 0.9 ms). */
+#ifndef TB_COUNT_ROWS /* the host's (raster.h) */
+#define TB_COUNT_ROWS 4
+#endif
 kernel void raster_resolve(global const float8 *boxes, global const int4 *box_rect, constant tb_frame *frame,
                            int w, int h, int tiles_x, global const uint *tile_offset, global const ulong *tile_list,
-                           global int *entry_box, global float *entry_t)
+                           global int *entry_box, global float *entry_t, int count_levels,
+                           global ushort *level_count)
 {
     int px0 = 16 * (int)get_global_id(0), py = get_global_id(1);
     if (px0 >= w || py >= h) return;
@@ -228,6 +246,26 @@ kernel void raster_resolve(global const float8 *boxes, global const int4 *box_re
         tb_resolve_row(r, ix, iy, iz, 1, boxes, box_rect, tile_list, begin, end, px0, py, &best_t, &best);
     else
         tb_resolve_row(r, ix, iy, iz, 0, boxes, box_rect, tile_list, begin, end, px0, py, &best_t, &best);
+    if (count_levels && py % TB_COUNT_ROWS == 0) {
+        int n_in = 0, n_c = 0;
+        if (tb_any16(best)) { /* some lane entered no box: not every lane may read one */
+            int bb[16];
+            vstore16(best, 0, bb);
+            for (int i = 0; i < min(16, w - px0); i++)
+                if (bb[i] >= 0) {
+                    n_in++;
+                    n_c += boxes[bb[i]].s3 > 0.0f;
+                }
+        } else {
+#define TB_M(k) boxes[best.s##k].s3
+            float16 m = (float16)(TB_M(0), TB_M(1), TB_M(2), TB_M(3), TB_M(4), TB_M(5), TB_M(6), TB_M(7), TB_M(8),
+                                  TB_M(9), TB_M(a), TB_M(b), TB_M(c), TB_M(d), TB_M(e), TB_M(f));
+#undef TB_M
+            n_in = min(16, w - px0);
+            n_c = tb_count16((m > 0.0f) & (vload16(0, tb_lane_ids) < n_in));
+        }
+        level_count[(size_t)(py / TB_COUNT_ROWS) * ((w + 15) / 16) + get_global_id(0)] = (ushort)((n_c << 8) | n_in);
+    }
     size_t at = (size_t)py * w + px0;
     if (px0 + 16 <= w) {
         vstore16(best, 0, entry_box + at);

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # bench/'s tools that otherwise run only in bench/run-all.sh or by hand, once
 # each on a small image: tb-table1 (fps against tau), tb-fig8 (the steps
-# image), tb-pareto (error against time) and bench/instr.sh (instruction
-# counts). Each must finish and write what it promises, so that a change to
+# image), tb-pareto (error against time), bench/lodcut.py (the LOD against
+# the level-0 cast) and bench/instr.sh (instruction counts). Each must finish and write what it promises, so that a change to
 # the renderer's interface cannot
 # leave one broken until the next run-all (as tb-micro once was). Times are
 # not checked: speed is measured in bench/, not asserted here.
@@ -49,6 +49,15 @@ if run pareto "$PARETO"; then
     front=$(grep -v '^#' "$tmp/pareto_low.csv" | tail -n +2 | awk -F, '$NF == 1' | wc -l)
     if [ "$n" -ge 10 ] && [ "$front" -ge 1 ]; then echo "pareto: $n settings, $front on the front"
     else echo "FAIL: pareto wrote $n settings ($front on the front)"; fail=1; fi
+fi
+# bench/lodcut.py: a table row per view (views.txt's four and one random)
+if out=$(TERRABOX_DATA=$data VIEWS=1 ROUNDS=1 FRAMES=1 SIZE=160x90 python3 "$(dirname "$0")/../bench/lodcut.py" \
+    "$TB_BUILD" 2> "$tmp/lodcut.err"); then
+    n=$(echo "$out" | grep -c '^| [a-z]' || true)
+    if [ "$n" -eq 6 ]; then echo "lodcut: $((n - 1)) views"; else echo "FAIL: lodcut printed $n rows: $out"; fail=1; fi
+else
+    echo "FAIL: lodcut failed: $(cat "$tmp/lodcut.err")"
+    fail=1
 fi
 # bench/instr.sh: a frame's kernels counted by callgrind, the ray cast among
 # them with a positive count (valgrind: scripts/install-deps.sh). Valgrind

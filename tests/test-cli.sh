@@ -85,6 +85,7 @@ expect 2 "--size: 99999999x99999999"  -- render --size 99999999x99999999 -o "$tm
 expect 2 "--sz: -1 must be"           -- render --sz -1 -o "$tmp/out.png"
 expect 2 "--frames"                   -- render --frames 0 -o "$tmp/out.png"
 expect 2 "--lod-factor"               -- render --lod-factor 0 -o "$tmp/out.png"
+expect 2 "--lod-exact-below: 1.5 is not a share" -- render --lod-exact-below 1.5 -o "$tmp/out.png"
 expect 2 "--step: 0 is outside"       -- render --method march --step 0 -o "$tmp/out.png"
 expect 2 "--band: '0' is not an integer" -- render --band 0 -o "$tmp/out.png"
 expect 2 "--band 2: the built-in terrain has one band" -- render --band 2 $small -o "$tmp/out.png"
@@ -231,6 +232,17 @@ expect 0 "" -- render --size 320x180 --stats
 nb=$(sed -n 's/.*"boxes": \([0-9]*\), "raster_boxes": \([0-9]*\).*/\1 \2/p' "$tmp/stdout")
 if [ -n "$nb" ] && [ "${nb#* }" -gt "${nb% *}" ]; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: default render: no leaf's children rasterized: $(cat "$tmp/stdout")"; fi
+# The LOD's coarse share is measured and, at the default view's share (every
+# box coarse at this size), the frame keeps its LOD; below a share of 1 (here
+# 0.72) it is cast at level 0; with 0 nothing is measured.
+if grep -Eq '"lod_exact_below": 0.05, "coarse_share": 1.000000, "level0_cast": false' "$tmp/stdout"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: default render: coarse share: $(cat "$tmp/stdout")"; fi
+expect 0 "" -- render --size 1600x900 --tau 4 --stats --lod-exact-below 1
+if grep -q '"level0_cast": true' "$tmp/stdout"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --lod-exact-below 1: $(cat "$tmp/stdout")"; fi
+expect 0 "" -- render --size 320x180 --stats --lod-exact-below 0
+if grep -q '"coarse_share": -1.000000, "level0_cast": false' "$tmp/stdout"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --lod-exact-below 0: $(cat "$tmp/stdout")"; fi
 for m in maxmip march; do
     expect 0 "" -- render $small --method $m --stats
     if grep -q "\"method\": \"$m\"" "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --method $m stats"; fi

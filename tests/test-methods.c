@@ -117,6 +117,33 @@ static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double 
         snprintf(what, sizeof what, "%s view %zu: plain vs exact", name, v);
         c_ = tl_compare_depth(b, ex, n, 1e-4);
         ok &= tl_depth_ok(what, &c_, 1e-4);
+        {
+            /* A LOD frame cast at level 0 from its own boxes (lod_exact_below,
+             * renderer.h; a share of 1 switches every frame with a fine box):
+             * the exact surface, also through a tile pool, which must then
+             * hold level 0's tiles for the coarse leaves too. */
+            tb_render_params pl = {.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4, .lod_exact_below = 1,
+                                   .march_step = 1, .sun = {0, 0, 1}};
+            tb_error err = {0};
+            tb_frame_stats st;
+            float *l0 = malloc((size_t)n * sizeof *l0);
+            CHECK(l0 != NULL);
+            if (tb_renderer_frame(r, &cam, &pl, &st, &err) || tb_renderer_read(r, NULL, l0, NULL, &err)) {
+                fprintf(stderr, "%s: %s\n", name, err.msg);
+                exit(1);
+            }
+            CHECK(st.coarse_share >= 0 && st.coarse_share <= 1);
+            CHECK_INT_EQ(st.level0_cast, st.coarse_share < 1);
+            snprintf(what, sizeof what, "%s view %zu: LOD boxes cast at level 0 (coarse share %.3f) vs exact", name, v,
+                     st.coarse_share);
+            if (st.level0_cast) {
+                c_ = tl_compare_depth(l0, ex, n, 1e-4);
+                ok &= tl_depth_ok(what, &c_, 1e-4);
+                tl_scene_check_paged(&sc, &cam, &pl, l0, what);
+                tl_scene_check_cellwalk(&sc, &cam, &pl, l0, what);
+            }
+            free(l0);
+        }
         free(a);
         free(c);
         free(b);

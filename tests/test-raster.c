@@ -17,25 +17,29 @@
 typedef struct box_set {
     long n;
     double (*lo)[3], (*hi)[3];
+    int *m; /* the cast level (the device box's s3) */
 } box_set;
 
 static box_set read_boxes(tb_renderer *r)
 {
-    box_set bs = {r->split.nboxes, NULL, NULL};
+    box_set bs = {r->split.nboxes, NULL, NULL, NULL};
     size_t n = (size_t)(bs.n ? bs.n : 1);
     float (*raw)[8] = malloc(n * sizeof *raw); /* float8 each; malloc does not align cl_float8 */
     bs.lo = malloc(n * sizeof *bs.lo);
     bs.hi = malloc(n * sizeof *bs.hi);
-    CHECK(raw && bs.lo && bs.hi);
+    bs.m = malloc(n * sizeof *bs.m);
+    CHECK(raw && bs.lo && bs.hi && bs.m);
     if (bs.n)
         CHECK(clEnqueueReadBuffer(r->cl->queue, r->split.boxes, CL_TRUE, 0, (size_t)bs.n * sizeof *raw, raw, 0, NULL,
                                   NULL) == CL_SUCCESS);
     double zref = r->terrain.zref;
-    for (long b = 0; b < bs.n; b++)
+    for (long b = 0; b < bs.n; b++) {
         for (int a = 0; a < 3; a++) {
             bs.lo[b][a] = raw[b][a] + (a == 2 ? zref : 0);
             bs.hi[b][a] = raw[b][4 + a] + (a == 2 ? zref : 0);
         }
+        bs.m[b] = (int)raw[b][3];
+    }
     free(raw);
     return bs;
 }
@@ -56,9 +60,12 @@ static void check_case(tb_renderer *r, const tb_camera *cam, int tau, double lod
     tb_split_params sp;
     tl_split(r, cam, tau, lodf, no_lod, &sp);
     double ms = 0;
-    if (tb_raster_run(r->cl, &r->raster, &r->scan, r->split.boxes, r->split.nboxes, sp.frame, cam->w, cam->h, &ms,
-                      &err) ||
-        tb_cl_finish(r->cl, "raster", &err)) {
+    double share = -1;
+    size_t entered = 0;
+    if (tb_raster_run(r->cl, &r->raster, &r->scan, r->split.boxes, r->split.nboxes, sp.frame, cam->w, cam->h, !no_lod,
+                      &ms, &err) ||
+        tb_cl_finish(r->cl, "raster", &err) ||
+        (!no_lod && tb_raster_coarse_share(r->cl, &r->raster, cam->w, cam->h, &share, &entered, &err))) {
         fprintf(stderr, "%s: %s\n", what, err.msg);
         exit(1);
     }
@@ -99,6 +106,24 @@ static void check_case(tb_renderer *r, const tb_camera *cam, int tau, double lod
         }
     printf("%-30s tau %2d %-6s boxes %5ld covered %5ld brute force %5ld (grazing %ld) of %ld, wrong %ld\n", what, tau,
            no_lod ? "no-lod" : "", bs.n, covered, brute, grazing, npix, bad);
+    if (!no_lod) {
+        /* The level counts (renderer.c's measure of how much the frame
+         * coarsens) against the device's own entries: every
+         * TB_RASTER_COUNT_ROWS-th row's pixels that got a box, and of them
+         * those whose box is cast at a coarse level. */
+        size_t in = 0, coarse = 0;
+        for (int py = 0; py < cam->h; py += TB_RASTER_COUNT_ROWS)
+            for (int px = 0; px < cam->w; px++) {
+                int b = eb[(long)py * cam->w + px];
+                in += b >= 0;
+                coarse += b >= 0 && b < bs.n && bs.m[b] > 0;
+            }
+        double want = in ? (double)coarse / (double)in : 0;
+        printf("%-30s level counts: %zu of %zu entering pixels coarse (device: share %.6f of %zu)\n", what, coarse, in,
+               share, entered);
+        CHECK(entered == in);
+        CHECK(share == want);
+    }
     /* Every pixel's box and entry within float32 of the brute force: no lost,
      * spurious, wrong or late entry anywhere. */
     CHECK_INT_EQ(bad, 0);
@@ -113,6 +138,7 @@ static void check_case(tb_renderer *r, const tb_camera *cam, int tau, double lod
     }
     free(bs.lo);
     free(bs.hi);
+    free(bs.m);
     free(eb);
     free(et);
 }

@@ -15,6 +15,7 @@
 #include "testlib.h"
 
 static char tmpdir[256];
+static int level0_coarse; /* frames cast at level 0 that had coarse boxes */
 
 enum { IMG_W = 160, IMG_H = 90 };
 
@@ -151,6 +152,23 @@ static void check_dem_with(tb_cl *cl, const tb_dem *dem, double sx, double sy, d
     }
     check_pool_contents(&r, dem, name);
     tb_renderer_release(&r);
+
+    /* A LOD frame cast at level 0 (lod_exact_below, renderer.h) by a pool
+     * that holds nothing yet: it must load level 0's tiles under the coarse
+     * leaves too, not only their cast level's. */
+    {
+        CHECK(pool_init(&r, cl, dem, pyr, sx, sy, sz, &o, &err) == TB_OK);
+        tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, 40, 4, 0.5, IMG_W, IMG_H);
+        tb_render_params p = {.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4, .lod_exact_below = 1,
+                              .sun = {0.3, 0.4, 0.866}};
+        tb_frame_stats st;
+        snprintf(what, sizeof what, "%s (%s): LOD boxes cast at level 0", name, tb_terrain_format(&ref.terrain));
+        CHECK(same_frame(&ref, &r, &cam, &p, &st, what));
+        printf("  coarse share %.3f, cast at level 0: %d\n", st.coarse_share, st.level0_cast);
+        CHECK_INT_EQ(st.level0_cast, st.coarse_share < 1);
+        level0_coarse += st.level0_cast && st.coarse_share > 0;
+        tb_renderer_release(&r);
+    }
 
     /* A pool of a few tiles along an orbit: tiles are evicted and reloaded,
      * the frames stay the in-core ones. */
@@ -321,6 +339,7 @@ int main(void)
         check_dem(&cl, &dem, dem.sx, dem.sy, 1, "N43E006.hgt");
         tb_dem_free(&dem);
     }
+    CHECK_GE(level0_coarse, 1); /* the check of level 0's tiles under coarse leaves ran */
     tb_cl_close(&cl);
     return 0;
 }

@@ -56,6 +56,10 @@ void tb_cli_render_help(FILE *out)
           "                       F * tau^2 pixels (default 4)\n"
           "  --no-lod             every box cast on the full-resolution DEM: the exact\n"
           "                       image (its boxes split at F = 1, not --lod-factor)\n"
+          "  --lod-exact-below S  cast a frame at full resolution with its LOD boxes (the\n"
+          "                       exact image) when less than the share S of the pixels\n"
+          "                       that reach the terrain start in a coarser box: there the\n"
+          "                       LOD saves less than it costs (default 0.05; 0: never)\n"
           "  --no-flyover         method boxes steps through every cell of a box even where\n"
           "                       the ray passes above the whole box (the same image, bit\n"
           "                       for bit, slower: for comparisons; docs/DESIGN.md)\n"
@@ -214,7 +218,7 @@ static tb_status parse_range(const char *text, int *first, int *last, tb_error *
 }
 
 enum {
-    O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_NOFLY, O_NOSUB, O_LANES, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
+    O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_LODEX, O_NOFLY, O_NOSUB, O_LANES, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
     O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT,
     O_EYE_LL, O_AT_LL, O_GPX_HEIGHT, O_GPX_AHEAD, O_RESUME, O_PIPE, O_FPS,
     O_HEIGHTS, O_POOL, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER, O_SHADOWS, O_SHADOW, O_SHADING, O_TEXTURE, O_FOG,
@@ -229,6 +233,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"stats", no_argument, 0, O_STATS},   {"frames", required_argument, 0, O_FRAMES},
         {"method", required_argument, 0, O_METHOD}, {"tau", required_argument, 0, O_TAU},
         {"lod-factor", required_argument, 0, O_LOD}, {"no-lod", no_argument, 0, O_NOLOD},
+        {"lod-exact-below", required_argument, 0, O_LODEX},
         {"no-flyover", no_argument, 0, O_NOFLY}, {"no-subboxes", no_argument, 0, O_NOSUB},
         {"lanes", required_argument, 0, O_LANES},
         {"eye", required_argument, 0, O_EYE}, {"at", required_argument, 0, O_AT},
@@ -255,7 +260,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"ao-out", required_argument, 0, O_AO_OUT},
         {0, 0, 0, 0}};
     memset(o, 0, sizeof *o);
-    o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0, .march_step = 1.0,
+    o->params = (tb_render_params){.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4.0,
+                                   .lod_exact_below = TB_LOD_EXACT_BELOW, .march_step = 1.0,
                                    .sun = {0, 0, 1}}; /* set from --sun-* below */
     o->cam = (tb_camera){.up = {0, 0, 1}, .fov = 45.0, .w = 1600, .h = 900};
     o->frames = 1;
@@ -387,6 +393,11 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
                 s = tb_fail(err, TB_EUSAGE, "--lod-factor: %s must be positive", optarg);
             break;
         case O_NOLOD: o->params.no_lod = 1; break;
+        case O_LODEX:
+            s = tb_arg_double("--lod-exact-below", optarg, &o->params.lod_exact_below, err);
+            if (!s && !(o->params.lod_exact_below >= 0 && o->params.lod_exact_below <= 1))
+                s = tb_fail(err, TB_EUSAGE, "--lod-exact-below: %s is not a share in [0, 1]", optarg);
+            break;
         case O_NOFLY: o->params.no_flyover = 1; break;
         case O_NOSUB: o->params.no_subboxes = 1; break;
         case O_LANES:

@@ -487,7 +487,8 @@ static int cmd_render(int argc, char **argv)
                "\"split_ms\": %.3f, \"raster_ms\": %.3f, \"raycast_ms\": %.3f, \"shade_ms\": %.3f, \"shadow_ms\": %.3f, \"ao_ms\": %.3f, \"ao_rays\": %d, \"mipmap_ms\": %.3f, "
                "\"dem_mib\": %.1f, \"frame_mib\": %.1f, \"heights\": \"%s\", \"peak_rss_mib\": %.1f, \"voids_filled\": %zu, \"voids_left\": %zu, "
                "\"fill_ms\": %.3f, \"tile_pool\": %s, \"tiles_needed\": %u, \"tiles_resident\": %u, \"tiles_loaded\": %u, "
-               "\"tiles_loaded_last\": %u, \"tile_load_ms_last\": %.3f, \"tiles_prefetched_last\": %u}\n",
+               "\"tiles_loaded_last\": %u, \"tile_load_ms_last\": %.3f, \"tiles_prefetched_last\": %u, "
+               "\"lod_exact_below\": %g, \"coarse_share\": %.6f, \"level0_cast\": %s}\n",
                dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
                o.params.no_lod ? "true" : "false",
                tb_raycast_lanes(&r.raycast, o.params.lanes), o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.raster_boxes, st.binned, st.split_passes,
@@ -498,7 +499,8 @@ static int cmd_render(int argc, char **argv)
                dem_bytes / 1048576.0, frame_bytes / 1048576.0,
                tb_terrain_format(&r.terrain), peak_rss_mib(), fill.filled, dem.nodata_count, fill.ms,
                r.paged ? "true" : "false", st.tiles_needed, tb_tilepool_resident(&r.tiles), tiles_loaded, st.tiles_loaded,
-               st.tile_load_ms, st.tiles_prefetched);
+               st.tile_load_ms, st.tiles_prefetched, o.params.lod_exact_below, st.coarse_share,
+               st.level0_cast ? "true" : "false");
     }
 done:
     if (s) rc = fail(&err);

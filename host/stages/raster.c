@@ -1,6 +1,7 @@
 #include "raster.h"
 
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 static const char *STAGE = "raster";
@@ -9,7 +10,7 @@ tb_status tb_raster_init(tb_cl *cl, tb_raster *ra, tb_error *err)
 {
     memset(ra, 0, sizeof *ra);
     char opts[64];
-    snprintf(opts, sizeof opts, "-DTB_TILE=%d", TB_RASTER_TILE);
+    snprintf(opts, sizeof opts, "-DTB_TILE=%d -DTB_COUNT_ROWS=%d", TB_RASTER_TILE, TB_RASTER_COUNT_ROWS);
     tb_status s = tb_cl_build(cl, "raster", opts, &ra->prog, err);
     if (!s) s = tb_cl_kernel(ra->prog, "raster_count", STAGE, &ra->k_count, err);
     if (!s) s = tb_cl_kernel(ra->prog, "raster_scatter", STAGE, &ra->k_scatter, err);
@@ -19,8 +20,14 @@ tb_status tb_raster_init(tb_cl *cl, tb_raster *ra, tb_error *err)
     return s;
 }
 
+/* raster_resolve's level counts: one per 16 pixels of every TB_RASTER_COUNT_ROWS-th row */
+static size_t level_counts(int w, int h)
+{
+    return (size_t)(w + 15) / 16 * (size_t)((h + TB_RASTER_COUNT_ROWS - 1) / TB_RASTER_COUNT_ROWS);
+}
+
 tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, unsigned nboxes,
-                        cl_mem frame, int w, int h, double *ms, tb_error *err)
+                        cl_mem frame, int w, int h, int count_levels, double *ms, tb_error *err)
 {
     int tx = (w + TB_RASTER_TILE - 1) / TB_RASTER_TILE, ty = (h + TB_RASTER_TILE - 1) / TB_RASTER_TILE;
     size_t ntiles = (size_t)tx * ty, npix = (size_t)w * h;
@@ -31,6 +38,9 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
     if (!s) s = tb_cl_reserve(cl, &ra->entry_t, &ra->entry_t_cap, npix * sizeof(cl_float), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &ra->box_rect, &ra->box_rect_cap, (nboxes ? nboxes : 1) * sizeof(cl_int4), STAGE,
                               err);
+    size_t groups = level_counts(w, h);
+    if (!s && count_levels)
+        s = tb_cl_reserve(cl, &ra->level_count, &ra->level_count_cap, groups * sizeof(cl_ushort), STAGE, err);
     if (s) return s;
     TB_CL_TRY(clEnqueueFillBuffer(cl->queue, ra->tile_count, &zero, sizeof zero, 0, (ntiles + 1) * sizeof(cl_uint),
                                   0, NULL, NULL), STAGE, err);
@@ -65,11 +75,12 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
     if (!s) s = tb_cl_args(ra->k_sort, STAGE, err, 3, sizeof(cl_mem), &ra->tile_count, sizeof(cl_uint), &nt,
                            sizeof(cl_mem), &ra->tile_list);
     if (!s) s = tb_cl_run(cl, ra->k_sort, 1, &ntiles, &sort_wg, ms, STAGE, err);
-    if (!s) s = tb_cl_args(ra->k_resolve, STAGE, err, 10, sizeof(cl_mem), &boxes, sizeof(cl_mem), &ra->box_rect,
+    cl_mem counts = count_levels ? ra->level_count : ra->entry_t; /* not written without count_levels */
+    if (!s) s = tb_cl_args(ra->k_resolve, STAGE, err, 12, sizeof(cl_mem), &boxes, sizeof(cl_mem), &ra->box_rect,
                            sizeof(cl_mem), &frame,
                            sizeof(int), &w, sizeof(int), &h, sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count,
                            sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->entry_box,
-                           sizeof(cl_mem), &ra->entry_t);
+                           sizeof(cl_mem), &ra->entry_t, sizeof(int), &count_levels, sizeof(cl_mem), &counts);
     /* raster_resolve: a work-item per 16 pixels of a row; a group per tile. */
     size_t g[2] = {(size_t)(w + 15) / 16, (size_t)h}, want[2] = {TB_RASTER_TILE / 16, TB_RASTER_TILE};
     if (!s) s = tb_cl_run(cl, ra->k_resolve, 2, g, want, ms, STAGE, err);
@@ -78,10 +89,32 @@ fail:
     return TB_ECL;
 }
 
+tb_status tb_raster_coarse_share(tb_cl *cl, tb_raster *ra, int w, int h, double *share, size_t *entered,
+                                 tb_error *err)
+{
+    size_t n = level_counts(w, h);
+    cl_ushort *c = malloc(n * sizeof *c);
+    if (!c) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate %zu level counts", STAGE, n);
+    cl_int e = clEnqueueReadBuffer(cl->queue, ra->level_count, CL_TRUE, 0, n * sizeof *c, c, 0, NULL, NULL);
+    if (e != CL_SUCCESS) {
+        free(c);
+        return tb_fail(err, TB_ECL, "%s: reading the level counts failed: %s", STAGE, tb_cl_error_name(e));
+    }
+    size_t in = 0, coarse = 0;
+    for (size_t i = 0; i < n; i++) {
+        in += c[i] & 0xff;
+        coarse += c[i] >> 8;
+    }
+    free(c);
+    *share = in ? (double)coarse / (double)in : 0;
+    *entered = in;
+    return TB_OK;
+}
+
 void tb_raster_release(tb_raster *ra)
 {
     cl_mem *bufs[] = {&ra->tile_count, &ra->tile_cursor, &ra->tile_list,
-                      &ra->entry_box, &ra->entry_t, &ra->box_rect};
+                      &ra->entry_box, &ra->entry_t, &ra->box_rect, &ra->level_count};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);
     cl_kernel ks[] = {ra->k_count, ra->k_scatter, ra->k_sort, ra->k_resolve};

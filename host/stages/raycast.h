@@ -57,12 +57,13 @@ typedef struct tb_raycast_inputs {
     size_t pool_samples; /* the pool's (tb_tilepool_samples), for the width of its sample indices */
     int no_surf; /* nothing reads surf this frame (no shade, shadow or AO stage): not written */
     int no_flyover; /* A walks every cell, never flying over a box (the same image; for comparisons) */
-    /* A: the frame's level map holds level 0 wherever a leaf is (an exact
-     * frame, --no-lod), so a lane crossing into another block keeps its level
-     * and the walk skips the level map there. Its other entries, -1, mark
-     * blocks outside the view frustum, which no pixel ray enters, or all
-     * void, whose cells are holes anyway. A builds a program of its own for
-     * these frames, in which the level is the constant 0 (-DTB_ONE_LEVEL). */
+    /* A: every leaf is cast at level 0 (an exact frame, --no-lod, or a LOD
+     * frame cast exactly, renderer.h's lod_exact_below), so a lane crossing
+     * into another block keeps its level and the walk never reads the level
+     * map. Blocks no leaf covers lie outside the view frustum, which no
+     * pixel ray enters, or are all void, whose cells are holes anyway. A
+     * builds a program of its own for these frames, in which the level is
+     * the constant 0 (-DTB_ONE_LEVEL). */
     int one_level;
     int lanes; /* rays per work-item of A and B, 8 or 16; 0: the device's choice (tb_raycast_lanes) */
     /* 64-bit sample indices even where the grid (or pool) has fewer than 2^32 samples,

@@ -167,7 +167,10 @@ tb_status tb_renderer_mipmap_for(tb_renderer *r, int tau, tb_error *err)
 }
 
 /* Makes the tiles the split's leaves read resident, for the ray cast. */
-static tb_status tiles_for_frame(tb_renderer *r, tb_raycast_inputs *in, tb_frame_stats *st, tb_error *err)
+/* Makes the tiles the frame reads resident: each leaf's at its cast level,
+ * or at level 0 where the frame is cast there (level0). */
+static tb_status tiles_for_frame(tb_renderer *r, tb_raycast_inputs *in, int level0, tb_frame_stats *st,
+                                 tb_error *err)
 {
     size_t n = r->split.nboxes;
     cl_int4 *leaves = n ? malloc(n * sizeof *leaves) : NULL;
@@ -177,6 +180,7 @@ static tb_status tiles_for_frame(tb_renderer *r, tb_raycast_inputs *in, tb_frame
                                        NULL)
                  : CL_SUCCESS;
     if (e != CL_SUCCESS) s = tb_fail(err, TB_ECL, "%s: reading the leaves failed: %s", STAGE, tb_cl_error_name(e));
+    for (size_t l = 0; level0 && l < n; l++) leaves[l].s[3] = 0;
     if (!s) s = tb_tilepool_frame(r->cl, &r->tiles, leaves, n, err);
     free(leaves);
     in->pool = r->tiles.pool;
@@ -194,6 +198,7 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
                             tb_error *err)
 {
     memset(st, 0, sizeof *st);
+    st->coarse_share = -1;
     double t0 = tb_now_ms();
     tb_status s = tb_renderer_view(r, cam, p->sun, err);
     if (s) return s;
@@ -219,12 +224,20 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
     if (!s && p->method == TB_METHOD_BOXES) {
         unsigned nb;
         cl_mem boxes = tb_split_raster_list(&r->split, &nb);
-        s = tb_raster_run(r->cl, &r->raster, &r->scan, boxes, nb, r->frame, cam->w, cam->h, &st->raster_ms, err);
+        /* How much the LOD coarsens, where it may be left out (renderer.h) */
+        int count = !p->no_lod && p->lod_exact_below > 0;
+        s = tb_raster_run(r->cl, &r->raster, &r->scan, boxes, nb, r->frame, cam->w, cam->h, count, &st->raster_ms,
+                          err);
         in.entry_box = r->raster.entry_box;
         in.entry_t = r->raster.entry_t;
         st->binned = r->raster.binned;
+        size_t entered;
+        if (!s && count) s = tb_raster_coarse_share(r->cl, &r->raster, cam->w, cam->h, &st->coarse_share, &entered, err);
+        /* Every leaf's box bounds its cells at level 0 too: the walk that
+         * never re-levels (one_level) gives the exact surface from them. */
+        if (!s && count && st->coarse_share < p->lod_exact_below) in.one_level = st->level0_cast = 1;
     }
-    if (!s && r->paged) s = tiles_for_frame(r, &in, st, err);
+    if (!s && r->paged) s = tiles_for_frame(r, &in, in.one_level, st, err);
     /* The walks are numbered like the methods (raycast.h). */
     if (!s) s = tb_raycast_run(r->cl, &r->raycast, (tb_walk)p->method, &r->terrain, r->frame, cam->w, cam->h, &in,
                                &st->raycast_ms, err);

@@ -31,11 +31,24 @@ typedef enum { TB_METHOD_BOXES = 0, TB_METHOD_PLAIN, TB_METHOD_MAXMIP, TB_METHOD
 const char *tb_method_name(tb_method m);
 tb_method tb_method_from_name(const char *name);
 
+/* The command line's --lod-exact-below: a LOD frame in which fewer than
+ * this share of the pixels that enter a box enter one cast at a coarse
+ * level is cast at level 0, exactly (tb_render_params.lod_exact_below).
+ * On 22 random views of sierra_4096 the level-0 cast was faster at both
+ * shares below 0.05, no faster at any above 0.14 (bench/RESULTS.md). */
+#define TB_LOD_EXACT_BELOW 0.05
+
 typedef struct tb_render_params {
     tb_method method;
     int tau;              /* power of two */
     double lod_factor;
     int no_lod;
+    /* Method boxes with LOD: where fewer than this share of the pixels that
+     * enter a box enter one cast at a coarse level, the frame is cast at level
+     * 0 with its boxes (the exact image), which there costs less than the
+     * walk that re-levels saves; 0 never (TB_LOD_EXACT_BELOW: the command
+     * line's default). */
+    double lod_exact_below;
     double march_step;    /* texels between samples of method march */
     double sun[3];        /* unit vector towards the sun (world) */
     tb_shade_opts shade;  /* colour ramp, water, shadows: compiled into the shade stage by
@@ -68,6 +81,11 @@ typedef struct tb_frame_stats {
     unsigned tiles_needed, tiles_loaded; /* with a tile pool: tiles the frame read, and loaded */
     double tile_load_ms;                 /* host time of those loads */
     unsigned tiles_prefetched;           /* paged from a pyramid: neighbour tiles read ahead after it */
+    /* Method boxes with LOD and lod_exact_below: the share of the pixels that
+     * enter a box whose first box is cast at a coarse level (-1 where not
+     * measured), and whether the frame was therefore cast at level 0. */
+    double coarse_share;
+    int level0_cast;
 } tb_frame_stats;
 
 typedef struct tb_renderer {
