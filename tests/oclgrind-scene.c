@@ -79,11 +79,14 @@ int main(int argc, char **argv)
     }
     tb_camera cams[2] = {tl_camera_orbit(&dem, 1, 1, 1, 20, 30, 0.9, 40, 23),
                          {.eye = {12, 5, 25}, .at = {30, 28, 5}, .up = {0, 0, 1}, .fov = 70, .w = 40, .h = 23}};
+    /* Method A twice: with the LOD kept, and with its level counts and the
+     * level-0 cast they may choose (lod_exact_below, renderer.h). */
     for (int c = 0; c < 2; c++)
-        for (int m = 0; m < TB_METHOD_COUNT; m++) {
-            if (argc > 1 && strcmp(argv[1], tb_method_name((tb_method)m))) continue;
-            tb_render_params p = {.method = (tb_method)m, .tau = 4, .lod_factor = 1, .march_step = 1,
-                                  .sun = {0, 0, 1}};
+        for (int m = 0; m <= TB_METHOD_COUNT; m++) {
+            tb_method mt = m == TB_METHOD_COUNT ? TB_METHOD_BOXES : (tb_method)m;
+            if (argc > 1 && strcmp(argv[1], tb_method_name(mt))) continue;
+            tb_render_params p = {.method = mt, .tau = 4, .lod_factor = 1, .march_step = 1, .sun = {0, 0, 1},
+                                  .lod_exact_below = m == TB_METHOD_COUNT ? 1 : 0};
             tb_frame_stats st;
             float depth[40 * 23];
             if (tb_renderer_frame(&r, &cams[c], &p, &st, &err) || tb_renderer_read(&r, NULL, depth, NULL, &err)) {
@@ -92,7 +95,8 @@ int main(int argc, char **argv)
             }
             long hits = 0;
             for (int i = 0; i < 40 * 23; i++) hits += isfinite(depth[i]) != 0;
-            printf("camera %d %-6s boxes %4u hits %ld\n", c, tb_method_name(p.method), st.boxes, hits);
+            printf("camera %d %-6s boxes %4u hits %ld%s\n", c, tb_method_name(p.method), st.boxes, hits,
+                   p.lod_exact_below > 0 ? (st.level0_cast ? ", cast at level 0" : ", LOD kept") : "");
         }
     tb_renderer_release(&r);
     /* The shade stage's options: a ramp with nv (its constant buffer read to
