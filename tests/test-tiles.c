@@ -16,6 +16,7 @@
 
 static char tmpdir[256];
 static int level0_coarse; /* frames cast at level 0 that had coarse boxes */
+static int fallbacks;     /* frames whose level-0 cast a small pool could not hold */
 
 enum { IMG_W = 160, IMG_H = 90 };
 
@@ -72,9 +73,10 @@ static void check_pool_contents(tb_renderer *r, const tb_dem *dem, const char *w
     free(grid);
 }
 
-/* One frame of r and of the in-core renderer ref; 1 when depth and colour agree bit for bit. */
-static int same_frame(tb_renderer *ref, tb_renderer *r, const tb_camera *cam, const tb_render_params *p,
-                      tb_frame_stats *st, const char *what)
+/* One frame of the in-core renderer ref with pr and of r with p; 1 when
+ * depth and colour agree bit for bit. */
+static int same_frames(tb_renderer *ref, const tb_render_params *pr, tb_renderer *r, const tb_camera *cam,
+                       const tb_render_params *p, tb_frame_stats *st, const char *what)
 {
     tb_error err = {0};
     size_t n = (size_t)cam->w * cam->h;
@@ -82,7 +84,7 @@ static int same_frame(tb_renderer *ref, tb_renderer *r, const tb_camera *cam, co
     uint8_t *c0 = malloc(n * 4), *c1 = malloc(n * 4);
     CHECK(d0 && d1 && c0 && c1);
     tb_frame_stats st0;
-    if (tb_renderer_frame(ref, cam, p, &st0, &err) || tb_renderer_read(ref, c0, d0, NULL, &err) ||
+    if (tb_renderer_frame(ref, cam, pr, &st0, &err) || tb_renderer_read(ref, c0, d0, NULL, &err) ||
         tb_renderer_frame(r, cam, p, st, &err) || tb_renderer_read(r, c1, d1, NULL, &err)) {
         fprintf(stderr, "%s: %s\n", what, err.msg);
         exit(1);
@@ -100,6 +102,13 @@ static int same_frame(tb_renderer *ref, tb_renderer *r, const tb_camera *cam, co
     free(c0);
     free(c1);
     return bad == 0 && hits > 0;
+}
+
+/* One frame of both with the same parameters. */
+static int same_frame(tb_renderer *ref, tb_renderer *r, const tb_camera *cam, const tb_render_params *p,
+                      tb_frame_stats *st, const char *what)
+{
+    return same_frames(ref, p, r, cam, p, st, what);
 }
 
 /* A pooled renderer of dem: from memory, or paged from the pyramid pyr. */
@@ -167,7 +176,29 @@ static void check_dem_with(tb_cl *cl, const tb_dem *dem, double sx, double sy, d
         printf("  coarse share %.3f, cast at level 0: %d\n", st.coarse_share, st.level0_cast);
         CHECK_INT_EQ(st.level0_cast, st.coarse_share < 1);
         level0_coarse += st.level0_cast && st.coarse_share > 0;
+        unsigned level0_tiles = st.tiles_needed;
+        int was_level0 = st.level0_cast;
         tb_renderer_release(&r);
+        /* A pool that holds the LOD frame's tiles and not level 0's: the
+         * frame keeps its LOD (the in-core LOD frame, bit for bit) instead
+         * of failing. */
+        tb_render_params plod = p;
+        plod.lod_exact_below = 0;
+        CHECK(pool_init(&r, cl, dem, pyr, sx, sy, sz, &o, &err) == TB_OK);
+        CHECK(same_frame(&ref, &r, &cam, &plod, &st, what));
+        unsigned lod_tiles = st.tiles_needed;
+        tb_renderer_release(&r);
+        if (was_level0 && lod_tiles < level0_tiles) { /* not N43E006's view, where every box is coarse */
+            fallbacks++;
+            tb_renderer_opts small = o;
+            small.pool_bytes = (lod_tiles + 1) * (size_t)((1 << TB_TILE_LOG) + 1) * ((1 << TB_TILE_LOG) + 1) *
+                               (ref.terrain.z16 ? 2 : 4); /* the void tile and the LOD's */
+            CHECK(pool_init(&r, cl, dem, pyr, sx, sy, sz, &small, &err) == TB_OK);
+            snprintf(what, sizeof what, "%s (%s): level 0 not held, the LOD kept", name, tb_terrain_format(&ref.terrain));
+            CHECK(same_frames(&ref, &plod, &r, &cam, &p, &st, what));
+            CHECK(st.level0_cast == 0 && st.coarse_share > 0 && st.coarse_share < 1);
+            tb_renderer_release(&r);
+        }
     }
 
     /* A pool of a few tiles along an orbit: tiles are evicted and reloaded,
@@ -340,6 +371,7 @@ int main(void)
         tb_dem_free(&dem);
     }
     CHECK_GE(level0_coarse, 1); /* the check of level 0's tiles under coarse leaves ran */
+    CHECK_GE(fallbacks, 1);     /* and the one of a pool too small for them */
     tb_cl_close(&cl);
     return 0;
 }

@@ -168,7 +168,10 @@ tb_status tb_renderer_mipmap_for(tb_renderer *r, int tau, tb_error *err)
 
 /* Makes the tiles the split's leaves read resident, for the ray cast. */
 /* Makes the tiles the frame reads resident: each leaf's at its cast level,
- * or at level 0 where the frame is cast there (level0). */
+ * or at level 0 where the frame is cast there (level0, a LOD frame cast at
+ * level 0, st->level0_cast). Level 0's tiles under coarse leaves can be
+ * many more than their own: where they do not fit the pool, the frame keeps
+ * its LOD, which a pool sized for it holds, instead of failing. */
 static tb_status tiles_for_frame(tb_renderer *r, tb_raycast_inputs *in, int level0, tb_frame_stats *st,
                                  tb_error *err)
 {
@@ -180,6 +183,8 @@ static tb_status tiles_for_frame(tb_renderer *r, tb_raycast_inputs *in, int leve
                                        NULL)
                  : CL_SUCCESS;
     if (e != CL_SUCCESS) s = tb_fail(err, TB_ECL, "%s: reading the leaves failed: %s", STAGE, tb_cl_error_name(e));
+    if (!s && level0 && tb_tilepool_count(&r->tiles, leaves, n, 1) > (size_t)r->tiles.nslots - 1)
+        level0 = in->one_level = st->level0_cast = 0;
     for (size_t l = 0; level0 && l < n; l++) leaves[l].s[3] = 0;
     if (!s) s = tb_tilepool_frame(r->cl, &r->tiles, leaves, n, err);
     free(leaves);
@@ -237,7 +242,7 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
          * never re-levels (one_level) gives the exact surface from them. */
         if (!s && count && st->coarse_share < p->lod_exact_below) in.one_level = st->level0_cast = 1;
     }
-    if (!s && r->paged) s = tiles_for_frame(r, &in, in.one_level, st, err);
+    if (!s && r->paged) s = tiles_for_frame(r, &in, st->level0_cast, st, err);
     /* The walks are numbered like the methods (raycast.h). */
     if (!s) s = tb_raycast_run(r->cl, &r->raycast, (tb_walk)p->method, &r->terrain, r->frame, cam->w, cam->h, &in,
                                &st->raycast_ms, err);

@@ -3,6 +3,7 @@
 #include "clock.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -214,6 +215,30 @@ static void prefetch_neighbours(tb_tilepool *tp)
                         tp->prefetched += tb_pyramid_tile_prefetch(p, m, x, y);
                     }
             }
+}
+
+size_t tb_tilepool_count(const tb_tilepool *tp, const cl_int4 *leaves, size_t n, int level0)
+{
+    unsigned char *seen = calloc((size_t)tp->npages, 1);
+    if (!seen) return SIZE_MAX; /* as if they did not fit */
+    int cw0 = tp->W - 1, ch0 = tp->H - 1;
+    size_t count = 0;
+    for (size_t l = 0; l < n; l++) {
+        int k = leaves[l].s[0], i = leaves[l].s[1], j = leaves[l].s[2], m = level0 ? 0 : leaves[l].s[3];
+        if (m < 0 || m >= tp->nlevels || k < m) continue; /* tb_tilepool_frame refuses it */
+        long u0 = (long)i << k, u1 = ((long)(i + 1) << k) < cw0 ? (long)(i + 1) << k : cw0;
+        long v0 = (long)j << k, v1 = ((long)(j + 1) << k) < ch0 ? (long)(j + 1) << k : ch0;
+        int tx0 = (int)((u0 >> m) >> TB_TILE_LOG), tx1 = (int)(((u1 - 1) >> m) >> TB_TILE_LOG);
+        int ty0 = (int)((v0 >> m) >> TB_TILE_LOG), ty1 = (int)(((v1 - 1) >> m) >> TB_TILE_LOG);
+        for (int ty = ty0; ty <= ty1; ty++)
+            for (int tx = tx0; tx <= tx1; tx++) {
+                int p = tp->page_off[m] + ty * tp->tiles_w[m] + tx;
+                count += !seen[p];
+                seen[p] = 1;
+            }
+    }
+    free(seen);
+    return count;
 }
 
 tb_status tb_tilepool_frame(tb_cl *cl, tb_tilepool *tp, const cl_int4 *leaves, size_t n, tb_error *err)

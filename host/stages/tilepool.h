@@ -75,6 +75,11 @@ tb_status tb_tilepool_init_pyramid(tb_cl *cl, const tb_terrain *t, tb_pyramid *p
  * TB_ELIMIT when the pool cannot hold them all. */
 tb_status tb_tilepool_frame(tb_cl *cl, tb_tilepool *tp, const cl_int4 *leaves, size_t n, tb_error *err);
 
+/* The tiles the leaves (as tb_tilepool_frame takes them) read, each at its
+ * cast level or, with level0, at level 0; whether they fit the pool is this
+ * count against nslots - 1. Loads nothing. */
+size_t tb_tilepool_count(const tb_tilepool *tp, const cl_int4 *leaves, size_t n, int level0);
+
 /* Bytes of one tile and the pool's device bytes (pool, page table). */
 size_t tb_tilepool_tile_bytes(const tb_tilepool *tp);
 size_t tb_tilepool_device_bytes(const tb_tilepool *tp);
