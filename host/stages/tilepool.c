@@ -217,21 +217,31 @@ static void prefetch_neighbours(tb_tilepool *tp)
             }
 }
 
+/* The level-m tiles (t: x0, y0, x1, y1, inclusive) that node (k, i, j)'s
+ * cells lie in. */
+static void leaf_tiles(const tb_tilepool *tp, int k, int i, int j, int m, int t[4])
+{
+    long cw0 = tp->W - 1, ch0 = tp->H - 1;
+    long u0 = (long)i << k, u1 = ((long)(i + 1) << k) < cw0 ? (long)(i + 1) << k : cw0;
+    long v0 = (long)j << k, v1 = ((long)(j + 1) << k) < ch0 ? (long)(j + 1) << k : ch0;
+    t[0] = (int)((u0 >> m) >> TB_TILE_LOG);
+    t[1] = (int)((v0 >> m) >> TB_TILE_LOG);
+    t[2] = (int)(((u1 - 1) >> m) >> TB_TILE_LOG);
+    t[3] = (int)(((v1 - 1) >> m) >> TB_TILE_LOG);
+}
+
 size_t tb_tilepool_count(const tb_tilepool *tp, const cl_int4 *leaves, size_t n, int level0)
 {
     unsigned char *seen = calloc((size_t)tp->npages, 1);
     if (!seen) return SIZE_MAX; /* as if they did not fit */
-    int cw0 = tp->W - 1, ch0 = tp->H - 1;
     size_t count = 0;
     for (size_t l = 0; l < n; l++) {
         int k = leaves[l].s[0], i = leaves[l].s[1], j = leaves[l].s[2], m = level0 ? 0 : leaves[l].s[3];
         if (m < 0 || m >= tp->nlevels || k < m) continue; /* tb_tilepool_frame refuses it */
-        long u0 = (long)i << k, u1 = ((long)(i + 1) << k) < cw0 ? (long)(i + 1) << k : cw0;
-        long v0 = (long)j << k, v1 = ((long)(j + 1) << k) < ch0 ? (long)(j + 1) << k : ch0;
-        int tx0 = (int)((u0 >> m) >> TB_TILE_LOG), tx1 = (int)(((u1 - 1) >> m) >> TB_TILE_LOG);
-        int ty0 = (int)((v0 >> m) >> TB_TILE_LOG), ty1 = (int)(((v1 - 1) >> m) >> TB_TILE_LOG);
-        for (int ty = ty0; ty <= ty1; ty++)
-            for (int tx = tx0; tx <= tx1; tx++) {
+        int t[4];
+        leaf_tiles(tp, k, i, j, m, t);
+        for (int ty = t[1]; ty <= t[3]; ty++)
+            for (int tx = t[0]; tx <= t[2]; tx++) {
                 int p = tp->page_off[m] + ty * tp->tiles_w[m] + tx;
                 count += !seen[p];
                 seen[p] = 1;
@@ -246,7 +256,7 @@ tb_status tb_tilepool_frame(tb_cl *cl, tb_tilepool *tp, const cl_int4 *leaves, s
     double t0 = tb_now_ms();
     tp->frame++;
     tp->needed = tp->loaded = tp->evicted = 0;
-    int cw0 = tp->W - 1, ch0 = tp->H - 1, changed = 0;
+    int changed = 0;
     tb_status s = TB_OK;
     /* The tiles each leaf's cells lie in, at the leaf's cast level. */
     for (size_t l = 0; l < n; l++) {
@@ -256,12 +266,10 @@ tb_status tb_tilepool_frame(tb_cl *cl, tb_tilepool *tp, const cl_int4 *leaves, s
                            STAGE, k, i, j, m, tp->nlevels);
             goto out;
         }
-        long u0 = (long)i << k, u1 = ((long)(i + 1) << k) < cw0 ? (long)(i + 1) << k : cw0;
-        long v0 = (long)j << k, v1 = ((long)(j + 1) << k) < ch0 ? (long)(j + 1) << k : ch0;
-        int tx0 = (int)((u0 >> m) >> TB_TILE_LOG), tx1 = (int)(((u1 - 1) >> m) >> TB_TILE_LOG);
-        int ty0 = (int)((v0 >> m) >> TB_TILE_LOG), ty1 = (int)(((v1 - 1) >> m) >> TB_TILE_LOG);
-        for (int ty = ty0; ty <= ty1; ty++)
-            for (int tx = tx0; tx <= tx1; tx++) {
+        int t[4];
+        leaf_tiles(tp, k, i, j, m, t);
+        for (int ty = t[1]; ty <= t[3]; ty++)
+            for (int tx = t[0]; tx <= t[2]; tx++) {
                 int p = tp->page_off[m] + ty * tp->tiles_w[m] + tx;
                 if (tp->page_stamp[p] == tp->frame) continue;
                 tp->page_stamp[p] = tp->frame;
