@@ -206,6 +206,7 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
         hq = vload16(0, b[3]);
     }
     int16 hit = dep < INFINITY;
+    float16 ps = hs, pq = hq; /* the patch's gradient; hs, hq may turn smooth */
     tb_rays16 r = tb_pixel_rays16(frame, px0, py, w, h);
 #if defined(TB_SMOOTH) || defined(TB_TEXTURE)
     /* The hit's grid position, from the pixel's ray and its depth (the ray
@@ -246,13 +247,17 @@ kernel void shade(constant tb_frame *frame, int w, int h, float zmin, float zmax
     wx *= il;
     wy *= il;
     wz *= il;
+    /* Two-sided: light the side we see, which the patch's own normal tells
+     * (ps, pq, the surface the ray crossed). A smooth normal at a grazing
+     * hit on a crest can face away from the eye while the ray came from
+     * above: deciding by it lit the underside there, one dark pixel on
+     * the silhouette. */
+    float16 flip = select((float16)(1.0f), (float16)(-1.0f), wz - ps / sx * wx - pq / sy * wy > 0.0f);
     float16 nx = -hs / sx, ny = -hq / sy;
     float16 inl = rsqrt(nx * nx + ny * ny + 1.0f);
     nx *= inl;
     ny *= inl;
     float16 nz = inl;
-    /* Two-sided: light the side we see. */
-    float16 flip = select((float16)(1.0f), (float16)(-1.0f), nx * wx + ny * wy + nz * wz > 0.0f);
     float4 sun = frame->sun;
     /* The direct light; a shadow term would scale it here. */
     float16 lambert = fmax(flip * (nx * sun.x + ny * sun.y + nz * sun.z), 0.0f);

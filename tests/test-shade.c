@@ -12,8 +12,9 @@
  * The default look (smooth) takes the gradient from Horn's 3x3 differences
  * at the hit cell's four samples (one-sided at the DEM's edge), interpolated
  * bilinearly at the hit, from the host's grid in double; the patch's own
- * (surf) where a void is among them. The flat look (--shading flat) takes
- * surf's gradient. A texture's bilinear colour (texel per sample or per
+ * (surf) where a void is among them, and lit on the side of the patch the
+ * ray sees, which on a grazing crest the smooth normal can get wrong. The
+ * flat look (--shading flat) takes surf's gradient. A texture's bilinear colour (texel per sample or per
  * cell) replaces the ramp's; fog mixes the colour into the sky's by
  * 1 - 2^(-depth / dist). Both height formats (int16, float32) are seen. */
 #include <math.h>
@@ -56,9 +57,12 @@ typedef struct look {
 } look;
 
 /* The shaded colour in [0, 1] (before rounding) with gradient (gs, gq) per
- * grid unit at the hit, base the surface's own colour (NULL: the ramp). */
+ * grid unit at the hit, lit on the side of the patch (ps, pq, its own
+ * gradient) that the ray sees, base the surface's own colour (NULL: the
+ * ramp). */
 static void reference_rgb(const ref_camera *rc, const tb_terrain *t, const double sun[3], int px, int py, float depth,
-                          float zh, double gs, double gq, const double *base, double fog, double c[3])
+                          float zh, double gs, double gq, double ps, double pq, const double *base, double fog,
+                          double c[3])
 {
     double o[3], d[3];
     ref_pixel_ray(rc, t->sx, t->sy, px, py, o, d);
@@ -69,7 +73,7 @@ static void reference_rgb(const ref_camera *rc, const tb_terrain *t, const doubl
         double n[3] = {-gs / t->sx, -gq / t->sy, 1};
         double nl = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
         for (int i = 0; i < 3; i++) n[i] /= nl;
-        if (n[0] * dw[0] + n[1] * dw[1] + n[2] * dw[2] > 0)
+        if (dw[2] - ps / t->sx * dw[0] - pq / t->sy * dw[1] > 0)
             for (int i = 0; i < 3; i++) n[i] = -n[i];
         double e = t->zmax > t->zmin ? clamp01((zh - t->zmin) / (t->zmax - t->zmin)) : 0.5;
         double lambert = fmax(n[0] * sun[0] + n[1] * sun[1] + n[2] * sun[2], 0);
@@ -90,7 +94,7 @@ static void reference_colour(const ref_camera *rc, const tb_terrain *t, const do
                              float depth, float zh, float hs, float hq, int rgb[3])
 {
     double c[3];
-    reference_rgb(rc, t, sun, px, py, depth, zh, hs, hq, NULL, 0, c);
+    reference_rgb(rc, t, sun, px, py, depth, zh, hs, hq, hs, hq, NULL, 0, c);
     for (int k = 0; k < 3; k++) rgb[k] = to_byte(c[k]);
 }
 
@@ -133,7 +137,7 @@ static void texture_at(const tb_texture *tx, double u, double v, double rgb[3])
  * (a, c) at (s, q) in it (for a miss, any). */
 static void look_colour(const look *lk, const float *g, const ref_camera *rc, const tb_terrain *t, const double sun[3],
                         int px, int py, float depth, float zh, float hs, float hq, int a, int c, double s, double q,
-                        int rgb[3])
+                        int rgb[3], int *crest)
 {
     double gs = hs, gq = hq;
     if (lk->smooth && isfinite(depth)) {
@@ -142,9 +146,15 @@ static void look_colour(const look *lk, const float *g, const ref_camera *rc, co
         double bs = bilin(gx[0], gx[1], gx[2], gx[3], s, q), bq = bilin(gy[0], gy[1], gy[2], gy[3], s, q);
         if (!isnan(bs) && !isnan(bq)) gs = bs, gq = bq; /* else a void: the patch's */
     }
+    /* Whether the smooth normal faces the other way along the ray than the
+     * patch's: a grazing hit on a crest, where the side must be the patch's. */
+    double o[3], d[3];
+    ref_pixel_ray(rc, t->sx, t->sy, px, py, o, d);
+    double dz = d[2], ex = d[0] * t->sx, ey = d[1] * t->sy; /* world direction */
+    *crest = isfinite(depth) && (dz - gs / t->sx * ex - gq / t->sy * ey > 0) != (dz - hs / t->sx * ex - hq / t->sy * ey > 0);
     double base[3], col[3];
     if (lk->tex) texture_at(lk->tex, a + s, c + q, base);
-    reference_rgb(rc, t, sun, px, py, depth, zh, gs, gq, lk->tex ? base : NULL, lk->fog, col);
+    reference_rgb(rc, t, sun, px, py, depth, zh, gs, gq, hs, hq, lk->tex ? base : NULL, lk->fog, col);
     for (int k = 0; k < 3; k++) rgb[k] = to_byte(col[k]);
 }
 
@@ -169,7 +179,7 @@ static int surface_matches(const float *g, int W, int H, double u, double v, flo
     return 0;
 }
 
-static void check_view(tb_renderer *r, const tb_dem *dem, const look *lk, const tb_camera *cam, tb_method m,
+static long check_view(tb_renderer *r, const tb_dem *dem, const look *lk, const tb_camera *cam, tb_method m,
                        int no_lod, const char *what)
 {
     tb_error err = {0};
@@ -190,7 +200,7 @@ static void check_view(tb_renderer *r, const tb_dem *dem, const look *lk, const 
     double sun[3] = {fc.sun.s[0], fc.sun.s[1], fc.sun.s[2]};
     ref_camera rc = tl_to_ref_camera(cam);
     float *grid = tl_device_grid(dem, &r->terrain);
-    long hits = 0, off1 = 0, bad = 0, worst = 0, bad_surf = 0, unlike_flat = 0;
+    long hits = 0, off1 = 0, bad = 0, worst = 0, bad_surf = 0, unlike_flat = 0, crests = 0;
     for (int py = 0; py < cam->h; py++)
         for (int px = 0; px < cam->w; px++) {
             size_t i = (size_t)py * cam->w + px;
@@ -198,7 +208,7 @@ static void check_view(tb_renderer *r, const tb_dem *dem, const look *lk, const 
             reference_colour(&rc, &r->terrain, sun, px, py, depth[i], surf[i], surf[n + i], surf[2 * n + i], flat);
             memcpy(want, flat, sizeof want);
             hits += isfinite(depth[i]) != 0;
-            int pixel_bad = rgba[4 * i + 3] != 255, best = 256;
+            int pixel_bad = rgba[4 * i + 3] != 255, best = 256, crest = 0;
             if (lk->smooth || lk->tex || lk->fog > 0) {
                 /* The hit's cell; on a cell's edge (within float32's error
                  * of the hit point) either side's, the best match. */
@@ -211,16 +221,17 @@ static void check_view(tb_renderer *r, const tb_dem *dem, const look *lk, const 
                         if (a < 0 || c < 0 || a >= dem->width - 1 || c >= dem->height - 1) continue;
                         double s = u - a, q = v - c;
                         if (s < -eps || s > 1 + eps || q < -eps || q > 1 + eps) continue;
-                        int cand[3], dmax = 0;
+                        int cand[3], dmax = 0, cc;
                         look_colour(lk, grid, &rc, &r->terrain, sun, px, py, depth[i], surf[i], surf[n + i],
-                                    surf[2 * n + i], a, c, fmin(fmax(s, 0), 1), fmin(fmax(q, 0), 1), cand);
+                                    surf[2 * n + i], a, c, fmin(fmax(s, 0), 1), fmin(fmax(q, 0), 1), cand, &cc);
                         for (int k = 0; k < 3; k++) {
                             int dv = abs((int)rgba[4 * i + k] - cand[k]);
                             if (dv > dmax) dmax = dv;
                         }
-                        if (dmax < best) best = dmax, memcpy(want, cand, sizeof want);
+                        if (dmax < best) best = dmax, crest = cc, memcpy(want, cand, sizeof want);
                     }
                 unlike_flat += memcmp(want, flat, sizeof want) != 0;
+                crests += crest;
             }
             for (int k = 0; k < 3; k++) {
                 int dv = abs((int)rgba[4 * i + k] - want[k]);
@@ -242,11 +253,11 @@ static void check_view(tb_renderer *r, const tb_dem *dem, const look *lk, const 
                        rgba[4 * i + 1], rgba[4 * i + 2], rgba[4 * i + 3], want[0], want[1], want[2]);
         }
     printf("%-30s %-6s %-6s %-10s %-5s %dx%d: %ld hits, %ld channels off by 1, %ld bad pixels (worst %ld), %ld bad "
-           "surface, %ld unlike flat\n",
+           "surface, %ld unlike flat, %ld crests\n",
            what, tb_method_name(m), no_lod ? "exact" : "lod",
            lk->tex ? (lk->tex->cells ? "tex/cell" : "tex/sample") : lk->smooth ? "smooth" : lk->fog > 0 ? "fog" : "flat",
            r->terrain.z16 ? "int16" : "float",
-           cam->w, cam->h, hits, off1, bad, worst, bad_surf, unlike_flat);
+           cam->w, cam->h, hits, off1, bad, worst, bad_surf, unlike_flat, crests);
     CHECK_INT_EQ(bad, 0);
     CHECK_INT_EQ(bad_surf, 0);
     /* Both branches of the formula are exercised. */
@@ -258,6 +269,7 @@ static void check_view(tb_renderer *r, const tb_dem *dem, const look *lk, const 
     free(depth);
     free(surf);
     free(grid);
+    return crests;
 }
 
 /* gdaldem's convention (azimuth clockwise from north = +Y, altitude above
@@ -318,13 +330,17 @@ static void check_look(tb_cl *cl, const tb_dem *dem, double sz, const look *lk, 
     tb_renderer r;
     CHECK(tb_renderer_init_with(&r, cl, dem, 30, 30, sz, &(tb_renderer_opts){.shade = &so}, &err) == TB_OK);
     CHECK_INT_EQ(r.terrain.z16, want_z16);
+    long crests = 0;
     for (int v = 0; v < nviews; v++) {
         tb_camera cam = tl_camera_orbit(dem, 30, 30, sz, VIEWS[v].az, VIEWS[v].el, VIEWS[v].dist, VIEWS[v].w, VIEWS[v].h);
         for (int exact = 0; exact < 2; exact++) {
-            check_view(&r, dem, lk, &cam, TB_METHOD_BOXES, exact, VIEWS[v].what);
-            check_view(&r, dem, lk, &cam, TB_METHOD_MAXMIP, exact, VIEWS[v].what);
+            crests += check_view(&r, dem, lk, &cam, TB_METHOD_BOXES, exact, VIEWS[v].what);
+            crests += check_view(&r, dem, lk, &cam, TB_METHOD_MAXMIP, exact, VIEWS[v].what);
         }
     }
+    /* The smooth looks meet grazing hits on crests, whose side is the
+     * patch's (the shade stage once took the smooth normal's: a dark pixel). */
+    if (lk->smooth) CHECK_GE(crests, 1);
     tb_renderer_release(&r);
 }
 
