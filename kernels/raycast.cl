@@ -468,7 +468,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
                           global const int *levelmap, int map_w, int ltau,
                           global const tb_zs *mip, global const uint4 *levels, int nlev, float march_step,
                           float zmin, float zmax, global float *surf, global float *depth, global uint *steps,
-                          int want_surf, int one_level)
+                          int want_surf, int one_level, float lip_u, float lip_v)
 {
 #ifdef TB_ONE_LEVEL
     /* An exact frame's own program (host/stages/raycast.c): with one_level a
@@ -482,8 +482,25 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
      * leaves out the hits' gradients (host/stages/raycast.c). */
     want_surf = 0;
 #endif
-    int px0 = TB_LANES * (int)get_global_id(0), py = get_global_id(1);
+    int px0 = TB_LANES * (int)get_global_id(0);
+#ifdef TB_COLUMN_ROWS
+    /* The column bound (docs/DESIGN.md): a work-item casts TB_COLUMN_ROWS
+     * rows of its lanes' columns from the bottom up, and each lane starts
+     * where the ray below it in its column proved it cannot hit before.
+     * b_s: that ray's horizontal distance (world units) to its hit, or to
+     * its end where it missed, above the surface all the way (-inf: no
+     * bound); b_ss where it started; b_m, b_gu, b_gv its climb and grid
+     * motion per horizontal world unit. */
+    int py_top = TB_COLUMN_ROWS * (int)get_global_id(1);
+    if (px0 >= w || py_top >= h) return;
+    lfloat b_s = (lfloat)(-INFINITY), b_ss = (lfloat)(0.0f), b_m = b_ss, b_gu = b_ss, b_gv = b_ss;
+    float sxw = 1.0f / frame->cam.sb, syw = 1.0f / frame->cam.sf; /* world units per texel */
+    for (int py = min(py_top + TB_COLUMN_ROWS, h) - 1; py >= py_top; py--) {
+#else
+    {
+    int py = get_global_id(1);
     if (px0 >= w || py >= h) return;
+#endif
     size_t pix0 = (size_t)py * w + px0;
     int nlive = min(w - px0, TB_LANES);
     size_t npix = (size_t)w * h;
@@ -494,7 +511,12 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
         if (want_surf) lstore((lfloat)(INFINITY), 0, surf + pix0);
         lstore((lfloat)(INFINITY), 0, depth + pix0);
         lstore((TB_CAT(uint, TB_LANES))(0), 0, steps + pix0);
+#ifdef TB_COLUMN_ROWS
+        b_s = (lfloat)(-INFINITY); /* rays that never walked prove nothing */
+        continue;
+#else
         return;
+#endif
     }
 #endif
     lint valid = lload(0, tb_lane_ids) < nlive;
@@ -529,6 +551,33 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     lfloat t_start = tb0;
 #endif
     lfloat t_end = tb1;
+    /* The carry of tb_cell_test, NaN where it has none (its have_prev): a
+     * comparison with NaN is false, so the tests need no mask of their own,
+     * one vector fewer across the walk. */
+    lfloat f_prev = (lfloat)(NAN);
+#ifdef TB_COLUMN_ROWS
+    /* This ray against the one below (docs/DESIGN.md, "The column bound"):
+     * at horizontal distance s from the eye both are at the eye's height
+     * plus s times their climb, and their grid points are s times the
+     * difference of their grid motions apart, across which the bilinear
+     * surface changes by at most lip_u and lip_v a texel. Where the climb
+     * exceeds the change, this ray is above the surface wherever the one
+     * below was: not before that one's distance. Rounding: the gap at our
+     * start must exceed a bound on the rays' own rounding (2^-20 of the
+     * coordinates), and we start 1e-5 of the distance earlier. */
+    lfloat hl = sqrt(dx * sxw * (dx * sxw) + dy * syw * (dy * syw));
+    lfloat ihl = 1.0f / hl;
+    lfloat c_m = dz * ihl, c_gu = dx * ihl, c_gv = dy * ihl;
+    lfloat s_own = (r.t0 + t_start) * hl;
+    lfloat gap = (c_m - b_m) - (lip_u * fabs(c_gu - b_gu) + lip_v * fabs(c_gv - b_gv)) - 1e-6f * fabs(c_m);
+    lfloat err = 0x1p-21f * (fabs(oz) + fmax(fabs(zmin), fabs(zmax)) + lip_u * fabs(ox) + lip_v * fabs(oy));
+    lint bound = walking & (b_s > -INFINITY) & (hl > 0.0f) & (s_own >= b_ss) & (gap > 0.0f) & (s_own * gap > err);
+    lfloat t_b = b_s * (1.0f - 1e-5f) * ihl - r.t0;
+    lint proved = bound & (t_b >= t_end); /* above the surface to its end: a miss */
+    t_start = select(t_start, fmax(t_start, t_b), bound & ~proved);
+    f_prev = select(f_prev, (lfloat)(1.0f), proved);
+    walking = walking & ~proved;
+#endif
 
     /* The walk's start: the cell holding o + t_start d, at its region's level. */
     lfloat iu = 1.0f / dx, iv = 1.0f / dy;
@@ -542,10 +591,6 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
 #endif
     lint a = tb_start_cell_l(sx0, dx, m, TB_NA(m)), c = tb_start_cell_l(sy0, dy, m, TB_NB(m));
     lfloat t_in = t_start;
-    /* The carry of tb_cell_test, NaN where it has none (its have_prev): a
-     * comparison with NaN is false, so the tests need no mask of their own,
-     * one vector fewer across the walk. */
-    lfloat f_prev = (lfloat)(NAN);
     lint nsteps = (lint)(0);
     lfloat hit_t = (lfloat)(INFINITY), hit_hs = (lfloat)(0.0f), hit_hq = (lfloat)(0.0f);
     /* As tb_cell_exit's bound: each step enters a new cell or re-levels. */
@@ -581,6 +626,16 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
         }
     }
     lfloat t_hit = hit_t; /* inf where no lane hit */
+#ifdef TB_COLUMN_ROWS
+    /* For the row above: a ray above the surface up to its hit (the carry
+     * before it, positive) or to its end (a miss), from its own start. */
+    lfloat s_end = (r.t0 + fmin(t_hit, t_end)) * hl;
+    b_s = select((lfloat)(-INFINITY), s_end, (f_prev > 0.0f) & (hl > 0.0f) & ~walking);
+    b_ss = s_own;
+    b_m = c_m;
+    b_gu = c_gu;
+    b_gv = c_gv;
+#endif
 #undef TB_NA
 #undef TB_NB
 #undef TB_FLY_LEVEL
@@ -613,6 +668,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
             steps[pix0 + i] = n[i];
         }
     }
+    } /* the rows */
 }
 #endif
 

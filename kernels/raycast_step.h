@@ -165,6 +165,11 @@
         hit = test & (root >= 0.0f);
         lint miss = test & (root < 0.0f);
         f_prev = select(f_prev, fb, miss);
+#ifdef TB_COLUMN_ROWS
+        /* A hit in the walk's first cell: the side it came from, for the
+         * row above (raycast_lanes); unknown where it is at the start. */
+        f_prev = select(f_prev, C, hit & isnan(f_prev) & ~at_entry);
+#endif
         hit_t = select(hit_t, t_in + root, hit);
 #ifndef TB_NO_SURF
         hit_hs = select(hit_hs, (bb + ee * (q0 + root * dq)) / wu, hit);

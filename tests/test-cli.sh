@@ -243,6 +243,21 @@ else fail=$((fail + 1)); echo "FAIL: --lod-exact-below 1: $(cat "$tmp/stdout")";
 expect 0 "" -- render --size 320x180 --stats --lod-exact-below 0
 if grep -q '"coarse_share": -1.000000, "level0_cast": false' "$tmp/stdout"; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: --lod-exact-below 0: $(cat "$tmp/stdout")"; fi
+# The column bound (docs/DESIGN.md) runs for exact frames of a DEM without
+# voids, whose neighbour differences the stats report; --no-column turns it
+# off, for more steps; a LOD frame kept at its levels never has it.
+expect 0 "" -- render --size 320x180 --no-lod --stats
+col_steps=$(sed -n 's/.*"steps_mean": \([0-9.]*\).*/\1/p' "$tmp/stdout")
+if grep -q '"column": true, "lip_u": [1-9]' "$tmp/stdout"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --no-lod: no column bound: $(cat "$tmp/stdout")"; fi
+expect 0 "" -- render --size 320x180 --no-lod --no-column --stats
+nocol_steps=$(sed -n 's/.*"steps_mean": \([0-9.]*\).*/\1/p' "$tmp/stdout")
+if grep -q '"column": false' "$tmp/stdout" && awk -v a="$col_steps" -v b="$nocol_steps" 'BEGIN { exit !(a + 0 < b + 0) }'; then
+    pass=$((pass + 1))
+else fail=$((fail + 1)); echo "FAIL: --no-column: steps $nocol_steps against $col_steps: $(cat "$tmp/stdout")"; fi
+expect 0 "" -- render --size 320x180 --stats --lod-exact-below 0
+if grep -q '"column": false' "$tmp/stdout"; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: a LOD frame under the column bound: $(cat "$tmp/stdout")"; fi
 for m in maxmip march; do
     expect 0 "" -- render $small --method $m --stats
     if grep -q "\"method\": \"$m\"" "$tmp/stdout"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --method $m stats"; fi

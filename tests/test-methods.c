@@ -92,6 +92,39 @@ static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double 
             ok &= check_lanes(r, &cam, a, b, what);         /* and at the other lane width */
         }
         long n = (long)cam.w * cam.h;
+        {
+            /* Exact A ran under the column bound where the DEM has no voids
+             * (raycast.h): without it, the same hits and misses and depth
+             * within float rounding, in as many steps or more. */
+            tb_render_params pc = {.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4, .no_lod = 1,
+                                   .march_step = 1, .sun = {0, 0, 1}};
+            tb_error err = {0};
+            tb_frame_stats st;
+            float *dc = malloc((size_t)n * sizeof *dc), *dn = malloc((size_t)n * sizeof *dn);
+            uint32_t *sc_ = malloc((size_t)n * sizeof *sc_), *sn = malloc((size_t)n * sizeof *sn);
+            CHECK(dc && dn && sc_ && sn);
+            CHECK(!tb_renderer_frame(r, &cam, &pc, &st, &err) && !tb_renderer_read(r, NULL, dc, sc_, &err));
+            CHECK_INT_EQ(st.column, dem->nodata_count == 0);
+            pc.no_column = 1;
+            CHECK(!tb_renderer_frame(r, &cam, &pc, &st, &err) && !tb_renderer_read(r, NULL, dn, sn, &err));
+            CHECK_INT_EQ(st.column, 0);
+            double steps_c = 0, steps_n = 0;
+            for (long i = 0; i < n; i++) steps_c += sc_[i], steps_n += sn[i];
+            char what[160];
+            snprintf(what, sizeof what, "%s view %zu: exact A, column bound %s, vs without (steps %.2f vs %.2f)", name,
+                     v, dem->nodata_count ? "off" : "on", steps_c / n, steps_n / n);
+            double *dnd = malloc((size_t)n * sizeof *dnd);
+            CHECK(dnd != NULL);
+            for (long i = 0; i < n; i++) dnd[i] = dn[i];
+            tl_depth_cmp cc = tl_compare_depth(dc, dnd, n, 1e-5);
+            free(dnd);
+            ok &= tl_depth_ok(what, &cc, 1e-5);
+            CHECK(dem->nodata_count ? steps_c == steps_n : steps_c < steps_n);
+            free(dc);
+            free(dn);
+            free(sc_);
+            free(sn);
+        }
         double *bd = malloc((size_t)n * sizeof *bd), *ex = malloc((size_t)n * sizeof *ex);
         CHECK(bd && ex);
         ref_camera rc = tl_to_ref_camera(&cam);

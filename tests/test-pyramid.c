@@ -138,6 +138,20 @@ static void check_mip_and_median(tb_pyramid *p, const tb_dem *d)
     free(pick);
     CHECK(p->median == want);
     CHECK_INT_EQ(p->integral, integral);
+    /* The largest neighbour differences along rows and columns (the DEM's
+     * rows are north first; the pyramid's grid order does not change a
+     * difference), NaN once any sample is. */
+    double du = 0, dv = 0;
+    int voids = 0;
+    for (int y = 0; y < d->height; y++)
+        for (int x = 0; x < d->width; x++) {
+            double v = d->h[(size_t)y * d->width + x];
+            voids |= isnan(v);
+            if (x > 0) du = fmax(du, fabs(v - d->h[(size_t)y * d->width + x - 1]));
+            if (y > 0) dv = fmax(dv, fabs(v - d->h[(size_t)(y - 1) * d->width + x]));
+        }
+    if (voids) CHECK(isnan(p->lip_u) && isnan(p->lip_v));
+    else CHECK(p->lip_u == (float)du && p->lip_v == (float)dv);
 }
 
 /* Every level of p against the subsampled DEM d: sides, windows, tiles (their
@@ -382,13 +396,15 @@ static void test_mosaic_source(void)
      * (levels - 2) T source rows, and one tile record: (T+1) W levels floats
      * and a record at most, far below the whole raster; then a row per max
      * mipmap level (at most 2 W / 4 floats in all, from level 2) and a
-     * little-endian copy of the first, and the median's samples, which are
+     * little-endian copy of the first, the row below (for the neighbour
+     * differences), and the median's samples, which are
      * every sample of a raster under 2^20 samples, 2^20 + 1 floats (4 MiB)
      * at most of any larger one. */
     CHECK_INT_EQ(bs.levels, 6); /* 193 x 129 .. 7 x 5 */
     size_t n = (size_t)m.width * m.height, med = sizeof(float) * (n / (n > (1u << 20) ? n / (1u << 20) : 1) + 1);
     size_t mip = sizeof(float) * (size_t)(m.width - 1) / 4 * 2 + 8 * (size_t)((m.width - 1 + 3) / 4) + 64;
-    size_t bound = (size_t)(t + 1) * m.width * sizeof(float) * bs.levels + 16 + sizeof(float) * (t + 1) * (t + 1) + 64;
+    size_t bound = (size_t)(t + 1) * m.width * sizeof(float) * bs.levels + 16 + sizeof(float) * (t + 1) * (t + 1) + 64 +
+                   sizeof(float) * m.width;
     printf("mosaic %d x %d, T %d: builder buffers %zu bytes (bound %zu + mipmap rows %zu + median %zu, raster %zu)\n",
            m.width, m.height, t, bs.buffer_bytes, bound, mip, med, n * sizeof(float));
     CHECK(bs.buffer_bytes > med);
@@ -513,15 +529,19 @@ static void test_corruption(void)
         f[i] ^= 0x40;
     }
     /* A wrong version, with a checksum that matches. */
-    set_le32(f + 8, 3);
+    set_le32(f + 8, 4);
     fix_checksum(f);
     tb_test_write_bytes(bad, f, n);
-    expect_bad(bad, "format version 3");
+    expect_bad(bad, "format version 4");
+    set_le32(f + 8, 2); /* the format before the neighbour differences */
+    fix_checksum(f);
+    tb_test_write_bytes(bad, f, n);
+    expect_bad(bad, "format version 2");
     set_le32(f + 8, 1); /* the first format, before grid order and the mipmap */
     fix_checksum(f);
     tb_test_write_bytes(bad, f, n);
     expect_bad(bad, "format version 1");
-    set_le32(f + 8, 2);
+    set_le32(f + 8, 3);
     /* The max mipmap's place or levels moved, with a checksum that matches. */
     uint64_t mip_at = le64(f + 224);
     set_le64(f + 224, mip_at + 64);

@@ -63,6 +63,10 @@ void tb_cli_render_help(FILE *out)
           "  --no-flyover         method boxes steps through every cell of a box even where\n"
           "                       the ray passes above the whole box (the same image, bit\n"
           "                       for bit, slower: for comparisons; docs/DESIGN.md)\n"
+          "  --no-column          method boxes casts each ray of an exact frame from its box,\n"
+          "                       not from where the ray below it in its column proved it\n"
+          "                       cannot hit before (the same image up to float rounding,\n"
+          "                       slower: for comparisons; docs/DESIGN.md)\n"
           "  --no-subboxes        method boxes rasterizes every leaf's own box, never its four\n"
           "                       children's where grazing rays would start nearer the\n"
           "                       surface (the same surface, slower: for comparisons)\n"
@@ -218,7 +222,7 @@ static tb_status parse_range(const char *text, int *first, int *last, tb_error *
 }
 
 enum {
-    O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_LODEX, O_NOFLY, O_NOSUB, O_LANES, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
+    O_DEPTH = 256, O_STEPS, O_STATS, O_FRAMES, O_METHOD, O_TAU, O_LOD, O_NOLOD, O_LODEX, O_NOFLY, O_NOCOL, O_NOSUB, O_LANES, O_EYE, O_AT, O_UP, O_FOV, O_SIZE,
     O_SX, O_SY, O_SZ, O_DEVICE, O_STEP, O_PATH, O_NO_OUTPUT, O_BAND, O_LOADER, O_RANGE, O_SUN_AZ, O_SUN_ALT,
     O_EYE_LL, O_AT_LL, O_GPX_HEIGHT, O_GPX_AHEAD, O_RESUME, O_PIPE, O_FPS,
     O_HEIGHTS, O_POOL, O_FILL, O_FILL_SMOOTH, O_RAMP, O_WATER, O_SHADOWS, O_SHADOW, O_SHADING, O_TEXTURE, O_FOG,
@@ -234,7 +238,8 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
         {"method", required_argument, 0, O_METHOD}, {"tau", required_argument, 0, O_TAU},
         {"lod-factor", required_argument, 0, O_LOD}, {"no-lod", no_argument, 0, O_NOLOD},
         {"lod-exact-below", required_argument, 0, O_LODEX},
-        {"no-flyover", no_argument, 0, O_NOFLY}, {"no-subboxes", no_argument, 0, O_NOSUB},
+        {"no-flyover", no_argument, 0, O_NOFLY}, {"no-column", no_argument, 0, O_NOCOL},
+        {"no-subboxes", no_argument, 0, O_NOSUB},
         {"lanes", required_argument, 0, O_LANES},
         {"eye", required_argument, 0, O_EYE}, {"at", required_argument, 0, O_AT},
         {"up", required_argument, 0, O_UP},   {"fov", required_argument, 0, O_FOV},
@@ -399,6 +404,7 @@ tb_status tb_cli_parse_render(int argc, char **argv, tb_render_opts *o, tb_error
                 s = tb_fail(err, TB_EUSAGE, "--lod-exact-below: %s is not a share in [0, 1]", optarg);
             break;
         case O_NOFLY: o->params.no_flyover = 1; break;
+        case O_NOCOL: o->params.no_column = 1; break;
         case O_NOSUB: o->params.no_subboxes = 1; break;
         case O_LANES:
             s = tb_arg_int("--lanes", optarg, 8, 16, &o->params.lanes, err);

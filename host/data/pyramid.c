@@ -25,7 +25,7 @@ enum {
     H_NTILES = 32, H_DIR = 40, H_DATA = 48, H_FILE_SIZE = 56, H_RECORD = 64, H_SX = 72, H_SY = 80, H_SZ = 88,
     H_FLAGS = 96, H_CHECKSUM = 100, H_NODATA = 104, H_X0 = 112, H_Y0 = 120, H_DX = 128, H_DY = 136,
     H_NODATA_COUNT = 144, H_MIN = 152, H_MAX = 156, H_FORMAT = 160, H_SAMPLE_TYPE = 192, H_MEDIAN = 208,
-    H_MIP_FIRST = 216, H_MIP_LEVELS = 220, H_MIP_DATA = 224, H_BYTES = 256
+    H_MIP_FIRST = 216, H_MIP_LEVELS = 220, H_MIP_DATA = 224, H_LIP_U = 232, H_LIP_V = 236, H_BYTES = 256
 };
 enum { F_NODATA = 1, F_ORIGIN = 2, F_GEOGRAPHIC = 4, F_SCALE_FROM_FILE = 8, F_INTEGRAL = 16, F_ALL = 31 };
 /* A max-mipmap level record: checksum, zero, then cw x ch f32; padded to RECORD_ALIGN. */
@@ -333,6 +333,10 @@ typedef struct builder {
     size_t buffer_bytes;
     float min, max;      /* level 0 */
     uint64_t nodata_count;
+    /* Level 0's largest difference of neighbours in a row and in a column,
+     * over pairs without NaN; prev: the grid row below the current one */
+    double lip_u, lip_v;
+    float *prev;
     int integral;        /* every non-NaN sample so far is an integer */
     /* The median's samples (tb_dem_median_stride's), and the first finite
      * sample in row-major order (north first) for when none of them is. */
@@ -552,6 +556,8 @@ static tb_status write_header(builder *b, tb_error *err)
     put_u32(h + H_MIP_FIRST, (uint32_t)b->mip.mip_first);
     put_u32(h + H_MIP_LEVELS, (uint32_t)b->mip.mip_levels);
     put_u64(h + H_MIP_DATA, b->mip_data);
+    put_f32(h + H_LIP_U, b->nodata_count ? NAN : (float)b->lip_u);
+    put_f32(h + H_LIP_V, b->nodata_count ? NAN : (float)b->lip_v);
     put_f64(h + H_NODATA, d->has_nodata ? d->nodata : 0);
     put_f64(h + H_X0, d->x0);
     put_f64(h + H_Y0, d->y0);
@@ -628,6 +634,9 @@ static tb_status build(builder *b, FILE *progress, tb_error *err)
      * floats; else T. */
     int chunk = b->nlevels > 3 ? (b->nlevels - 2) * t : t;
     if (chunk > hgt) chunk = hgt;
+    b->prev = malloc(sizeof *b->prev * (size_t)w);
+    if (!b->prev) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate a row of %d samples", b->out, w);
+    b->buffer_bytes += sizeof *b->prev * (size_t)w;
     float *rows = malloc(sizeof *rows * (size_t)chunk * (size_t)w);
     if (!rows && chunk > t) rows = malloc(sizeof *rows * (size_t)(chunk = t < hgt ? t : hgt) * (size_t)w);
     if (!rows) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate %d rows of %d samples", b->out, chunk, w);
@@ -650,7 +659,11 @@ static tb_status build(builder *b, FILE *progress, tb_error *err)
                     if (v > b->max) b->max = v;
                     b->integral &= v == floorf(v);
                 }
+                /* NaN differences compare false: voids drop out */
+                if (x > 0 && fabs((double)v - row[x - 1]) > b->lip_u) b->lip_u = fabs((double)v - row[x - 1]);
+                if (r > 0 && fabs((double)v - b->prev[x]) > b->lip_v) b->lip_v = fabs((double)v - b->prev[x]);
             }
+            memcpy(b->prev, row, sizeof *row * (size_t)w);
             median_row(b, hgt - 1 - r, row);
             st = mip_row_arrived(b, r, row, err);
             if (st == TB_OK) st = row_arrived(b, 0, r, err);
@@ -723,6 +736,7 @@ tb_status tb_pyramid_build(const tb_pyramid_source *src, const char *out_path, i
     for (int k = 0; k < TB_PYRAMID_MAX_LEVELS; k++) free(b.macc[k]);
     free(b.mrow);
     free(b.mle);
+    free(b.prev);
     free(b.med);
     free(b.rec);
     if (st == TB_OK && stats) {
@@ -810,6 +824,8 @@ static tb_status parse(tb_pyramid *p, tb_error *err)
     d->nodata_count = (size_t)get_u64(h + H_NODATA_COUNT);
     d->min = get_f32(h + H_MIN);
     d->max = get_f32(h + H_MAX);
+    p->lip_u = get_f32(h + H_LIP_U);
+    p->lip_v = get_f32(h + H_LIP_V);
     p->median = get_f64(h + H_MEDIAN);
     p->integral = (flags & F_INTEGRAL) != 0;
     if (!isfinite(p->median)) return bad(err, path, "non-finite median");

@@ -24,7 +24,7 @@
 #include "dem.h"
 #include "dem_mosaic.h"
 
-#define TB_PYRAMID_VERSION 2
+#define TB_PYRAMID_VERSION 3
 /* The finest max mipmap level a pyramid stores: a split at tau >= 4 reads no finer one. */
 #define TB_PYRAMID_MIP_FIRST 2
 #define TB_PYRAMID_TILE_DEFAULT 256
@@ -118,6 +118,8 @@ typedef struct tb_pyramid {
     unsigned char *checked;   /* per tile: 1 once its checksum matched */
     double median;       /* of the raw samples tb_dem_median_stride picks (terrain.h's zref) */
     int integral;        /* every non-NaN sample is an integer */
+    float lip_u, lip_v;  /* level 0's largest difference of neighbours in a row, in a column
+                            (raw; NaN where it has voids) */
     /* The max mipmap, as tb_mipmap's levels (kernels/mipmap.cl): level k's
      * node (i, j) is the max of level-0 samples columns i 2^k .. min((i+1)
      * 2^k, W-1), rows likewise (grid order), -inf when all are NaN. Levels

@@ -2,6 +2,7 @@
 
 #include "tilepool.h"
 
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
@@ -38,13 +39,13 @@ static int tb_walk_lanes(tb_walk walk)
  * it: a render with one method compiles one. */
 static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, int paged,
                              size_t pool_samples, int no_flyover, int one_level, int lanes, int index64, int no_surf,
-                             cl_kernel *k, tb_error *err)
+                             int column, cl_kernel *k, tb_error *err)
 {
     /* 32-bit sample indices where the grid, or the pool, has fewer than 2^32 samples */
     uint64_t samples = paged ? (uint64_t)pool_samples : (uint64_t)t->W * (uint64_t)t->H;
     int index32 = !index64 && samples < ((uint64_t)1 << 32);
     no_surf = no_surf && tb_walk_lanes(walk); /* only the lane walks compile it out */
-    int variant = t->z16 + 2 * paged + 4 * t->novoid + 8 * (lanes == 16) + 16 * index32 + 32 * no_surf;
+    int variant = t->z16 + 2 * paged + 4 * t->novoid + 8 * (lanes == 16) + 16 * index32 + 32 * no_surf + 64 * column;
     no_flyover = no_flyover && walk == TB_WALK_BOXES; /* only A flies over boxes */
     one_level = one_level && walk == TB_WALK_BOXES;   /* and only A's walk compiles it in */
     int slot = walk + (no_flyover ? TB_WALK_COUNT : 0) + (one_level ? 2 * TB_WALK_COUNT : 0);
@@ -56,17 +57,27 @@ static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_t
     }
     if (!rc->k[slot]) {
         rc->variant[slot] = variant;
-        char opts[256], lane_opt[24] = "";
+        char opts[320], lane_opt[24] = "";
         if (lanes > 1) snprintf(lane_opt, sizeof lane_opt, " -DTB_LANES=%d", lanes); /* the lane walks' width */
-        snprintf(opts, sizeof opts, "-DTB_METHOD=%d%s %s%s%s%s%s%s", (int)walk, lane_opt, tb_terrain_options(t),
+        snprintf(opts, sizeof opts, "-DTB_METHOD=%d%s %s%s%s%s%s%s%s", (int)walk, lane_opt, tb_terrain_options(t),
                  paged ? " -DTB_PAGED -DTB_TILE_LOG=" TB_STR(TB_TILE_LOG) : "", no_flyover ? " -DTB_NO_FLYOVER" : "",
-                 one_level ? " -DTB_ONE_LEVEL" : "", index32 ? " -DTB_INDEX32" : "", no_surf ? " -DTB_NO_SURF" : "");
+                 one_level ? " -DTB_ONE_LEVEL" : "", index32 ? " -DTB_INDEX32" : "", no_surf ? " -DTB_NO_SURF" : "",
+                 column ? " -DTB_COLUMN_ROWS=" TB_STR(TB_RAYCAST_COLUMN_ROWS) : "");
         tb_status s = tb_cl_build(cl, "raycast", opts, &rc->prog[slot], err);
         if (!s) s = tb_cl_kernel(rc->prog[slot], tb_walk_lanes(walk) ? "raycast_lanes" : "raycast", STAGE, &rc->k[slot], err);
         if (s) return s;
     }
     *k = rc->k[slot];
     return TB_OK;
+}
+
+int tb_raycast_column(tb_walk walk, const tb_terrain *t, const tb_raycast_inputs *in)
+{
+    /* A's one-level walk over a solid terrain whose bounds are known, in
+     * core or through a pool (the same walk and the same starts: the same
+     * image, test-tiles) */
+    return walk == TB_WALK_BOXES && in && in->one_level && !in->no_column && t->novoid && isfinite(t->lip_u) &&
+           isfinite(t->lip_v);
 }
 
 tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terrain *t, cl_mem frame, int w, int h,
@@ -78,8 +89,9 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
         return tb_fail(err, TB_EUSAGE, "%s: only the lane walks (A, B) read heights from a tile pool", STAGE);
     /* C and march: a ray per work-item, one program whatever the lanes */
     int lanes = tb_walk_lanes(walk) ? tb_raycast_lanes(rc, in ? in->lanes : 0) : 1;
+    int column = tb_raycast_column(walk, t, in);
     tb_status s0 = walk_kernel(cl, rc, walk, t, paged, paged ? in->pool_samples : 0, in && in->no_flyover, in && in->one_level, lanes,
-                               in && in->index64, in && in->no_surf, &k, err);
+                               in && in->index64, in && in->no_surf, column, &k, err);
     if (s0) return s0;
     size_t npix = (size_t)w * h;
     tb_raycast_inputs a = in ? *in : (tb_raycast_inputs){0};
@@ -101,7 +113,8 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     int W = t->W, H = t->H;
     if (t->zmin != t->zmin) W = H = 0;
     cl_mem heights = paged ? a.pool : t->z;
-    s = tb_cl_args(k, STAGE, err, 25, sizeof(cl_mem), &heights, sizeof(float), &t->zq, sizeof(cl_mem), &a.page,
+    float lip_u = column ? t->lip_u : 0, lip_v = column ? t->lip_v : 0;
+    s = tb_cl_args(k, STAGE, err, tb_walk_lanes(walk) ? 27 : 25, sizeof(cl_mem), &heights, sizeof(float), &t->zq, sizeof(cl_mem), &a.page,
                    sizeof(cl_mem), &a.plev, sizeof(int), &W, sizeof(int), &H,
                    sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem), &a.entry_box,
                    sizeof(cl_mem), &a.entry_t, sizeof(cl_mem), &a.levelmap, sizeof(int), &a.map_w,
@@ -109,8 +122,9 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
                    sizeof(float), &a.march_step, sizeof(float), &zmin, sizeof(float), &zmax,
                    sizeof(cl_mem), &surf,
                    sizeof(cl_mem), &rc->depth, sizeof(cl_mem), &rc->steps, sizeof(int), &want_surf,
-                   sizeof(int), &a.one_level);
-    size_t g[2] = {(size_t)(w + lanes - 1) / lanes, (size_t)h};
+                   sizeof(int), &a.one_level, sizeof(float), &lip_u, sizeof(float), &lip_v);
+    size_t rows = column ? TB_RAYCAST_COLUMN_ROWS : 1;
+    size_t g[2] = {(size_t)(w + lanes - 1) / lanes, ((size_t)h + rows - 1) / rows};
     size_t want[2] = {1, 16};
     if (!s) s = tb_cl_run(cl, k, 2, g, lanes > 1 ? want : NULL, ms, STAGE, err);
     return s;

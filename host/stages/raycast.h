@@ -57,6 +57,12 @@ typedef struct tb_raycast_inputs {
     size_t pool_samples; /* the pool's (tb_tilepool_samples), for the width of its sample indices */
     int no_surf; /* nothing reads surf this frame (no shade, shadow or AO stage): not written */
     int no_flyover; /* A walks every cell, never flying over a box (the same image; for comparisons) */
+    /* A's one-level frames (below) on a terrain whose lip_u and lip_v are
+     * known, in core: a work-item casts TB_RAYCAST_COLUMN_ROWS rows of its
+     * columns bottom up, each ray starting where the one below it proved it
+     * cannot hit before (docs/DESIGN.md, "The column bound"). no_column: not
+     * (the same image up to rounding; for comparisons). */
+    int no_column;
     /* A: every leaf is cast at level 0 (an exact frame, --no-lod, or a LOD
      * frame cast exactly, renderer.h's lod_exact_below), so a lane crossing
      * into another block keeps its level and the walk never reads the level
@@ -71,6 +77,13 @@ typedef struct tb_raycast_inputs {
      * the tests, so that the wide indices of the largest grids run too */
     int index64;
 } tb_raycast_inputs;
+
+/* Rows of a work-item's columns under the column bound: the bottom one of
+ * each starts unbounded. */
+#define TB_RAYCAST_COLUMN_ROWS 16
+
+/* Whether tb_raycast_run casts this frame under the column bound. */
+int tb_raycast_column(tb_walk walk, const tb_terrain *t, const tb_raycast_inputs *in);
 
 /* Casts every pixel with the given walk; frame: the view (tb_renderer_view).
  * Depths are from the eye, inf on a miss. Adds device time to *ms. */

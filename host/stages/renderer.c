@@ -115,7 +115,8 @@ tb_status tb_renderer_init_pyramid(tb_renderer *r, tb_cl *cl, tb_pyramid *p, dou
     const tb_dem *m = &p->meta;
     int any = !isnan(m->min);
     tb_terrain_stats st = {.W = p->width, .H = p->height, .integral = p->integral, .hmin = any ? m->min : INFINITY,
-                           .hmax = any ? m->max : -INFINITY, .median = p->median, .novoid = m->nodata_count == 0};
+                           .hmax = any ? m->max : -INFINITY, .median = p->median, .novoid = m->nodata_count == 0,
+                           .lip_u = p->lip_u, .lip_v = p->lip_v};
     tb_terrain_describe(&st, sx, sy, sz, o->heights, &r->terrain);
     /* Level by level, each one's pages of the file dropped once on the
      * device, so that no more than a level is resident at a time. */
@@ -217,7 +218,7 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
     tb_raycast_inputs in = {.mip = r->mip.buf, .levels = r->mip.levels, .nlevels = r->mip.nlevels,
                             .march_step = (float)p->march_step,
                             .no_surf = p->no_colour && !r->shadow.k && !r->ao.k, .no_flyover = p->no_flyover,
-                            .one_level = p->no_lod, .lanes = p->lanes, .index64 = p->index64};
+                            .no_column = p->no_column, .one_level = p->no_lod, .lanes = p->lanes, .index64 = p->index64};
     if (uses_split) {
         s = tb_split_run(r->cl, &r->split, &r->scan, &r->terrain, &r->mip, &sp, &st->split_ms, err);
         in.levelmap = r->split.levelmap;
@@ -244,6 +245,7 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
     }
     if (!s && r->paged) s = tiles_for_frame(r, &in, st->level0_cast, st, err);
     /* The walks are numbered like the methods (raycast.h). */
+    st->column = tb_raycast_column((tb_walk)p->method, &r->terrain, &in);
     if (!s) s = tb_raycast_run(r->cl, &r->raycast, (tb_walk)p->method, &r->terrain, r->frame, cam->w, cam->h, &in,
                                &st->raycast_ms, err);
     /* Built only for shadows (tb_renderer_init_with): the shade stage reads its mask. */

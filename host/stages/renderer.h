@@ -60,6 +60,9 @@ typedef struct tb_render_params {
                              (depth, steps, shadow and AO maps are unchanged) */
     int no_flyover;       /* method boxes walks every cell of a box it passes above (the
                              same image, slower: for comparisons) */
+    int no_column;        /* method boxes casts every ray of a one-level frame from its box,
+                             never from the bound the ray below it gives (the same image
+                             up to rounding, slower: for comparisons; raycast.h) */
     int no_subboxes;      /* method boxes rasterizes every leaf's own box, never its
                              children's (the same surface, slower on grazing views: for
                              comparisons; split.h) */
@@ -86,6 +89,7 @@ typedef struct tb_frame_stats {
      * measured), and whether the frame was therefore cast at level 0. */
     double coarse_share;
     int level0_cast;
+    int column; /* method boxes: the ray cast ran under the column bound (raycast.h) */
 } tb_frame_stats;
 
 typedef struct tb_renderer {

@@ -48,6 +48,7 @@ static void sample_stats(const tb_dem *dem, tb_terrain_stats *st)
     st->novoid = novoid;
     st->hmin = lo;
     st->hmax = hi;
+    st->lip_u = st->lip_v = NAN; /* tb_terrain_encode measures the stored samples' */
 }
 
 void tb_terrain_describe(const tb_terrain_stats *st, double sx, double sy, double sz, tb_heights heights,
@@ -85,6 +86,16 @@ void tb_terrain_describe(const tb_terrain_stats *st, double sx, double sy, doubl
     t->sx = sx;
     t->sy = sy;
     t->sz = sz;
+    /* From raw neighbour differences where they are known (a pyramid's
+     * header): scaled as the heights are, and for float storage two ulps of
+     * the largest height more for the rounding of each sample. */
+    t->lip_u = t->lip_v = INFINITY;
+    if (st->novoid && isfinite(st->lip_u) && isfinite(st->lip_v) && !isnan(t->zmin)) {
+        double ulps = t->z16 ? 0 : 0x1p-22 * fmax(fabs(t->zmin), fabs(t->zmax));
+        double scale = t->z16 ? fabs((double)t->zq) : fabs(sz);
+        t->lip_u = (float)((st->lip_u * scale + ulps) * (1 + 0x1p-20));
+        t->lip_v = (float)((st->lip_v * scale + ulps) * (1 + 0x1p-20));
+    }
 }
 
 void tb_terrain_encode_row(const tb_terrain *t, const float *raw, size_t n, void *dst)
@@ -96,6 +107,32 @@ void tb_terrain_encode_row(const tb_terrain *t, const float *raw, size_t n, void
         cl_float *z = dst;
         for (size_t c = 0; c < n; c++) z[c] = isnan(raw[c]) ? NAN : (float)(raw[c] * t->sz - t->zref);
     }
+}
+
+/* t's lip_u and lip_v from its stored samples (no voids among them): the
+ * largest difference of neighbours, decoded as the kernels decode them (a
+ * 16-bit code times zq), and one part in 2^20 more for the kernels' float
+ * rounding of the patch. */
+static void lipschitz(tb_terrain *t, const void *samples)
+{
+    double du = 0, dv = 0;
+    size_t W = (size_t)t->W, H = (size_t)t->H;
+    for (size_t j = 0; j < H; j++)
+        for (size_t i = 0; i < W; i++) {
+            size_t k = j * W + i;
+            double z = t->z16 ? ((const cl_short *)samples)[k] : ((const cl_float *)samples)[k];
+            if (i + 1 < W) {
+                double zr = t->z16 ? ((const cl_short *)samples)[k + 1] : ((const cl_float *)samples)[k + 1];
+                if (fabs(zr - z) > du) du = fabs(zr - z);
+            }
+            if (j + 1 < H) {
+                double zn = t->z16 ? ((const cl_short *)samples)[k + W] : ((const cl_float *)samples)[k + W];
+                if (fabs(zn - z) > dv) dv = fabs(zn - z);
+            }
+        }
+    double scale = t->z16 ? fabs((double)t->zq) : 1.0;
+    t->lip_u = (float)(du * scale * (1 + 0x1p-20));
+    t->lip_v = (float)(dv * scale * (1 + 0x1p-20));
 }
 
 /* The samples as tb_terrain_upload stores them (malloc'd, in *samples, of
@@ -118,6 +155,7 @@ static tb_status tb_terrain_encode(const tb_dem *dem, double sx, double sy, doub
                               buf + (size_t)(dem->height - 1 - r) * dem->width * each);
     *samples = buf;
     *nbytes = n * each;
+    if (t->novoid) lipschitz(t, buf);
     return TB_OK;
 }
 

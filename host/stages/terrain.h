@@ -28,6 +28,12 @@ typedef struct tb_terrain {
     double zref;         /* world height of the device's z = 0 (0 if every sample is nodata) */
     double zbase;        /* z16: the raw height stored as q = 0 (zref = zbase sz); 0 otherwise */
     float zmin, zmax;    /* over non-nodata samples, device frame: world - zref (NaN if none) */
+    /* The largest change of the device's heights between neighbouring
+     * samples of a row (lip_u) and of a column (lip_v), as the kernels
+     * decode them: the bilinear surface changes by at most that per texel
+     * along each axis. INFINITY where not known (voids, or a pyramid of an
+     * older format): the ray cast's column bound (raycast.h) is then off. */
+    float lip_u, lip_v;
 } tb_terrain;
 
 /* Uploads dem with the given scales, the heights stored as `heights` asks.
@@ -46,6 +52,8 @@ typedef struct tb_terrain_stats {
     int novoid;          /* no raw sample is nodata (0: unknown, or some are) */
     double hmin, hmax;   /* their raw range; hmin > hmax when all are nodata */
     double median;       /* raw, of the samples tb_dem_median_stride picks (0 if none) */
+    double lip_u, lip_v; /* raw: the largest difference of neighbours in a row, in a column
+                            (NaN: unknown; tb_terrain_upload measures its own) */
 } tb_terrain_stats;
 
 /* Every field of t but the buffer z, from the stats of a DEM: what

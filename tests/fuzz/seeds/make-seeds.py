@@ -69,7 +69,7 @@ def fnv1a(data, words=False):
 
 
 def pyramid(name, w, h, t, samples, sx=30.0, sy=30.0, sz=1.0):
-    """docs/PYRAMID.md, version 2: samples row by row, north first as a DEM
+    """docs/PYRAMID.md, version 3: samples row by row, north first as a DEM
     holds them (None = nodata), no sources; the file is in grid order."""
     nan, inf = float("nan"), float("inf")
 
@@ -131,7 +131,7 @@ def pyramid(name, w, h, t, samples, sx=30.0, sy=30.0, sz=1.0):
     integral = all(v == int(v) for v in present)
     head = bytearray(256)
     head[0:8] = b"TBPYR\r\n\x1a"
-    struct.pack_into("<7I", head, 8, 2, t, w, h, len(levels), 0, 0)
+    struct.pack_into("<7I", head, 8, 3, t, w, h, len(levels), 0, 0)
     struct.pack_into("<5Q", head, 32, ntiles, dir_at, data_at, size, record)
     struct.pack_into("<3d", head, 72, sx, sy, sz)
     struct.pack_into("<I", head, 96, 16 if integral else 0)
@@ -141,6 +141,13 @@ def pyramid(name, w, h, t, samples, sx=30.0, sy=30.0, sz=1.0):
     head[160:160 + 9] = b"synthetic"
     head[192:192 + 7] = b"float32"
     struct.pack_into("<d2IQ", head, 208, median, first, first + len(mips) if mips else 0, mip_at)
+    # The largest neighbour differences along rows and columns, NaN with voids.
+    if len(present) < len(vals):
+        lip_u = lip_v = nan
+    else:
+        lip_u = max([abs(grid(x + 1, y) - grid(x, y)) for y in range(h) for x in range(w - 1)] or [0.0])
+        lip_v = max([abs(grid(x, y + 1) - grid(x, y)) for y in range(h - 1) for x in range(w)] or [0.0])
+    struct.pack_into("<2f", head, 232, lip_u, lip_v)
     body = bytearray()
     offsets = []
     for m, lw, lh in levels:
