@@ -59,7 +59,7 @@ void tb_cli_render_help(FILE *out)
           "  --lod-exact-below S  cast a frame at full resolution with its LOD boxes (the\n"
           "                       exact image) when less than the share S of the pixels\n"
           "                       that reach the terrain start in a coarser box: there the\n"
-          "                       LOD saves less than it costs (default 0.05; 0: never)\n"
+          "                       LOD saves less than it costs (default 0.13; 0: never)\n"
           "  --no-flyover         method boxes steps through every cell of a box even where\n"
           "                       the ray passes above the whole box (the same image, bit\n"
           "                       for bit, slower: for comparisons; docs/DESIGN.md)\n"

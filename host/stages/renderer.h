@@ -34,9 +34,10 @@ tb_method tb_method_from_name(const char *name);
 /* The command line's --lod-exact-below: a LOD frame in which fewer than
  * this share of the pixels that enter a box enter one cast at a coarse
  * level is cast at level 0, exactly (tb_render_params.lod_exact_below).
- * On sierra_4096 (bench/lodcut.py) the level-0 cast was faster at every
- * share up to 0.08 and slower at every share from 0.096 (bench/RESULTS.md). */
-#define TB_LOD_EXACT_BELOW 0.05
+ * On sierra_4096 (bench/lodcut.py), with the column bound that level-0
+ * casts get, the level-0 cast was faster at every share up to 0.125 and
+ * slower at the next, 0.138 (bench/RESULTS.md). */
+#define TB_LOD_EXACT_BELOW 0.13
 
 typedef struct tb_render_params {
     tb_method method;
