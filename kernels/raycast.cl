@@ -562,15 +562,18 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
      * difference of their grid motions apart, across which the bilinear
      * surface changes by at most lip_u and lip_v a texel. Where the climb
      * exceeds the change, this ray is above the surface wherever the one
-     * below was: not before that one's distance. Rounding: the gap at our
-     * start must exceed a bound on the rays' own rounding (2^-20 of the
-     * coordinates), and we start 1e-5 of the distance earlier. */
+     * below was: not before that one's distance. Rounding: the two rays'
+     * lines miss a common eye by their starts' rounding and their
+     * directions' over the distance t0 back to the eye; the gap at our
+     * start must exceed that (2^-21 of those coordinates, through the
+     * surface's slopes), and we start 1e-5 of the distance earlier. */
     lfloat hl = sqrt(dx * sxw * (dx * sxw) + dy * syw * (dy * syw));
     lfloat ihl = 1.0f / hl;
     lfloat c_m = dz * ihl, c_gu = dx * ihl, c_gv = dy * ihl;
     lfloat s_own = (r.t0 + t_start) * hl;
     lfloat gap = (c_m - b_m) - (lip_u * fabs(c_gu - b_gu) + lip_v * fabs(c_gv - b_gv)) - 1e-6f * fabs(c_m);
-    lfloat err = 0x1p-21f * (fabs(oz) + fmax(fabs(zmin), fabs(zmax)) + lip_u * fabs(ox) + lip_v * fabs(oy));
+    lfloat err = 0x1p-21f * (fabs(oz) + fmax(fabs(zmin), fabs(zmax)) + lip_u * fabs(ox) + lip_v * fabs(oy) +
+                             r.t0 * (fabs(dz) + lip_u * fabs(dx) + lip_v * fabs(dy)));
     lint bound = walking & (b_s > -INFINITY) & (hl > 0.0f) & (s_own >= b_ss) & (gap > 0.0f) & (s_own * gap > err);
     lfloat t_b = b_s * (1.0f - 1e-5f) * ihl - r.t0;
     lint proved = bound & (t_b >= t_end); /* above the surface to its end: a miss */
