@@ -335,7 +335,7 @@ typedef struct builder {
     uint64_t nodata_count;
     /* Level 0's largest difference of neighbours in a row and in a column,
      * over pairs without NaN; prev: the grid row below the current one */
-    float lip_u, lip_v;
+    double lip_u, lip_v;
     float *prev;
     int integral;        /* every non-NaN sample so far is an integer */
     /* The median's samples (tb_dem_median_stride's), and the first finite
@@ -556,8 +556,8 @@ static tb_status write_header(builder *b, tb_error *err)
     put_u32(h + H_MIP_FIRST, (uint32_t)b->mip.mip_first);
     put_u32(h + H_MIP_LEVELS, (uint32_t)b->mip.mip_levels);
     put_u64(h + H_MIP_DATA, b->mip_data);
-    put_f32(h + H_LIP_U, b->nodata_count ? NAN : b->lip_u);
-    put_f32(h + H_LIP_V, b->nodata_count ? NAN : b->lip_v);
+    put_f32(h + H_LIP_U, b->nodata_count ? NAN : (float)b->lip_u);
+    put_f32(h + H_LIP_V, b->nodata_count ? NAN : (float)b->lip_v);
     put_f64(h + H_NODATA, d->has_nodata ? d->nodata : 0);
     put_f64(h + H_X0, d->x0);
     put_f64(h + H_Y0, d->y0);
@@ -659,12 +659,9 @@ static tb_status build(builder *b, FILE *progress, tb_error *err)
                     if (v > b->max) b->max = v;
                     b->integral &= v == floorf(v);
                 }
-                /* NaN differences compare false: voids drop out. A float
-                 * difference is the exact one rounded, so their max is the
-                 * exact max rounded, as the header stores it. */
-                float du = x > 0 ? fabsf(v - row[x - 1]) : 0, dv = r > 0 ? fabsf(v - b->prev[x]) : 0;
-                if (du > b->lip_u) b->lip_u = du;
-                if (dv > b->lip_v) b->lip_v = dv;
+                /* NaN differences compare false: voids drop out */
+                if (x > 0 && fabs((double)v - row[x - 1]) > b->lip_u) b->lip_u = fabs((double)v - row[x - 1]);
+                if (r > 0 && fabs((double)v - b->prev[x]) > b->lip_v) b->lip_v = fabs((double)v - b->prev[x]);
             }
             memcpy(b->prev, row, sizeof *row * (size_t)w);
             median_row(b, hgt - 1 - r, row);
