@@ -374,12 +374,96 @@ static void check_surf_on_demand(tb_cl *cl)
     tb_dem_free(&dem);
 }
 
+/* The column reach (raycast.h) of camera cam over r's terrain, from the
+ * reference's pixel rays in double: the share of the pairs of vertically
+ * neighbouring pixels, every 8th column and row, whose upper ray climbs
+ * faster per horizontal world unit than the surface can change across
+ * their lateral gap (docs/DESIGN.md, "The column bound"). */
+static double ref_reach(const tb_renderer *r, const tb_camera *cam)
+{
+    ref_camera rc = tl_to_ref_camera(cam);
+    const tb_terrain *t = &r->terrain;
+    long ok = 0, n = 0;
+    for (int py = 0; py + 1 < cam->h; py += 8)
+        for (int px = 0; px < cam->w; px += 8) {
+            double o[3], lo[3], hi[3];
+            ref_pixel_ray(&rc, t->sx, t->sy, px, py + 1, o, lo);
+            ref_pixel_ray(&rc, t->sx, t->sy, px, py, o, hi);
+            double h1 = hypot(lo[0] * t->sx, lo[1] * t->sy), h2 = hypot(hi[0] * t->sx, hi[1] * t->sy);
+            n++;
+            if (h1 > 0 && h2 > 0)
+                ok += hi[2] / h2 - lo[2] / h1 >
+                      t->lip_u * fabs(hi[0] / h2 - lo[0] / h1) + t->lip_v * fabs(hi[1] / h2 - lo[1] / h1);
+        }
+    return (double)ok / n;
+}
+
+/* The terrain's neighbour differences against the decoded device grid; the
+ * column reach against ref_reach, high for a level camera and low for one
+ * looking steeply down, 0 with voids; and the choice of a level-0 cast,
+ * whose cut doubles where the reach is full (renderer.h). */
+static void check_column_reach(tb_cl *cl)
+{
+    tb_error err = {0};
+    for (int voids = 0; voids < 2; voids++) {
+        tb_dem dem;
+        tl_dem_hills(&dem, 257, 257, 25, voids ? 13 : 0, 21);
+        tb_renderer r;
+        CHECK(tb_renderer_init(&r, cl, &dem, 1, 1, 1, &err) == TB_OK);
+        if (voids) {
+            CHECK(!isfinite(r.terrain.lip_u) && !isfinite(r.terrain.lip_v));
+        } else {
+            float *g = tl_device_grid(&dem, &r.terrain);
+            double du = 0, dv = 0;
+            for (int j = 0; j < dem.height; j++)
+                for (int i = 0; i < dem.width; i++) {
+                    double z = g[(size_t)j * dem.width + i];
+                    if (i + 1 < dem.width) du = fmax(du, fabs(g[(size_t)j * dem.width + i + 1] - z));
+                    if (j + 1 < dem.height) dv = fmax(dv, fabs(g[(size_t)(j + 1) * dem.width + i] - z));
+                }
+            free(g);
+            CHECK(du > 0 && dv > 0);
+            CHECK(r.terrain.lip_u >= du && r.terrain.lip_u <= du * (1 + 1e-5));
+            CHECK(r.terrain.lip_v >= dv && r.terrain.lip_v <= dv * (1 + 1e-5));
+        }
+        double views[2][3] = {{35, 1, 0.5}, {250, 60, 0.4}};
+        for (int v = 0; v < 2; v++) {
+            tb_camera cam = tl_camera_orbit(&dem, 1, 1, 1, views[v][0], views[v][1], views[v][2], 240, 135);
+            tb_view tv;
+            CHECK(tb_camera_view(&cam, &tv, &err) == TB_OK);
+            double reach = tb_raycast_column_reach(tv.f, tv.r, tv.u, tv.tany, cam.w, cam.h, &r.terrain);
+            double want = voids ? 0 : ref_reach(&r, &cam);
+            printf("column reach, %s, %s camera: %.4f (reference %.4f)\n", voids ? "voids" : "no voids",
+                   v ? "steep" : "level", reach, want);
+            CHECK(fabs(reach - want) <= 0.01);
+            if (!voids) CHECK(v ? reach < TB_LOD_EXACT_REACH : reach >= TB_LOD_EXACT_REACH);
+            /* The frame's own: at a cut of 0.6 times its coarse share, cast
+             * at level 0 exactly where the reach doubles the cut. */
+            tb_render_params p = {.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4, .lod_exact_below = 1e-9,
+                                  .march_step = 1, .sun = {0, 0, 1}};
+            tb_frame_stats st;
+            CHECK(tb_renderer_frame(&r, &cam, &p, &st, &err) == TB_OK);
+            CHECK(st.coarse_share > 0 && st.coarse_share < 1);
+            CHECK(st.column_reach == reach);
+            p.lod_exact_below = 0.6 * st.coarse_share;
+            CHECK(tb_renderer_frame(&r, &cam, &p, &st, &err) == TB_OK);
+            CHECK_INT_EQ(st.level0_cast, st.column_reach >= TB_LOD_EXACT_REACH);
+        }
+        tb_renderer_release(&r);
+        tb_dem_free(&dem);
+    }
+    CHECK(tb_renderer_level0_cast(0.1, 0.13, 0) && tb_renderer_level0_cast(0.2, 0.13, 1));
+    CHECK(!tb_renderer_level0_cast(0.2, 0.13, 0.9) && !tb_renderer_level0_cast(0.3, 0.13, 1));
+    CHECK(tb_renderer_level0_cast(0.99, 1, 1) && !tb_renderer_level0_cast(1, 1, 1) && !tb_renderer_level0_cast(1, 0.6, 1));
+}
+
 int main(void)
 {
     tb_cl cl;
     tl_open_device(&cl);
     tb_error err = {0};
     int ok = 1;
+    check_column_reach(&cl);
     struct { int w, h, voids; double amp, sx, sy, sz; const char *name; } dems[] = {
         {257, 257, 0, 25, 1, 1, 1, "hills 257^2"},
         {400, 233, 13, 20, 3, 2, 1.5, "hills 400x233 voids, anisotropic scale"},

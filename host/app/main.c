@@ -488,7 +488,7 @@ static int cmd_render(int argc, char **argv)
                "\"dem_mib\": %.1f, \"frame_mib\": %.1f, \"heights\": \"%s\", \"peak_rss_mib\": %.1f, \"voids_filled\": %zu, \"voids_left\": %zu, "
                "\"fill_ms\": %.3f, \"tile_pool\": %s, \"tiles_needed\": %u, \"tiles_resident\": %u, \"tiles_loaded\": %u, "
                "\"tiles_loaded_last\": %u, \"tile_load_ms_last\": %.3f, \"tiles_prefetched_last\": %u, "
-               "\"lod_exact_below\": %g, \"coarse_share\": %.6f, \"level0_cast\": %s, \"column\": %s, "
+               "\"lod_exact_below\": %g, \"coarse_share\": %.6f, \"column_reach\": %.6f, \"level0_cast\": %s, \"column\": %s, "
                "\"lip_u\": %.6g, \"lip_v\": %.6g}\n",
                dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
                o.params.no_lod ? "true" : "false",
@@ -500,7 +500,7 @@ static int cmd_render(int argc, char **argv)
                dem_bytes / 1048576.0, frame_bytes / 1048576.0,
                tb_terrain_format(&r.terrain), peak_rss_mib(), fill.filled, dem.nodata_count, fill.ms,
                r.paged ? "true" : "false", st.tiles_needed, tb_tilepool_resident(&r.tiles), tiles_loaded, st.tiles_loaded,
-               st.tile_load_ms, st.tiles_prefetched, o.params.lod_exact_below, st.coarse_share,
+               st.tile_load_ms, st.tiles_prefetched, o.params.lod_exact_below, st.coarse_share, st.column_reach,
                st.level0_cast ? "true" : "false", st.column ? "true" : "false",
                isfinite(r.terrain.lip_u) ? r.terrain.lip_u : -1.0, isfinite(r.terrain.lip_v) ? r.terrain.lip_v : -1.0);
     }

@@ -71,6 +71,38 @@ static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_t
     return TB_OK;
 }
 
+/* A pixel's ray as the column bound sees it: climb and grid motion per
+ * horizontal world unit (kernels/raycast.cl); 0 where it is vertical. */
+static int column_ray(const double f[3], const double r[3], const double u[3], double sc, int w, int h, int px,
+                      int py, const tb_terrain *t, double *m, double *gu, double *gv)
+{
+    double x = (2.0 * px + 1 - w) * sc, y = (h - 2.0 * py - 1) * sc, d[3];
+    for (int i = 0; i < 3; i++) d[i] = f[i] + x * r[i] + y * u[i];
+    double hl = hypot(d[0], d[1]);
+    if (!(hl > 0)) return 0;
+    *m = d[2] / hl;
+    *gu = d[0] / t->sx / hl;
+    *gv = d[1] / t->sy / hl;
+    return 1;
+}
+
+double tb_raycast_column_reach(const double f[3], const double r[3], const double u[3], double tany, int w, int h,
+                               const tb_terrain *t)
+{
+    if (!t->novoid || !isfinite(t->lip_u) || !isfinite(t->lip_v) || w < 1 || h < 2) return 0;
+    double sc = tany / h;
+    long ok = 0, n = 0;
+    for (int py = 0; py + 1 < h; py += 8)
+        for (int px = 0; px < w; px += 8) {
+            double m1, gu1, gv1, m2, gu2, gv2; /* the ray below, and this one */
+            n++;
+            if (column_ray(f, r, u, sc, w, h, px, py + 1, t, &m1, &gu1, &gv1) &&
+                column_ray(f, r, u, sc, w, h, px, py, t, &m2, &gu2, &gv2))
+                ok += m2 - m1 > t->lip_u * fabs(gu2 - gu1) + t->lip_v * fabs(gv2 - gv1);
+        }
+    return n ? (double)ok / n : 0;
+}
+
 int tb_raycast_column(tb_walk walk, const tb_terrain *t, const tb_raycast_inputs *in)
 {
     /* A's one-level walk over a solid terrain whose bounds are known, in

@@ -82,6 +82,16 @@ typedef struct tb_raycast_inputs {
  * each starts unbounded. */
 #define TB_RAYCAST_COLUMN_ROWS 16
 
+/* The share of a frame's vertical pixel pairs (every 8th column and row of
+ * view's w x h image) for which the column bound's condition holds, the
+ * upper ray's extra climb above what t's surface can change across the
+ * two rays' lateral gap (the kernel's test without its rounding margin,
+ * which only matters near the eye): how much of the frame the bound can
+ * reach, from the camera and the terrain alone. 0 where t's neighbour
+ * differences are unknown or it has voids. */
+double tb_raycast_column_reach(const double f[3], const double r[3], const double u[3], double tany, int w, int h,
+                               const tb_terrain *t);
+
 /* Whether tb_raycast_run casts this frame under the column bound. */
 int tb_raycast_column(tb_walk walk, const tb_terrain *t, const tb_raycast_inputs *in);
 

@@ -200,11 +200,17 @@ static tb_status tiles_for_frame(tb_renderer *r, tb_raycast_inputs *in, int leve
     return s;
 }
 
+int tb_renderer_level0_cast(double share, double below, double reach)
+{
+    /* doubled at most to 1: a frame whose every first box is coarse keeps its LOD */
+    return share < (reach >= TB_LOD_EXACT_REACH ? fmax(below, fmin(2 * below, 1)) : below);
+}
+
 tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_render_params *p, tb_frame_stats *st,
                             tb_error *err)
 {
     memset(st, 0, sizeof *st);
-    st->coarse_share = -1;
+    st->coarse_share = st->column_reach = -1;
     double t0 = tb_now_ms();
     tb_status s = tb_renderer_view(r, cam, p->sun, err);
     if (s) return s;
@@ -240,8 +246,15 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
         size_t entered;
         if (!s && count) s = tb_raster_coarse_share(r->cl, &r->raster, cam->w, cam->h, &st->coarse_share, &entered, err);
         /* Every leaf's box bounds its cells at level 0 too: the walk that
-         * never re-levels (one_level) gives the exact surface from them. */
-        if (!s && count && st->coarse_share < p->lod_exact_below) in.one_level = st->level0_cast = 1;
+         * never re-levels (one_level) gives the exact surface from them,
+         * and gets the column bound where the terrain allows it. */
+        if (!s && count) {
+            tb_view v;
+            if (tb_camera_view(cam, &v, NULL) == TB_OK)
+                st->column_reach = tb_raycast_column_reach(v.f, v.r, v.u, v.tany, cam->w, cam->h, &r->terrain);
+            if (tb_renderer_level0_cast(st->coarse_share, p->lod_exact_below, st->column_reach))
+                in.one_level = st->level0_cast = 1;
+        }
     }
     if (!s && r->paged) s = tiles_for_frame(r, &in, st->level0_cast, st, err);
     /* The walks are numbered like the methods (raycast.h). */

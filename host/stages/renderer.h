@@ -38,6 +38,16 @@ tb_method tb_method_from_name(const char *name);
  * casts get, the level-0 cast was faster at every share up to 0.125 and
  * slower at the next, 0.138 (bench/RESULTS.md). */
 #define TB_LOD_EXACT_BELOW 0.13
+/* Where the column bound reaches nearly all of a frame (a column reach,
+ * tb_raycast_column_reach, of at least this), its level-0 cast takes about
+ * half the steps, and the cut doubles (to 1 at most): on bench/lodcut.py's views with a
+ * reach of 1 the level-0 cast was faster up to a share of 0.469 but one
+ * (bench/RESULTS.md). */
+#define TB_LOD_EXACT_REACH 0.95
+
+/* Whether a LOD frame of coarse share `share` (tb_frame_stats) is cast at
+ * level 0 under lod_exact_below `below` and the frame's column reach. */
+int tb_renderer_level0_cast(double share, double below, double reach);
 
 typedef struct tb_render_params {
     tb_method method;
@@ -90,6 +100,7 @@ typedef struct tb_frame_stats {
      * measured), and whether the frame was therefore cast at level 0. */
     double coarse_share;
     int level0_cast;
+    double column_reach; /* with coarse_share: tb_raycast_column_reach of the frame (-1: not measured) */
     int column; /* method boxes: the ray cast ran under the column bound (raycast.h) */
 } tb_frame_stats;
 
