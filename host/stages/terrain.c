@@ -25,22 +25,29 @@ static tb_status median_sample(const tb_dem *dem, double *med, tb_error *err)
     return TB_OK;
 }
 
-/* Whether every non-nodata sample is an integer, and their raw range
- * (hmin > hmax if all are nodata). */
+/* Whether every non-nodata sample is an integer, their raw range (hmin >
+ * hmax if all are nodata), and, without voids, the largest difference of
+ * neighbours in a row and in a column (a float difference is the exact one
+ * rounded; tb_terrain_describe's margin covers it). */
 static void sample_stats(const tb_dem *dem, tb_terrain_stats *st)
 {
-    size_t n = (size_t)dem->width * dem->height;
-    double lo = INFINITY, hi = -INFINITY;
+    double lo = INFINITY, hi = -INFINITY, du = 0, dv = 0;
     int integral = 1, novoid = 1;
-    for (size_t i = 0; i < n; i++) {
-        float h = dem->h[i];
-        if (isnan(h)) {
-            novoid = 0;
-            continue;
+    for (int y = 0; y < dem->height; y++) {
+        const float *row = dem->h + (size_t)y * dem->width, *above = y ? row - dem->width : NULL;
+        for (int x = 0; x < dem->width; x++) {
+            float h = row[x];
+            if (isnan(h)) {
+                novoid = 0;
+                continue;
+            }
+            integral &= h == floorf(h);
+            lo = fmin(lo, h);
+            hi = fmax(hi, h);
+            /* a NaN neighbour's difference compares false */
+            if (x && fabsf(h - row[x - 1]) > du) du = fabsf(h - row[x - 1]);
+            if (above && fabsf(h - above[x]) > dv) dv = fabsf(h - above[x]);
         }
-        integral &= h == floorf(h);
-        lo = fmin(lo, h);
-        hi = fmax(hi, h);
     }
     st->W = dem->width;
     st->H = dem->height;
@@ -48,7 +55,8 @@ static void sample_stats(const tb_dem *dem, tb_terrain_stats *st)
     st->novoid = novoid;
     st->hmin = lo;
     st->hmax = hi;
-    st->lip_u = st->lip_v = NAN; /* tb_terrain_encode measures the stored samples' */
+    st->lip_u = novoid ? du : NAN;
+    st->lip_v = novoid ? dv : NAN;
 }
 
 void tb_terrain_describe(const tb_terrain_stats *st, double sx, double sy, double sz, tb_heights heights,
@@ -86,9 +94,10 @@ void tb_terrain_describe(const tb_terrain_stats *st, double sx, double sy, doubl
     t->sx = sx;
     t->sy = sy;
     t->sz = sz;
-    /* From raw neighbour differences where they are known (a pyramid's
-     * header): scaled as the heights are, and for float storage two ulps of
-     * the largest height more for the rounding of each sample. */
+    /* From the raw neighbour differences (sample_stats', or a pyramid's
+     * header): scaled as the heights are, for float storage two ulps of the
+     * largest height more for the rounding of each sample, and one part in
+     * 2^20 more for the kernels' float rounding of the patch. */
     t->lip_u = t->lip_v = INFINITY;
     if (st->novoid && isfinite(st->lip_u) && isfinite(st->lip_v) && !isnan(t->zmin)) {
         double ulps = t->z16 ? 0 : 0x1p-22 * fmax(fabs(t->zmin), fabs(t->zmax));
@@ -107,32 +116,6 @@ void tb_terrain_encode_row(const tb_terrain *t, const float *raw, size_t n, void
         cl_float *z = dst;
         for (size_t c = 0; c < n; c++) z[c] = isnan(raw[c]) ? NAN : (float)(raw[c] * t->sz - t->zref);
     }
-}
-
-/* t's lip_u and lip_v from its stored samples (no voids among them): the
- * largest difference of neighbours, decoded as the kernels decode them (a
- * 16-bit code times zq), and one part in 2^20 more for the kernels' float
- * rounding of the patch. */
-static void lipschitz(tb_terrain *t, const void *samples)
-{
-    double du = 0, dv = 0;
-    size_t W = (size_t)t->W, H = (size_t)t->H;
-    for (size_t j = 0; j < H; j++)
-        for (size_t i = 0; i < W; i++) {
-            size_t k = j * W + i;
-            double z = t->z16 ? ((const cl_short *)samples)[k] : ((const cl_float *)samples)[k];
-            if (i + 1 < W) {
-                double zr = t->z16 ? ((const cl_short *)samples)[k + 1] : ((const cl_float *)samples)[k + 1];
-                if (fabs(zr - z) > du) du = fabs(zr - z);
-            }
-            if (j + 1 < H) {
-                double zn = t->z16 ? ((const cl_short *)samples)[k + W] : ((const cl_float *)samples)[k + W];
-                if (fabs(zn - z) > dv) dv = fabs(zn - z);
-            }
-        }
-    double scale = t->z16 ? fabs((double)t->zq) : 1.0;
-    t->lip_u = (float)(du * scale * (1 + 0x1p-20));
-    t->lip_v = (float)(dv * scale * (1 + 0x1p-20));
 }
 
 /* The samples as tb_terrain_upload stores them (malloc'd, in *samples, of
@@ -155,7 +138,6 @@ static tb_status tb_terrain_encode(const tb_dem *dem, double sx, double sy, doub
                               buf + (size_t)(dem->height - 1 - r) * dem->width * each);
     *samples = buf;
     *nbytes = n * each;
-    if (t->novoid) lipschitz(t, buf);
     return TB_OK;
 }
 

@@ -53,7 +53,7 @@ typedef struct tb_terrain_stats {
     double hmin, hmax;   /* their raw range; hmin > hmax when all are nodata */
     double median;       /* raw, of the samples tb_dem_median_stride picks (0 if none) */
     double lip_u, lip_v; /* raw: the largest difference of neighbours in a row, in a column
-                            (NaN: unknown; tb_terrain_upload measures its own) */
+                            (NaN: unknown, or voids) */
 } tb_terrain_stats;
 
 /* Every field of t but the buffer z, from the stats of a DEM: what
