@@ -11,9 +11,7 @@ Prints a Markdown table, sorted by the share.
     bench/lodcut.py BUILD   (env: TERRABOX_DATA, ROUNDS=3, FRAMES=5, VIEWS=20, SEED=7, SIZE=1600x900)
 """
 import json
-import math
 import os
-import random
 import statistics
 import subprocess
 import sys
@@ -33,27 +31,11 @@ for path, what in ((tb, "terrabox is not built"), (dem, "not found (set TERRABOX
     if not os.path.exists(path):
         sys.exit("lodcut: %s: %s" % (path, what))
 
-scale, views = [], []
-with open(os.path.join(here, "views.txt")) as f:
-    for line in f:
-        if not line.strip() or line.startswith("#"):
-            continue
-        name, rest = line.split(None, 1)
-        if name == "scale":
-            scale = rest.split()
-        else:
-            views.append((name, rest.split()))
-# Random cameras over the DEM (about 300 x 380 km): 3.5 to 20 km up, looking
-# 3 to 25 degrees down in any direction.
-rng = random.Random(seed)
-for i in range(nviews):
-    x, y = rng.uniform(20e3, 280e3), rng.uniform(20e3, 360e3)
-    z = rng.choice([3500, 4500, 6000, 10000, 20000])
-    az, pitch = rng.uniform(0, 2 * math.pi), math.radians(rng.uniform(-25, -3))
-    at = (x + 1e5 * math.cos(pitch) * math.cos(az), y + 1e5 * math.cos(pitch) * math.sin(az),
-          z + 1e5 * math.sin(pitch))
-    views.append(("random %d" % i, ["--eye", "%.0f,%.0f,%.0f" % (x, y, z), "--at", "%.0f,%.0f,%.0f" % at,
-                                    "--fov", "60"]))
+sys.path.insert(0, here)
+from randviews import bench_views, random_views  # noqa: E402
+
+scale, views = bench_views()
+views += [("random %d" % i, cam) for i, cam in enumerate(random_views(seed, nviews))]
 
 
 def frame(view, below):

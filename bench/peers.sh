@@ -9,9 +9,12 @@
 # against exact A (tb-depthcmp: `bad` is the fraction of pixels with the wrong
 # hit/miss or a relative depth error above 1e-3).
 #   usage: bench/peers.sh [BUILD_DIR]   (env: ROUNDS=3 FRAMES=3 TERRABOX_DATA=...
-#                                        IMPLS="pocl intel" RAW=bench/peers.log)
+#                                        IMPLS="pocl intel" RAW=bench/peers.log
+#                                        VIEWS_FILE=bench/views.txt
+#                                        RENDERERS="A,exact A,B,C,Embree,Embree 1-ray")
 # Writes the table to stdout and every measurement, one JSON object a line,
-# to RAW.
+# to RAW. VIEWS_FILE takes the cameras from another file of views.txt's
+# format (bench/randviews.py writes one); RENDERERS renders only those named.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 build=${1:-$here/../build}
@@ -27,8 +30,11 @@ for x in "$tb" "$eb" "$cmp"; do
     [ -x "$x" ] || { echo "peers: $x is not built (tb-embree needs Embree 3: scripts/install-bench-deps.sh)" >&2; exit 1; }
 done
 [ -f "$dem" ] || { echo "peers: $dem not found (set TERRABOX_DATA)" >&2; exit 1; }
+[ -z "${VIEWS_FILE:-}" ] || TB_VIEWS_FILE=$VIEWS_FILE
 # shellcheck source=bench/views.sh
 . "$here/views.sh"
+IFS=, read -r -a renderers <<< "${RENDERERS:-A,exact A,B,C,Embree,Embree 1-ray}"
+wants() { local r; for r in "${renderers[@]}"; do [ "$r" = "$1" ] && return 0; done; return 1; }
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
@@ -54,19 +60,27 @@ for impl in $impls; do
     for v in "${view_names[@]}"; do
         # shellcheck disable=SC2086
         set -- "$dem" $scale --size 1600x900 --tau 16 ${view[$v]}
+        # tb-embree's camera: the same options (it reads --view names from views.txt only)
+        # shellcheck disable=SC2206
+        cam=(--dem "$dem" $scale ${view[$v]})
         "${env_[@]}" "$tb" render "$@" "${dev[@]}" --no-lod --depth "$tmp/exact.tif" --stats > /dev/null
         "${env_[@]}" "$tb" render "$@" "${dev[@]}" --depth "$tmp/lod.tif" --stats > /dev/null
         record "$impl" "$v" "A error" "$("$cmp" "$tmp/lod.tif" "$tmp/exact.tif")"
         record "$impl" "$v" "Embree error" \
-            "$("$eb" --view "$v" --frames 1 --builds 1 --ref "$tmp/exact.tif" --json)"
+            "$("$eb" "${cam[@]}" --frames 1 --builds 1 --ref "$tmp/exact.tif" --json)"
         for r in $(seq "$rounds"); do
             for m in "A:--method boxes" "exact A:--method boxes --no-lod" "B:--method plain" "C:--method maxmip"; do
+                wants "${m%%:*}" || continue
                 # shellcheck disable=SC2086
                 record "$impl" "$v" "${m%%:*}" \
                     "$("${env_[@]}" "$tb" render "$@" "${dev[@]}" ${m#*:} --frames "$frames" --stats)"
             done
-            record "$impl" "$v" "Embree" "$("$eb" --view "$v" --frames "$frames" --builds 1 --json)"
-            record "$impl" "$v" "Embree 1-ray" "$("$eb" --view "$v" --frames "$frames" --builds 1 --single --json)"
+            if wants Embree; then
+                record "$impl" "$v" "Embree" "$("$eb" "${cam[@]}" --frames "$frames" --builds 1 --json)"
+            fi
+            if wants "Embree 1-ray"; then
+                record "$impl" "$v" "Embree 1-ray" "$("$eb" "${cam[@]}" --frames "$frames" --builds 1 --single --json)"
+            fi
         done
         echo "peers: $impl $v done" >&2
     done

@@ -63,6 +63,12 @@ def main(path):
                 print("- %s: A:B %.1fx, A:C %.1fx, exact A:B %.1fx; A at %.2f of Embree's frame time, exact A at %.2f"
                       % (v, m["B"] / m["A"], m["C"] / m["A"], m["B"] / m["exact A"], m["A"] / m["Embree"],
                          m["exact A"] / m["Embree"]))
+            elif "A" in m and "exact A" in m and "Embree" in m:  # RENDERERS without B and C
+                last = runs[(impl, v, "A")][-1]
+                print("- %s: A at %.2f of Embree's frame time (coarse share %.3f, column reach %.2f, %s), "
+                      "exact A at %.2f" % (v, m["A"] / m["Embree"], last["coarse_share"], last["column_reach"],
+                                           "cast at level 0" if last["level0_cast"] else "its LOD",
+                                           m["exact A"] / m["Embree"]))
 
 
 if __name__ == "__main__":

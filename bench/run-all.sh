@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Every benchmark of bench/RESULTS.md, in one go (about an hour on 2 cores of a
 # 2 GHz Xeon): terrabox against Embree on every view and both OpenCL
-# implementations (peers.sh), Table 1 (tau sweep, A/B/C), the camera paths'
-# fps, Fig. 8 (steps images), error against run time (CSV and Pareto plot,
+# implementations (peers.sh), and on 8 random views no kernel was tuned for
+# (the same script on bench/randviews.py's seed 13), Table 1 (tau sweep,
+# A/B/C), the camera paths' fps, Fig. 8 (steps images), error against run time (CSV and Pareto plot,
 # Embree as its own point), the pyramid build's throughput (California's
 # mosaic, one big GeoTIFF), DEMs larger than memory (bigdem.sh: 32769^2 and
 # 65537^2 generated once into BIG_DIR, their pyramids built and rendered
@@ -10,7 +11,7 @@
 # heights' storage and the tile pool, the gallery and the kernel
 # microbenchmarks, and where the LOD is left out (lodcut.py). Writes its outputs
 # into bench/ and a log to bench/run-all.log (peers.sh's raw measurements:
-# bench/peers.log).
+# bench/peers.log and bench/heldout.log).
 #   usage: bench/run-all.sh [BUILD_DIR]   (env: TERRABOX_DATA, ROUNDS=3, FRAMES=3, PATH_FRAMES=60)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -44,6 +45,10 @@ echo "# run-all $(date -u +%Y-%m-%dT%H:%M:%SZ), commit $TB_COMMIT"
 
 echo "## Peers: A, exact A, B, C and Embree on every view, PoCL and Intel's runtime"
 ROUNDS=$rounds FRAMES=$frames RAW=$here/peers.log "$here/peers.sh" "$build"
+echo "## Views not tuned for: A, exact A and Embree on 8 random cameras (bench/randviews.py, seed 13)"
+python3 "$here/randviews.py" 13 8 > "$tmp/heldout.txt"
+VIEWS_FILE=$tmp/heldout.txt RENDERERS="A,exact A,Embree" ROUNDS=$rounds FRAMES=$frames RAW=$here/heldout.log \
+    "$here/peers.sh" "$build"
 echo "## Where the LOD is left out: the default LOD against the level-0 cast, by coarse share"
 ROUNDS=$rounds FRAMES=5 python3 "$here/lodcut.py" "$build"
 echo "## Table 1 (low and ground views)"

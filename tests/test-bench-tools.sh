@@ -53,11 +53,39 @@ fi
 # bench/lodcut.py: a table row per view (views.txt's four and one random)
 if out=$(TERRABOX_DATA=$data VIEWS=1 ROUNDS=1 FRAMES=1 SIZE=160x90 python3 "$(dirname "$0")/../bench/lodcut.py" \
     "$TB_BUILD" 2> "$tmp/lodcut.err"); then
+    echo "$out" > "$tmp/lodcut.md"
     n=$(echo "$out" | grep -c '^| [a-z]' || true)
     if [ "$n" -eq 6 ]; then echo "lodcut: $((n - 1)) views"; else echo "FAIL: lodcut printed $n rows: $out"; fail=1; fi
 else
     echo "FAIL: lodcut failed: $(cat "$tmp/lodcut.err")"
     fail=1
+fi
+# bench/randviews.py: a views file that bench/views.sh reads in place of
+# views.txt (run-all's views not tuned for), with the camera lodcut drew above
+# from the same seed (7, its default) and bench/RESULTS.md lists, whose views
+# render
+bench=$(dirname "$0")/../bench
+python3 "$bench/randviews.py" 7 3 > "$tmp/views.txt"
+if ! out=$(TB_VIEWS_FILE=$tmp/views.txt bash -c '. "$1/views.sh" && echo "${#view_names[@]} ${view_names[2]} $scale" &&
+    echo "${view[random-0]}"' _ "$bench" 2>&1); then
+    echo "FAIL: bench/views.sh cannot read randviews.py's file: $out"
+    fail=1
+elif [ "$(echo "$out" | head -1)" != "3 random-2 --sx 73.4 --sy 92.6 --sz 1" ]; then
+    echo "FAIL: bench/views.sh read randviews.py's file as: $out"
+    fail=1
+elif [ "$(echo "$out" | tail -1)" != "--eye 104197,71289,3500 --at 191640,114083,-19353 --fov 60" ] ||
+    ! grep -qF -- "| random 0 | \`$(echo "$out" | tail -1)\` |" "$tmp/lodcut.md" 2> /dev/null; then
+    echo "FAIL: randviews.py's random-0 of seed 7 is not lodcut's random 0 of bench/RESULTS.md ($(echo "$out" | tail -1))"
+    fail=1
+else
+    # shellcheck disable=SC2046
+    if "$TB_BUILD/terrabox" render "$dem" $(sed -n 's/^scale //p' "$tmp/views.txt") \
+        $(sed -n 's/^random-1 //p' "$tmp/views.txt") --size 160x90 --stats > /dev/null 2> "$tmp/rv.err"; then
+        echo "randviews: 3 views, as views.sh reads them and lodcut draws them"
+    else
+        echo "FAIL: randviews.py's random-1 does not render: $(cat "$tmp/rv.err")"
+        fail=1
+    fi
 fi
 # bench/instr.sh: a frame's kernels counted by callgrind, the ray cast among
 # them with a positive count (valgrind: scripts/install-deps.sh). Valgrind
