@@ -1,6 +1,10 @@
 /* Error against run time for every setting that trades accuracy for speed:
- * A and C with LOD factors 1..16 and tau 4..256, march with steps 0.5..8
- * texels, and the exact settings (B, A and C with --no-lod) for reference.
+ * A and C with LOD factors 1..16 and tau 4..256, A at each of those with the
+ * command line's cut too (--lod-exact-below TB_LOD_EXACT_BELOW: frames that
+ * few rays enter coarse are cast at level 0, so the command line's default,
+ * tau 16 and factor 4 with the cut, is a point of its own), march with steps
+ * 0.5..8 texels, and the exact settings (B, A and C with --no-lod) for
+ * reference.
  * Error is measured against B's image (the exact surface; tests check it
  * against the double-precision reference): pixels with the wrong hit/miss,
  * median and 99th-percentile relative depth error over pixels both hit,
@@ -20,6 +24,7 @@ typedef struct setting {
     double *ms;              /* per round */
     double frame_ms, wrong, med_rel, p99_rel, bad, psnr;
     int pareto;
+    int level0;              /* the frame was cast at level 0 (the cut) */
     int is_ref;              /* B itself: its errors are zero by definition, not measured */
 } setting;
 
@@ -54,7 +59,7 @@ int main(int argc, char **argv)
     tb_renderer *r = &b.r;
     tb_camera cam = b.cam;
 
-    setting set[96];
+    setting set[128];
     memset(set, 0, sizeof set); /* every field defined, whichever the loop below fills */
     int ns = 0;
     const tb_render_params base = {.tau = 16, .lod_factor = 4, .march_step = 1, .sun = {0.408, 0.408, 0.816}};
@@ -75,6 +80,10 @@ int main(int argc, char **argv)
             for (double f = 1; f <= 16; f *= 2) {
                 p.tau = t;
                 p.lod_factor = f;
+                p.lod_exact_below = 0; /* the paper's LOD, kept at every share */
+                set[ns++].p = p;
+                if (lodded[m] != TB_METHOD_BOXES) continue;
+                p.lod_exact_below = TB_LOD_EXACT_BELOW;
                 set[ns++].p = p;
             }
     }
@@ -101,6 +110,7 @@ int main(int argc, char **argv)
             if (k == 0) bl_time(r, &cam, &set[i].p, 1, &st); /* warm-up: kernels compile on first use */
             set[i].ms[k] = bl_time(r, &cam, &set[i].p, o.frames, &st);
             if (k > 0) continue;
+            set[i].level0 = st.level0_cast;
             /* Errors are deterministic: measured once, in the first round. */
             if (i == 0) {
                 bl_read(r, rc, rd, NULL);
@@ -122,28 +132,33 @@ int main(int argc, char **argv)
     char path[1024];
     FILE *csv = bl_open_csv(&b, "pareto", path, sizeof path);
     fprintf(csv, "# plain is the reference: its error columns are 0 (psnr inf) by definition, not measured\n");
-    fprintf(csv, "method,tau,lod_factor,no_lod,step,frame_ms,wrong_hitmiss,median_rel,p99_rel,bad,psnr_db,pareto\n");
-    printf("B plain is the reference: its errors are 0 by definition (not measured), shown as \"ref\".\n");
-    printf("| method | tau | lod | step | frame ms | wrong hit/miss | median rel | p99 rel | bad | PSNR dB | front |\n");
-    printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|\n");
+    fprintf(csv, "method,tau,lod_factor,no_lod,step,lod_exact_below,level0_cast,frame_ms,wrong_hitmiss,median_rel,"
+                 "p99_rel,bad,psnr_db,pareto\n");
+    printf("B plain is the reference: its errors are 0 by definition (not measured), shown as \"ref\". \"cut\": "
+           "--lod-exact-below, and \"level 0\" where the frame was cast there; tau 16, lod 4 with the cut is the "
+           "command line's default.\n");
+    printf("| method | tau | lod | cut | step | frame ms | wrong hit/miss | median rel | p99 rel | bad | PSNR dB | front |\n");
+    printf("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|:---:|\n");
     for (int i = 0; i < ns; i++) {
         const tb_render_params *q = &set[i].p;
         int lodded = q->method == TB_METHOD_BOXES || q->method == TB_METHOD_MAXMIP;
-        fprintf(csv, "%s,%d,%g,%d,%g,%.3f,%.6g,%.6g,%.6g,%.6g,%.3f,%d\n", tb_method_name(q->method), q->tau,
-                q->lod_factor, q->no_lod, q->march_step, set[i].frame_ms, set[i].wrong, set[i].med_rel,
-                set[i].p99_rel, set[i].bad, set[i].psnr, set[i].pareto);
-        char tau[16] = "", lod[16] = "", step[16] = "";
+        fprintf(csv, "%s,%d,%g,%d,%g,%g,%d,%.3f,%.6g,%.6g,%.6g,%.6g,%.3f,%d\n", tb_method_name(q->method), q->tau,
+                q->lod_factor, q->no_lod, q->march_step, q->lod_exact_below, set[i].level0, set[i].frame_ms,
+                set[i].wrong, set[i].med_rel, set[i].p99_rel, set[i].bad, set[i].psnr, set[i].pareto);
+        char tau[16] = "", lod[16] = "", step[16] = "", cut[32] = "";
+        if (q->lod_exact_below > 0 && !q->no_lod)
+            snprintf(cut, sizeof cut, "%g%s", q->lod_exact_below, set[i].level0 ? " (level 0)" : "");
         if (lodded) snprintf(tau, sizeof tau, "%d", q->tau);
         if (lodded) snprintf(lod, sizeof lod, "%s", q->no_lod ? "off" : "");
         if (lodded && !q->no_lod) snprintf(lod, sizeof lod, "%g", q->lod_factor);
         if (q->method == TB_METHOD_MARCH) snprintf(step, sizeof step, "%g", q->march_step);
         if (set[i].is_ref) {
-            printf("| %s | %s | %s | %s | %.1f | ref | ref | ref | ref | ref | %s |\n", tb_method_name(q->method), tau,
-                   lod, step, set[i].frame_ms, set[i].pareto ? "yes" : "");
+            printf("| %s | %s | %s | %s | %s | %.1f | ref | ref | ref | ref | ref | %s |\n", tb_method_name(q->method),
+                   tau, lod, cut, step, set[i].frame_ms, set[i].pareto ? "yes" : "");
             continue;
         }
-        printf("| %s | %s | %s | %s | %.1f | %.4f%% | %.2e | %.2e | %.4f%% | %.1f | %s |\n", tb_method_name(q->method),
-               tau, lod, step, set[i].frame_ms, 100 * set[i].wrong, set[i].med_rel, set[i].p99_rel, 100 * set[i].bad,
+        printf("| %s | %s | %s | %s | %s | %.1f | %.4f%% | %.2e | %.2e | %.4f%% | %.1f | %s |\n",
+               tb_method_name(q->method), tau, lod, cut, step, set[i].frame_ms, 100 * set[i].wrong, set[i].med_rel, set[i].p99_rel, 100 * set[i].bad,
                set[i].psnr, set[i].pareto ? "yes" : "");
     }
     fclose(csv);

@@ -28,6 +28,13 @@ def main():
     rows = list(csv.DictReader(lines))
     style = {"boxes": ("o", "tab:blue", "A boxes"), "maxmip": ("s", "tab:orange", "C maxmip"),
              "march": ("^", "tab:green", "march"), "plain": ("*", "black", "B plain (reference)")}
+    def cut(r):  # --lod-exact-below (CSVs before the column: 0)
+        return float(r.get("lod_exact_below") or 0) > 0
+
+    for r in rows:  # A with the command line's cut: a style of its own
+        if r["method"] == "boxes" and cut(r):
+            r["method"] = "boxes cut"
+    style["boxes cut"] = ("P", "tab:cyan", "A boxes with the command line's cut (--lod-exact-below)")
     fig, ax = plt.subplots(figsize=(9, 6), dpi=110)
     for method, (marker, colour, label) in style.items():
         pts = [r for r in rows if r["method"] == method]
@@ -41,9 +48,14 @@ def main():
     front = sorted((r for r in rows if r["pareto"] == "1"), key=lambda r: float(r["frame_ms"]))
     ax.plot([float(r["frame_ms"]) for r in front], [max(float(r["bad"]), FLOOR) for r in front],
             color="red", lw=1, label="Pareto front")
+    default = [r for r in rows if r["method"] == "boxes cut" and r["tau"] == "16" and float(r["lod_factor"]) == 4]
+    for r in default:  # what `terrabox render` does with no option
+        ax.annotate("default" + (" (level 0)" if r.get("level0_cast") == "1" else ""),
+                    (float(r["frame_ms"]), max(float(r["bad"]), FLOOR)), fontsize=7, xytext=(4, -10),
+                    textcoords="offset points", color="tab:cyan")
     for r in front:
-        if r["method"] in ("boxes", "maxmip"):
-            tag = "no-lod" if r["no_lod"] == "1" else f"t{r['tau']} f{r['lod_factor']}"
+        if r["method"] in ("boxes", "boxes cut", "maxmip"):
+            tag = "no-lod" if r["no_lod"] == "1" else f"t{r['tau']} f{r['lod_factor']}" + (" cut" if cut(r) else "")
         elif r["method"] == "march":
             tag = f"step {r['step']}"
         else:
