@@ -47,8 +47,12 @@ if run pareto "$PARETO"; then
     # every setting measured, and at least one on the front
     n=$(rows "$tmp/pareto_low.csv")
     front=$(grep -v '^#' "$tmp/pareto_low.csv" | tail -n +2 | awk -F, '$NF == 1' | wc -l)
-    if [ "$n" -ge 10 ] && [ "$front" -ge 1 ]; then echo "pareto: $n settings, $front on the front"
-    else echo "FAIL: pareto wrote $n settings ($front on the front)"; fail=1; fi
+    # and A's settings with the command line's cut (column 6, lod_exact_below), the default among them
+    cut=$(grep -v '^#' "$tmp/pareto_low.csv" | awk -F, '$1 == "boxes" && $6 > 0' | wc -l)
+    default=$(grep -v '^#' "$tmp/pareto_low.csv" | awk -F, '$1 == "boxes" && $2 == 16 && $3 == 4 && $6 > 0' | wc -l)
+    if [ "$n" -ge 10 ] && [ "$front" -ge 1 ] && [ "$cut" -ge 35 ] && [ "$default" -eq 1 ]; then
+        echo "pareto: $n settings, $front on the front, $cut with the cut"
+    else echo "FAIL: pareto wrote $n settings ($front on the front, $cut with the cut, $default default)"; fail=1; fi
 fi
 # bench/lodcut.py: a table row per view (views.txt's four and one random)
 if out=$(TERRABOX_DATA=$data VIEWS=1 ROUNDS=1 FRAMES=1 SIZE=160x90 python3 "$(dirname "$0")/../bench/lodcut.py" \
