@@ -22,6 +22,10 @@ rounds=${ROUNDS:-3}
 frames=${FRAMES:-3}
 path_frames=${PATH_FRAMES:-60}
 [ -f "$dem" ] || { echo "run-all: $dem not found (set TERRABOX_DATA)" >&2; exit 1; }
+# Built first, so that every figure is of the source tree it runs in (a
+# binary older than its kernels once measured an experiment's kernel).
+echo "run-all: building $build" >&2
+cmake --build "$build" -j "$(nproc)" > /dev/null || { echo "run-all: the build in $build failed" >&2; exit 1; }
 for t in terrabox bench/tb-table1 bench/tb-fig8 bench/tb-pareto bench/tb-micro bench/tb-embree bench/tb-depthcmp bench/tb-bigdem; do
     if [ ! -x "$build/$t" ]; then
         echo "run-all: $build/$t is not built" >&2
