@@ -161,11 +161,12 @@ set_tests_properties(bigdem PROPERTIES TIMEOUT 120)
 add_test(NAME micro COMMAND tb-micro --runs 1)
 set_tests_properties(micro PROPERTIES TIMEOUT 300)
 
-# bench/'s other C tools (tb-table1, tb-fig8, tb-pareto) and bench/instr.sh
-# once each on a small image of the benchmark DEM: each finishes and writes
-# what it promises.
+# bench/'s other C tools (tb-table1, tb-fig8, tb-pareto, tb-steps) and
+# bench/instr.sh once each on a small image of the benchmark DEM: each
+# finishes and writes what it promises.
 add_test(NAME bench-tools COMMAND ${CMAKE_COMMAND} -E env TABLE1=$<TARGET_FILE:tb-table1>
-         FIG8=$<TARGET_FILE:tb-fig8> PARETO=$<TARGET_FILE:tb-pareto> TB_BUILD=$<TARGET_FILE_DIR:terrabox>
+         FIG8=$<TARGET_FILE:tb-fig8> PARETO=$<TARGET_FILE:tb-pareto> STEPS=$<TARGET_FILE:tb-steps>
+         TB_BUILD=$<TARGET_FILE_DIR:terrabox>
          TB_DEFAULT_DATA=${TB_DATA_DEFAULT}
          bash ${CMAKE_CURRENT_SOURCE_DIR}/test-bench-tools.sh)
 set_tests_properties(bench-tools PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)

@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # bench/'s tools that otherwise run only in bench/run-all.sh or by hand, once
 # each on a small image: tb-table1 (fps against tau), tb-fig8 (the steps
-# image), tb-pareto (error against time), bench/lodcut.py (the LOD against
-# the level-0 cast) and bench/instr.sh (instruction counts). Each must finish and write what it promises, so that a change to
+# image), tb-pareto (error against time), tb-steps (where the steps go),
+# bench/lodcut.py (the LOD against the level-0 cast) and bench/instr.sh
+# (instruction counts). Each must finish and write what it promises, so that a change to
 # the renderer's interface cannot
 # leave one broken until the next run-all (as tb-micro once was). Times are
 # not checked: speed is measured in bench/, not asserted here.
 # Needs the benchmark DEM (derived/sierra_4096.tif in $TERRABOX_DATA); skips
-# (77) without it. env: TABLE1 FIG8 PARETO (the binaries), TB_BUILD (the
+# (77) without it. env: TABLE1 FIG8 PARETO STEPS (the binaries), TB_BUILD (the
 # build folder holding terrabox), TERRABOX_DATA or
 # TB_DEFAULT_DATA (CMake's default).
 set -euo pipefail
@@ -62,6 +63,25 @@ if out=$(TERRABOX_DATA=$data VIEWS=1 ROUNDS=1 FRAMES=1 SIZE=160x90 python3 "$(di
     if [ "$n" -eq 6 ]; then echo "lodcut: $((n - 1)) views"; else echo "FAIL: lodcut printed $n rows: $out"; fail=1; fi
 else
     echo "FAIL: lodcut failed: $(cat "$tmp/lodcut.err")"
+    fail=1
+fi
+# terrabox render --steps FILE.tif, the counts themselves, read back by
+# tb-steps: the mean and the longest walk that --stats sums from the same
+# buffer, and a lane use no walk can beat (every group at least as long as
+# its longest ray: efficiency at most 1)
+if "$TB_BUILD/terrabox" render "$dem" --size 160x90 --steps "$tmp/steps.tif" --stats > "$tmp/steps.json" \
+    2> "$tmp/steps.err" && out=$("$STEPS" "$tmp/steps.tif" 2>&1); then
+    want=$(sed -n 's/.*"steps_mean": \([0-9.]*\), "steps_max": \([0-9]*\).*/\1 \2/p' "$tmp/steps.json")
+    got=$(echo "$out" | sed -n 's/.*"steps_mean": \([0-9.]*\),.*"steps_max": \([0-9]*\),.*"lane_efficiency": \([0-9.]*\).*/\1 \2 \3/p')
+    if [ -n "$want" ] && [ -n "$got" ] && awk -v w="$want" -v g="$got" 'BEGIN { split(w, a, " "); split(g, b, " ");
+        exit !(b[1] - a[1] < 0.0006 && a[1] - b[1] < 0.0006 && a[2] == b[2] && a[2] > 0 && b[3] > 0 && b[3] <= 1) }'; then
+        echo "steps: tb-steps reads the counts --stats sums ($got)"
+    else
+        echo "FAIL: tb-steps read $got from the counts, --stats said $want: $out"
+        fail=1
+    fi
+else
+    echo "FAIL: render --steps FILE.tif or tb-steps failed: $(cat "$tmp/steps.err") $out"
     fail=1
 fi
 # bench/randviews.py: a views file that bench/views.sh reads in place of

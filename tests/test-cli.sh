@@ -204,6 +204,8 @@ fi
 if part 2; then
 # Successes: the default scene, every output, stats as one JSON line.
 expect 0 "" -- render $small -o "$tmp/ok.png" --depth "$tmp/ok.tif" --steps "$tmp/steps.png"
+# --steps FILE.tif: the counts as float32 (bench-tools reads them back with tb-steps)
+expect 0 "" -- render $small --steps "$tmp/steps.TIFF"
 # That depth map, sky (+inf) in its top rows, as a float32 DEM: its infinite
 # samples are nodata, said once, and the default camera still works.
 expect 0 "ok.tif: [0-9]+ infinite samples \(the first at column 0, row 0\) read as nodata" \
@@ -214,9 +216,12 @@ expect 0 "" -- render "$tmp/one.tif" $small -o "$tmp/one.png"
 # Heights the renderer cannot resolve: refused before anything is drawn.
 expect 1 "the sample at column [0-9]+, row [0-9]+ is .* heights beyond \+-1e12 world units" \
     -- render --sz 1e11 $small -o "$tmp/out.png"
-for f in ok.png ok.tif steps.png; do
+for f in ok.png ok.tif steps.png steps.TIFF; do
     if [ -s "$tmp/$f" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $f not written"; fi
 done
+magic=$(head -c 4 "$tmp/steps.TIFF" | od -An -c | tr -d ' ')
+if [ "$magic" = 'II*\0' ] || [ "$magic" = 'MM\0*' ]; then pass=$((pass + 1));
+else fail=$((fail + 1)); echo "FAIL: --steps steps.TIFF is not a TIFF (starts with '$magic')"; fi
 expect 0 "" -- render $small --method plain --stats --frames 2
 if grep -q '"method": "plain"' "$tmp/stdout" && grep -q '"frame_ms"' "$tmp/stdout" &&
    grep -Eq '"peak_rss_mib": [1-9][0-9]*\.[0-9]' "$tmp/stdout"; then pass=$((pass + 1));

@@ -454,7 +454,15 @@ static int cmd_render(int argc, char **argv)
         free(ao);
         if (s) goto done;
     }
-    if (o.steps) {
+    if (o.steps && tb_is_tiff_name(o.steps)) { /* the counts themselves, for tools (bench/steps.c) */
+        float *counts = malloc(npix * sizeof *counts);
+        s = !counts ? tb_fail(&err, TB_ENOMEM, "render: cannot allocate a %dx%d steps map", o.cam.w, o.cam.h)
+                    : TB_OK;
+        for (size_t i = 0; !s && i < npix; i++) counts[i] = (float)steps[i]; /* exact below 2^24 */
+        if (!s) s = tb_write_tiff_float(o.steps, o.cam.w, o.cam.h, counts, &err);
+        free(counts);
+        if (s) goto done;
+    } else if (o.steps) {
         tb_heatmap_steps(steps, npix, rgba);
         if ((s = tb_write_png_rgba(o.steps, o.cam.w, o.cam.h, rgba, &err))) goto done;
     }

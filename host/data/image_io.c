@@ -17,6 +17,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/stat.h>
 #include <tiffio.h>
 #include <unistd.h>
@@ -239,6 +240,12 @@ static int tiffw_encode(TIFF *tif, int w, int h, const float *data)
     }
     free(row);
     return ok && TIFFWriteDirectory(tif);
+}
+
+int tb_is_tiff_name(const char *path)
+{
+    size_t n = strlen(path);
+    return (n >= 4 && !strcasecmp(path + n - 4, ".tif")) || (n >= 5 && !strcasecmp(path + n - 5, ".tiff"));
 }
 
 tb_status tb_write_tiff_float(const char *path, int w, int h, const float *data, tb_error *err)

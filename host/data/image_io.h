@@ -14,6 +14,10 @@ tb_status tb_write_png_rgba(const char *path, int w, int h, const uint8_t *rgba,
 /* float32, one sample per pixel, row 0 at the top (depth maps, SCENE.md). */
 tb_status tb_write_tiff_float(const char *path, int w, int h, const float *data, tb_error *err);
 
+/* Whether a file name ends in .tif or .tiff (any case): the writers' choice
+ * of format where an output may be either (render --steps). */
+int tb_is_tiff_name(const char *path);
+
 /* Reads back a float32 single-sample TIFF (tests and tools). *data is malloc'd. */
 tb_status tb_read_tiff_float(const char *path, int *w, int *h, float **data, tb_error *err);
 
