@@ -25,14 +25,14 @@ static int cmp_u32(const void *a, const void *b)
 int main(int argc, char **argv)
 {
     const char *path = NULL;
-    int lanes = 8, longer = 20;
+    int lanes = 8, longer = 20, bad = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--lanes") && i + 1 < argc) lanes = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--long") && i + 1 < argc) longer = atoi(argv[++i]);
         else if (argv[i][0] != '-' && !path) path = argv[i];
-        else path = NULL, i = argc;
+        else bad = 1;
     }
-    if (!path || lanes < 1 || longer < 0) {
+    if (bad || !path || lanes < 1 || longer < 0) {
         fprintf(stderr, "usage: tb-steps STEPS.tif [--lanes N] [--long N] (terrabox render --steps STEPS.tif)\n");
         return 2;
     }
