@@ -69,25 +69,44 @@ int tb_box_pixels(float8 box, constant tb_frame *frame, int w, int h, int4 *rect
     return 1;
 }
 
+/* An upper bound on the world distance from the eye of any point of the
+ * box: the distance to its farthest corner, plus tb_box_near's margin. */
+float tb_box_far(float8 box, constant tb_frame *frame)
+{
+    float3 e = frame->cam.s012, s = (float3)(1.0f / frame->cam.sb, 1.0f / frame->cam.sf, 1.0f);
+    float3 q = fmax(fabs(box.s012 - e), fabs(box.s456 - e)) * s;
+    float d = sqrt(q.x * q.x + q.y * q.y + q.z * q.z);
+    float3 m = (fabs(e) + fabs(box.s012) + fabs(box.s456)) * s;
+    return d + 1e-5f * (d + m.x + m.y + m.z);
+}
+
 /* Also keeps each box's pixel rectangle, empty (x1 < x0) for a box no ray
  * enters: raster_scatter bins from it, and raster_resolve skips a box for
  * the rows and row segments it cannot cover (on the horizon views a box
- * covers a few of a tile's rows: most of a tile list's slab tests). */
+ * covers a few of a tile's rows: most of a tile list's slab tests). And
+ * per tile, tile_far: the largest tb_box_far of the boxes binned to it
+ * (as uint: the order of non-negative floats), beyond which no ray of the
+ * tile is inside any box, so above the terrain (the ray cast's end). */
 kernel void raster_count(global const float8 *boxes, uint nb, constant tb_frame *frame,
-                         int w, int h, int tiles_x, global uint *tile_count, global int4 *box_rect)
+                         int w, int h, int tiles_x, global uint *tile_count, global int4 *box_rect,
+                         global uint *tile_far)
 {
     uint b = get_global_id(0);
     if (b >= nb) return;
     int4 r;
-    if (!tb_box_pixels(boxes[b], frame, w, h, &r)) {
+    float8 box = boxes[b];
+    if (!tb_box_pixels(box, frame, w, h, &r)) {
         box_rect[b] = (int4)(1, 1, 0, 0);
         return;
     }
     box_rect[b] = r;
+    uint far = as_uint(tb_box_far(box, frame));
     r /= TB_TILE;
     for (int ty = r.y; ty <= r.w; ty++)
-        for (int tx = r.x; tx <= r.z; tx++)
+        for (int tx = r.x; tx <= r.z; tx++) {
             atomic_inc(&tile_count[ty * tiles_x + tx]);
+            atomic_max(&tile_far[ty * tiles_x + tx], far);
+        }
 }
 
 /* A lower bound on the world distance from the eye at which any ray can

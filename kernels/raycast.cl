@@ -465,6 +465,7 @@ __attribute__((always_inline)) lint tb_walk_cell_l(lint e, lfloat o, lfloat inv,
 
 kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *page, global const int *plev, int W, int H, constant tb_frame *frame, int w, int h,
                           global const int *entry_box, global const float *entry_t,
+                          global const uint *tile_far, int tiles_x, int rtile,
                           global const int *levelmap, int map_w, int ltau,
                           global const tb_zs *mip, global const uint4 *levels, int nlev, float march_step,
                           float zmin, float zmax, global float *surf, global float *depth, global uint *steps,
@@ -551,6 +552,14 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     lfloat t_start = tb0;
 #endif
     lfloat t_end = tb1;
+#if TB_METHOD == TB_BOXES
+    /* Beyond the farthest reach of its tile's boxes a ray is in none, so
+     * above the terrain (kernels/raster.cl, raster_count): a ray that has
+     * passed over the boxes near the eye ends there, not where it leaves the
+     * terrain's box. The group's lanes lie in one tile (rtile % lanes == 0);
+     * rtile 0: no tile_far (a caller without the rasterizer's). */
+    if (rtile > 0) t_end = fmin(t_end, (lfloat)(as_float(tile_far[(py / rtile) * tiles_x + px0 / rtile])) - r.t0);
+#endif
     /* The carry of tb_cell_test, NaN where it has none (its have_prev): a
      * comparison with NaN is false, so the tests need no mask of their own,
      * one vector fewer across the walk. */
@@ -734,6 +743,7 @@ int tb_walk_march(tb_grid g, float step, float3 o, float3 d, float t_start, floa
  * gradient per grid unit) and the steps taken. */
 kernel void raycast(global const tb_zs *z, float zq, global const int *page, global const int *plev, int W, int H, constant tb_frame *frame, int w, int h,
                     global const int *entry_box, global const float *entry_t,
+                    global const uint *tile_far, int tiles_x, int rtile, /* A's only */
                     global const int *levelmap, int map_w, int ltau,
                     global const tb_zs *mip, global const uint4 *levels, int nlev, float march_step,
                     float zmin, float zmax, global float *surf, global float *depth, global uint *steps,

@@ -34,6 +34,7 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
     const cl_uint zero = 0;
     tb_status s = tb_cl_reserve(cl, &ra->tile_count, &ra->tile_count_cap, (ntiles + 1) * sizeof(cl_uint), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &ra->tile_cursor, &ra->tile_cursor_cap, ntiles * sizeof(cl_uint), STAGE, err);
+    if (!s) s = tb_cl_reserve(cl, &ra->tile_far, &ra->tile_far_cap, ntiles * sizeof(cl_uint), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &ra->entry_box, &ra->entry_box_cap, npix * sizeof(cl_int), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &ra->entry_t, &ra->entry_t_cap, npix * sizeof(cl_float), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &ra->box_rect, &ra->box_rect_cap, (nboxes ? nboxes : 1) * sizeof(cl_int4), STAGE,
@@ -46,10 +47,13 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
                                   0, NULL, NULL), STAGE, err);
     TB_CL_TRY(clEnqueueFillBuffer(cl->queue, ra->tile_cursor, &zero, sizeof zero, 0, ntiles * sizeof(cl_uint), 0,
                                   NULL, NULL), STAGE, err);
+    TB_CL_TRY(clEnqueueFillBuffer(cl->queue, ra->tile_far, &zero, sizeof zero, 0, ntiles * sizeof(cl_uint), 0,
+                                  NULL, NULL), STAGE, err);
     size_t nb = nboxes;
-    s = tb_cl_args(ra->k_count, STAGE, err, 8, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
+    s = tb_cl_args(ra->k_count, STAGE, err, 9, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
                    sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h,
-                   sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count, sizeof(cl_mem), &ra->box_rect);
+                   sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count, sizeof(cl_mem), &ra->box_rect,
+                   sizeof(cl_mem), &ra->tile_far);
     if (!s) s = tb_cl_run(cl, ra->k_count, 1, &nb, NULL, ms, STAGE, err);
     /* Counts become offsets in place; tile_count[ntiles] is then the total. */
     if (!s) s = tb_scan_run(cl, sc, ra->tile_count, ra->tile_count, ntiles, ntiles + 1, ms, err);
@@ -113,7 +117,7 @@ tb_status tb_raster_coarse_share(tb_cl *cl, tb_raster *ra, int w, int h, double 
 
 void tb_raster_release(tb_raster *ra)
 {
-    cl_mem *bufs[] = {&ra->tile_count, &ra->tile_cursor, &ra->tile_list,
+    cl_mem *bufs[] = {&ra->tile_count, &ra->tile_cursor, &ra->tile_far, &ra->tile_list,
                       &ra->entry_box, &ra->entry_t, &ra->box_rect, &ra->level_count};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);

@@ -1,5 +1,6 @@
 #include "raycast.h"
 
+#include "raster.h"
 #include "tilepool.h"
 
 #include <math.h>
@@ -136,7 +137,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     if (!s) s = tb_cl_reserve(cl, &rc->steps, &rc->steps_cap, npix * sizeof(cl_uint), STAGE, err);
     if (s) return s;
     cl_mem surf = want_surf ? rc->surf : rc->dummy;
-    cl_mem *bufs[] = {&a.entry_box, &a.entry_t, &a.levelmap, &a.mip, &a.levels, &a.page, &a.plev};
+    cl_mem *bufs[] = {&a.entry_box, &a.entry_t, &a.tile_far, &a.levelmap, &a.mip, &a.levels, &a.page, &a.plev};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (!*bufs[i]) *bufs[i] = rc->dummy;
     if (a.map_w < 1) a.map_w = 1;
@@ -146,10 +147,12 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     if (t->zmin != t->zmin) W = H = 0;
     cl_mem heights = paged ? a.pool : t->z;
     float lip_u = column ? t->lip_u : 0, lip_v = column ? t->lip_v : 0;
-    s = tb_cl_args(k, STAGE, err, tb_walk_lanes(walk) ? 27 : 25, sizeof(cl_mem), &heights, sizeof(float), &t->zq, sizeof(cl_mem), &a.page,
+    int tiles_x = (w + TB_RASTER_TILE - 1) / TB_RASTER_TILE, rtile = in && in->tile_far ? TB_RASTER_TILE : 0;
+    s = tb_cl_args(k, STAGE, err, tb_walk_lanes(walk) ? 30 : 28, sizeof(cl_mem), &heights, sizeof(float), &t->zq, sizeof(cl_mem), &a.page,
                    sizeof(cl_mem), &a.plev, sizeof(int), &W, sizeof(int), &H,
                    sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem), &a.entry_box,
-                   sizeof(cl_mem), &a.entry_t, sizeof(cl_mem), &a.levelmap, sizeof(int), &a.map_w,
+                   sizeof(cl_mem), &a.entry_t, sizeof(cl_mem), &a.tile_far, sizeof(int), &tiles_x, sizeof(int), &rtile,
+                   sizeof(cl_mem), &a.levelmap, sizeof(int), &a.map_w,
                    sizeof(int), &a.ltau, sizeof(cl_mem), &a.mip, sizeof(cl_mem), &a.levels, sizeof(int), &a.nlevels,
                    sizeof(float), &a.march_step, sizeof(float), &zmin, sizeof(float), &zmax,
                    sizeof(cl_mem), &surf,

@@ -45,6 +45,7 @@ int tb_raycast_lanes(const tb_raycast *rc, int want);
  * step length in texels. */
 typedef struct tb_raycast_inputs {
     cl_mem entry_box, entry_t;
+    cl_mem tile_far; /* the rasterizer's per-tile reach (raster.h), tiles of TB_RASTER_TILE pixels */
     cl_mem levelmap;
     int map_w, ltau;
     cl_mem mip, levels;

@@ -242,6 +242,7 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
                           err);
         in.entry_box = r->raster.entry_box;
         in.entry_t = r->raster.entry_t;
+        in.tile_far = r->raster.tile_far;
         st->binned = r->raster.binned;
         size_t entered;
         if (!s && count) s = tb_raster_coarse_share(r->cl, &r->raster, cam->w, cam->h, &st->coarse_share, &entered, err);
