@@ -63,7 +63,7 @@ target_compile_definitions(tb-micro PRIVATE TB_COMMIT_CONFIGURED="${TB_COMMIT_CO
 add_library(tbbench STATIC benchlib.c)
 target_link_libraries(tbbench PUBLIC tbviews)
 target_compile_definitions(tbbench PRIVATE TB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-foreach(b table1 fig8 pareto depthcmp steps)
+foreach(b table1 fig8 pareto depthcmp steps height)
   add_executable(tb-${b} ${b}.c)
   target_link_libraries(tb-${b} PRIVATE tbbench)
 endforeach()

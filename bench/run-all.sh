@@ -2,7 +2,8 @@
 # Every benchmark of bench/RESULTS.md, in one go (about an hour on 2 cores of a
 # 2 GHz Xeon): terrabox against Embree on every view and both OpenCL
 # implementations (peers.sh), and on 8 random views no kernel was tuned for
-# (the same script on bench/randviews.py's seed 13), Table 1 (tau sweep,
+# (the same script on bench/randviews.py's seed 13) and 8 on the ground
+# (seed 17), Table 1 (tau sweep,
 # A/B/C), the camera paths' fps, Fig. 8 (steps images), error against run time (CSV and Pareto plot,
 # Embree as its own point), the pyramid build's throughput (California's
 # mosaic, one big GeoTIFF), DEMs larger than memory (bigdem.sh: 32769^2 and
@@ -11,7 +12,7 @@
 # heights' storage and the tile pool, the gallery and the kernel
 # microbenchmarks, and where the LOD is left out (lodcut.py). Writes its outputs
 # into bench/ and a log to bench/run-all.log (peers.sh's raw measurements:
-# bench/peers.log and bench/heldout.log).
+# bench/peers.log, bench/heldout.log and bench/ground.log).
 #   usage: bench/run-all.sh [BUILD_DIR]   (env: TERRABOX_DATA, ROUNDS=3, FRAMES=3, PATH_FRAMES=60)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -26,7 +27,7 @@ path_frames=${PATH_FRAMES:-60}
 # binary older than its kernels once measured an experiment's kernel).
 echo "run-all: building $build" >&2
 cmake --build "$build" -j "$(nproc)" > /dev/null || { echo "run-all: the build in $build failed" >&2; exit 1; }
-for t in terrabox bench/tb-table1 bench/tb-fig8 bench/tb-pareto bench/tb-micro bench/tb-embree bench/tb-depthcmp bench/tb-bigdem; do
+for t in terrabox bench/tb-table1 bench/tb-fig8 bench/tb-pareto bench/tb-micro bench/tb-embree bench/tb-depthcmp bench/tb-bigdem bench/tb-height; do
     if [ ! -x "$build/$t" ]; then
         echo "run-all: $build/$t is not built" >&2
         [ "$t" = bench/tb-embree ] &&
@@ -52,6 +53,10 @@ ROUNDS=$rounds FRAMES=$frames RAW=$here/peers.log "$here/peers.sh" "$build"
 echo "## Views not tuned for: A, exact A and Embree on 8 random cameras (bench/randviews.py, seed 13)"
 python3 "$here/randviews.py" 13 8 > "$tmp/heldout.txt"
 VIEWS_FILE=$tmp/heldout.txt RENDERERS="A,exact A,Embree" ROUNDS=$rounds FRAMES=$frames RAW=$here/heldout.log \
+    "$here/peers.sh" "$build"
+echo "## Views on the ground: A, exact A, B and Embree on 8 random cameras 50 to 600 m up (bench/randviews.py, seed 17)"
+python3 "$here/randviews.py" 17 8 --ground "$build/bench/tb-height" "$dem" > "$tmp/ground.txt"
+VIEWS_FILE=$tmp/ground.txt RENDERERS="A,exact A,B,Embree" ROUNDS=$rounds FRAMES=$frames RAW=$here/ground.log \
     "$here/peers.sh" "$build"
 echo "## Where the LOD is left out: the default LOD against the level-0 cast, by coarse share"
 ROUNDS=$rounds FRAMES=5 python3 "$here/lodcut.py" "$build"

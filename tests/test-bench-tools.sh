@@ -3,7 +3,7 @@
 # each on a small image: tb-table1 (fps against tau), tb-fig8 (the steps
 # image), tb-pareto (error against time), tb-steps (where the steps go),
 # bench/lodcut.py (the LOD against the level-0 cast) and bench/instr.sh
-# (instruction counts). Each must finish and write what it promises, so that a change to
+# (instruction counts), tb-height and randviews.py --ground (ground cameras). Each must finish and write what it promises, so that a change to
 # the renderer's interface cannot
 # leave one broken until the next run-all (as tb-micro once was). Times are
 # not checked: speed is measured in bench/, not asserted here.
@@ -109,6 +109,54 @@ else
     else
         echo "FAIL: randviews.py's random-1 does not render: $(cat "$tmp/rv.err")"
         fail=1
+    fi
+fi
+# bench/tb-height (randviews.py --ground's ground) against the exact ray
+# cast: straight down from 10 km through a point, the one pixel's depth is
+# 10 km less the surface there (the depth TIFF is terrabox's own: one deflate
+# strip, read with zlib). Then a ground camera of seed 17, as run-all draws
+# them, 50 to 600 m above the surface under it.
+depth1() { # x y: the surface's height under (x, y) from a 1x1 exact render
+    "$TB_BUILD/terrabox" render "$dem" --sx 73.4 --sy 92.6 --sz 1 --eye "$1,$2,10000" --at "$1,$2,0" --up 0,1,0 \
+        --size 1x1 --fov 1 --no-lod --depth "$tmp/one.tif" -q &&
+        python3 -c '
+import struct, sys, zlib
+b = open(sys.argv[1], "rb").read()
+off = struct.unpack("<I", b[4:8])[0]
+tags = {}
+for i in range(struct.unpack("<H", b[off:off + 2])[0]):
+    t, ty, c, v = struct.unpack("<HHII", b[off + 2 + 12 * i:off + 14 + 12 * i])
+    tags[t] = v if ty == 4 else v & 0xffff
+assert tags[259] == 8 and tags.get(317, 1) == 1, "not one deflate strip without a predictor"
+print("%.3f" % (10000 - struct.unpack("<f", zlib.decompress(b[tags[273]:tags[273] + tags[279]]))[0]))' "$tmp/one.tif"
+}
+hb=$TB_BUILD/bench/tb-height
+if ! got=$("$hb" "$dem" --sx 73.4 --sy 92.6 --sz 1 155716.3,294275.7 30000.5,200000.25 250123.4,41234.8 -5,3 2>&1); then
+    echo "FAIL: tb-height failed: $got"
+    fail=1
+else
+    want=""
+    for p in "155716.3 294275.7" "30000.5 200000.25" "250123.4 41234.8"; do
+        # shellcheck disable=SC2086
+        want="$want $(depth1 $p)"
+    done
+    if ! python3 -c '
+import sys
+got, want = sys.argv[1].split(), [float(x) for x in sys.argv[2].split()]
+sys.exit(not (len(got) == 4 and len(want) == 3 and got[3] == "nan" and
+              all(abs(float(g) - w) < 0.01 for g, w in zip(got, want))))' "$got" "$want"; then
+        echo "FAIL: tb-height gave ${got//$'\n'/ }; the exact ray cast straight down:$want, and nan off the DEM"
+        fail=1
+    else
+        python3 "$bench/randviews.py" 17 1 --ground "$hb" "$dem" > "$tmp/ground.txt"
+        eye=$(sed -n 's/^ground-0 --eye \([^ ]*\) .*/\1/p' "$tmp/ground.txt")
+        g=$("$hb" "$dem" --sx 73.4 --sy 92.6 --sz 1 "${eye%,*}")
+        if python3 -c 'import sys; sys.exit(not 50 <= float(sys.argv[1]) - float(sys.argv[2]) <= 601)' "${eye##*,}" "$g"; then
+            echo "tb-height: as the exact ray cast at 3 points; randviews --ground's ground-0 at $eye, over $g"
+        else
+            echo "FAIL: randviews --ground put ground-0 at $eye, over ground at $g"
+            fail=1
+        fi
     fi
 fi
 # bench/instr.sh: a frame's kernels counted by callgrind, the ray cast among
