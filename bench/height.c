@@ -1,38 +1,16 @@
-/* tb-height: the exact surface's height (../shared/SCENE.md: the bilinear
- * patch of a cell's four samples, times sz) at world points, so that
- * bench/randviews.py --ground can put a camera a given height above the
- * ground it stands on.
+/* tb-height: the surface's height (../shared/SCENE.md: the bilinear patch of
+ * a cell's four samples, times sz; tb_dem_surface, which a GPX track's points
+ * without ele take too) at world points, so that bench/randviews.py --ground
+ * can put a camera a given height above the ground it stands on.
  *   usage: tb-height DEM --sx S --sy S --sz S X,Y [X,Y ...]
- * Prints one height a line, in world units, "nan" over a void or outside
- * the footprint; exit status 0, 1 on a failure, 2 on a usage error. */
+ * Prints one height a line, in world units, "nan" outside the footprint;
+ * exit status 0, 1 on a failure, 2 on a usage error. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "dem.h"
-
-static double sample(const tb_dem *d, int c, int r)
-{
-    return d->h[(size_t)r * d->width + c];
-}
-
-/* The surface at grid point (u, v), u east from column 0, v north from the
- * last row; NaN outside the grid or where a corner is nodata. */
-static double surface(const tb_dem *d, double u, double v)
-{
-    int W = d->width, H = d->height;
-    if (!(u >= 0 && v >= 0 && u <= W - 1 && v <= H - 1)) return NAN;
-    int c = (int)floor(u), b = (int)floor(v);
-    if (c > W - 2) c = W - 2 < 0 ? 0 : W - 2;
-    if (b > H - 2) b = H - 2 < 0 ? 0 : H - 2;
-    double fu = u - c, fv = v - b;
-    int c1 = c + 1 < W ? c + 1 : c, b1 = b + 1 < H ? b + 1 : b;
-    /* row H - 1 - v holds grid row v (SCENE.md: row 0 is the north edge) */
-    double z00 = sample(d, c, H - 1 - b), z10 = sample(d, c1, H - 1 - b);
-    double z01 = sample(d, c, H - 1 - b1), z11 = sample(d, c1, H - 1 - b1);
-    return (1 - fv) * ((1 - fu) * z00 + fu * z10) + fv * ((1 - fu) * z01 + fu * z11);
-}
 
 int main(int argc, char **argv)
 {
@@ -65,9 +43,9 @@ int main(int argc, char **argv)
             status = 2;
             break;
         }
-        double z = surface(&dem, x / sx, y / sy) * sz;
-        if (isnan(z)) printf("nan\n");
-        else printf("%.3f\n", z);
+        double u = x / sx, v = y / sy; /* grid point: tb_dem_surface clamps, the footprint ends here */
+        if (!(u >= 0 && v >= 0 && u <= dem.width - 1 && v <= dem.height - 1)) printf("nan\n");
+        else printf("%.3f\n", tb_dem_surface(&dem, sx, sy, sz, x, y));
     }
     tb_dem_free(&dem);
     return status;

@@ -37,6 +37,14 @@ def bench_views(path=os.path.join(HERE, "views.txt")):
     return scale, views
 
 
+def camera(x, y, z, az, pitch):
+    """Render options of a camera at (x, y, z) looking along azimuth az and
+    pitch (radians), its look-at point 100 km away, fov 60."""
+    at = (x + 1e5 * math.cos(pitch) * math.cos(az), y + 1e5 * math.cos(pitch) * math.sin(az),
+          z + 1e5 * math.sin(pitch))
+    return ["--eye", "%.0f,%.0f,%.0f" % (x, y, z), "--at", "%.0f,%.0f,%.0f" % at, "--fov", "60"]
+
+
 def random_views(seed, n):
     """n cameras' render options, in the order the seed draws them."""
     rng = random.Random(seed)
@@ -45,15 +53,13 @@ def random_views(seed, n):
         x, y = rng.uniform(20e3, 280e3), rng.uniform(20e3, 360e3)
         z = rng.choice([3500, 4500, 6000, 10000, 20000])
         az, pitch = rng.uniform(0, 2 * math.pi), math.radians(rng.uniform(-25, -3))
-        at = (x + 1e5 * math.cos(pitch) * math.cos(az), y + 1e5 * math.cos(pitch) * math.sin(az),
-              z + 1e5 * math.sin(pitch))
-        cams.append(["--eye", "%.0f,%.0f,%.0f" % (x, y, z), "--at", "%.0f,%.0f,%.0f" % at, "--fov", "60"])
+        cams.append(camera(x, y, z, az, pitch))
     return cams
 
 
 def ground_views(seed, n, heights):
     """n ground cameras' render options in the seed's order; heights maps a
-    list of (x, y) to the surface's heights there (NaN off the surface)."""
+    list of (x, y) to the surface's heights there (NaN off the DEM)."""
     rng = random.Random(seed)
     draws = []
     for _ in range(n):
@@ -66,10 +72,7 @@ def ground_views(seed, n, heights):
     for (x, y, agl, az, pitch), g in zip(draws, ground):
         if math.isnan(g):
             sys.exit("randviews: no surface under the camera at %.0f,%.0f" % (x, y))
-        z = g + agl
-        at = (x + 1e5 * math.cos(pitch) * math.cos(az), y + 1e5 * math.cos(pitch) * math.sin(az),
-              z + 1e5 * math.sin(pitch))
-        cams.append(["--eye", "%.0f,%.0f,%.0f" % (x, y, z), "--at", "%.0f,%.0f,%.0f" % at, "--fov", "60"])
+        cams.append(camera(x, y, g + agl, az, pitch))
     return cams
 
 

@@ -69,22 +69,31 @@ int tb_box_pixels(float8 box, constant tb_frame *frame, int w, int h, int4 *rect
     return 1;
 }
 
-/* An upper bound on the world distance from the eye of any point of the
- * box: the distance to its farthest corner, plus tb_box_near's margin. */
-float tb_box_far(float8 box, constant tb_frame *frame)
+/* Bounds on the world distance from the eye of the box's points. Near (far
+ * 0): a lower bound on where any ray can enter the box, the distance to its
+ * nearest point less a margin; a pixel ray's computed entry t (from its
+ * start, t0 from the eye) is then never below near - t0. Far (far 1): an
+ * upper bound on any of its points, the distance to its farthest corner
+ * plus the margin. The margin, 1e-5 of the distance plus the world size of
+ * the coordinates involved, is some 50x the float error of the ray start,
+ * the direction's unit length and the slab test's t (a few ulp of those
+ * magnitudes each), so the bounds hold for the float rays too. far is a
+ * constant at each call. */
+float tb_box_dist(float8 box, constant tb_frame *frame, int far)
 {
     float3 e = frame->cam.s012, s = (float3)(1.0f / frame->cam.sb, 1.0f / frame->cam.sf, 1.0f);
-    float3 q = fmax(fabs(box.s012 - e), fabs(box.s456 - e)) * s;
+    float3 q = (far ? fmax(fabs(box.s012 - e), fabs(box.s456 - e)) : clamp(e, box.s012, box.s456) - e) * s;
     float d = sqrt(q.x * q.x + q.y * q.y + q.z * q.z);
     float3 m = (fabs(e) + fabs(box.s012) + fabs(box.s456)) * s;
-    return d + 1e-5f * (d + m.x + m.y + m.z);
+    float margin = 1e-5f * (d + m.x + m.y + m.z);
+    return far ? d + margin : d - margin;
 }
 
 /* Also keeps each box's pixel rectangle, empty (x1 < x0) for a box no ray
  * enters: raster_scatter bins from it, and raster_resolve skips a box for
  * the rows and row segments it cannot cover (on the horizon views a box
  * covers a few of a tile's rows: most of a tile list's slab tests). And
- * per tile, tile_far: the largest tb_box_far of the boxes binned to it
+ * per tile, tile_far: the largest far tb_box_dist of the boxes binned to it
  * (as uint: the order of non-negative floats), beyond which no ray of the
  * tile is inside any box, so above the terrain (the ray cast's end). */
 kernel void raster_count(global const float8 *boxes, uint nb, constant tb_frame *frame,
@@ -100,29 +109,13 @@ kernel void raster_count(global const float8 *boxes, uint nb, constant tb_frame 
         return;
     }
     box_rect[b] = r;
-    uint far = as_uint(tb_box_far(box, frame));
+    uint far = as_uint(tb_box_dist(box, frame, 1));
     r /= TB_TILE;
     for (int ty = r.y; ty <= r.w; ty++)
         for (int tx = r.x; tx <= r.z; tx++) {
             atomic_inc(&tile_count[ty * tiles_x + tx]);
             atomic_max(&tile_far[ty * tiles_x + tx], far);
         }
-}
-
-/* A lower bound on the world distance from the eye at which any ray can
- * enter the box: the distance to the box's nearest point, less a margin.
- * A pixel ray's computed entry t (from its start, t0 from the eye) is then
- * never below near - t0. The margin, 1e-5 of the distance plus the world
- * size of the coordinates involved, is some 50x the float error of the ray
- * start, the direction's unit length and the slab test's t (a few ulp of
- * those magnitudes each), so the bound holds for the float rays too. */
-float tb_box_near(float8 box, constant tb_frame *frame)
-{
-    float3 e = frame->cam.s012, s = (float3)(1.0f / frame->cam.sb, 1.0f / frame->cam.sf, 1.0f);
-    float3 q = (clamp(e, box.s012, box.s456) - e) * s;
-    float d = sqrt(q.x * q.x + q.y * q.y + q.z * q.z);
-    float3 m = (fabs(e) + fabs(box.s012) + fabs(box.s456)) * s;
-    return d - 1e-5f * (d + m.x + m.y + m.z);
 }
 
 /* A list entry: the box's near bound in the high 32 bits, as an unsigned
@@ -150,7 +143,7 @@ kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_fram
     int4 r = box_rect[b]; /* raster_count's: the same tiles it counted */
     if (r.z < r.x) return;
     r /= TB_TILE;
-    ulong key = tb_near_key(tb_box_near(boxes[b], frame), b);
+    ulong key = tb_near_key(tb_box_dist(boxes[b], frame, 0), b);
     for (int ty = r.y; ty <= r.w; ty++)
         for (int tx = r.x; tx <= r.z; tx++) {
             int t = ty * tiles_x + tx;
@@ -158,7 +151,7 @@ kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_fram
         }
 }
 
-/* Each tile's list in front-to-back order of tb_box_near (ties by box
+/* Each tile's list in front-to-back order of the near tb_box_dist (ties by box
  * index, so the order does not depend on the scatter's atomics), so that
  * raster_resolve can stop at the first box no lane can still prefer. A
  * work-item per tile, a Shell sort in place (Ciura's gaps): the lists are a

@@ -202,30 +202,6 @@ void tb_gpx_free(tb_gpx *gpx)
     gpx->n = 0;
 }
 
-/* The DEM's surface (world z) under world x, y: bilinear over the cell,
- * clamped to the footprint, void corners left out. */
-static double surface(const tb_dem *dem, double sx, double sy, double sz, double x, double y)
-{
-    double c = fmin(fmax(x / sx, 0), dem->width - 1), r = fmin(fmax((dem->height - 1) - y / sy, 0), dem->height - 1);
-    int c0 = (int)c, r0 = (int)r;
-    int c1 = c0 + 1 < dem->width ? c0 + 1 : c0, r1 = r0 + 1 < dem->height ? r0 + 1 : r0;
-    double u = c - c0, v = r - r0, sum = 0, wsum = 0;
-    const int cc[4] = {c0, c1, c0, c1}, rr[4] = {r0, r0, r1, r1};
-    const double w[4] = {(1 - u) * (1 - v), u * (1 - v), (1 - u) * v, u * v};
-    for (int i = 0; i < 4; i++) {
-        float h = dem->h[(size_t)rr[i] * dem->width + cc[i]];
-        if (isnan(h) || w[i] == 0) continue;
-        sum += w[i] * h;
-        wsum += w[i];
-    }
-    if (wsum > 0) return sum / wsum * sz;
-    for (int i = 0; i < 4; i++) { /* on a corner exactly, or beside voids only */
-        float h = dem->h[(size_t)rr[i] * dem->width + cc[i]];
-        if (!isnan(h)) return (double)h * sz;
-    }
-    return isnan(dem->max) ? 0 : (double)dem->max * sz;
-}
-
 /* A place along the track: arc length s in world x, y; past the end it
  * continues along the last segment. xyz[2] is the track's own height. */
 static void along(const double *xyz, const double *cum, int n, double s, double *out)
@@ -264,7 +240,7 @@ tb_status tb_gpx_path(const tb_gpx *gpx, const char *name, const tb_georef *g, c
         const tb_gpx_point *p = &gpx->pts[i];
         double *q = xyz + 3 * n;
         tb_georef_to_world(g, p->lon, p->lat, p->has_ele ? p->ele : 0, q);
-        if (!p->has_ele) q[2] = surface(dem, g->sx, g->sy, sz, q[0], q[1]);
+        if (!p->has_ele) q[2] = tb_dem_surface(dem, g->sx, g->sy, sz, q[0], q[1]);
         double d = n ? hypot(q[0] - q[-3], q[1] - q[-2]) : 0;
         if (n && !(d > 0)) continue;
         cum[n] = n ? cum[n - 1] + d : 0;

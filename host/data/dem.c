@@ -317,3 +317,25 @@ float tb_dem_select_kth(float *v, size_t n, size_t k)
     }
     return v[k];
 }
+
+double tb_dem_surface(const tb_dem *dem, double sx, double sy, double sz, double x, double y)
+{
+    double c = fmin(fmax(x / sx, 0), dem->width - 1), r = fmin(fmax((dem->height - 1) - y / sy, 0), dem->height - 1);
+    int c0 = (int)c, r0 = (int)r;
+    int c1 = c0 + 1 < dem->width ? c0 + 1 : c0, r1 = r0 + 1 < dem->height ? r0 + 1 : r0;
+    double u = c - c0, v = r - r0, sum = 0, wsum = 0;
+    const int cc[4] = {c0, c1, c0, c1}, rr[4] = {r0, r0, r1, r1};
+    const double w[4] = {(1 - u) * (1 - v), u * (1 - v), (1 - u) * v, u * v};
+    for (int i = 0; i < 4; i++) {
+        float h = dem->h[(size_t)rr[i] * dem->width + cc[i]];
+        if (isnan(h) || w[i] == 0) continue;
+        sum += w[i] * h;
+        wsum += w[i];
+    }
+    if (wsum > 0) return sum / wsum * sz;
+    for (int i = 0; i < 4; i++) { /* on a corner exactly, or beside voids only */
+        float h = dem->h[(size_t)rr[i] * dem->width + cc[i]];
+        if (!isnan(h)) return (double)h * sz;
+    }
+    return isnan(dem->max) ? 0 : (double)dem->max * sz;
+}

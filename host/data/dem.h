@@ -84,6 +84,12 @@ void tb_dem_update_stats(tb_dem *dem);
 
 void tb_dem_free(tb_dem *dem);
 
+/* The surface (world z, SCENE.md's bilinear cells times sz) under world
+ * x, y, clamped to the footprint; a void corner is left out of its cell's
+ * mean, and where all four are void the nearest valid corner, or the DEM's
+ * highest sample, stands in (a GPX point without ele, bench/tb-height). */
+double tb_dem_surface(const tb_dem *dem, double sx, double sy, double sz, double x, double y);
+
 /* The median of a raster's heights as the terrain takes it (terrain.c):
  * of its samples at flat indices 0, stride, 2 stride, ... (row-major, row 0
  * north) that are not nodata, stride tb_dem_median_stride(width * height),
