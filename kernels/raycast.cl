@@ -463,6 +463,33 @@ __attribute__((always_inline)) lint tb_walk_cell_l(lint e, lfloat o, lfloat inv,
 }
 #endif
 
+#ifdef TB_COLUMN_ROWS
+/* The height of an eye at grid point e above the bilinear surface under it,
+ * less the rounding of both; -inf off the footprint, and, in a tile pool,
+ * where the eye's tile is not resident (the void tile). */
+__attribute__((always_inline)) float tb_eye_clearance(global const tb_zs *z, float zq, global const int *page,
+                                                      global const int *plev, int W, int cw0, int ch0, float4 e)
+{
+    if (!(cw0 > 0 && ch0 > 0 && e.x >= 0.0f && e.x <= (float)cw0 && e.y >= 0.0f && e.y <= (float)ch0))
+        return -INFINITY;
+    int a = min((int)e.x, cw0 - 1), c = min((int)e.y, ch0 - 1);
+#ifdef TB_PAGED
+    int slot = page[plev[0] + (c >> TB_TILE_LOG) * plev[1] + (a >> TB_TILE_LOG)];
+    if (slot == 0) return -INFINITY;
+    int tm = (1 << TB_TILE_LOG) - 1;
+    size_t i = (size_t)slot * (TB_TP * TB_TP) + (size_t)((c & tm) * TB_TP + (a & tm)), row = TB_TP;
+#else
+    size_t i = (size_t)c * W + a, row = W;
+#endif
+    float h00 = tb_zdec(z[i], zq), h10 = tb_zdec(z[i + 1], zq);
+    float h01 = tb_zdec(z[i + row], zq), h11 = tb_zdec(z[i + row + 1], zq);
+    float s = e.x - (float)a, q = e.y - (float)c;
+    float h = (h00 * (1.0f - s) + h10 * s) * (1.0f - q) + (h01 * (1.0f - s) + h11 * s) * q;
+    float hm = fmax(fmax(fabs(h00), fabs(h10)), fmax(fabs(h01), fabs(h11)));
+    return e.z - h - 0x1p-20f * (fabs(e.z) + 4.0f * hm);
+}
+#endif
+
 kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *page, global const int *plev, int W, int H, constant tb_frame *frame, int w, int h,
                           global const int *entry_box, global const float *entry_t,
                           global const uint *tile_far, int tiles_x, int rtile,
@@ -496,6 +523,18 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     if (px0 >= w || py_top >= h) return;
     lfloat b_s = (lfloat)(-INFINITY), b_ss = (lfloat)(0.0f), b_m = b_ss, b_gu = b_ss, b_gv = b_ss;
     float sxw = 1.0f / frame->cam.sb, syw = 1.0f / frame->cam.sf; /* world units per texel */
+    /* From an eye over the footprint and above the surface there (so above
+     * the boxes' bottom, zmin), where every ray starts (k = 0), the ray
+     * below was over the footprint all the way to its end, and before its
+     * first box it was in none, so above the surface: it bounds this ray
+     * from the eye on, wherever this ray's own walk starts. Near the eye,
+     * where the gap times the distance is within the rounding bound, the
+     * rays still clear the surface where the eye clears it by more than that
+     * distance times the surface's slopes (an eye inside its block's box,
+     * whose rays all start at the eye). docs/DESIGN.md, "The column bound". */
+    float4 eye = frame->org;
+    float eye_clear = eye.w == 0.0f ? tb_eye_clearance(z, zq, page, plev, W, W - 1, H - 1, eye) : -INFINITY;
+    lint from_eye = (lint)(eye_clear > 0.0f ? -1 : 0); /* above the surface, so above zmin */
     for (int py = min(py_top + TB_COLUMN_ROWS, h) - 1; py >= py_top; py--) {
 #else
     {
@@ -580,10 +619,21 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     lfloat ihl = 1.0f / hl;
     lfloat c_m = dz * ihl, c_gu = dx * ihl, c_gv = dy * ihl;
     lfloat s_own = (r.t0 + t_start) * hl;
-    lfloat gap = (c_m - b_m) - (lip_u * fabs(c_gu - b_gu) + lip_v * fabs(c_gv - b_gv)) - 1e-6f * fabs(c_m);
-    lfloat err = 0x1p-21f * (fabs(oz) + fmax(fabs(zmin), fabs(zmax)) + lip_u * fabs(ox) + lip_v * fabs(oy) +
+    /* the rounding of the climbs and grid motions the gap is made of */
+    lfloat rnd = 1e-6f * (fabs(c_m) + lip_u * fabs(c_gu) + lip_v * fabs(c_gv));
+    lfloat gap = (c_m - b_m) - (lip_u * fabs(c_gu - b_gu) + lip_v * fabs(c_gv - b_gv)) - rnd;
+    /* Where the terrain's box reaches the eye's plane (k = 0, host/stages/
+     * camera.c; so wherever the eye is over the footprint) every ray starts
+     * at the eye: the starts are one float point, x and y times zero vectors
+     * added to it, so the lines meet exactly and only the directions'
+     * rounding is left, which rnd covers. */
+    lfloat off = frame->org.w > 0.0f ? lip_u * fabs(ox) + lip_v * fabs(oy) : (lfloat)(0.0f);
+    lfloat err = 0x1p-21f * (fabs(oz) + fmax(fabs(zmin), fabs(zmax)) + off +
                              r.t0 * (fabs(dz) + lip_u * fabs(dx) + lip_v * fabs(dy)));
-    lint bound = walking & (b_s > -INFINITY) & (hl > 0.0f) & (s_own >= b_ss) & (gap > 0.0f) & (s_own * gap > err);
+    /* the ray's least clearance gained per horizontal world unit */
+    lfloat climb = c_m - (lip_u * fabs(c_gu) + lip_v * fabs(c_gv)) - rnd;
+    lint near_ok = (s_own * gap > err) | (from_eye & (eye_clear + 1.001f * (err / gap) * fmin(climb, 0.0f) > 0.0f));
+    lint bound = walking & (b_s > -INFINITY) & (hl > 0.0f) & ((s_own >= b_ss) | from_eye) & (gap > 0.0f) & near_ok;
     lfloat t_b = b_s * (1.0f - 1e-5f) * ihl - r.t0;
     lint proved = bound & (t_b >= t_end); /* above the surface to its end: a miss */
     t_start = select(t_start, fmax(t_start, t_b), bound & ~proved);

@@ -68,6 +68,23 @@ static float *render_depth(tb_renderer *r, const tb_camera *cam, tb_method m)
     return render_depth_step(r, cam, m, 1.0);
 }
 
+/* A camera on the ground: 3% of the height range above the surface at
+ * (0.3, 0.2) of the footprint, looking across it towards (0.7, 0.9) and 2
+ * degrees down, so that hills rise above the eye (ground cameras in
+ * bench/RESULTS.md). */
+static tb_camera ground_camera(const tb_dem *dem, double sx, double sy, double sz)
+{
+    double X = (dem->width - 1) * sx, Y = (dem->height - 1) * sy;
+    tb_camera c = {.fov = 45, .w = 200, .h = 112, .up = {0, 0, 1}};
+    c.eye[0] = 0.3 * X;
+    c.eye[1] = 0.2 * Y;
+    c.eye[2] = tb_dem_surface(dem, sx, sy, sz, c.eye[0], c.eye[1]) + 0.03 * (dem->max - dem->min) * sz;
+    c.at[0] = 0.7 * X;
+    c.at[1] = 0.9 * Y;
+    c.at[2] = c.eye[2] - tan(2 * M_PI / 180) * hypot(c.at[0] - c.eye[0], c.at[1] - c.eye[1]);
+    return c;
+}
+
 static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double sz, const char *name)
 {
     tl_scene sc;
@@ -78,8 +95,9 @@ static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double 
     const ref_mipmap *rm = &sc.rm;
     int ok = 1;
     double views[][3] = {{0, 25, 0.9}, {30, 6, 0.45}, {200, 55, 0.5}};
-    for (size_t v = 0; v < 3; v++) {
-        tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, views[v][0], views[v][1], views[v][2], 200, 112);
+    for (size_t v = 0; v < 4; v++) {
+        tb_camera cam = v < 3 ? tl_camera_orbit(dem, sx, sy, sz, views[v][0], views[v][1], views[v][2], 200, 112)
+                              : ground_camera(dem, sx, sy, sz);
         float *a = render_depth(r, &cam, TB_METHOD_BOXES), *b = render_depth(r, &cam, TB_METHOD_PLAIN);
         float *c = render_depth(r, &cam, TB_METHOD_MAXMIP);
         {
@@ -120,6 +138,11 @@ static int check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double 
             free(dnd);
             ok &= tl_depth_ok(what, &cc, 1e-5);
             CHECK(dem->nodata_count ? steps_c == steps_n : steps_c < steps_n);
+            /* From the ground camera (an eye over the footprint: the rays
+             * start at it, k = 0) the bound holds for the rays just above
+             * the ground's silhouette as well, not only for those whose start
+             * is far from the eye: it takes a fifth of the steps away at least. */
+            if (v == 3 && !dem->nodata_count) CHECK(steps_c < 0.8 * steps_n);
             free(dc);
             free(dn);
             free(sc_);
