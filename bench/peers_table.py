@@ -59,17 +59,18 @@ def main(path):
         for v in views:
             m = {r: statistics.median(x["frame_ms"] for x in runs[(impl, v, r)])
                  for r in ORDER if runs.get((impl, v, r))}
-            if "A" in m and "B" in m and "C" in m:
-                print("- %s: A:B %.1fx, A:C %.1fx, exact A:B %.1fx; A at %.2f of Embree's frame time, exact A at %.2f"
-                      % (v, m["B"] / m["A"], m["C"] / m["A"], m["B"] / m["exact A"], m["A"] / m["Embree"],
-                         m["exact A"] / m["Embree"]))
-            elif "A" in m and "exact A" in m and "Embree" in m:  # RENDERERS without B and C
-                last = runs[(impl, v, "A")][-1]
-                print("- %s: A at %.2f of Embree's frame time (coarse share %.3f, column reach %.2f, %s), "
-                      "exact A at %.2f" % (v, m["A"] / m["Embree"], last["coarse_share"], last["column_reach"],
-                                           "cast at level 0" if last["level0_cast"] else "its LOD",
-                                           m["exact A"] / m["Embree"]))
-
+            if not ("A" in m and "exact A" in m and "Embree" in m):
+                continue
+            # the ratios of the renderers this run has (RENDERERS), A's to each
+            parts = ["A:%s %.1fx" % (r, m[r] / m["A"]) for r in ("B", "C") if r in m]
+            if "B" in m:
+                parts.append("exact A:B %.1fx" % (m["B"] / m["exact A"]))
+            last = runs[(impl, v, "A")][-1]
+            how = "" if "C" in m else " (coarse share %.3f, column reach %.2f, %s)" % (
+                last["coarse_share"], last["column_reach"], "cast at level 0" if last["level0_cast"] else "its LOD")
+            print("- %s: %sA at %.2f of Embree's frame time%s, exact A at %.2f"
+                  % (v, "".join(x + ", " for x in parts[:-1]) + (parts[-1] + "; " if parts else ""),
+                     m["A"] / m["Embree"], how, m["exact A"] / m["Embree"]))
 
 if __name__ == "__main__":
     main(sys.argv[1])

@@ -3,8 +3,9 @@
 # each on a small image: tb-table1 (fps against tau), tb-fig8 (the steps
 # image), tb-pareto (error against time), tb-steps (where the steps go),
 # bench/lodcut.py (the LOD against the level-0 cast) and bench/instr.sh
-# (instruction counts), tb-height and randviews.py --ground (ground cameras). Each must finish and write what it promises, so that a change to
-# the renderer's interface cannot
+# (instruction counts), tb-height and randviews.py --ground (ground cameras),
+# and peers_table.py's summary. Each must finish and write what it promises,
+# so that a change to the renderer's interface cannot
 # leave one broken until the next run-all (as tb-micro once was). Times are
 # not checked: speed is measured in bench/, not asserted here.
 # Needs the benchmark DEM (derived/sierra_4096.tif in $TERRABOX_DATA); skips
@@ -158,6 +159,19 @@ sys.exit(not (len(got) == 4 and len(want) == 3 and got[3] == "nan" and
             fail=1
         fi
     fi
+fi
+# bench/peers_table.py: the summary line of a run with A, exact A, B and
+# Embree but no C (run-all's ground cameras) gives A:B too, from the medians
+# (planted: the line printed only where C ran)
+for r in "A 10" "A 14" "A 12" "exact A 16" "B 240" "Embree 48"; do
+    printf '{"impl": "pocl", "view": "v", "renderer": "%s", "run": {"frame_ms": %s, "steps_mean": 1, "mipmap_ms": 1, "dem_mib": 1, "frame_mib": 1, "coarse_share": 0, "column_reach": 1, "level0_cast": true, "build_ms": 1, "memory_mib": 1}}\n' "${r% *}" "${r##* }"
+done > "$tmp/peers.log"
+if out=$(python3 "$(dirname "$0")/../bench/peers_table.py" "$tmp/peers.log" 2>&1) &&
+    echo "$out" | grep -q '^- v: A:B 20.0x, exact A:B 15.0x; A at 0.25 of Embree'; then
+    echo "peers_table: $(echo "$out" | grep '^- v:')"
+else
+    echo "FAIL: peers_table printed no A:B for a run without C: $out"
+    fail=1
 fi
 # bench/instr.sh: a frame's kernels counted by callgrind, the ray cast among
 # them with a positive count (valgrind: scripts/install-deps.sh). Valgrind
