@@ -58,12 +58,13 @@ static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_t
     }
     if (!rc->k[slot]) {
         rc->variant[slot] = variant;
-        char opts[320], lane_opt[24] = "";
+        char opts[320], lane_opt[24] = "", rows_opt[32] = "";
         if (lanes > 1) snprintf(lane_opt, sizeof lane_opt, " -DTB_LANES=%d", lanes); /* the lane walks' width */
+        if (column) snprintf(rows_opt, sizeof rows_opt, " -DTB_COLUMN_ROWS=%d", tb_raycast_column_rows(cl));
         snprintf(opts, sizeof opts, "-DTB_METHOD=%d%s %s%s%s%s%s%s%s", (int)walk, lane_opt, tb_terrain_options(t),
                  paged ? " -DTB_PAGED -DTB_TILE_LOG=" TB_STR(TB_TILE_LOG) : "", no_flyover ? " -DTB_NO_FLYOVER" : "",
                  one_level ? " -DTB_ONE_LEVEL" : "", index32 ? " -DTB_INDEX32" : "", no_surf ? " -DTB_NO_SURF" : "",
-                 column ? " -DTB_COLUMN_ROWS=" TB_STR(TB_RAYCAST_COLUMN_ROWS) : "");
+                 rows_opt);
         tb_status s = tb_cl_build(cl, "raycast", opts, &rc->prog[slot], err);
         if (!s) s = tb_cl_kernel(rc->prog[slot], tb_walk_lanes(walk) ? "raycast_lanes" : "raycast", STAGE, &rc->k[slot], err);
         if (s) return s;
@@ -102,6 +103,11 @@ double tb_raycast_column_reach(const double f[3], const double r[3], const doubl
                 ok += m2 - m1 > t->lip_u * fabs(gu2 - gu1) + t->lip_v * fabs(gv2 - gv1);
         }
     return n ? (double)ok / n : 0;
+}
+
+int tb_raycast_column_rows(const tb_cl *cl)
+{
+    return cl->cpu ? 64 : 16;
 }
 
 int tb_raycast_column(tb_walk walk, const tb_terrain *t, const tb_raycast_inputs *in)
@@ -158,7 +164,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
                    sizeof(cl_mem), &surf,
                    sizeof(cl_mem), &rc->depth, sizeof(cl_mem), &rc->steps, sizeof(int), &want_surf,
                    sizeof(int), &a.one_level, sizeof(float), &lip_u, sizeof(float), &lip_v);
-    size_t rows = column ? TB_RAYCAST_COLUMN_ROWS : 1;
+    size_t rows = column ? (size_t)tb_raycast_column_rows(cl) : 1;
     size_t g[2] = {(size_t)(w + lanes - 1) / lanes, ((size_t)h + rows - 1) / rows};
     size_t want[2] = {1, 16};
     if (!s) s = tb_cl_run(cl, k, 2, g, lanes > 1 ? want : NULL, ms, STAGE, err);
