@@ -69,8 +69,8 @@ def main(path):
             how = "" if "C" in m else " (coarse share %.3f, column reach %.2f, %s)" % (
                 last["coarse_share"], last["column_reach"], "cast at level 0" if last["level0_cast"] else "its LOD")
             print("- %s: %sA at %.2f of Embree's frame time%s, exact A at %.2f"
-                  % (v, "".join(x + ", " for x in parts[:-1]) + (parts[-1] + "; " if parts else ""),
-                     m["A"] / m["Embree"], how, m["exact A"] / m["Embree"]))
+                  % (v, ", ".join(parts) + "; " if parts else "", m["A"] / m["Embree"], how,
+                     m["exact A"] / m["Embree"]))
 
 if __name__ == "__main__":
     main(sys.argv[1])

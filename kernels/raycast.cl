@@ -627,7 +627,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
      * at the eye: the starts are one float point, x and y times zero vectors
      * added to it, so the lines meet exactly and only the directions'
      * rounding is left, which rnd covers. */
-    lfloat off = frame->org.w > 0.0f ? lip_u * fabs(ox) + lip_v * fabs(oy) : (lfloat)(0.0f);
+    lfloat off = eye.w > 0.0f ? lip_u * fabs(ox) + lip_v * fabs(oy) : (lfloat)(0.0f);
     lfloat err = 0x1p-21f * (fabs(oz) + fmax(fabs(zmin), fabs(zmax)) + off +
                              r.t0 * (fabs(dz) + lip_u * fabs(dx) + lip_v * fabs(dy)));
     /* the ray's least clearance gained per horizontal world unit */

@@ -82,10 +82,10 @@ typedef struct tb_raycast_inputs {
 /* Rows of a work-item's columns under the column bound: the bottom one of
  * each starts unbounded. A CPU runs a core's work-items one after another,
  * so longer columns cost it no parallelism and leave 1 row in 64 unbounded
- * instead of 1 in 16 (4% to 12% of the ray cast's instructions on
- * sierra_4096's horizon and ground views, bench/RESULTS.md); elsewhere a
- * 1600x900 frame at 64 rows would be 3000 work-items, too few to fill a
- * GPU, so it keeps 16. */
+ * instead of 1 in 16 (4% to 12% fewer ray-cast instructions on
+ * sierra_4096's low and north views and a ground camera, bench/RESULTS.md);
+ * elsewhere a 1600x900 frame at 64 rows would be 3000 work-items, too few
+ * to fill a GPU, so it keeps 16. */
 int tb_raycast_column_rows(const tb_cl *cl);
 
 /* The share of a frame's vertical pixel pairs (every 8th column and row of
