@@ -1,11 +1,13 @@
 /* A small scene through every kernel and every method, for tests/test-oclgrind.sh
  * to run under Oclgrind's memory, uninitialised-value and data-race checks:
  * a 41x33 DEM with voids and a cliff, two cameras (one inside the footprint),
- * 40x23 pixels, tau 4 so that the split has several levels. Prints one line
- * per frame; exits 1 on any error.
+ * 40x23 pixels, tau 4 so that the split has several levels; then method A
+ * on that DEM without voids (solid_walks). Prints one line per frame; exits
+ * 1 on any error.
  *
  * `oclgrind-scene METHOD` renders with that method only (boxes, plain,
- * maxmip, march); `oclgrind-scene scalar` runs only the kernels whose buffers hold no vector
+ * maxmip, march; `solid`: the DEM without voids only); `oclgrind-scene
+ * scalar` runs only the kernels whose buffers hold no vector
  * types (the mipmap reduction and the prefix sum, three levels deep), for
  * the uninitialised-value check where Oclgrind mishandles vectors
  * (tests/oclgrind/vector-store.cl). */
@@ -57,6 +59,61 @@ static int scalar_kernels(tb_cl *cl, const tb_dem *dem)
     return out[N] != total;
 }
 
+/* The walks only a DEM without voids compiles (TB_NO_VOIDS): A's fly-over,
+ * and its column bound on one-level frames (exact, or a LOD frame cast at
+ * level 0), in one buffer and through a tile pool, whose gathers and whose
+ * reads of the eye's cell (tb_eye_clearance) no scene with voids reaches.
+ * The scene's DEM with its voids filled by their row's neighbour, from three
+ * eyes: outside the terrain's box, inside it over the footprint (every ray
+ * starts at the eye), and beside the footprint but level with the box, so
+ * that the rays still start at the eye, which has no cell under it. */
+static int solid_walks(tb_cl *cl, const tb_dem *holes)
+{
+    tb_dem dem;
+    tb_error err = {0};
+    if (tb_dem_alloc(&dem, holes->width, holes->height, "solid", &err)) {
+        fprintf(stderr, "%s\n", err.msg);
+        return 1;
+    }
+    for (size_t i = 0; i < (size_t)dem.width * dem.height; i++)
+        dem.h[i] = isnan(holes->h[i]) ? (i % dem.width ? dem.h[i - 1] : 10.0f) : holes->h[i];
+    dem.sx = dem.sy = dem.sz = 1;
+    tb_dem_update_stats(&dem);
+    tb_camera cams[3] = {tl_camera_orbit(&dem, 1, 1, 1, 20, 30, 0.9, 40, 23),
+                         {.eye = {12, 5, 25}, .at = {30, 28, 5}, .up = {0, 0, 1}, .fov = 70, .w = 40, .h = 23},
+                         {.eye = {-6, 16, 30}, .at = {30, 14, 8}, .up = {0, 0, 1}, .fov = 60, .w = 40, .h = 23}};
+    int rc = 0;
+    for (int pool = 0; pool < 2 && !rc; pool++) {
+        tb_renderer r;
+        tb_shade_opts flat = {.shading = TB_SHADING_FLAT}; /* the smooth look reads the heights in one buffer */
+        tb_renderer_opts o = {.shade = &flat, .pool_bytes = pool ? (size_t)8 << 20 : 0};
+        if (tb_renderer_init_with(&r, cl, &dem, 1, 1, 1, &o, &err)) {
+            fprintf(stderr, "%s\n", err.msg);
+            rc = 1;
+            break;
+        }
+        for (int c = 0; c < 3 && !rc; c++)
+            for (int v = 0; v < 3 && !rc; v++) { /* LOD kept; cast at level 0; exact */
+                tb_render_params p = {.method = TB_METHOD_BOXES, .tau = 4, .lod_factor = 1, .march_step = 1,
+                                      .sun = {0, 0, 1}, .no_lod = v == 2, .lod_exact_below = v == 1 ? 1 : 0};
+                tb_frame_stats st;
+                float depth[40 * 23];
+                if (tb_renderer_frame(&r, &cams[c], &p, &st, &err) || tb_renderer_read(&r, NULL, depth, NULL, &err)) {
+                    fprintf(stderr, "%s\n", err.msg);
+                    rc = 1;
+                    break;
+                }
+                long hits = 0;
+                for (int i = 0; i < 40 * 23; i++) hits += isfinite(depth[i]) != 0;
+                printf("solid camera %d boxes%s %s: hits %ld%s\n", c, pool ? " in a tile pool" : "",
+                       v == 2 ? "exact" : v == 1 ? "level 0" : "LOD", hits, st.column ? ", column bound" : "");
+            }
+        tb_renderer_release(&r);
+    }
+    tb_dem_free(&dem);
+    return rc;
+}
+
 int main(int argc, char **argv)
 {
     tb_cl cl;
@@ -99,6 +156,7 @@ int main(int argc, char **argv)
                    p.lod_exact_below > 0 ? (st.level0_cast ? ", cast at level 0" : ", LOD kept") : "");
         }
     tb_renderer_release(&r);
+    if ((argc == 1 || !strcmp(argv[1], "solid")) && solid_walks(&cl, &dem)) return 1;
     /* The shade stage's options: a ramp with nv (its constant buffer read to
      * the last entry) and water, one frame of B; each --color-mode. */
     for (int mode = TB_RAMP_INTERPOLATE; mode <= TB_RAMP_NEAREST && (argc == 1 || !strcmp(argv[1], "colour")); mode++) {
