@@ -294,4 +294,60 @@ __attribute__((always_inline)) float tb_first_root(float A, float B, float C, fl
     return clamp(best, 0.0f, tmax);
 }
 
+/* The cell of a level with cells of 2^m texels (n of them) holding x; on a
+ * boundary, the one a ray going in direction dir enters. The one-ray walks'
+ * (raycast.cl's C and march, occlusion.h's); the lane walks have their own,
+ * tb_start_cell_l. */
+__attribute__((always_inline)) int tb_start_cell(float x, float dir, int m, int n)
+{
+    float cs = (float)(1 << m);
+    int c = (int)floor(x / cs);
+    if (dir < 0.0f && (float)c * cs == x) c--;
+    return clamp(c, 0, n - 1);
+}
+
+/* The level-m cell (a, c) of a one-ray walk and how the ray leaves it: its
+ * extent, the next u and v boundaries (tu, tv; inf along a zero component),
+ * the exit t_out clipped to [t_in, t_end], whether that is the walk's end
+ * (last), and the boundary crossed there (step_u: a u boundary, at crossed). */
+typedef struct tb_exit {
+    int u0, u1, v0, v1, last, step_u, crossed;
+    float tu, tv, t_out;
+} tb_exit;
+
+__attribute__((always_inline)) tb_exit tb_cell_exit(int m, int a, int c, int cw0, int ch0, float3 o, float3 d,
+                                                    float iu, float iv, float t_in, float t_end)
+{
+    tb_exit e;
+    e.u0 = a << m;
+    e.u1 = min((a + 1) << m, cw0);
+    e.v0 = c << m;
+    e.v1 = min((c + 1) << m, ch0);
+    e.tu = d.x == 0.0f ? INFINITY : ((float)(d.x > 0.0f ? e.u1 : e.u0) - o.x) * iu;
+    e.tv = d.y == 0.0f ? INFINITY : ((float)(d.y > 0.0f ? e.v1 : e.v0) - o.y) * iv;
+    e.t_out = fmax(fmin(fmin(e.tu, e.tv), t_end), t_in);
+    e.last = e.t_out >= t_end;
+    e.step_u = e.tu <= e.tv;
+    e.crossed = e.step_u ? (d.x > 0.0f ? e.u1 : e.u0) : (d.y > 0.0f ? e.v1 : e.v0);
+    return e;
+}
+
+/* A max-mipmap walk (level *k of top) leaving the node e describes through
+ * the boundary it reaches first: the point where the next node is looked up
+ * (*px, *py) and, where the ray leaves the parent too, the level above,
+ * where the next steps may be larger. Returns 0 where that boundary is the
+ * grid's edge. The crossed coordinate is the exact boundary; the other stays
+ * inside this node: rounded freely, it could fall past the node's corner and
+ * send the walk back and forth between the two nodes beside it until the
+ * step bound (docs/PRECISION.md, "Boundaries recomputed"). */
+__attribute__((always_inline)) int tb_leave_node(tb_exit e, float3 o, float3 d, int cw0, int ch0, int top, float *px,
+                                                 float *py, int *k)
+{
+    if (e.step_u ? (d.x > 0.0f ? e.u1 >= cw0 : e.u0 <= 0) : (d.y > 0.0f ? e.v1 >= ch0 : e.v0 <= 0)) return 0;
+    *px = e.step_u ? (float)e.crossed : clamp(o.x + e.t_out * d.x, (float)e.u0, (float)e.u1);
+    *py = e.step_u ? clamp(o.y + e.t_out * d.y, (float)e.v0, (float)e.v1) : (float)e.crossed;
+    if (*k < top && !(e.crossed & ((2 << *k) - 1))) (*k)++;
+    return 1;
+}
+
 #endif

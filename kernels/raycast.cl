@@ -28,16 +28,6 @@
  * only its own code below. */
 #if TB_METHOD == TB_MAXMIP || TB_METHOD == TB_MARCH
 
-/* The cell of a level with cells of 2^m texels (n of them) holding x; on a
- * boundary, the one a ray going in direction dir enters. */
-__attribute__((always_inline)) int tb_start_cell(float x, float dir, int m, int n)
-{
-    float cs = (float)(1 << m);
-    int c = (int)floor(x / cs);
-    if (dir < 0.0f && (float)c * cs == x) c--;
-    return clamp(c, 0, n - 1);
-}
-
 /* Sample (u, v) of the device DEM (row v = 0 south). */
 #define TB_Z(u, v) tb_zdec(z[(size_t)(v) * W + (u)], g.zq)
 
@@ -141,32 +131,6 @@ __attribute__((always_inline)) int tb_map_level(global const int *levelmap, int 
     return m < 0 ? ltau : m;
 }
 
-/* The level-m cell (a, c) of a walk and how the ray leaves it: its extent,
- * the next u and v boundaries (tu, tv; inf along a zero component), the exit
- * t_out clipped to [t_in, t_end], whether that is the terrain box's exit
- * (last), and the boundary crossed there (step_u: a u boundary, at crossed). */
-typedef struct tb_exit {
-    int u0, u1, v0, v1, last, step_u, crossed;
-    float tu, tv, t_out;
-} tb_exit;
-
-__attribute__((always_inline)) tb_exit tb_cell_exit(int m, int a, int c, int cw0, int ch0, float3 o, float3 d,
-                                                    float iu, float iv, float t_in, float t_end)
-{
-    tb_exit e;
-    e.u0 = a << m;
-    e.u1 = min((a + 1) << m, cw0);
-    e.v0 = c << m;
-    e.v1 = min((c + 1) << m, ch0);
-    e.tu = d.x == 0.0f ? INFINITY : ((float)(d.x > 0.0f ? e.u1 : e.u0) - o.x) * iu;
-    e.tv = d.y == 0.0f ? INFINITY : ((float)(d.y > 0.0f ? e.v1 : e.v0) - o.y) * iv;
-    e.t_out = fmax(fmin(fmin(e.tu, e.tv), t_end), t_in);
-    e.last = e.t_out >= t_end;
-    e.step_u = e.tu <= e.tv;
-    e.crossed = e.step_u ? (d.x > 0.0f ? e.u1 : e.u0) : (d.y > 0.0f ? e.v1 : e.v0);
-    return e;
-}
-
 /* Method C: the maximum mipmap walked per ray. At each point the ray is in
  * a node of level k: if the ray stays above the node's max height it skips
  * the node (and goes up a level when it leaves the parent too), otherwise it
@@ -208,20 +172,8 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const tb_zs 
         } else if (tb_cell_test(g, k, i, j, skip, o, d, t, t_out, t == t_start, last, &cr, hit)) {
             return 1;
         }
-        if (last) break;
-        /* Leave the node through the boundary it reaches first, placed
-         * exactly so that the next node is found without rounding. */
-        int step_u = e.step_u, crossed = e.crossed;
-        int u0 = e.u0, u1 = e.u1, v0 = e.v0, v1 = e.v1;
-        if (step_u ? (d.x > 0.0f ? u1 >= cw0 : u0 <= 0) : (d.y > 0.0f ? v1 >= ch0 : v0 <= 0)) break;
-        /* The other coordinate stays inside this node: rounded freely, it
-         * could fall past the node's corner and send the walk back and forth
-         * between the two nodes beside it until the step bound. */
-        px = step_u ? (float)crossed : clamp(o.x + t_out * d.x, (float)u0, (float)u1);
-        py = step_u ? clamp(o.y + t_out * d.y, (float)v0, (float)v1) : (float)crossed;
+        if (last || !tb_leave_node(e, o, d, cw0, ch0, top, &px, &py, &k)) break;
         t = t_out;
-        /* Leaving the parent too: go up, where the next steps may be larger. */
-        if (k < top && !(crossed & ((2 << k) - 1))) k++;
     }
     return 0;
 }

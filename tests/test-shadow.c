@@ -4,7 +4,7 @@
  * depth along the double pixel ray, moved onto the exact surface; a sun at
  * or below the horizon, or the patch there facing away from it, shadows it;
  * otherwise the sun ray, started eps above it (the stage's rule,
- * kernels/shadow.cl), is walked cell by cell (every level-0 cell, no mipmap)
+ * kernels/occlusion.h), is walked cell by cell (every level-0 cell, no mipmap)
  * and the minimum of its height above each bilinear patch taken exactly
  * (the quadratic's ends and vertex). Lit iff that minimum stays above 0.
  * A pixel whose decision is within a margin of flipping (the minimum within
@@ -48,7 +48,7 @@ static int clampi(int x, int lo, int hi)
 
 /* The reference decision for a hit at grid point (u, v): 1 lit, 0 shadow;
  * *near set where float arithmetic may decide the other way. eps as the
- * stage's rule, from reach (R in kernels/shadow.cl) and zabs = max|z|. */
+ * stage's rule, from reach (R in kernels/occlusion.h) and zabs = max|z|. */
 static int ref_lit(const grid *g, double u, double v, const double sun[3], double reach, double zabs, double zmax,
                    int *near)
 {
