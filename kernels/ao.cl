@@ -18,8 +18,14 @@
  *     down onto ground at the DEM's lowest height meets it.
  *   - A hit whose visible side is the underside (an eye below the surface)
  *     gets 1: the set is cast over the upper side only.
- * One pixel per work-item, like the shadow stage. */
+ * TB_LANES pixels of a row per work-item, like the shadow stage: each of
+ * the set's rays walked for all of them at once (kernels/lanes.h), with the
+ * same decisions as one pixel per work-item. */
 #include "common.h"
+#ifdef TB_NO_VOIDS
+#define TB_WALK_SOLID /* no sample is nodata: the gathers skip its decode */
+#endif
+#include "lanes.h"
 #include "occlusion.h"
 
 #define TB_GOLDEN_ANGLE 2.39996322972865332f /* pi (3 - sqrt 5) */
@@ -42,21 +48,29 @@ kernel void ao(global const tb_zs *z, float zq, int W, int H, constant tb_frame 
                global const tb_zs *mip, global const uint4 *levels, int nlev, float zmin, float zmax, float radius,
                global const float *depth, global const float *surf, global float *out)
 {
-    int px = get_global_id(0), py = get_global_id(1);
-    if (px >= w || py >= h) return;
-    size_t npix = (size_t)w * h, pix = (size_t)py * w + px;
-    float dep = depth[pix];
-    if (!(dep < INFINITY)) {
-        out[pix] = NAN;
-        return;
-    }
+    int px0 = (int)get_global_id(0) * TB_LANES, py = get_global_id(1);
+    if (px0 >= w || py >= h) return;
+    size_t npix = (size_t)w * h, row = (size_t)py * w;
     float isx = frame->cam.sb, isy = frame->cam.sf; /* 1/sx, 1/sy */
     int cw0 = W - 1, ch0 = H - 1;
-    float unblocked = (float)TB_AO_N;
-    if (cw0 > 0 && ch0 > 0 && nlev > 0) {
+    /* Per lane: the fraction's numerator (NaN on a miss), and for the lanes
+     * whose set is cast its start, eps, rotation and normal's frame. */
+    float unblocked[TB_LANES], ox[TB_LANES], oy[TB_LANES], oz[TB_LANES], eps[TB_LANES], rot[TB_LANES];
+    float3 fn[TB_LANES], f1[TB_LANES], f2[TB_LANES];
+    int cast[TB_LANES];
+    for (int l = 0; l < TB_LANES; l++) {
+        int px = px0 + l;
+        size_t pix = row + px;
+        unblocked[l] = NAN;
+        cast[l] = 0;
+        ox[l] = oy[l] = oz[l] = eps[l] = rot[l] = 0.0f;
+        fn[l] = f1[l] = f2[l] = (float3)(0.0f);
+        if (px >= w || !(depth[pix] < INFINITY)) continue;
+        unblocked[l] = (float)TB_AO_N;
+        if (!(cw0 > 0 && ch0 > 0 && nlev > 0)) continue;
         tb_ray r = tb_pixel_ray(frame, px, py, w, h);
-        tb_hit_start st = tb_hit_start_at(z, zq, W, cw0, ch0, frame, r, dep - r.t0, surf, pix, npix, zmin, zmax);
-        float gx = st.gx, gy = st.gy, eps = st.eps;
+        tb_hit_start st = tb_hit_start_at(z, zq, W, cw0, ch0, frame, r, depth[pix] - r.t0, surf, pix, npix, zmin, zmax);
+        float gx = st.gx, gy = st.gy;
         /* The upward unit normal and a frame around it (Frisvad's, n.z > 0 always). */
         float inl = rsqrt(gx * gx + gy * gy + 1.0f);
         float nx = -gx * inl, ny = -gy * inl, nz = inl;
@@ -66,23 +80,50 @@ kernel void ao(global const tb_zs *z, float zq, int W, int H, constant tb_frame 
         /* The ray's world direction: seeing the underside, the set is not cast. */
         float3 wd = (float3)(r.d.x / isx, r.d.y / isy, r.d.z);
         if (dot(wd, n) < 0.0f) {
-            float3 o = st.o;
-            float rot = tb_ao_rotation((uint)pix);
-            for (int k = 0; k < TB_AO_N; k++) {
-                float uk = ((float)k + 0.5f) / (float)TB_AO_N;
-                float rr = sqrt(uk), lz = sqrt(1.0f - uk);
-                float cs, sn = sincos((float)k * TB_GOLDEN_ANGLE + rot, &cs);
-                float3 dw = rr * cs * t1 + rr * sn * t2 + lz * n; /* world, unit */
+            cast[l] = 1;
+            ox[l] = st.o.x;
+            oy[l] = st.o.y;
+            oz[l] = st.o.z;
+            eps[l] = st.eps;
+            rot[l] = tb_ao_rotation((uint)pix);
+            fn[l] = n;
+            f1[l] = t1;
+            f2[l] = t2;
+        }
+    }
+    if (lany(lload(0, cast) != 0)) {
+        lfloat lox = lload(0, ox), loy = lload(0, oy), loz = lload(0, oz);
+        lfloat lun = lload(0, unblocked);
+        for (int k = 0; k < TB_AO_N; k++) {
+            float uk = ((float)k + 0.5f) / (float)TB_AO_N;
+            float rr = sqrt(uk), lz = sqrt(1.0f - uk);
+            float dx[TB_LANES], dy[TB_LANES], dz[TB_LANES], te[TB_LANES];
+            int walks[TB_LANES];
+            for (int l = 0; l < TB_LANES; l++) {
+                dx[l] = dy[l] = dz[l] = te[l] = 0.0f;
+                walks[l] = 0;
+                if (!cast[l]) continue;
+                float cs, sn = sincos((float)k * TB_GOLDEN_ANGLE + rot[l], &cs);
+                float3 dw = rr * cs * f1[l] + rr * sn * f2[l] + lz * fn[l]; /* world, unit */
                 float3 d = (float3)(dw.x * isx, dw.y * isy, dw.z);
+                float3 o = (float3)(ox[l], oy[l], oz[l]);
                 float tb0, tb1;
                 /* The box's floor eps below zmin: a ray down onto ground at zmin
                  * reaches it before the walk ends, whatever the rounding. */
-                if (tb_ray_box(o, tb_inv_dir(d), (float3)(0.0f, 0.0f, zmin - eps), (float3)((float)cw0, (float)ch0, zmax),
-                               &tb0, &tb1) &&
-                    tb_ray_blocked(z, zq, W, cw0, ch0, mip, levels, nlev, o, d, fmin(tb1, radius)))
-                    unblocked -= 1.0f;
+                walks[l] = tb_ray_box(o, tb_inv_dir(d), (float3)(0.0f, 0.0f, zmin - eps[l]),
+                                      (float3)((float)cw0, (float)ch0, zmax), &tb0, &tb1);
+                dx[l] = d.x;
+                dy[l] = d.y;
+                dz[l] = d.z;
+                te[l] = fmin(tb1, radius);
             }
+            lint live = lload(0, walks) != 0;
+            if (lany(live))
+                lun -= select((lfloat)(0.0f), (lfloat)(1.0f),
+                              tb_rays_blocked_l(z, zq, W, cw0, ch0, mip, levels, nlev, lox, loy, loz, lload(0, dx),
+                                                lload(0, dy), lload(0, dz), lload(0, te), live));
         }
+        lstore(lun, 0, unblocked);
     }
-    out[pix] = unblocked / (float)TB_AO_N;
+    for (int l = 0; l < TB_LANES && px0 + l < w; l++) out[row + px0 + l] = unblocked[l] / (float)TB_AO_N;
 }

@@ -19,7 +19,9 @@
  * any other descended, down to level 0, where each cell is tested exactly.
  * Rays may go down as well as up (an AO hemisphere on a slope dips below the
  * horizontal); for a ray going up, as the sun's, the lower end is the near
- * one. */
+ * one. It walks TB_LANES rays at once (kernels/lanes.h; include that first):
+ * PoCL runs a one-ray loop scalar, and the stages' lanes, neighbouring
+ * pixels, mostly cross the same nodes. */
 
 #define TB_OZ(u, v) tb_zdec(z[(size_t)(v) * W + (u)], zq)
 
@@ -57,64 +59,105 @@ __attribute__((always_inline)) tb_hit_start tb_hit_start_at(global const tb_zs *
     return st;
 }
 
-/* Whether o + t d meets the patch of level-0 cell (u0, v0) for t in [t_in,
- * t_out]: its height above the patch there is C + B t' + A t'^2 (t' = t -
- * t_in, raycast.cl's cell-local form), blocked where its minimum over the
- * interval (the ends, or the vertex inside) is <= 0. A void cell blocks
- * nothing. */
-__attribute__((always_inline)) int tb_cell_blocks(global const tb_zs *z, float zq, int W, int u0, int v0, float3 o,
-                                                  float3 d, float t_in, float t_out)
+/* tb_mipdec of node i's stored max, lane by lane (-inf where every sample
+ * below is void); a lane outside `live` reads entry 0. */
+__attribute__((always_inline)) lfloat tb_mip_l(global const tb_zs *mip, float zq, lint i, lint live)
 {
-    float h00 = TB_OZ(u0, v0), h10 = TB_OZ(u0 + 1, v0), h01 = TB_OZ(u0, v0 + 1), h11 = TB_OZ(u0 + 1, v0 + 1);
-    if (isnan(h00) || isnan(h10) || isnan(h01) || isnan(h11)) return 0;
-    float hmax = fmax(fmax(h00, h10), fmax(h01, h11));
-    if (fmin(o.z + t_in * d.z, o.z + t_out * d.z) > hmax) return 0; /* above the cell's highest corner throughout */
-    float3 q = o + t_in * d;
-    float s0 = q.x - (float)u0, q0 = q.y - (float)v0;
-    float bb = h10 - h00, cc = h01 - h00, ee = h00 - h10 - h01 + h11;
-    float C = q.z - (h00 + bb * s0 + cc * q0 + ee * s0 * q0);
-    float B = d.z - (bb * d.x + cc * d.y + ee * (s0 * d.y + q0 * d.x));
-    float A = -ee * d.x * d.y;
-    float L = t_out - t_in;
-    float fb = C + L * (B + L * A);
-    if (C <= 0.0f || fb <= 0.0f) return 1;
-    if ((B < 0.0f) != (B + 2.0f * A * L < 0.0f)) {
-        float tv = -B / (2.0f * A);
-        if (C + tv * (B + tv * A) <= 0.0f) return 1;
-    }
-    return 0;
+    lint at = select((lint)(0), i, live);
+#ifdef TB_Z16
+    lint q = lto_int(TB_CAT(TB_GATHER, TB_LANES)(tb_zs, mip, at));
+    return select(lto_float(q) * zq, (lfloat)(-INFINITY), q == TB_Z_NODATA);
+#else
+    return TB_CAT(TB_GATHER, TB_LANES)(tb_zs, mip, at);
+#endif
 }
 
-/* Any hit of o + t d (o inside the footprint) before t_end. */
-int tb_ray_blocked(global const tb_zs *z, float zq, int W, int cw0, int ch0, global const tb_zs *mip,
-                   global const uint4 *levels, int nlev, float3 o, float3 d, float t_end)
+/* Any hit of each lane's o + t d (o inside the footprint) before its t_end,
+ * for the lanes of `live`: the walk above, TB_LANES rays at once
+ * (kernels/lanes.h), each lane doing the scalar walk's operations in the
+ * same order, so that its answer is that walk's bit for bit. Each iteration
+ * a lane either descends a level, or passes its node (skipped, or at level 0
+ * its cell tested: the ray's height above the patch, C + B t' + A t'^2 with
+ * t' = t - t_in, raycast.cl's cell-local form, blocks where its minimum over
+ * the cell, at the ends or the vertex inside, is <= 0; a void cell blocks
+ * nothing) and goes on into the next node. levels: (offset, cells per row,
+ * cells per column, 0) per mipmap level. */
+lint tb_rays_blocked_l(global const tb_zs *z, float zq, int W, int cw0, int ch0, global const tb_zs *mip,
+                       global const uint4 *levels, int nlev, lfloat ox, lfloat oy, lfloat oz, lfloat dx, lfloat dy,
+                       lfloat dz, lfloat t_end, lint live)
 {
-    int top = nlev - 1, k = 0;
-    float iu = 1.0f / d.x, iv = 1.0f / d.y;
-    float t = 0.0f, px = o.x, py = o.y;
+    global const int *lvi = (global const int *)levels;
+    int top = nlev - 1;
+    lfloat iu = 1.0f / dx, iv = 1.0f / dy;
+    lfloat t = (lfloat)(0.0f), px = ox, py = oy;
+    lint k = (lint)(0), blocked = (lint)(0), act = live;
     uint max_steps = (uint)((cw0 + ch0 + 4) * (top + 2));
-    for (uint n = 0; n < max_steps; n++) {
-        uint4 lv = levels[k];
-        int i = tb_start_cell(px, d.x, k, (int)lv.y), j = tb_start_cell(py, d.y, k, (int)lv.z);
-        tb_exit e = tb_cell_exit(k, i, j, cw0, ch0, o, d, iu, iv, t, t_end);
-        float t_out = e.t_out;
-        if (k > 0) {
-            float M = tb_mipdec(mip[lv.x + (uint)j * lv.y + (uint)i], zq);
-            float z_lo = o.z + fmin(t * d.z, t_out * d.z);
-            float tol = 4.0f * FLT_EPSILON * (fabs(o.z) + fmax(fabs(t * d.z), fabs(t_out * d.z)) + fabs(M));
-            if (!(z_lo - M > tol)) { /* the ray may meet something inside: look closer (-inf: all void, skipped) */
-                if (M != -INFINITY) {
-                    k--;
-                    continue;
-                }
-            }
-        } else if (tb_cell_blocks(z, zq, W, e.u0, e.v0, o, d, t, t_out)) {
-            return 1;
+    for (uint n = 0; n < max_steps && lany(act); n++) {
+        lint lvo, lvw, lvh;
+        if (lall(~act | (k == k.s0))) { /* one level for every walking lane: most iterations */
+            uint4 lv = levels[k.s0];
+            lvo = (lint)((int)lv.x);
+            lvw = (lint)((int)lv.y);
+            lvh = (lint)((int)lv.z);
+        } else {
+            lint at = select((lint)(0), 4 * k, act);
+            lvo = TB_CAT(TB_GATHER, TB_LANES)(int, lvi, at);
+            lvw = TB_CAT(TB_GATHER, TB_LANES)(int, lvi, at + 1);
+            lvh = TB_CAT(TB_GATHER, TB_LANES)(int, lvi, at + 2);
         }
-        if (e.last || !tb_leave_node(e, o, d, cw0, ch0, top, &px, &py, &k)) break;
-        t = t_out;
+        lint i = tb_start_cell_l(px, dx, k, lvw), j = tb_start_cell_l(py, dy, k, lvh);
+        lint u0 = i << k, u1 = min((i + 1) << k, (lint)(cw0));
+        lint v0 = j << k, v1 = min((j + 1) << k, (lint)(ch0));
+        tb_exit_l ex = tb_cell_exit_l(u0, u1, v0, v1, ox, oy, dx, dy, iu, iv, t, t_end);
+        lfloat t_out = ex.t_out;
+        lint last = ex.last, step_u = ex.step_u, crossed = ex.crossed;
+        /* a node of level k > 0: skipped where the ray's lower end clears its max */
+        lint node = act & (k > 0), descend = (lint)(0);
+        if (lany(node)) {
+            lfloat M = tb_mip_l(mip, zq, lvo + j * lvw + i, node);
+            lfloat z_lo = oz + fmin(t * dz, t_out * dz);
+            lfloat tol = 4.0f * FLT_EPSILON * (fabs(oz) + fmax(fabs(t * dz), fabs(t_out * dz)) + fabs(M));
+            descend = node & ~(z_lo - M > tol) & (M != -INFINITY); /* -inf: all void, skipped */
+        }
+        /* a level-0 cell */
+        lint cell = act & (k == 0);
+        if (lany(cell)) {
+#ifdef TB_Z16 /* a cell's corners as two pairs of row neighbours (lanes.h) */
+            lfloat h00, h10, h01, h11;
+            lidx i00 = tb_index_l(W, u0, v0, cell);
+            tb_gather_pairs(z, zq, i00, &h00, &h10);
+            tb_gather_pairs(z, zq, i00 + W, &h01, &h11);
+#else
+            lfloat h00 = tb_gather_z(z, zq, W, u0, v0, cell), h10 = tb_gather_z(z, zq, W, u0 + 1, v0, cell);
+            lfloat h01 = tb_gather_z(z, zq, W, u0, v0 + 1, cell), h11 = tb_gather_z(z, zq, W, u0 + 1, v0 + 1, cell);
+#endif
+            lint solid = ~(isnan(h00) | isnan(h10) | isnan(h01) | isnan(h11));
+            lfloat hmax = fmax(fmax(h00, h10), fmax(h01, h11));
+            lint low = ~(fmin(oz + t * dz, oz + t_out * dz) > hmax); /* not above the highest corner throughout */
+            lfloat qx = ox + t * dx, qy = oy + t * dy, qz = oz + t * dz;
+            lfloat s0 = qx - lto_float(u0), q0 = qy - lto_float(v0);
+            lfloat bb = h10 - h00, cc = h01 - h00, ee = h00 - h10 - h01 + h11;
+            lfloat C = qz - (h00 + bb * s0 + cc * q0 + ee * s0 * q0);
+            lfloat B = dz - (bb * dx + cc * dy + ee * (s0 * dy + q0 * dx));
+            lfloat A = -ee * dx * dy;
+            lfloat L = t_out - t;
+            lfloat fb = C + L * (B + L * A);
+            lfloat tvx = -B / (2.0f * A);
+            lint dips = ((B < 0.0f) ^ (B + 2.0f * A * L < 0.0f)) & (C + tvx * (B + tvx * A) <= 0.0f);
+            blocked = blocked | (cell & solid & low & ((C <= 0.0f) | (fb <= 0.0f) | dips));
+        }
+        /* on into the next node (tb_leave_node), where the lane neither
+         * descends nor is blocked, nor reaches its end or the grid's edge */
+        lint edge = select(select(v0 <= 0, v1 >= ch0, dy > 0.0f), select(u0 <= 0, u1 >= cw0, dx > 0.0f), step_u);
+        lint go = act & ~descend & ~blocked & ~last & ~edge;
+        px = select(px, select(clamp(ox + t_out * dx, lto_float(u0), lto_float(u1)), lto_float(crossed), step_u), go);
+        py = select(py, select(lto_float(crossed), clamp(oy + t_out * dy, lto_float(v0), lto_float(v1)), step_u), go);
+        t = select(t, t_out, go);
+        k = select(k, k + 1, go & (k < top) & ((crossed & (((lint)(2) << k) - 1)) == 0));
+        k = select(k, k - 1, descend);
+        act = descend | go;
     }
-    return 0;
+    return blocked;
 }
 
 #undef TB_OZ

@@ -89,12 +89,9 @@
     lint u0 = a << TB_SM, u1 = min((a + 1) << TB_SM, (lint)(cw0));
     lint v0 = c << TB_SM, v1 = min((c + 1) << TB_SM, (lint)(ch0));
 #endif
-    lfloat tu = select((lto_float(select(u0, u1, dx > 0.0f)) - ox) * iu, (lfloat)(INFINITY), dx == 0.0f);
-    lfloat tv = select((lto_float(select(v0, v1, dy > 0.0f)) - oy) * iv, (lfloat)(INFINITY), dy == 0.0f);
-    lfloat t_out = lmax(lmin(lmin(tu, tv), t_end), t_in);
-    lint last = t_out >= t_end;
-    lint step_u = tu <= tv;
-    lint crossed = select(select(v0, v1, dy > 0.0f), select(u0, u1, dx > 0.0f), step_u);
+    tb_exit_l ex = tb_cell_exit_l(u0, u1, v0, v1, ox, oy, dx, dy, iu, iv, t_in, t_end);
+    lfloat t_out = ex.t_out;
+    lint last = ex.last, step_u = ex.step_u, crossed = ex.crossed;
 
     /* tb_cell_test: a hole breaks the carry; the min/max cull; the patch. */
 #ifdef TB_PAGED

@@ -198,7 +198,10 @@ int main(int argc, char **argv)
         tb_renderer_release(&r);
     }
     /* Shadows: the shadow stage's walk over the mipmap and the shade stage's
-     * mask (a partial last lane group: 40 = 16 + 16 + 8), a low sun, A and C. */
+     * mask, a low sun, A and C. 37 pixels a row here, and in the AO frame
+     * below: a partial last group of those stages' 8 or 16 lanes. */
+    tb_camera narrow = cams[1];
+    narrow.w = 37;
     if (argc == 1 || !strcmp(argv[1], "shadows")) {
         tb_shade_opts so = {.shadows = 1};
         if (tb_renderer_init_with(&r, &cl, &dem, 1, 1, 1, &(tb_renderer_opts){.shade = &so}, &err)) {
@@ -209,13 +212,13 @@ int main(int argc, char **argv)
             tb_render_params p = {.method = (tb_method)m, .tau = 4, .lod_factor = 1, .march_step = 1};
             tb_sun_direction(135, 10, p.sun);
             tb_frame_stats st;
-            float mask[40 * 23];
-            if (tb_renderer_frame(&r, &cams[1], &p, &st, &err) || tb_renderer_read_shadow(&r, mask, &err)) {
+            float mask[37 * 23];
+            if (tb_renderer_frame(&r, &narrow, &p, &st, &err) || tb_renderer_read_shadow(&r, mask, &err)) {
                 fprintf(stderr, "%s\n", err.msg);
                 return 1;
             }
             long lit = 0, dark = 0;
-            for (int i = 0; i < 40 * 23; i++) lit += mask[i] == 1, dark += mask[i] == 0;
+            for (int i = 0; i < 37 * 23; i++) lit += mask[i] == 1, dark += mask[i] == 0;
             printf("camera 1 %-6s with shadows: %ld lit, %ld in shadow\n", tb_method_name(p.method), lit, dark);
         }
         tb_renderer_release(&r);
@@ -227,14 +230,14 @@ int main(int argc, char **argv)
         tb_render_params p = {.method = TB_METHOD_MAXMIP, .tau = 4, .lod_factor = 1, .march_step = 1};
         tb_sun_direction(135, 10, p.sun);
         tb_frame_stats st;
-        float ao[40 * 23];
+        float ao[37 * 23];
         if (tb_renderer_init_with(&r, &cl, &dem, 1, 1, 1, &(tb_renderer_opts){.shade = &so}, &err) ||
-            tb_renderer_frame(&r, &cams[1], &p, &st, &err) || tb_renderer_read_ao(&r, ao, &err)) {
+            tb_renderer_frame(&r, &narrow, &p, &st, &err) || tb_renderer_read_ao(&r, ao, &err)) {
             fprintf(stderr, "%s\n", err.msg);
             return 1;
         }
         long part = 0, hits = 0;
-        for (int i = 0; i < 40 * 23; i++) part += ao[i] < 1, hits += ao[i] == ao[i];
+        for (int i = 0; i < 37 * 23; i++) part += ao[i] < 1, hits += ao[i] == ao[i];
         printf("camera 1 maxmip with AO (4 rays) and shadows: %ld hits, %ld occluded\n", hits, part);
         tb_renderer_release(&r);
     }

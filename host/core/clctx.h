@@ -29,6 +29,9 @@ typedef struct tb_cl {
     cl_ulong global_mem, max_alloc, local_mem;
     size_t max_wg;
     int cpu; /* CL_DEVICE_TYPE_CPU: work-groups run one after another on a core */
+    /* Rays a work-item of the lane walks (kernels/lanes.h) casts: 16 where
+     * the device's native float vectors are 16 wide or more, else 8. */
+    int lanes;
     /* Build options every program on this device gets, for what its
      * implementation cannot run ("" for most; tb_cl_open). */
     const char *device_opts;

@@ -17,7 +17,8 @@ tb_status tb_ao_init(tb_cl *cl, tb_ao *ao, const tb_terrain *t, int rays, double
     /* The count is compiled in: the loop over the set unrolls, and the
      * direction set is the program's. */
     char defs[256];
-    snprintf(defs, sizeof defs, "-DTB_AO_N=%d %s", rays, tb_terrain_options(t));
+    snprintf(defs, sizeof defs, "-DTB_AO_N=%d -DTB_LANES=%d %s%s", rays, cl->lanes, tb_terrain_options(t),
+             tb_terrain_index32(t) ? " -DTB_INDEX32" : ""); /* the shadow stage's lanes (shadow.c) */
     tb_status s = tb_cl_build(cl, "ao", defs, &ao->prog, err);
     if (!s) s = tb_cl_kernel(ao->prog, "ao", STAGE, &ao->k, err);
     if (s) tb_ao_release(ao);
@@ -40,7 +41,7 @@ tb_status tb_ao_run(tb_cl *cl, tb_ao *ao, const tb_terrain *t, const tb_mipmap *
                    sizeof(cl_mem), &levels, sizeof(int), &nlev, sizeof(float), &zmin, sizeof(float), &zmax,
                    sizeof(float), &ao->radius, sizeof(cl_mem), &depth, sizeof(cl_mem), &surf, sizeof(cl_mem),
                    &ao->out);
-    size_t g[2] = {(size_t)w, (size_t)h};
+    size_t g[2] = {((size_t)w + cl->lanes - 1) / cl->lanes, (size_t)h};
     if (!s) s = tb_cl_run(cl, ao->k, 2, g, NULL, ms, STAGE, err);
     return s;
 }

@@ -16,10 +16,7 @@ static const char *STAGE = "raycast";
 tb_status tb_raycast_init(tb_cl *cl, tb_raycast *rc, tb_error *err)
 {
     memset(rc, 0, sizeof *rc);
-    cl_uint width = 0;
-    if (clGetDeviceInfo(cl->device, CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT, sizeof width, &width, NULL) != CL_SUCCESS)
-        width = 0; /* unknown: the narrower choice */
-    rc->native_lanes = width >= 16 ? 16 : 8;
+    rc->native_lanes = cl->lanes;
     tb_status s = tb_cl_reserve(cl, &rc->dummy, &rc->dummy_cap, 64, STAGE, err);
     if (s) tb_raycast_release(rc);
     return s;

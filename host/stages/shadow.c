@@ -1,5 +1,6 @@
 #include "shadow.h"
 
+#include <stdio.h>
 #include <string.h>
 
 static const char *STAGE = "shadow";
@@ -7,7 +8,12 @@ static const char *STAGE = "shadow";
 tb_status tb_shadow_init(tb_cl *cl, tb_shadow *sh, const tb_terrain *t, tb_error *err)
 {
     memset(sh, 0, sizeof *sh);
-    tb_status s = tb_cl_build(cl, "shadow", tb_terrain_options(t), &sh->prog, err);
+    /* The sun rays of cl->lanes neighbouring pixels walked in lanes, with
+     * 32-bit sample indices where the grid allows (kernels/lanes.h). */
+    char defs[128];
+    snprintf(defs, sizeof defs, "-DTB_LANES=%d %s%s", cl->lanes, tb_terrain_options(t),
+             tb_terrain_index32(t) ? " -DTB_INDEX32" : "");
+    tb_status s = tb_cl_build(cl, "shadow", defs, &sh->prog, err);
     if (!s) s = tb_cl_kernel(sh->prog, "shadow", STAGE, &sh->k, err);
     if (s) tb_shadow_release(sh);
     return s;
@@ -29,7 +35,7 @@ tb_status tb_shadow_run(tb_cl *cl, tb_shadow *sh, const tb_terrain *t, const tb_
                    sizeof(int), &H, sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem), &mip,
                    sizeof(cl_mem), &levels, sizeof(int), &nlev, sizeof(float), &zmin, sizeof(float), &zmax,
                    sizeof(cl_mem), &depth, sizeof(cl_mem), &surf, sizeof(cl_mem), &sh->mask);
-    size_t g[2] = {(size_t)w, (size_t)h};
+    size_t g[2] = {((size_t)w + cl->lanes - 1) / cl->lanes, (size_t)h};
     if (!s) s = tb_cl_run(cl, sh->k, 2, g, NULL, ms, STAGE, err);
     return s;
 }

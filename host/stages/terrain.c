@@ -1,6 +1,7 @@
 #include "terrain.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -172,6 +173,11 @@ const char *tb_terrain_options(const tb_terrain *t)
 {
     static const char *opts[2][2] = {{"", "-DTB_NO_VOIDS"}, {"-DTB_Z16", "-DTB_Z16 -DTB_NO_VOIDS"}};
     return opts[!!t->z16][!!t->novoid];
+}
+
+int tb_terrain_index32(const tb_terrain *t)
+{
+    return (uint64_t)t->W * (uint64_t)t->H < ((uint64_t)1 << 32);
 }
 
 const char *tb_terrain_format(const tb_terrain *t)

@@ -71,6 +71,10 @@ void tb_terrain_zrange(const tb_terrain *t, float *zmin, float *zmax);
 /* The build options of a kernel that reads the heights ("-DTB_Z16" or ""). */
 const char *tb_terrain_options(const tb_terrain *t);
 
+/* Whether every sample's index fits 32 bits: a lane walk's gathers may then
+ * take -DTB_INDEX32 (kernels/lanes.h). */
+int tb_terrain_index32(const tb_terrain *t);
+
 /* "int16" or "float32", for --stats. */
 const char *tb_terrain_format(const tb_terrain *t);
 
