@@ -54,41 +54,53 @@ kernel void ao(global const tb_zs *z, float zq, int W, int H, constant tb_frame 
     float isx = frame->cam.sb, isy = frame->cam.sf; /* 1/sx, 1/sy */
     int cw0 = W - 1, ch0 = H - 1;
     /* Per lane: the fraction's numerator (NaN on a miss), and for the lanes
-     * whose set is cast its start, eps, rotation and normal's frame. */
+     * whose set is cast its start, eps, rotation and normal's frame: the
+     * start in lanes, the frame lane by lane as one pixel's. */
     float unblocked[TB_LANES], ox[TB_LANES], oy[TB_LANES], oz[TB_LANES], eps[TB_LANES], rot[TB_LANES];
     float3 fn[TB_LANES], f1[TB_LANES], f2[TB_LANES];
     int cast[TB_LANES];
-    for (int l = 0; l < TB_LANES; l++) {
-        int px = px0 + l;
-        size_t pix = row + px;
-        unblocked[l] = NAN;
-        cast[l] = 0;
-        ox[l] = oy[l] = oz[l] = eps[l] = rot[l] = 0.0f;
-        fn[l] = f1[l] = f2[l] = (float3)(0.0f);
-        if (px >= w || !(depth[pix] < INFINITY)) continue;
-        unblocked[l] = (float)TB_AO_N;
-        if (!(cw0 > 0 && ch0 > 0 && nlev > 0)) continue;
-        tb_ray r = tb_pixel_ray(frame, px, py, w, h);
-        tb_hit_start st = tb_hit_start_at(z, zq, W, cw0, ch0, frame, r, depth[pix] - r.t0, surf, pix, npix, zmin, zmax);
-        float gx = st.gx, gy = st.gy;
-        /* The upward unit normal and a frame around it (Frisvad's, n.z > 0 always). */
-        float inl = rsqrt(gx * gx + gy * gy + 1.0f);
-        float nx = -gx * inl, ny = -gy * inl, nz = inl;
-        float ka = 1.0f / (1.0f + nz), kb = -nx * ny * ka;
-        float3 t1 = (float3)(1.0f - nx * nx * ka, kb, -nx), t2 = (float3)(kb, 1.0f - ny * ny * ka, -ny);
-        float3 n = (float3)(nx, ny, nz);
-        /* The ray's world direction: seeing the underside, the set is not cast. */
-        float3 wd = (float3)(r.d.x / isx, r.d.y / isy, r.d.z);
-        if (dot(wd, n) < 0.0f) {
-            cast[l] = 1;
-            ox[l] = st.o.x;
-            oy[l] = st.o.y;
-            oz[l] = st.o.z;
-            eps[l] = st.eps;
-            rot[l] = tb_ao_rotation((uint)pix);
-            fn[l] = n;
-            f1[l] = t1;
-            f2[l] = t2;
+    int nlive = min(w - px0, TB_LANES);
+    float dp[TB_LANES];
+    for (int l = 0; l < TB_LANES; l++) dp[l] = l < nlive ? depth[row + px0 + l] : INFINITY;
+    lfloat dep = lload(0, dp);
+    lint hit = dep < INFINITY;
+    lstore(select((lfloat)(NAN), (lfloat)((float)TB_AO_N), hit), 0, unblocked);
+    for (int l = 0; l < TB_LANES; l++) cast[l] = 0;
+    if (cw0 > 0 && ch0 > 0 && nlev > 0 && lany(hit)) {
+        lrays r = lpixel_rays(frame, px0, py, w, h);
+        tb_hit_start_l st = tb_hit_start_lanes(z, zq, W, cw0, ch0, frame, r, dep, hit, surf, row + px0, npix, zmin, zmax);
+        float gxs[TB_LANES], gys[TB_LANES], rdx[TB_LANES], rdy[TB_LANES], rdz[TB_LANES];
+        int hits[TB_LANES];
+        lstore(st.ox, 0, ox);
+        lstore(st.oy, 0, oy);
+        lstore(st.oz, 0, oz);
+        lstore(st.eps, 0, eps);
+        lstore(st.gx, 0, gxs);
+        lstore(st.gy, 0, gys);
+        lstore(r.dx, 0, rdx);
+        lstore(r.dy, 0, rdy);
+        lstore(r.dz, 0, rdz);
+        lstore(hit, 0, hits);
+        for (int l = 0; l < TB_LANES; l++) {
+            rot[l] = 0.0f;
+            fn[l] = f1[l] = f2[l] = (float3)(0.0f);
+            if (!hits[l]) continue;
+            float gx = gxs[l], gy = gys[l];
+            /* The upward unit normal and a frame around it (Frisvad's, n.z > 0 always). */
+            float inl = rsqrt(gx * gx + gy * gy + 1.0f);
+            float nx = -gx * inl, ny = -gy * inl, nz = inl;
+            float ka = 1.0f / (1.0f + nz), kb = -nx * ny * ka;
+            float3 t1 = (float3)(1.0f - nx * nx * ka, kb, -nx), t2 = (float3)(kb, 1.0f - ny * ny * ka, -ny);
+            float3 n = (float3)(nx, ny, nz);
+            /* The ray's world direction: seeing the underside, the set is not cast. */
+            float3 wd = (float3)(rdx[l] / isx, rdy[l] / isy, rdz[l]);
+            if (dot(wd, n) < 0.0f) {
+                cast[l] = 1;
+                rot[l] = tb_ao_rotation((uint)(row + px0 + l));
+                fn[l] = n;
+                f1[l] = t1;
+                f2[l] = t2;
+            }
         }
     }
     if (lany(lload(0, cast) != 0)) {

@@ -23,39 +23,55 @@
  * PoCL runs a one-ray loop scalar, and the stages' lanes, neighbouring
  * pixels, mostly cross the same nodes. */
 
-#define TB_OZ(u, v) tb_zdec(z[(size_t)(v) * W + (u)], zq)
+/* The secondary rays' start of a hit for each lane of `hit` (pixels
+ * px0 + lane of row py, their primary rays r, depth dep from the eye): grid
+ * point (ox, oy, oz), oz lifted by eps, and the level-0 surface's world
+ * slope (gx, gy) there. The scalar rule's operations lane by lane; lanes
+ * outside `hit` get 0 and read nothing. */
+typedef struct tb_hit_start_l {
+    lfloat ox, oy, oz, gx, gy, eps;
+} tb_hit_start_l;
 
-/* A hit's secondary rays' start: grid point o (z lifted by eps) and the
- * level-0 surface's world slope (gx, gy) there; r is the pixel's primary
- * ray, th the hit's distance along it from r.o. */
-typedef struct tb_hit_start {
-    float3 o;
-    float gx, gy, eps;
-} tb_hit_start;
-
-__attribute__((always_inline)) tb_hit_start tb_hit_start_at(global const tb_zs *z, float zq, int W, int cw0, int ch0,
-                                                           constant tb_frame *frame, tb_ray r, float th,
-                                                           global const float *surf, size_t pix, size_t npix,
-                                                           float zmin, float zmax)
+__attribute__((always_inline)) tb_hit_start_l tb_hit_start_lanes(global const tb_zs *z, float zq, int W, int cw0,
+                                                                int ch0, constant tb_frame *frame, lrays r,
+                                                                lfloat dep, lint hit, global const float *surf,
+                                                                size_t pix0, size_t npix, float zmin, float zmax)
 {
     float isx = frame->cam.sb, isy = frame->cam.sf; /* 1/sx, 1/sy */
-    float u = clamp(r.o.x + th * r.d.x, 0.0f, (float)cw0), v = clamp(r.o.y + th * r.d.y, 0.0f, (float)ch0);
-    int a = min((int)u, cw0 - 1), c = min((int)v, ch0 - 1);
-    float s = u - (float)a, q = v - (float)c;
-    float h00 = TB_OZ(a, c), h10 = TB_OZ(a + 1, c), h01 = TB_OZ(a, c + 1), h11 = TB_OZ(a + 1, c + 1);
-    float z0 = (h00 * (1.0f - s) + h10 * s) * (1.0f - q) + (h01 * (1.0f - s) + h11 * s) * q;
-    float hs = (h10 - h00) * (1.0f - q) + (h11 - h01) * q, hq = (h01 - h00) * (1.0f - s) + (h11 - h10) * s;
-    if (isnan(z0)) { /* an LOD hit over a void cell: the hit's own surface */
-        z0 = surf[pix];
-        hs = surf[npix + pix];
-        hq = surf[2 * npix + pix];
+    lfloat th = dep - r.t0;
+    /* Bounds as vectors: Oclgrind 21.10's min and clamp with scalar bounds
+     * take the first lane alone. */
+    lfloat u = select((lfloat)(0.0f), clamp(r.ox + th * r.dx, (lfloat)(0.0f), (lfloat)((float)cw0)), hit);
+    lfloat v = select((lfloat)(0.0f), clamp(r.oy + th * r.dy, (lfloat)(0.0f), (lfloat)((float)ch0)), hit);
+    lint a = min(lto_int(u), (lint)(cw0 - 1)), c = min(lto_int(v), (lint)(ch0 - 1));
+    lfloat s = u - lto_float(a), q = v - lto_float(c);
+    lfloat h00 = tb_gather_z(z, zq, W, a, c, hit), h10 = tb_gather_z(z, zq, W, a + 1, c, hit);
+    lfloat h01 = tb_gather_z(z, zq, W, a, c + 1, hit), h11 = tb_gather_z(z, zq, W, a + 1, c + 1, hit);
+    lfloat z0 = (h00 * (1.0f - s) + h10 * s) * (1.0f - q) + (h01 * (1.0f - s) + h11 * s) * q;
+    lfloat hs = (h10 - h00) * (1.0f - q) + (h11 - h01) * q, hq = (h01 - h00) * (1.0f - s) + (h11 - h10) * s;
+    lint own = hit & isnan(z0); /* an LOD hit over a void cell: the hit's own surface */
+    if (lany(own)) {
+        float b[3][TB_LANES];
+        int ow[TB_LANES];
+        lstore(own, 0, ow);
+        for (int l = 0; l < TB_LANES; l++) {
+            int o = ow[l] != 0; /* a lane of `hit` is a pixel of the frame */
+            b[0][l] = o ? surf[pix0 + l] : 0.0f;
+            b[1][l] = o ? surf[npix + pix0 + l] : 0.0f;
+            b[2][l] = o ? surf[2 * npix + pix0 + l] : 0.0f;
+        }
+        z0 = select(z0, lload(0, b[0]), own);
+        hs = select(hs, lload(0, b[1]), own);
+        hq = select(hq, lload(0, b[2]), own);
     }
-    tb_hit_start st;
+    tb_hit_start_l st;
     st.gx = hs * isx;
     st.gy = hq * isy;
-    float reach = fabs(th) + fabs(r.o.x) / isx + fabs(r.o.y) / isy; /* what the hit's rounding scales with */
+    lfloat reach = fabs(th) + fabs(r.ox) / isx + fabs(r.oy) / isy; /* what the hit's rounding scales with */
     st.eps = 1e-5f * (fmax(fabs(zmin), fabs(zmax)) + reach * (1.0f + sqrt(st.gx * st.gx + st.gy * st.gy)));
-    st.o = (float3)(u, v, z0 + st.eps);
+    st.ox = u;
+    st.oy = v;
+    st.oz = select((lfloat)(0.0f), z0 + st.eps, hit);
     return st;
 }
 
@@ -160,4 +176,3 @@ lint tb_rays_blocked_l(global const tb_zs *z, float zq, int W, int cw0, int ch0,
     return blocked;
 }
 
-#undef TB_OZ

@@ -23,46 +23,34 @@ kernel void shadow(global const tb_zs *z, float zq, int W, int H, constant tb_fr
 {
     int px0 = (int)get_global_id(0) * TB_LANES, py = get_global_id(1);
     if (px0 >= w || py >= h) return;
-    size_t npix = (size_t)w * h, row = (size_t)py * w;
+    size_t npix = (size_t)w * h, pix0 = (size_t)py * w + px0;
+    int nlive = min(w - px0, TB_LANES);
+    float dp[TB_LANES];
+    for (int l = 0; l < TB_LANES; l++) dp[l] = l < nlive ? depth[pix0 + l] : INFINITY;
+    lfloat dep = lload(0, dp);
+    lint hit = dep < INFINITY;
     float4 sun = frame->sun;
     int cw0 = W - 1, ch0 = H - 1;
-    float3 d = (float3)(sun.x * frame->cam.sb, sun.y * frame->cam.sf, sun.z);
-    /* Per lane, without a walk: NaN (a miss), 0 (the sun down or the patch
-     * facing away) or 1; and the start and end of the lanes that walk. */
-    float res[TB_LANES], sx[TB_LANES], sy[TB_LANES], sz[TB_LANES], se[TB_LANES];
-    int walks[TB_LANES];
-    for (int l = 0; l < TB_LANES; l++) {
-        int px = px0 + l;
-        res[l] = NAN;
-        sx[l] = sy[l] = sz[l] = se[l] = 0.0f;
-        walks[l] = 0;
-        if (px >= w || !(depth[row + px] < INFINITY)) continue;
-        size_t pix = row + px;
-        int lit = sun.z > 0.0f;
-        if (lit && cw0 > 0 && ch0 > 0 && nlev > 0) {
-            tb_ray r = tb_pixel_ray(frame, px, py, w, h);
-            tb_hit_start st =
-                tb_hit_start_at(z, zq, W, cw0, ch0, frame, r, depth[pix] - r.t0, surf, pix, npix, zmin, zmax);
-            lit = sun.z - st.gx * sun.x - st.gy * sun.y > 0.0f; /* n . sun > 0, n = (-gx, -gy, 1) unnormalised */
-            /* Where the ray leaves the terrain box: above zmax nothing blocks it. */
-            float tb0, tb1;
-            if (lit && st.o.z <= zmax &&
-                tb_ray_box(st.o, tb_inv_dir(d), (float3)(0.0f, 0.0f, zmin), (float3)((float)cw0, (float)ch0, zmax),
-                           &tb0, &tb1)) {
-                walks[l] = 1;
-                sx[l] = st.o.x;
-                sy[l] = st.o.y;
-                sz[l] = st.o.z;
-                se[l] = tb1;
-            }
-        }
-        res[l] = lit ? 1.0f : 0.0f;
+    /* 1 lit, 0 in shadow (the sun down, the patch facing away, or the ray
+     * blocked), NaN on a miss */
+    lfloat res = select((lfloat)(NAN), (lfloat)(sun.z > 0.0f ? 1.0f : 0.0f), hit);
+    if (sun.z > 0.0f && cw0 > 0 && ch0 > 0 && nlev > 0 && lany(hit)) {
+        lrays r = lpixel_rays(frame, px0, py, w, h);
+        tb_hit_start_l st = tb_hit_start_lanes(z, zq, W, cw0, ch0, frame, r, dep, hit, surf, pix0, npix, zmin, zmax);
+        lint lit = hit & (sun.z - st.gx * sun.x - st.gy * sun.y > 0.0f); /* n . sun > 0, n = (-gx, -gy, 1) unnormalised */
+        /* Where the ray leaves the terrain box: above zmax nothing blocks it. */
+        float3 d = (float3)(sun.x * frame->cam.sb, sun.y * frame->cam.sf, sun.z);
+        lrays sr = {st.ox, st.oy, st.oz, (lfloat)(d.x), (lfloat)(d.y), (lfloat)(d.z), (lfloat)(0.0f)};
+        lfloat tb0, tb1;
+        lint walk = lit & (st.oz <= zmax) &
+                    lray_box(sr, linv_dir(sr.dx), linv_dir(sr.dy), linv_dir(sr.dz), (float3)(0.0f, 0.0f, zmin),
+                             (float3)((float)cw0, (float)ch0, zmax), 1, &tb0, &tb1);
+        lint blocked = lany(walk) ? tb_rays_blocked_l(z, zq, W, cw0, ch0, mip, levels, nlev, st.ox, st.oy, st.oz,
+                                                      sr.dx, sr.dy, sr.dz, tb1, walk)
+                                  : (lint)(0);
+        res = select(res, (lfloat)(0.0f), hit & ~(lit & ~blocked));
     }
-    lint live = lload(0, walks) != 0;
-    int blocked[TB_LANES];
-    lstore(lany(live) ? tb_rays_blocked_l(z, zq, W, cw0, ch0, mip, levels, nlev, lload(0, sx), lload(0, sy),
-                                          lload(0, sz), (lfloat)(d.x), (lfloat)(d.y), (lfloat)(d.z), lload(0, se), live)
-                      : (lint)(0),
-           0, blocked);
-    for (int l = 0; l < TB_LANES && px0 + l < w; l++) mask[row + px0 + l] = blocked[l] ? 0.0f : res[l];
+    float out[TB_LANES];
+    lstore(res, 0, out);
+    for (int l = 0; l < nlive; l++) mask[pix0 + l] = out[l];
 }
