@@ -19,8 +19,10 @@
  *   - A hit whose visible side is the underside (an eye below the surface)
  *     gets 1: the set is cast over the upper side only.
  * TB_LANES pixels of a row per work-item, like the shadow stage: each of
- * the set's rays walked for all of them at once (kernels/lanes.h), with the
- * same decisions as one pixel per work-item. */
+ * the set's rays walked for all of them at once (kernels/lanes.h), its
+ * direction from the lanes' sincos, whose last bit may round otherwise than
+ * one pixel's (on the four bench views at 16 rays, one ray of 92 million
+ * decided otherwise than with one pixel a work-item). */
 #include "common.h"
 #ifdef TB_NO_VOIDS
 #define TB_WALK_SOLID /* no sample is nodata: the gathers skip its decode */
@@ -53,11 +55,10 @@ kernel void ao(global const tb_zs *z, float zq, int W, int H, constant tb_frame 
     size_t npix = (size_t)w * h, row = (size_t)py * w;
     float isx = frame->cam.sb, isy = frame->cam.sf; /* 1/sx, 1/sy */
     int cw0 = W - 1, ch0 = H - 1;
-    /* Per lane: the fraction's numerator (NaN on a miss), and for the lanes
-     * whose set is cast its start, eps, rotation and normal's frame: the
-     * start in lanes, the frame lane by lane as one pixel's. */
-    float unblocked[TB_LANES], ox[TB_LANES], oy[TB_LANES], oz[TB_LANES], eps[TB_LANES], rot[TB_LANES];
-    float3 fn[TB_LANES], f1[TB_LANES], f2[TB_LANES];
+    /* Per lane: the fraction's numerator (NaN on a miss); for the lanes whose
+     * set is cast, its rotation and the normal's frame (n, t1, t2), found
+     * lane by lane as for one pixel; then each ray of the set in lanes. */
+    float unblocked[TB_LANES], rot[TB_LANES], fr[9][TB_LANES];
     int cast[TB_LANES];
     int nlive = min(w - px0, TB_LANES);
     float dp[TB_LANES];
@@ -65,16 +66,11 @@ kernel void ao(global const tb_zs *z, float zq, int W, int H, constant tb_frame 
     lfloat dep = lload(0, dp);
     lint hit = dep < INFINITY;
     lstore(select((lfloat)(NAN), (lfloat)((float)TB_AO_N), hit), 0, unblocked);
-    for (int l = 0; l < TB_LANES; l++) cast[l] = 0;
     if (cw0 > 0 && ch0 > 0 && nlev > 0 && lany(hit)) {
         lrays r = lpixel_rays(frame, px0, py, w, h);
         tb_hit_start_l st = tb_hit_start_lanes(z, zq, W, cw0, ch0, frame, r, dep, hit, surf, row + px0, npix, zmin, zmax);
         float gxs[TB_LANES], gys[TB_LANES], rdx[TB_LANES], rdy[TB_LANES], rdz[TB_LANES];
         int hits[TB_LANES];
-        lstore(st.ox, 0, ox);
-        lstore(st.oy, 0, oy);
-        lstore(st.oz, 0, oz);
-        lstore(st.eps, 0, eps);
         lstore(st.gx, 0, gxs);
         lstore(st.gy, 0, gys);
         lstore(r.dx, 0, rdx);
@@ -82,8 +78,9 @@ kernel void ao(global const tb_zs *z, float zq, int W, int H, constant tb_frame 
         lstore(r.dz, 0, rdz);
         lstore(hit, 0, hits);
         for (int l = 0; l < TB_LANES; l++) {
+            cast[l] = 0;
             rot[l] = 0.0f;
-            fn[l] = f1[l] = f2[l] = (float3)(0.0f);
+            for (int c = 0; c < 9; c++) fr[c][l] = 0.0f;
             if (!hits[l]) continue;
             float gx = gxs[l], gy = gys[l];
             /* The upward unit normal and a frame around it (Frisvad's, n.z > 0 always). */
@@ -97,45 +94,46 @@ kernel void ao(global const tb_zs *z, float zq, int W, int H, constant tb_frame 
             if (dot(wd, n) < 0.0f) {
                 cast[l] = 1;
                 rot[l] = tb_ao_rotation((uint)(row + px0 + l));
-                fn[l] = n;
-                f1[l] = t1;
-                f2[l] = t2;
+                fr[0][l] = n.x, fr[1][l] = n.y, fr[2][l] = n.z;
+                fr[3][l] = t1.x, fr[4][l] = t1.y, fr[5][l] = t1.z;
+                fr[6][l] = t2.x, fr[7][l] = t2.y, fr[8][l] = t2.z;
             }
         }
-    }
-    if (lany(lload(0, cast) != 0)) {
-        lfloat lox = lload(0, ox), loy = lload(0, oy), loz = lload(0, oz);
-        lfloat lun = lload(0, unblocked);
-        for (int k = 0; k < TB_AO_N; k++) {
-            float uk = ((float)k + 0.5f) / (float)TB_AO_N;
-            float rr = sqrt(uk), lz = sqrt(1.0f - uk);
-            float dx[TB_LANES], dy[TB_LANES], dz[TB_LANES], te[TB_LANES];
-            int walks[TB_LANES];
-            for (int l = 0; l < TB_LANES; l++) {
-                dx[l] = dy[l] = dz[l] = te[l] = 0.0f;
-                walks[l] = 0;
-                if (!cast[l]) continue;
-                float cs, sn = sincos((float)k * TB_GOLDEN_ANGLE + rot[l], &cs);
-                float3 dw = rr * cs * f1[l] + rr * sn * f2[l] + lz * fn[l]; /* world, unit */
-                float3 d = (float3)(dw.x * isx, dw.y * isy, dw.z);
-                float3 o = (float3)(ox[l], oy[l], oz[l]);
-                float tb0, tb1;
-                /* The box's floor eps below zmin: a ray down onto ground at zmin
-                 * reaches it before the walk ends, whatever the rounding. */
-                walks[l] = tb_ray_box(o, tb_inv_dir(d), (float3)(0.0f, 0.0f, zmin - eps[l]),
-                                      (float3)((float)cw0, (float)ch0, zmax), &tb0, &tb1);
-                dx[l] = d.x;
-                dy[l] = d.y;
-                dz[l] = d.z;
-                te[l] = fmin(tb1, radius);
+        lint lcast = lload(0, cast) != 0;
+        if (lany(lcast)) {
+            lfloat lrot = lload(0, rot), lun = lload(0, unblocked);
+            lfloat nx = lload(0, fr[0]), ny = lload(0, fr[1]), nz = lload(0, fr[2]);
+            lfloat ax = lload(0, fr[3]), ay = lload(0, fr[4]), az = lload(0, fr[5]);
+            lfloat bx = lload(0, fr[6]), by = lload(0, fr[7]), bz = lload(0, fr[8]);
+            lfloat zlo = zmin - st.eps; /* the box's floor: a ray down onto ground at zmin
+                                           reaches it before the walk ends, whatever the rounding */
+            for (int k = 0; k < TB_AO_N; k++) {
+                float uk = ((float)k + 0.5f) / (float)TB_AO_N;
+                float rr = sqrt(uk), lz = sqrt(1.0f - uk);
+                lfloat cs, sn = sincos((float)k * TB_GOLDEN_ANGLE + lrot, &cs);
+                /* world, unit; then grid */
+                lfloat dx = (rr * cs * ax + rr * sn * bx + lz * nx) * isx;
+                lfloat dy = (rr * cs * ay + rr * sn * by + lz * ny) * isy;
+                lfloat dz = rr * cs * az + rr * sn * bz + lz * nz;
+                /* tb_ray_box against [0, cw0] x [0, ch0] x [zlo, zmax] */
+                lfloat ix = linv_dir(dx), iy = linv_dir(dy), iz = linv_dir(dz);
+                lfloat a0, b0, a1, b1;
+                TB_CAT(tb_slab, TB_LANES)(st.ox, ix, 0.0f, (float)cw0, 1, &a0, &b0);
+                TB_CAT(tb_slab, TB_LANES)(st.oy, iy, 0.0f, (float)ch0, 1, &a1, &b1);
+                lfloat z0 = (zlo - st.oz) * iz, z1 = (zmax - st.oz) * iz;
+                lfloat a2 = lmin(z0, z1), b2 = lmax(z0, z1);
+                lint along = (fabs(iz) >= (lfloat)(1e30f)) & (st.oz >= zlo) & (st.oz <= (lfloat)(zmax));
+                a2 = select(a2, (lfloat)(-INFINITY), along);
+                b2 = select(b2, (lfloat)(INFINITY), along);
+                lfloat tn = lmax(lmax(a0, a1), lmax(a2, (lfloat)(0.0f))), tf = lmin(lmin(b0, b1), b2);
+                lint live = lcast & (tn <= tf);
+                if (lany(live))
+                    lun -= select((lfloat)(0.0f), (lfloat)(1.0f),
+                                  tb_rays_blocked_l(z, zq, W, cw0, ch0, mip, levels, nlev, st.ox, st.oy, st.oz, dx, dy,
+                                                    dz, lmin(tf, (lfloat)(radius)), live));
             }
-            lint live = lload(0, walks) != 0;
-            if (lany(live))
-                lun -= select((lfloat)(0.0f), (lfloat)(1.0f),
-                              tb_rays_blocked_l(z, zq, W, cw0, ch0, mip, levels, nlev, lox, loy, loz, lload(0, dx),
-                                                lload(0, dy), lload(0, dz), lload(0, te), live));
+            lstore(lun, 0, unblocked);
         }
-        lstore(lun, 0, unblocked);
     }
     for (int l = 0; l < TB_LANES && px0 + l < w; l++) out[row + px0 + l] = unblocked[l] / (float)TB_AO_N;
 }
