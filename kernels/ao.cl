@@ -21,8 +21,8 @@
  * TB_LANES pixels of a row per work-item, like the shadow stage: each of
  * the set's rays walked for all of them at once (kernels/lanes.h), its
  * direction from the lanes' sincos, whose last bit may round otherwise than
- * one pixel's (on the four bench views at 16 rays, one ray of 92 million
- * decided otherwise than with one pixel a work-item). */
+ * one pixel's (on the four bench views at 16 rays, one pixel of 5.76
+ * million differs from one pixel a work-item's, by one ray). */
 #include "common.h"
 #ifdef TB_NO_VOIDS
 #define TB_WALK_SOLID /* no sample is nodata: the gathers skip its decode */
