@@ -27,7 +27,7 @@
  * px0 + lane of row py, their primary rays r, depth dep from the eye): grid
  * point (ox, oy, oz), oz lifted by eps, and the level-0 surface's world
  * slope (gx, gy) there. The scalar rule's operations lane by lane; lanes
- * outside `hit` get 0 and read nothing. */
+ * outside `hit` read sample 0 and start at 0. */
 typedef struct tb_hit_start_l {
     lfloat ox, oy, oz, gx, gy, eps;
 } tb_hit_start_l;
