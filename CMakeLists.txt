@@ -44,7 +44,7 @@ add_library(tbcore STATIC
   host/data/sunpos.c
   host/stages/camera.c host/stages/terrain.c
   host/stages/scan.c host/stages/mipmap.c host/stages/split.c host/stages/raster.c host/stages/raycast.c
-  host/stages/shade.c host/stages/shadow.c host/stages/ao.c host/stages/tilepool.c host/stages/renderer.c
+  host/stages/shade.c host/stages/shadow.c host/stages/ao.c host/stages/occlusion.c host/stages/tilepool.c host/stages/renderer.c
   host/app/path.c host/app/gpx.c host/app/flight.c host/app/y4m.c host/app/crossdev.c
   ${TB_KERNEL_C})
 target_include_directories(tbcore PUBLIC ${CMAKE_SOURCE_DIR}/host/core ${CMAKE_SOURCE_DIR}/host/data

@@ -346,23 +346,37 @@ tb_status tb_cl_grow(tb_cl *cl, cl_mem *buf, size_t *cap, size_t bytes, size_t k
     return s;
 }
 
-tb_status tb_cl_args(cl_kernel k, const char *stage, tb_error *err, int n, ...)
+static tb_status args_from(cl_kernel k, const char *stage, tb_error *err, int first, int n, va_list ap)
 {
-    va_list ap;
-    va_start(ap, n);
-    for (int i = 0; i < n; i++) {
+    for (int i = first; i < first + n; i++) {
         size_t size = va_arg(ap, size_t);
         const void *ptr = va_arg(ap, const void *);
         cl_int e = clSetKernelArg(k, (cl_uint)i, size, ptr);
         if (e != CL_SUCCESS) {
-            va_end(ap);
             char kname[128] = "?";
             clGetKernelInfo(k, CL_KERNEL_FUNCTION_NAME, sizeof kname, kname, NULL);
             return tb_fail(err, TB_ECL, "%s: clSetKernelArg(%s, %d) failed: %s", stage, kname, i, tb_cl_error_name(e));
         }
     }
-    va_end(ap);
     return TB_OK;
+}
+
+tb_status tb_cl_args(cl_kernel k, const char *stage, tb_error *err, int n, ...)
+{
+    va_list ap;
+    va_start(ap, n);
+    tb_status s = args_from(k, stage, err, 0, n, ap);
+    va_end(ap);
+    return s;
+}
+
+tb_status tb_cl_args_at(cl_kernel k, const char *stage, tb_error *err, int first, int n, ...)
+{
+    va_list ap;
+    va_start(ap, n);
+    tb_status s = args_from(k, stage, err, first, n, ap);
+    va_end(ap);
+    return s;
 }
 
 static size_t kernel_wg_limit(tb_cl *cl, cl_kernel k)

@@ -105,6 +105,9 @@ tb_status tb_cl_grow(tb_cl *cl, cl_mem *buf, size_t *cap, size_t bytes, size_t k
 /* Sets kernel arguments from (size, pointer) pairs; stops at the first failure. */
 tb_status tb_cl_args(cl_kernel k, const char *stage, tb_error *err, int n, ...);
 
+/* tb_cl_args for arguments first to first + n - 1. */
+tb_status tb_cl_args_at(cl_kernel k, const char *stage, tb_error *err, int first, int n, ...);
+
 /* Enqueues k over global (padded up to a multiple of the local size, chosen
  * from the kernel's and device's work-group limits: want[] is a wish, NULL to
  * let terrabox choose). When ms is not NULL the kernel's device time is added
