@@ -24,9 +24,6 @@
  * one pixel's (on the four bench views at 16 rays, one pixel of 5.76
  * million differs from one pixel a work-item's, by one ray). */
 #include "common.h"
-#ifdef TB_NO_VOIDS
-#define TB_WALK_SOLID /* no sample is nodata: the gathers skip its decode */
-#endif
 #include "lanes.h"
 #include "occlusion.h"
 

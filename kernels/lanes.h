@@ -2,10 +2,15 @@
  * any-hit walk): TB_LANES neighbouring rays a work-item, every value a vector
  * of the lanes' values, branches select() masks. PoCL runs a per-ray loop
  * scalar (POCL.md: LLVM vectorizes innermost loops only), so the lanes are
- * explicit. Include after common.h; TB_WALK_SOLID (a DEM without voids)
- * leaves the gathers' nodata decode out. */
+ * explicit. Include after common.h. */
 #ifndef TB_LANES
 #define TB_LANES 8
+#endif
+/* No sample a walk reads can be nodata: a DEM without voids. The nodata
+ * decode and the hole tests are left out (some 30 instructions a step in
+ * PoCL's build of the exact walk). */
+#ifdef TB_NO_VOIDS
+#define TB_WALK_SOLID
 #endif
 #define lfloat TB_CAT(float, TB_LANES)
 #define lint TB_CAT(int, TB_LANES)

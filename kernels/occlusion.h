@@ -147,7 +147,11 @@ lint tb_rays_blocked_l(global const tb_zs *z, float zq, int W, int cw0, int ch0,
             lfloat h00 = tb_gather_z(z, zq, W, u0, v0, cell), h10 = tb_gather_z(z, zq, W, u0 + 1, v0, cell);
             lfloat h01 = tb_gather_z(z, zq, W, u0, v0 + 1, cell), h11 = tb_gather_z(z, zq, W, u0 + 1, v0 + 1, cell);
 #endif
+#ifdef TB_WALK_SOLID
+            lint solid = (lint)(-1);
+#else
             lint solid = ~(isnan(h00) | isnan(h10) | isnan(h01) | isnan(h11));
+#endif
             lfloat hmax = fmax(fmax(h00, h10), fmax(h01, h11));
             lint low = ~(fmin(oz + t * dz, oz + t_out * dz) > hmax); /* not above the highest corner throughout */
             lfloat qx = ox + t * dx, qy = oy + t * dy, qz = oz + t * dz;

@@ -192,18 +192,13 @@ __attribute__((always_inline)) int tb_walk_maxmip(tb_grid g, global const tb_zs 
 #if TB_METHOD == TB_BOXES && defined(TB_NO_VOIDS) && !defined(TB_NO_FLYOVER)
 #define TB_FLYOVER /* the fly-over in the walk below (render --no-flyover leaves it out) */
 #endif
-/* No sample the walk reads can be nodata: a DEM without voids. The nodata
- * decode and the hole test are left out (some 30 instructions a step in
- * PoCL's build of the exact walk). In a tile pool the void tile stands for
- * tiles no leaf reads: a lane there is in a skipped block (a hole by its
- * skip mask), or, in an exact frame's one level, above a block the frustum
- * dropped, where its 16-bit samples, the lowest code, sit below the terrain
- * box and every cell is culled as the in-core walk culls the real ones
- * (float samples are NaN, which no cell test passes). test-tiles holds the
- * two walks to one image. */
-#ifdef TB_NO_VOIDS
-#define TB_WALK_SOLID
-#endif
+/* TB_WALK_SOLID (lanes.h) in a tile pool: the void tile stands for tiles no
+ * leaf reads. A lane there is in a skipped block (a hole by its skip mask),
+ * or, in an exact frame's one level, above a block the frustum dropped,
+ * where its 16-bit samples, the lowest code, sit below the terrain box and
+ * every cell is culled as the in-core walk culls the real ones (float
+ * samples are NaN, which no cell test passes). test-tiles holds the two
+ * walks to one image. */
 #include "lanes.h"
 
 #ifdef TB_PAGED

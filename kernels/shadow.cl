@@ -11,9 +11,6 @@
  * TB_LANES pixels of a row per work-item, their sun rays walked at once in
  * lanes (kernels/lanes.h): the same decisions as one ray per work-item. */
 #include "common.h"
-#ifdef TB_NO_VOIDS
-#define TB_WALK_SOLID /* no sample is nodata: the gathers skip its decode */
-#endif
 #include "lanes.h"
 #include "occlusion.h"
 

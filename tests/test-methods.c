@@ -36,7 +36,7 @@ static float *render_depth_step(tb_renderer *r, const tb_camera *cam, tb_method 
  * b: the device's width, exact. */
 static int check_lanes(tb_renderer *r, const tb_camera *cam, const float *exact_a, const float *b, const char *name)
 {
-    int native = tb_raycast_lanes(&r->raycast, 0), other = native == 16 ? 8 : 16;
+    int native = tb_raycast_lanes(r->cl, 0), other = native == 16 ? 8 : 16;
     size_t n = (size_t)cam->w * cam->h;
     int ok = 1;
     for (int k = 0; k < 3; k++) {

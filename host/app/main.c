@@ -500,7 +500,7 @@ static int cmd_render(int argc, char **argv)
                "\"lip_u\": %.6g, \"lip_v\": %.6g}\n",
                dem.width, dem.height, tb_method_name(o.params.method), o.params.tau, o.params.lod_factor,
                o.params.no_lod ? "true" : "false",
-               tb_raycast_lanes(&r.raycast, o.params.lanes), o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.raster_boxes, st.binned, st.split_passes,
+               tb_raycast_lanes(r.cl, o.params.lanes), o.params.march_step, o.cam.w, o.cam.h, o.frames, st.boxes, st.raster_boxes, st.binned, st.split_passes,
                (double)hits / npix, sum / npix, smax, median(ms, o.frames), median(ms + o.frames, o.frames),
                median(ms + 2 * o.frames, o.frames), median(ms + 3 * o.frames, o.frames),
                median(ms + 4 * o.frames, o.frames), median(ms + 5 * o.frames, o.frames),

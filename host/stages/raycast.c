@@ -16,15 +16,14 @@ static const char *STAGE = "raycast";
 tb_status tb_raycast_init(tb_cl *cl, tb_raycast *rc, tb_error *err)
 {
     memset(rc, 0, sizeof *rc);
-    rc->native_lanes = cl->lanes;
     tb_status s = tb_cl_reserve(cl, &rc->dummy, &rc->dummy_cap, 64, STAGE, err);
     if (s) tb_raycast_release(rc);
     return s;
 }
 
-int tb_raycast_lanes(const tb_raycast *rc, int want)
+int tb_raycast_lanes(const tb_cl *cl, int want)
 {
-    return want == 8 || want == 16 ? want : rc->native_lanes;
+    return want == 8 || want == 16 ? want : cl->lanes;
 }
 
 /* A and B walk 8 or 16 rays per work-item (kernels/raycast.cl). */
@@ -40,8 +39,7 @@ static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_t
                              int column, cl_kernel *k, tb_error *err)
 {
     /* 32-bit sample indices where the grid, or the pool, has fewer than 2^32 samples */
-    uint64_t samples = paged ? (uint64_t)pool_samples : (uint64_t)t->W * (uint64_t)t->H;
-    int index32 = !index64 && samples < ((uint64_t)1 << 32);
+    int index32 = !index64 && (paged ? (uint64_t)pool_samples < ((uint64_t)1 << 32) : tb_terrain_index32(t));
     no_surf = no_surf && tb_walk_lanes(walk); /* only the lane walks compile it out */
     int variant = t->z16 + 2 * paged + 4 * t->novoid + 8 * (lanes == 16) + 16 * index32 + 32 * no_surf + 64 * column;
     no_flyover = no_flyover && walk == TB_WALK_BOXES; /* only A flies over boxes */
@@ -124,7 +122,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     if (paged && !tb_walk_lanes(walk))
         return tb_fail(err, TB_EUSAGE, "%s: only the lane walks (A, B) read heights from a tile pool", STAGE);
     /* C and march: a ray per work-item, one program whatever the lanes */
-    int lanes = tb_walk_lanes(walk) ? tb_raycast_lanes(rc, in ? in->lanes : 0) : 1;
+    int lanes = tb_walk_lanes(walk) ? tb_raycast_lanes(cl, in ? in->lanes : 0) : 1;
     int column = tb_raycast_column(walk, t, in);
     tb_status s0 = walk_kernel(cl, rc, walk, t, paged, paged ? in->pool_samples : 0, in && in->no_flyover, in && in->one_level, lanes,
                                in && in->index64, in && in->no_surf, column, &k, err);

@@ -26,18 +26,17 @@ typedef struct tb_raycast {
      * no_surf (tb_raycast_inputs) needs it. */
     cl_mem surf, depth, steps, dummy;
     size_t surf_cap, depth_cap, steps_cap, dummy_cap;
-    int native_lanes; /* the device's choice of lanes, 8 or 16 (tb_raycast_lanes) */
 } tb_raycast;
 
 tb_status tb_raycast_init(tb_cl *cl, tb_raycast *rc, tb_error *err);
 
 /* Rays per work-item of the lane walks (A and B), in float vectors of 8 or
- * 16: want (8 or 16), or where want is 0 the device's choice, its native
- * float vector width: 16 where that is 16 or more, else 8. 16 lanes ran
+ * 16: want (8 or 16), or where want is 0 the device's choice (cl->lanes),
+ * its native float vector width: 16 where that is 16 or more, else 8. 16 lanes ran
  * about 20% faster than 8 on AVX-512, 8 up to 30% faster than 16 on AVX2,
  * where a float16 is two registers and the walk's state no longer fits in
  * the 16 there (bench/RESULTS.md). */
-int tb_raycast_lanes(const tb_raycast *rc, int want);
+int tb_raycast_lanes(const tb_cl *cl, int want);
 
 /* What the walks read besides the terrain; NULL buffers where a walk does not
  * use them: A reads the rasterizer's per-pixel first box (entry_box, entry_t)
