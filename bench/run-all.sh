@@ -13,7 +13,12 @@
 # microbenchmarks, and where the LOD is left out (lodcut.py). Writes its outputs
 # into bench/ and a log to bench/run-all.log (peers.sh's raw measurements:
 # bench/peers.log, bench/heldout.log and bench/ground.log).
-#   usage: bench/run-all.sh [BUILD_DIR]   (env: TERRABOX_DATA, ROUNDS=3, FRAMES=3, PATH_FRAMES=60)
+#   usage: bench/run-all.sh [BUILD_DIR]   (env: TERRABOX_DATA, ROUNDS=3, FRAMES=3, PATH_FRAMES=60,
+#                                          ONLY=peers, OUT=DIR)
+# ONLY=peers runs the three sections against Embree and stops (about 15
+# minutes): issue 10's figures on another machine. OUT puts the log and the
+# peers' raw logs in DIR instead of bench/, so that such a run keeps the
+# full run's files.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 build=${1:-$here/../build}
@@ -42,22 +47,30 @@ export TB_COMMIT
 # shellcheck source=bench/views.sh
 . "$here/views.sh"
 common=(--rounds "$rounds" --frames "$frames")
-log=$here/run-all.log
+out=${OUT:-$here}
+mkdir -p "$out"
+only=${ONLY:-}
+case $only in
+    "" | peers) ;;
+    *) echo "run-all: ONLY=$only: only ONLY=peers is known" >&2; exit 2 ;;
+esac
+log=$out/run-all.log
 exec > >(tee "$log") 2>&1
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-echo "# run-all $(date -u +%Y-%m-%dT%H:%M:%SZ), commit $TB_COMMIT"
+echo "# run-all $(date -u +%Y-%m-%dT%H:%M:%SZ), commit $TB_COMMIT${only:+, ONLY=$only}, $(grep -m1 "model name" /proc/cpuinfo | sed "s/.*: //"), $(nproc) cores"
 
 echo "## Peers: A, exact A, B, C and Embree on every view, PoCL and Intel's runtime"
-ROUNDS=$rounds FRAMES=$frames RAW=$here/peers.log "$here/peers.sh" "$build"
+ROUNDS=$rounds FRAMES=$frames RAW=$out/peers.log "$here/peers.sh" "$build"
 echo "## Views not tuned for: A, exact A and Embree on 8 random cameras (bench/randviews.py, seed 13)"
 python3 "$here/randviews.py" 13 8 > "$tmp/heldout.txt"
-VIEWS_FILE=$tmp/heldout.txt RENDERERS="A,exact A,Embree" ROUNDS=$rounds FRAMES=$frames RAW=$here/heldout.log \
+VIEWS_FILE=$tmp/heldout.txt RENDERERS="A,exact A,Embree" ROUNDS=$rounds FRAMES=$frames RAW=$out/heldout.log \
     "$here/peers.sh" "$build"
 echo "## Views on the ground: A, exact A, B and Embree on 8 random cameras 50 to 600 m up (bench/randviews.py, seed 17)"
 python3 "$here/randviews.py" 17 8 --ground "$build/bench/tb-height" "$dem" > "$tmp/ground.txt"
-VIEWS_FILE=$tmp/ground.txt RENDERERS="A,exact A,B,Embree" ROUNDS=$rounds FRAMES=$frames RAW=$here/ground.log \
+VIEWS_FILE=$tmp/ground.txt RENDERERS="A,exact A,B,Embree" ROUNDS=$rounds FRAMES=$frames RAW=$out/ground.log \
     "$here/peers.sh" "$build"
+[ "$only" = peers ] && exit 0
 echo "## Where the LOD is left out: the default LOD against the level-0 cast, by coarse share"
 ROUNDS=$rounds FRAMES=5 python3 "$here/lodcut.py" "$build"
 echo "## Table 1 (low and ground views)"
