@@ -13,7 +13,9 @@
  * eps of 0, or the decision changing within 1e-5 of the radius), which may
  * go either way; a hit within 1e-4 texels of an edge between cells of
  * different slope (two normals) is not compared, only counted; a miss must
- * be NaN.
+ * be NaN. An LOD hit over a void cell has no level-0 surface: the stage
+ * starts its rays from the hit's own (LOD) surface, the height and gradient
+ * the ray cast wrote, and so does the reference there.
  * Analytic cases: a plane (flat and tilted) is never occluded (exactly 1); a
  * trench 4 cells wide and D deep with one-cell ramps: from its floor a ray
  * is blocked iff its rise over the run to the nearer ramp's top is at most
@@ -117,15 +119,18 @@ static double min_clearance(const grid *g, const double o[3], const double d[3],
 }
 
 typedef struct ref_ao {
-    int skip;      /* not compared: 1 on an edge between cells of different slope, 2 in a void cell (an LOD hit) */
+    int skip;      /* not compared: 1 on an edge between cells of different slope, 2 in a void cell with no own surface */
+    int own;       /* an LOD hit over a void cell, started from its own surface */
     int unblocked; /* rays the reference finds unblocked, near ones excluded */
     int near;      /* rays within rounding of a flip */
 } ref_ao;
 
 /* The reference for a hit at grid point (u, v) of pixel pix seen along the
- * world direction wd; reach and zabs as the stage's eps rule. */
+ * world direction wd; reach and zabs as the stage's eps rule. own: the hit's
+ * own surface as the ray cast wrote it (height above zref, gradient per grid
+ * unit in u and v), which the stage starts from where level 0 has none. */
 static ref_ao ref_pixel(const grid *g, double u, double v, unsigned pix, const double wd[3], int n, double radius,
-                        double reach, double zabs)
+                        double reach, double zabs, const float own[3])
 {
     ref_ao r = {0};
     int cw0 = g->W - 1, ch0 = g->H - 1;
@@ -153,8 +158,15 @@ static ref_ao ref_pixel(const grid *g, double u, double v, unsigned pix, const d
             if (a == ha && c == hc) first = 0;
         }
     if (isnan(z0) || first) {
-        r.skip = 2;
-        return r;
+        if (!own || isnan(own[0])) {
+            r.skip = 2;
+            return r;
+        }
+        z0 = own[0];
+        gx = own[1] / g->sx;
+        gy = own[2] / g->sy;
+        r.own = 1;
+        r.skip = 0; /* one patch, the LOD's: no edge between slopes */
     }
     double il = 1 / sqrt(gx * gx + gy * gy + 1), nrm[3] = {-gx * il, -gy * il, il};
     if (wd[0] * nrm[0] + wd[1] * nrm[1] + wd[2] * nrm[2] >= 0) { /* the underside: not cast */
@@ -179,7 +191,7 @@ static ref_ao ref_pixel(const grid *g, double u, double v, unsigned pix, const d
 }
 
 typedef struct counts {
-    long hits, skipped, over_void, occluded, bad, rays_near;
+    long hits, skipped, over_void, own, occluded, bad, rays_near;
     double ao_sum;
 } counts;
 
@@ -197,6 +209,10 @@ static counts check_frame(tb_renderer *r, const tb_dem *dem, const tb_camera *ca
     CHECK(depth && ao);
     CHECK(tb_renderer_read(r, NULL, depth, NULL, &err) == TB_OK);
     CHECK(tb_renderer_read_ao(r, ao, &err) == TB_OK);
+    float *surf = malloc(3 * npix * sizeof *surf); /* written whenever AO is on (renderer.c) */
+    CHECK(surf);
+    CHECK(clEnqueueReadBuffer(r->cl->queue, r->raycast.surf, CL_TRUE, 0, 3 * npix * sizeof *surf, surf, 0, NULL,
+                              NULL) == CL_SUCCESS);
     tb_frame_consts fc = tl_read_view(r);
     ref_camera rc = tl_to_ref_camera(cam);
     const tb_terrain *t = &r->terrain;
@@ -220,7 +236,9 @@ static counts check_frame(tb_renderer *r, const tb_dem *dem, const tb_camera *ca
             double t0 = tl_ray_start(&fc, cam, px, py), th = depth[i] - t0;
             double reach = fabs(th) + fabs(o[0] + t0 * d[0]) * t->sx + fabs(o[1] + t0 * d[1]) * t->sy;
             double wd[3] = {d[0] * t->sx, d[1] * t->sy, d[2]};
-            ref_ao want = ref_pixel(&g, u, v, (unsigned)i, wd, n, radius, reach, zabs);
+            float own[3] = {surf[i], surf[npix + i], surf[2 * npix + i]};
+            ref_ao want = ref_pixel(&g, u, v, (unsigned)i, wd, n, radius, reach, zabs, own);
+            k.own += want.own;
             if (want.skip) {
                 k.skipped += want.skip == 1;
                 k.over_void += want.skip == 2;
@@ -240,12 +258,14 @@ static counts check_frame(tb_renderer *r, const tb_dem *dem, const tb_camera *ca
            "%ld rays near a flip, %ld bad%s\n",
            what, tb_method_name(m), no_lod ? "exact" : "lod", cam->w, cam->h, n, radius, k.hits, k.skipped,
            k.occluded, k.ao_sum / fmax(1, k.hits - k.skipped - k.over_void), k.rays_near, k.bad,
-           k.over_void ? " (LOD hits over void cells not compared)" : "");
-    if (k.over_void) printf("  %ld LOD hits over void cells\n", k.over_void);
-    if (no_lod) CHECK_INT_EQ(k.over_void, 0);
+           k.over_void ? " (LOD hits over void cells without a surface not compared)" : "");
+    if (k.own) printf("  %ld LOD hits over void cells, compared from their own surface\n", k.own);
+    if (no_lod) CHECK_INT_EQ(k.over_void + k.own, 0);
+    CHECK_INT_EQ(k.over_void, 0); /* the ray cast writes every hit's surface */
     CHECK_INT_EQ(k.bad, 0);
     CHECK_LE(k.skipped, 0.05 * k.hits + 5);
     free(z);
+    free(surf);
     free(depth);
     free(ao);
     return k;
@@ -428,7 +448,8 @@ static void test_hills(tb_cl *cl)
     counts k = check_frame(&r, &dem, &c1, TB_METHOD_BOXES, 1, "hills, float");
     CHECK_GE(k.occluded, k.hits / 10);
     check_frame(&r, &dem, &c2, TB_METHOD_BOXES, 1, "hills, float");
-    check_frame(&r, &dem, &c2, TB_METHOD_MAXMIP, 0, "hills, float, LOD hits");
+    k = check_frame(&r, &dem, &c2, TB_METHOD_MAXMIP, 0, "hills, float, LOD hits");
+    CHECK_GE(k.own, 50); /* the frame this is for: LOD hits over void cells (213 when written) */
     tb_renderer_release(&r);
     tb_dem_free(&dem);
 }
