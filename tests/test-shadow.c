@@ -48,11 +48,15 @@ static int clampi(int x, int lo, int hi)
 
 /* The reference decision for a hit at grid point (u, v): 1 lit, 0 shadow;
  * *near set where float arithmetic may decide the other way. eps as the
- * stage's rule, from reach (R in kernels/occlusion.h) and zabs = max|z|. */
+ * stage's rule, from reach (R in kernels/occlusion.h) and zabs = max|z|.
+ * own: the hit's own surface as the ray cast wrote it (height above zref,
+ * gradient per grid unit in u and v), which the stage starts from where
+ * level 0 has no surface (an LOD hit over a void cell: *from_own set). */
 static int ref_lit(const grid *g, double u, double v, const double sun[3], double reach, double zabs, double zmax,
-                   int *near)
+                   const float own[3], int *near, int *from_own)
 {
     *near = 0;
+    *from_own = 0;
     if (!(sun[2] > 0)) return 0;
     int cw0 = g->W - 1, ch0 = g->H - 1;
     u = fmin(fmax(u, 0), cw0);
@@ -81,8 +85,17 @@ static int ref_lit(const grid *g, double u, double v, const double sun[3], doubl
             }
         }
     if (facing < 0 || isnan(z0)) { /* a hit in a void cell: only an LOD surface has one, and no exact patch */
-        *near = 2;
-        return 1;
+        if (!own || isnan(own[0])) {
+            *near = 2;
+            return 1;
+        }
+        double gx = own[1] / g->sx, gy = own[2] / g->sy;
+        double ns = (sun[2] - gx * sun[0] - gy * sun[1]) / sqrt(1 + gx * gx + gy * gy);
+        z0 = own[0];
+        slope = sqrt(gx * gx + gy * gy);
+        facing = ns > 0;
+        if (fabs(ns) < 1e-4) *near = 1;
+        *from_own = 1;
     }
     if (!facing) return 0;
     double eps = 1e-5 * (zabs + reach * (1 + slope));
@@ -125,7 +138,7 @@ static int ref_lit(const grid *g, double u, double v, const double sun[3], doubl
 }
 
 typedef struct counts {
-    long hits, shadowed, near, near_diff, bad, over_void;
+    long hits, shadowed, near, near_diff, bad, over_void, own;
 } counts;
 
 /* Renders cam with the sun at (az, alt) degrees and compares the mask with
@@ -143,6 +156,10 @@ static counts check_frame(tb_renderer *r, const tb_dem *dem, const tb_camera *ca
     CHECK(depth && mask);
     CHECK(tb_renderer_read(r, NULL, depth, NULL, &err) == TB_OK);
     CHECK(tb_renderer_read_shadow(r, mask, &err) == TB_OK);
+    float *surf = malloc(3 * n * sizeof *surf); /* written whenever shadows are on (renderer.c) */
+    CHECK(surf);
+    CHECK(clEnqueueReadBuffer(r->cl->queue, r->raycast.surf, CL_TRUE, 0, 3 * n * sizeof *surf, surf, 0, NULL, NULL) ==
+          CL_SUCCESS);
     tb_frame_consts fc = tl_read_view(r);
     double sun[3] = {fc.sun.s[0], fc.sun.s[1], fc.sun.s[2]}; /* the device's, rounded to float */
     ref_camera rc = tl_to_ref_camera(cam);
@@ -165,7 +182,9 @@ static counts check_frame(tb_renderer *r, const tb_dem *dem, const tb_camera *ca
             double u = o[0] + depth[i] * d[0], v = o[1] + depth[i] * d[1];
             double t0 = tl_ray_start(&fc, cam, px, py), th = depth[i] - t0;
             double reach = fabs(th) + fabs(o[0] + t0 * d[0]) * t->sx + fabs(o[1] + t0 * d[1]) * t->sy;
-            int near, want = ref_lit(&g, u, v, sun, reach, zabs, t->zmax, &near);
+            float own[3] = {surf[i], surf[n + i], surf[2 * n + i]};
+            int near, from_own, want = ref_lit(&g, u, v, sun, reach, zabs, t->zmax, own, &near, &from_own);
+            k.own += from_own;
             k.shadowed += mask[i] == 0;
             k.near += near == 1;
             k.over_void += near == 2;
@@ -180,12 +199,14 @@ static counts check_frame(tb_renderer *r, const tb_dem *dem, const tb_camera *ca
         }
     printf("%-34s %-6s %-5s sun %5.1f/%5.1f %dx%d: %ld hits, %ld shadowed, %ld near a flip (%ld differ), %ld bad%s\n",
            what, tb_method_name(m), no_lod ? "exact" : "lod", az, alt, cam->w, cam->h, k.hits, k.shadowed, k.near,
-           k.near_diff, k.bad, k.over_void ? " (LOD hits over void cells not compared)" : "");
-    if (k.over_void) printf("  %ld LOD hits over void cells\n", k.over_void);
-    if (no_lod) CHECK_INT_EQ(k.over_void, 0);
+           k.near_diff, k.bad, k.over_void ? " (LOD hits over void cells without a surface not compared)" : "");
+    if (k.own) printf("  %ld LOD hits over void cells, compared from their own surface\n", k.own);
+    if (no_lod) CHECK_INT_EQ(k.over_void + k.own, 0);
+    CHECK_INT_EQ(k.over_void, 0); /* the ray cast writes every hit's surface */
     CHECK_INT_EQ(k.bad, 0);
     CHECK_LE(k.near_diff, 0.005 * (k.hits - k.over_void));
     free(z);
+    free(surf);
     free(depth);
     free(mask);
     return k;
@@ -329,7 +350,8 @@ static void test_hills(tb_cl *cl)
             hits += k.hits;
         }
         /* LOD hits: the mask is still the exact surface's at their footprint. */
-        check_frame(&r, &dem, &cam, TB_METHOD_MAXMIP, 0, 135, 12, "hills, float, LOD hits");
+        counts kl = check_frame(&r, &dem, &cam, TB_METHOD_MAXMIP, 0, 135, 12, "hills, float, LOD hits");
+        CHECK_GE(kl.own, 50); /* the frame this is for: LOD hits over void cells */
         check_frame(&r, &dem, &cam, TB_METHOD_PLAIN, 1, 80, 4, "hills, float");
     }
     CHECK_GE(shadowed, hits / 20); /* both decisions exercised */
