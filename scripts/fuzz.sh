@@ -23,7 +23,7 @@ flags="-g -O1 -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=
 cmake -S . -B "$out/lib" -DCMAKE_C_COMPILER=clang -DCMAKE_BUILD_TYPE=Debug -DTERRABOX_TESTS=OFF -DTERRABOX_GDAL=OFF \
       -DCMAKE_C_FLAGS="$flags" >/dev/null
 cmake --build "$out/lib" -j2 --target tbcore
-libs="$out/lib/libtbcore.a -lOpenCL -ltiff -lpng -lm"
+libs=("$out/lib/libtbcore.a" -lOpenCL -ltiff -lpng -lm)
 declare -A num=([tiff]=1 [hgt]=2 [png]=3 [path]=4 [pyramid]=5 [gpx]=6)
 # The seed folders per target, from the list the ctest replay reads too.
 declare -A seeds=()
@@ -33,13 +33,15 @@ done < tests/fuzz/seeds.list
 run() {
     local t=$1
     local bin=$out/fuzz-$t corpus=$out/corpus-$t
-    clang $flags -fsanitize=fuzzer -DCL_TARGET_OPENCL_VERSION=120 -Ihost/core -Ihost/data -Ihost/stages -Ihost/app -DTB_FUZZ_TARGET=${num[$t]} \
-          tests/fuzz/fuzz-load.c $libs -o "$bin"
+    # shellcheck disable=SC2086 # flags is several words, as CMAKE_C_FLAGS takes it above
+    clang $flags -fsanitize=fuzzer -DCL_TARGET_OPENCL_VERSION=120 -Ihost/core -Ihost/data -Ihost/stages -Ihost/app \
+          -DTB_FUZZ_TARGET="${num[$t]}" tests/fuzz/fuzz-load.c "${libs[@]}" -o "$bin"
     mkdir -p "$corpus" "$out/findings-$t"
-    cp -n tests/fuzz/corpus/$t/* "$corpus"/ 2>/dev/null || true
+    cp -n tests/fuzz/corpus/"$t"/* "$corpus"/ 2>/dev/null || true
     local names=(-name '*.tif' -o -name '*.tiff' -o -name '*.hgt' -o -name '*.png' -o -name '*.tbpyr')
     [ "$t" = path ] && names=(-name '*.path')
     [ "$t" = gpx ] && names=(-name '*.gpx')
+    # shellcheck disable=SC2086 # the seed folders, one word each
     for s in ${seeds[$t]:-}; do
         local dir=$data/$s
         [[ $s == ./* ]] && dir=$s
@@ -49,7 +51,7 @@ run() {
     "$bin" "$corpus" -max_total_time="$secs" -max_len=1048576 -rss_limit_mb=4096 -malloc_limit_mb=2048 \
         -artifact_prefix="$out/findings-$t/" -print_final_stats=1 > "$out/fuzz-$t.log" 2>&1 || true
     echo "$t: $(grep -E 'stat::number_of_executed_units' "$out/fuzz-$t.log" | tail -1), \
-findings $(ls "$out/findings-$t" | wc -l)"
+findings $(find "$out/findings-$t" -type f | wc -l)"
 }
 for ((i = 0; i < ${#targets[@]}; i += 2)); do
     run "${targets[i]}" &
