@@ -85,6 +85,29 @@ else
     echo "FAIL: render --steps FILE.tif or tb-steps failed: $(cat "$tmp/steps.err") $out"
     fail=1
 fi
+# tb-steps' pricing of idle-lane fills, by identities of the same counts:
+# work-items of one row are today's groups (own rows = lane iterations);
+# the own rows never take more; a cap at the longest walk defers nothing
+# and leaves the first pass today's; a cap of 0 defers every walking ray,
+# whose steps all go to the second pass.
+field() { echo "$1" | sed -n "s/.*\"$2\": \([0-9.]*\).*/\1/p"; }
+if r1=$("$STEPS" "$tmp/steps.tif" --lanes 4 --rows 1 --cap 0 2>&1) &&
+   r64=$("$STEPS" "$tmp/steps.tif" --lanes 4 --cap "$(field "$out" steps_max)" 2>&1); then
+    it=$(field "$r1" lane_iterations)
+    if [ -n "$it" ] && [ "$(field "$r1" own_rows_iterations)" = "$it" ] && [ "$(field "$r1" cap_pass1)" = 0 ] &&
+       [ "$(field "$r1" cap_deferred)" = "$(field "$r1" walking)" ] &&
+       awk -v a="$(field "$r1" cap_pass2_ideal)" -v t="$(field "$r1" steps_total)" 'BEGIN { exit !(a > 0 && a * 4 - t < 0.5 && t - a * 4 < 0.5) }' &&
+       awk -v o="$(field "$r64" own_rows_iterations)" -v i="$(field "$r64" lane_iterations)" 'BEGIN { exit !(o > 0 && o <= i) }' &&
+       [ "$(field "$r64" cap_pass1)" = "$(field "$r64" lane_iterations)" ] && [ "$(field "$r64" cap_deferred)" = 0 ]; then
+        echo "steps: own rows and the cap price the same counts ($it iterations of 4 lanes)"
+    else
+        echo "FAIL: tb-steps' own rows or cap broke an identity: $r1 / $r64"
+        fail=1
+    fi
+else
+    echo "FAIL: tb-steps --rows/--cap failed: $r1 $r64"
+    fail=1
+fi
 # bench/randviews.py: a views file that bench/views.sh reads in place of
 # views.txt (run-all's views not tuned for), with the camera lodcut drew above
 # from the same seed (7, its default) and bench/RESULTS.md lists, whose views
