@@ -4,14 +4,19 @@
 # are not, so that a change of a few percent in a kernel's work can be told
 # apart from the noise. It counts work, not time (a load that misses the cache
 # counts one), so a change is kept on both figures (bench/RESULTS.md).
+# Valgrind has no AVX-512: on a CPU with it, PoCL under valgrind compiles for
+# `haswell` and terrabox takes 8 lanes, so the counts are of that build, not
+# of the 16-lane one the CPU runs natively; the line names the device and the
+# lanes counted.
 #
 #   bench/instr.sh BUILD VIEW [render options...]
 #
 # VIEW is a name in bench/views.txt; the frame is 1600x900 at tau 16 unless
 # the options say otherwise (--size, --tau, --no-lod, --method ...). Prints
-# one line: the view, the options, then each kernel's instructions in
-# millions, largest first (the mipmap's, once per DEM, left out). PoCL runs
-# with one thread, so that one process's counts are the whole frame's.
+# one line: the view, the options, the device and lanes, then each kernel's
+# instructions in millions, largest first (the mipmap's, once per DEM, left
+# out). PoCL runs with one thread, so that one process's counts are the whole
+# frame's.
 # Needs valgrind (scripts/install-deps.sh) and the benchmark DEM
 # (derived/sierra_4096.tif in $TERRABOX_DATA, default ../shared/data).
 set -euo pipefail
@@ -49,4 +54,6 @@ counts=$(callgrind_annotate "$tmp/cg.out" 2> /dev/null | awk '
         s[k] += n
     }
     END { for (k in s) printf "%s %.1f\n", k, s[k] / 1e6 }' | sort -k2 -rn | tr '\n' ' ')
-echo "$name${*:+ $*}: $counts"
+lanes=$(sed -n 's/.*"lanes": \([0-9]*\).*/\1/p' "$tmp/render.out")
+device=$(sed -n 's/.*"device": "\([^"]*\)".*/\1/p' "$tmp/render.out")
+echo "$name${*:+ $*} ($device, $lanes lanes): $counts"
