@@ -44,6 +44,6 @@ cmake --build build-asan -j2
 # of the suite's minutes (CI took 1070 s with the -intel repeats in, 2 cores,
 # 2026-12-16). shade-basic and shade-intel stay, so that this pass too runs
 # on all three implementations.
-run_pass build-asan asan -E '^(oclgrind|valgrind|(kcache|mipmap|split|raster|raycast|colour|shadow|ao|methods|stiff|lod|tiles)-(basic|intel))$' ||
+run_pass build-asan asan -E '^(oclgrind|valgrind|(kcache|lanes|mipmap|split|raster|raycast|colour|shadow|ao|methods|stiff|lod|tiles)-(basic|intel))$' ||
     status=1
 exit $status

@@ -40,6 +40,7 @@ if(GDAL_FOUND)
 endif()
 # Kernel tests against the reference.
 tb_test(kcache REF)
+tb_test(lanes REF)
 tb_test(mipmap REF)
 tb_test(split REF)
 tb_test(raster REF)
@@ -77,7 +78,7 @@ set_tests_properties(portability PROPERTIES ENVIRONMENT
                      "POCL_DEVICES=pthread basic;${TB_INTEL_ENV};TB_REQUIRE_DEVICES=basic,Intel")
 # The kernel tests once more on PoCL's `basic` driver (one thread per device)
 # and on Intel's runtime.
-foreach(t kcache mipmap split raster raycast shade colour shadow ao methods stiff lod tiles)
+foreach(t kcache lanes mipmap split raster raycast shade colour shadow ao methods stiff lod tiles)
   add_test(NAME ${t}-basic COMMAND test-${t})
   set_tests_properties(${t}-basic PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
                        ENVIRONMENT "POCL_DEVICES=pthread basic;TERRABOX_DEVICE=basic")
