@@ -136,3 +136,25 @@ __attribute__((always_inline)) tb_exit_l tb_cell_exit_l(lint u0, lint u1, lint v
     e.crossed = select(select(v0, v1, dy > 0.0f), select(u0, u1, dx > 0.0f), e.step_u);
     return e;
 }
+
+/* A cell's bilinear patch h00 + bb s + cc q + ee s q (s, q the cell's unit
+ * coordinates) and the height of a lane's ray above it, C + B t + A t^2, t
+ * from the ray's point (s0, q0) at height qz in the cell, ds, dq, dz its
+ * motion per unit of t: the one definition of the surface that the ray cast
+ * and the occlusion walk test (tb_cell_test's, lane by lane). */
+typedef struct tb_patch_l {
+    lfloat bb, cc, ee, A, B, C;
+} tb_patch_l;
+
+__attribute__((always_inline)) tb_patch_l tb_patch_at_l(lfloat h00, lfloat h10, lfloat h01, lfloat h11, lfloat s0,
+                                                        lfloat q0, lfloat qz, lfloat ds, lfloat dq, lfloat dz)
+{
+    tb_patch_l p;
+    p.bb = h10 - h00;
+    p.cc = h01 - h00;
+    p.ee = h00 - h10 - h01 + h11;
+    p.C = qz - (h00 + p.bb * s0 + p.cc * q0 + p.ee * s0 * q0);
+    p.B = dz - (p.bb * ds + p.cc * dq + p.ee * (s0 * dq + q0 * ds));
+    p.A = -p.ee * ds * dq;
+    return p;
+}

@@ -156,10 +156,8 @@ lint tb_rays_blocked_l(global const tb_zs *z, float zq, int W, int cw0, int ch0,
             lint low = ~(fmin(oz + t * dz, oz + t_out * dz) > hmax); /* not above the highest corner throughout */
             lfloat qx = ox + t * dx, qy = oy + t * dy, qz = oz + t * dz;
             lfloat s0 = qx - lto_float(u0), q0 = qy - lto_float(v0);
-            lfloat bb = h10 - h00, cc = h01 - h00, ee = h00 - h10 - h01 + h11;
-            lfloat C = qz - (h00 + bb * s0 + cc * q0 + ee * s0 * q0);
-            lfloat B = dz - (bb * dx + cc * dy + ee * (s0 * dy + q0 * dx));
-            lfloat A = -ee * dx * dy;
+            tb_patch_l pa = tb_patch_at_l(h00, h10, h01, h11, s0, q0, qz, dx, dy, dz); /* level 0: unit cells */
+            lfloat A = pa.A, B = pa.B, C = pa.C;
             lfloat L = t_out - t;
             lfloat fb = C + L * (B + L * A);
             lfloat tvx = -B / (2.0f * A);

@@ -140,10 +140,8 @@
         lfloat qx = ox + t_in * dx, qy = oy + t_in * dy, qz = oz + t_in * dz;
         lfloat s0 = (qx - lto_float(u0)) / wu, q0 = (qy - lto_float(v0)) / wv;
         lfloat ds = dx / wu, dq = dy / wv;
-        lfloat bb = h10 - h00, cc = h01 - h00, ee = h00 - h10 - h01 + h11;
-        lfloat C = qz - (h00 + bb * s0 + cc * q0 + ee * s0 * q0);
-        lfloat B = dz - (bb * ds + cc * dq + ee * (s0 * dq + q0 * ds));
-        lfloat A = -ee * ds * dq;
+        tb_patch_l pa = tb_patch_at_l(h00, h10, h01, h11, s0, q0, qz, ds, dq, dz);
+        lfloat A = pa.A, B = pa.B, C = pa.C;
         lfloat L = t_out - t_in;
         lfloat fb = C + L * (B + L * A);
         lint first = t_in == t_start;
@@ -169,8 +167,8 @@
 #endif
         hit_t = select(hit_t, t_in + root, hit);
 #ifndef TB_NO_SURF
-        hit_hs = select(hit_hs, (bb + ee * (q0 + root * dq)) / wu, hit);
-        hit_hq = select(hit_hq, (cc + ee * (s0 + root * ds)) / wv, hit);
+        hit_hs = select(hit_hs, (pa.bb + pa.ee * (q0 + root * dq)) / wu, hit);
+        hit_hq = select(hit_hq, (pa.cc + pa.ee * (s0 + root * ds)) / wv, hit);
 #endif
     }
     wk = wk & ~hit & ~last;

@@ -209,10 +209,7 @@ static counts check_frame(tb_renderer *r, const tb_dem *dem, const tb_camera *ca
     CHECK(depth && ao);
     CHECK(tb_renderer_read(r, NULL, depth, NULL, &err) == TB_OK);
     CHECK(tb_renderer_read_ao(r, ao, &err) == TB_OK);
-    float *surf = malloc(3 * npix * sizeof *surf); /* written whenever AO is on (renderer.c) */
-    CHECK(surf);
-    CHECK(clEnqueueReadBuffer(r->cl->queue, r->raycast.surf, CL_TRUE, 0, 3 * npix * sizeof *surf, surf, 0, NULL,
-                              NULL) == CL_SUCCESS);
+    float *surf = tl_read_surf(r); /* written whenever AO is on */
     tb_frame_consts fc = tl_read_view(r);
     ref_camera rc = tl_to_ref_camera(cam);
     const tb_terrain *t = &r->terrain;

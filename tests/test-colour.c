@@ -285,11 +285,10 @@ static void check_frame(tb_renderer *r, const tb_dem *dem, const scene_ref *sr, 
     CHECK(tb_renderer_frame(r, cam, &p, &st, &err) == TB_OK);
     size_t n = (size_t)cam->w * cam->h;
     uint8_t *rgba = malloc(n * 4);
-    float *depth = malloc(n * sizeof *depth), *surf = malloc(3 * n * sizeof *surf);
-    CHECK(rgba && depth && surf);
+    float *depth = malloc(n * sizeof *depth);
+    CHECK(rgba && depth);
     CHECK(tb_renderer_read(r, rgba, depth, NULL, &err) == TB_OK);
-    CHECK(clEnqueueReadBuffer(r->cl->queue, r->raycast.surf, CL_TRUE, 0, 3 * n * sizeof *surf, surf, 0, NULL, NULL) ==
-          CL_SUCCESS);
+    float *surf = tl_read_surf(r);
     tb_frame_consts fc = tl_read_view(r);
     double sun[3] = {fc.sun.s[0], fc.sun.s[1], fc.sun.s[2]};
     ref_camera rc = tl_to_ref_camera(cam);
@@ -400,12 +399,11 @@ static void check_against_plain(tb_renderer *rt, tb_renderer *plain, const tb_ca
     tb_frame_stats st;
     size_t n = (size_t)cam->w * cam->h;
     uint8_t *a = malloc(n * 4), *b = malloc(n * 4);
-    float *da = malloc(n * 4), *db = malloc(n * 4), *surf = malloc(3 * n * 4);
-    CHECK(a && b && da && db && surf);
+    float *da = malloc(n * 4), *db = malloc(n * 4);
+    CHECK(a && b && da && db);
     CHECK(tb_renderer_frame(rt, cam, &p, &st, &err) == TB_OK);
     CHECK(tb_renderer_read(rt, a, da, NULL, &err) == TB_OK);
-    CHECK(clEnqueueReadBuffer(rt->cl->queue, rt->raycast.surf, CL_TRUE, 0, 3 * n * 4, surf, 0, NULL, NULL) ==
-          CL_SUCCESS);
+    float *surf = tl_read_surf(rt);
     CHECK(tb_renderer_frame(plain, cam, &p, &st, &err) == TB_OK);
     CHECK(tb_renderer_read(plain, b, db, NULL, &err) == TB_OK);
     tb_frame_consts fc = tl_read_view(rt);

@@ -191,11 +191,10 @@ static long check_view(tb_renderer *r, const tb_dem *dem, const look *lk, const 
     CHECK(tb_renderer_frame(r, cam, &p, &st, &err) == TB_OK);
     size_t n = (size_t)cam->w * cam->h;
     uint8_t *rgba = malloc(n * 4);
-    float *depth = malloc(n * sizeof *depth), *surf = malloc(3 * n * sizeof *surf);
-    CHECK(rgba && depth && surf);
+    float *depth = malloc(n * sizeof *depth);
+    CHECK(rgba && depth);
     CHECK(tb_renderer_read(r, rgba, depth, NULL, &err) == TB_OK);
-    CHECK(clEnqueueReadBuffer(r->cl->queue, r->raycast.surf, CL_TRUE, 0, 3 * n * sizeof *surf, surf, 0, NULL, NULL) ==
-          CL_SUCCESS);
+    float *surf = tl_read_surf(r);
     tb_frame_consts fc = tl_read_view(r);
     double sun[3] = {fc.sun.s[0], fc.sun.s[1], fc.sun.s[2]};
     ref_camera rc = tl_to_ref_camera(cam);

@@ -156,10 +156,7 @@ static counts check_frame(tb_renderer *r, const tb_dem *dem, const tb_camera *ca
     CHECK(depth && mask);
     CHECK(tb_renderer_read(r, NULL, depth, NULL, &err) == TB_OK);
     CHECK(tb_renderer_read_shadow(r, mask, &err) == TB_OK);
-    float *surf = malloc(3 * n * sizeof *surf); /* written whenever shadows are on (renderer.c) */
-    CHECK(surf);
-    CHECK(clEnqueueReadBuffer(r->cl->queue, r->raycast.surf, CL_TRUE, 0, 3 * n * sizeof *surf, surf, 0, NULL, NULL) ==
-          CL_SUCCESS);
+    float *surf = tl_read_surf(r); /* written whenever shadows are on */
     tb_frame_consts fc = tl_read_view(r);
     double sun[3] = {fc.sun.s[0], fc.sun.s[1], fc.sun.s[2]}; /* the device's, rounded to float */
     ref_camera rc = tl_to_ref_camera(cam);

@@ -283,6 +283,16 @@ tb_frame_consts tl_read_view(tb_renderer *r)
     return fc;
 }
 
+float *tl_read_surf(tb_renderer *r)
+{
+    size_t n = 3 * (size_t)r->w * r->h;
+    float *surf = malloc(n * sizeof *surf);
+    CHECK(surf && r->raycast.surf);
+    CHECK(clEnqueueReadBuffer(r->cl->queue, r->raycast.surf, CL_TRUE, 0, n * sizeof *surf, surf, 0, NULL, NULL) ==
+          CL_SUCCESS);
+    return surf;
+}
+
 double tl_ray_start(const tb_frame_consts *fc, const tb_camera *cam, int px, int py)
 {
     double sc = fc->org_x.s[3], x = (2.0 * px + 1 - cam->w) * sc, y = (cam->h - 2.0 * py - 1) * sc;

@@ -89,6 +89,12 @@ void tl_split(tb_renderer *r, const tb_camera *cam, int tau, double lod_factor, 
 /* The view r's last frame uploaded (tb_renderer_view), read back. */
 tb_frame_consts tl_read_view(tb_renderer *r);
 
+/* The surface r's last frame's ray cast wrote (three planes of w x h floats:
+ * the hit's height above zref and its gradient per grid unit in u and v),
+ * read back into a new array; written where a shade, shadow or AO stage reads
+ * it (renderer.c). */
+float *tl_read_surf(tb_renderer *r);
+
 /* Distance from the eye to the start of pixel (px, py)'s ray in the kernels
  * (kernels/common.h tb_pixel_ray) under view fc: entry distances on the
  * device are measured from there. */
