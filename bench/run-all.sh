@@ -12,7 +12,8 @@
 # heights' storage and the tile pool, the gallery and the kernel
 # microbenchmarks, and where the LOD is left out (lodcut.py). Writes its outputs
 # into bench/ and a log to bench/run-all.log (peers.sh's raw measurements:
-# bench/peers.log, bench/heldout.log and bench/ground.log).
+# bench/peers.log, bench/heldout.log and bench/ground.log), and copies the
+# log's tables into bench/RESULTS.md between its markers (results_splice.py).
 #   usage: bench/run-all.sh [BUILD_DIR]   (env: TERRABOX_DATA, ROUNDS=3, FRAMES=3, PATH_FRAMES=60,
 #                                          ONLY=peers, OUT=DIR)
 # ONLY=peers runs the three sections against Embree and stops (about 15
@@ -55,7 +56,8 @@ case $only in
     *) echo "run-all: ONLY=$only: only ONLY=peers is known" >&2; exit 2 ;;
 esac
 log=$out/run-all.log
-exec > >(tee "$log") 2>&1
+exec 3>&1 > >(tee "$log") 2>&1
+tee_pid=$!
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 echo "# run-all $(date -u +%Y-%m-%dT%H:%M:%SZ), commit $TB_COMMIT${only:+, ONLY=$only}, $(grep -m1 "model name" /proc/cpuinfo | sed "s/.*: //"), $(nproc) cores"
@@ -115,3 +117,12 @@ echo "## Gallery: each picture option on and off (docs/gallery/, 640x360)"
 ROUNDS=$rounds FRAMES=$frames "$here/gallery.sh" "$build"
 echo "## Kernel microbenchmarks"
 "$build/bench/tb-micro" --paper --json "$here/micro.json"
+# The page's tables from this log, once tee has written all of it: the
+# prose that quotes them is rewritten by hand (bench/results_splice.py).
+exec 1>&3 2>&3
+wait "$tee_pid"
+if [ "$out" = "$here" ]; then
+    python3 "$here/results_splice.py" "$log" "$here/RESULTS.md"
+else
+    echo "run-all: the log is in $out; bench/RESULTS.md left as it is"
+fi

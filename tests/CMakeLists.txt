@@ -162,6 +162,12 @@ set_tests_properties(bigdem PROPERTIES TIMEOUT 120)
 add_test(NAME micro COMMAND tb-micro --runs 1)
 set_tests_properties(micro PROPERTIES TIMEOUT 300)
 
+# bench/results_splice.py, which copies run-all's tables into
+# bench/RESULTS.md: its blocks on a small page, its errors, and the committed
+# page against the committed log.
+add_test(NAME results-splice COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test-results-splice.sh)
+set_tests_properties(results-splice PROPERTIES TIMEOUT 60)
+
 # bench/'s other C tools (tb-table1, tb-fig8, tb-pareto, tb-steps) and
 # bench/instr.sh once each on a small image of the benchmark DEM: each
 # finishes and writes what it promises.
