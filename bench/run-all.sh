@@ -121,7 +121,7 @@ echo "## Kernel microbenchmarks"
 # prose that quotes them is rewritten by hand (bench/results_splice.py).
 exec 1>&3 2>&3
 wait "$tee_pid"
-if [ "$out" = "$here" ]; then
+if [ "$(cd "$out" && pwd)" = "$here" ]; then # OUT=bench too
     python3 "$here/results_splice.py" "$log" "$here/RESULTS.md"
 else
     echo "run-all: the log is in $out; bench/RESULTS.md left as it is"
