@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Every benchmark of bench/RESULTS.md, in one go (about an hour on 2 cores of a
-# 2 GHz Xeon): terrabox against Embree on every view and both OpenCL
-# implementations (peers.sh), and on 8 random views no kernel was tuned for
+# Every benchmark of bench/RESULTS.md, in one go (32 minutes on 2 cores of a
+# Sapphire Rapids Xeon, about an hour on a 2 GHz Xeon): terrabox against
+# Embree on every view and both OpenCL implementations (peers.sh), and on 8
+# random views no kernel was tuned for
 # (the same script on bench/randviews.py's seed 13) and 8 on the ground
 # (seed 17), Table 1 (tau sweep,
 # A/B/C), the camera paths' fps, Fig. 8 (steps images), error against run time (CSV and Pareto plot,
@@ -16,7 +17,7 @@
 # log's tables into bench/RESULTS.md between its markers (results_splice.py).
 #   usage: bench/run-all.sh [BUILD_DIR]   (env: TERRABOX_DATA, ROUNDS=3, FRAMES=3, PATH_FRAMES=60,
 #                                          ONLY=peers, OUT=DIR)
-# ONLY=peers runs the three sections against Embree and stops (about 15
+# ONLY=peers runs the three sections against Embree and stops (about 12
 # minutes): issue 10's figures on another machine. OUT puts the log and the
 # peers' raw logs in DIR instead of bench/, so that such a run keeps the
 # full run's files.
