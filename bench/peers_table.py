@@ -66,8 +66,10 @@ def main(path):
             if "B" in m:
                 parts.append("exact A:B %.1fx" % (m["B"] / m["exact A"]))
             last = runs[(impl, v, "A")][-1]
-            how = "" if "C" in m else " (coarse share %.3f, column reach %.2f, %s)" % (
-                last["coarse_share"], last["column_reach"], "cast at level 0" if last["level0_cast"] else "its LOD")
+            # the reach is measured only where it decides (-1 otherwise)
+            reach = "" if last["column_reach"] < 0 else ", column reach %.2f" % last["column_reach"]
+            how = "" if "C" in m else " (coarse share %.3f%s, %s)" % (
+                last["coarse_share"], reach, "cast at level 0" if last["level0_cast"] else "its LOD")
             print("- %s: %sA at %.2f of Embree's frame time%s, exact A at %.2f"
                   % (v, ", ".join(parts) + "; " if parts else "", m["A"] / m["Embree"], how,
                      m["exact A"] / m["Embree"]))

@@ -239,9 +239,10 @@ nb=$(sed -n 's/.*"boxes": \([0-9]*\), "raster_boxes": \([0-9]*\).*/\1 \2/p' "$tm
 if [ -n "$nb" ] && [ "${nb#* }" -gt "${nb% *}" ]; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: default render: no leaf's children rasterized: $(cat "$tmp/stdout")"; fi
 # The LOD's coarse share is measured and, at the default view's share (every
-# box coarse at this size), the frame keeps its LOD; below a share of 1 (here
-# 0.72) it is cast at level 0; with 0 nothing is measured.
-if grep -Eq '"lod_exact_below": 0.13, "coarse_share": 1.000000, "column_reach": [01]\.[0-9]+, "level0_cast": false' "$tmp/stdout"; then pass=$((pass + 1));
+# box coarse at this size), the frame keeps its LOD, whatever the column
+# reach, which is then not measured; below a share of 1 (here 0.72) it is
+# cast at level 0; with 0 nothing is measured.
+if grep -Eq '"lod_exact_below": 0.13, "coarse_share": 1.000000, "column_reach": -1.000000, "level0_cast": false' "$tmp/stdout"; then pass=$((pass + 1));
 else fail=$((fail + 1)); echo "FAIL: default render: coarse share: $(cat "$tmp/stdout")"; fi
 expect 0 "" -- render --size 1600x900 --tau 4 --stats --lod-exact-below 1
 if grep -q '"level0_cast": true' "$tmp/stdout"; then pass=$((pass + 1));

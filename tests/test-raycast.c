@@ -438,16 +438,23 @@ static void check_column_reach(tb_cl *cl)
             CHECK(fabs(reach - want) <= 0.01);
             if (!voids) CHECK(v ? reach < TB_LOD_EXACT_REACH : reach >= TB_LOD_EXACT_REACH);
             /* The frame's own: at a cut of 0.6 times its coarse share, cast
-             * at level 0 exactly where the reach doubles the cut. */
+             * at level 0 exactly where the reach doubles the cut, and the
+             * reach measured; at a cut far below the share or above it, the
+             * share decides alone and the reach is not measured. */
             tb_render_params p = {.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4, .lod_exact_below = 1e-9,
                                   .march_step = 1, .sun = {0, 0, 1}};
             tb_frame_stats st;
             CHECK(tb_renderer_frame(&r, &cam, &p, &st, &err) == TB_OK);
             CHECK(st.coarse_share > 0 && st.coarse_share < 1);
-            CHECK(st.column_reach == reach);
-            p.lod_exact_below = 0.6 * st.coarse_share;
+            CHECK(st.column_reach == -1 && !st.level0_cast);
+            double share = st.coarse_share;
+            p.lod_exact_below = 0.6 * share;
             CHECK(tb_renderer_frame(&r, &cam, &p, &st, &err) == TB_OK);
+            CHECK(st.coarse_share == share && st.column_reach == reach);
             CHECK_INT_EQ(st.level0_cast, st.column_reach >= TB_LOD_EXACT_REACH);
+            p.lod_exact_below = fmin(1.5 * share, 1);
+            CHECK(tb_renderer_frame(&r, &cam, &p, &st, &err) == TB_OK);
+            CHECK(st.column_reach == -1 && st.level0_cast);
         }
         tb_renderer_release(&r);
         tb_dem_free(&dem);
@@ -455,6 +462,10 @@ static void check_column_reach(tb_cl *cl)
     CHECK(tb_renderer_level0_cast(0.1, 0.13, 0) && tb_renderer_level0_cast(0.2, 0.13, 1));
     CHECK(!tb_renderer_level0_cast(0.2, 0.13, 0.9) && !tb_renderer_level0_cast(0.3, 0.13, 1));
     CHECK(tb_renderer_level0_cast(0.99, 1, 1) && !tb_renderer_level0_cast(1, 1, 1) && !tb_renderer_level0_cast(1, 0.6, 1));
+    /* the reach decides only between the cut and the doubled cut */
+    CHECK(!tb_renderer_needs_reach(0.1, 0.13) && tb_renderer_needs_reach(0.13, 0.13) &&
+          tb_renderer_needs_reach(0.2, 0.13) && !tb_renderer_needs_reach(0.26, 0.13));
+    CHECK(tb_renderer_needs_reach(0.7, 0.6) && !tb_renderer_needs_reach(1, 0.6) && !tb_renderer_needs_reach(0.99, 1));
 }
 
 int main(void)

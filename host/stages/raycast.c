@@ -68,18 +68,21 @@ static tb_status walk_kernel(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_t
     return TB_OK;
 }
 
-/* A pixel's ray as the column bound sees it: climb and grid motion per
- * horizontal world unit (kernels/raycast.cl); 0 where it is vertical. */
+/* A pixel's ray as the column bound sees it: climb and horizontal motion
+ * (x, y) per horizontal world unit (kernels/raycast.cl divides the motion by
+ * sx, sy: the grid's); 0 where it is vertical. */
 static int column_ray(const double f[3], const double r[3], const double u[3], double sc, int w, int h, int px,
-                      int py, const tb_terrain *t, double *m, double *gu, double *gv)
+                      int py, double *m, double *gx, double *gy)
 {
     double x = (2.0 * px + 1 - w) * sc, y = (h - 2.0 * py - 1) * sc, d[3];
     for (int i = 0; i < 3; i++) d[i] = f[i] + x * r[i] + y * u[i];
-    double hl = hypot(d[0], d[1]);
+    /* d is of unit scale: hypot's guard against overflow buys nothing here */
+    double hl = sqrt(d[0] * d[0] + d[1] * d[1]);
     if (!(hl > 0)) return 0;
-    *m = d[2] / hl;
-    *gu = d[0] / t->sx / hl;
-    *gv = d[1] / t->sy / hl;
+    double a = 1 / hl;
+    *m = d[2] * a;
+    *gx = d[0] * a;
+    *gy = d[1] * a;
     return 1;
 }
 
@@ -87,15 +90,15 @@ double tb_raycast_column_reach(const double f[3], const double r[3], const doubl
                                const tb_terrain *t)
 {
     if (!t->novoid || !isfinite(t->lip_u) || !isfinite(t->lip_v) || w < 1 || h < 2) return 0;
-    double sc = tany / h;
+    double sc = tany / h, lx = t->lip_u / t->sx, ly = t->lip_v / t->sy; /* the bounds per world unit */
     long ok = 0, n = 0;
     for (int py = 0; py + 1 < h; py += 8)
         for (int px = 0; px < w; px += 8) {
-            double m1, gu1, gv1, m2, gu2, gv2; /* the ray below, and this one */
+            double m1, gx1, gy1, m2, gx2, gy2; /* the ray below, and this one */
             n++;
-            if (column_ray(f, r, u, sc, w, h, px, py + 1, t, &m1, &gu1, &gv1) &&
-                column_ray(f, r, u, sc, w, h, px, py, t, &m2, &gu2, &gv2))
-                ok += m2 - m1 > t->lip_u * fabs(gu2 - gu1) + t->lip_v * fabs(gv2 - gv1);
+            if (column_ray(f, r, u, sc, w, h, px, py + 1, &m1, &gx1, &gy1) &&
+                column_ray(f, r, u, sc, w, h, px, py, &m2, &gx2, &gy2))
+                ok += m2 - m1 > lx * fabs(gx2 - gx1) + ly * fabs(gy2 - gy1);
         }
     return n ? (double)ok / n : 0;
 }

@@ -200,10 +200,21 @@ static tb_status tiles_for_frame(tb_renderer *r, tb_raycast_inputs *in, int leve
     return s;
 }
 
+/* The cut at full reach: doubled, at most to 1 (a frame whose every first
+ * box is coarse keeps its LOD). */
+static double reach_cut(double below)
+{
+    return fmax(below, fmin(2 * below, 1));
+}
+
 int tb_renderer_level0_cast(double share, double below, double reach)
 {
-    /* doubled at most to 1: a frame whose every first box is coarse keeps its LOD */
-    return share < (reach >= TB_LOD_EXACT_REACH ? fmax(below, fmin(2 * below, 1)) : below);
+    return share < (reach >= TB_LOD_EXACT_REACH ? reach_cut(below) : below);
+}
+
+int tb_renderer_needs_reach(double share, double below)
+{
+    return share >= below && share < reach_cut(below);
 }
 
 tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_render_params *p, tb_frame_stats *st,
@@ -248,10 +259,12 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
         if (!s && count) s = tb_raster_coarse_share(r->cl, &r->raster, cam->w, cam->h, &st->coarse_share, &entered, err);
         /* Every leaf's box bounds its cells at level 0 too: the walk that
          * never re-levels (one_level) gives the exact surface from them,
-         * and gets the column bound where the terrain allows it. */
+         * and gets the column bound where the terrain allows it. The reach
+         * only where it decides: the device waits for it (0.4 to 0.6 ms). */
         if (!s && count) {
             tb_view v;
-            if (tb_camera_view(cam, &v, NULL) == TB_OK)
+            if (tb_renderer_needs_reach(st->coarse_share, p->lod_exact_below) &&
+                tb_camera_view(cam, &v, NULL) == TB_OK)
                 st->column_reach = tb_raycast_column_reach(v.f, v.r, v.u, v.tany, cam->w, cam->h, &r->terrain);
             if (tb_renderer_level0_cast(st->coarse_share, p->lod_exact_below, st->column_reach))
                 in.one_level = st->level0_cast = 1;

@@ -48,6 +48,9 @@ tb_method tb_method_from_name(const char *name);
 /* Whether a LOD frame of coarse share `share` (tb_frame_stats) is cast at
  * level 0 under lod_exact_below `below` and the frame's column reach. */
 int tb_renderer_level0_cast(double share, double below, double reach);
+/* Whether that choice depends on the reach: a share below `below` is cast at
+ * level 0 and one at or above the doubled cut keeps its LOD whatever it is. */
+int tb_renderer_needs_reach(double share, double below);
 
 typedef struct tb_render_params {
     tb_method method;
@@ -100,7 +103,9 @@ typedef struct tb_frame_stats {
      * measured), and whether the frame was therefore cast at level 0. */
     double coarse_share;
     int level0_cast;
-    double column_reach; /* with coarse_share: tb_raycast_column_reach of the frame (-1: not measured) */
+    /* tb_raycast_column_reach of the frame, measured only where it decides
+     * the cast (tb_renderer_needs_reach); -1: not measured */
+    double column_reach;
     int column; /* method boxes: the ray cast ran under the column bound (raycast.h) */
 } tb_frame_stats;
 
