@@ -92,13 +92,14 @@ float tb_box_dist(float8 box, constant tb_frame *frame, int far)
 /* Also keeps each box's pixel rectangle, empty (x1 < x0) for a box no ray
  * enters: raster_scatter bins from it, and raster_resolve skips a box for
  * the rows and row segments it cannot cover (on the horizon views a box
- * covers a few of a tile's rows: most of a tile list's slab tests). And
- * per tile, tile_far: the largest far tb_box_dist of the boxes binned to it
- * (as uint: the order of non-negative floats), beyond which no ray of the
- * tile is inside any box, so above the terrain (the ray cast's end). */
+ * covers a few of a tile's rows: most of a tile list's slab tests). And its
+ * far tb_box_dist, as uint (the order of non-negative floats), from which
+ * raster_sort takes each tile's reach: once per box here, where an
+ * atomic_max per binned entry (a compare-and-swap loop on a CPU) took half
+ * of this kernel's time (bench/RESULTS.md). */
 kernel void raster_count(global const float8 *boxes, uint nb, constant tb_frame *frame,
                          int w, int h, int tiles_x, global uint *tile_count, global int4 *box_rect,
-                         global uint *tile_far)
+                         global uint *box_far)
 {
     uint b = get_global_id(0);
     if (b >= nb) return;
@@ -109,13 +110,10 @@ kernel void raster_count(global const float8 *boxes, uint nb, constant tb_frame 
         return;
     }
     box_rect[b] = r;
-    uint far = as_uint(tb_box_dist(box, frame, 1));
+    box_far[b] = as_uint(tb_box_dist(box, frame, 1));
     r /= TB_TILE;
     for (int ty = r.y; ty <= r.w; ty++)
-        for (int tx = r.x; tx <= r.z; tx++) {
-            atomic_inc(&tile_count[ty * tiles_x + tx]);
-            atomic_max(&tile_far[ty * tiles_x + tx], far);
-        }
+        for (int tx = r.x; tx <= r.z; tx++) atomic_inc(&tile_count[ty * tiles_x + tx]);
 }
 
 /* A list entry: the box's near bound in the high 32 bits, as an unsigned
@@ -157,15 +155,22 @@ kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_fram
  * work-item per tile, a Shell sort in place (Ciura's gaps): the lists are a
  * few to a few thousand entries long. One 64-bit key per entry
  * (tb_near_key): 16% fewer instructions than a float and an index compared
- * and moved apart (bench/RESULTS.md). */
+ * and moved apart (bench/RESULTS.md).
+ * And per tile, tile_far: the largest far bound of its boxes (raster_count's
+ * box_far; 0 for an empty list), beyond which no ray of the tile is inside
+ * any box, so above the terrain (the ray cast's end). */
 constant uint tb_sort_gaps[10] = {3937, 1750, 701, 301, 132, 57, 23, 10, 4, 1};
 
-kernel void raster_sort(global const uint *tile_offset, uint ntiles, global ulong *tile_list)
+kernel void raster_sort(global const uint *tile_offset, uint ntiles, global ulong *tile_list,
+                        global const uint *box_far, global uint *tile_far)
 {
     uint t = get_global_id(0);
     if (t >= ntiles) return;
     uint b0 = tile_offset[t], n = tile_offset[t + 1] - b0;
     global ulong *L = tile_list + b0;
+    uint far = 0;
+    for (uint i = 0; i < n; i++) far = max(far, box_far[(uint)L[i]]);
+    tile_far[t] = far;
     for (int g = 0; g < 10; g++) {
         uint gap = tb_sort_gaps[g];
         for (uint i = gap; i < n; i++) {

@@ -39,6 +39,8 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
     if (!s) s = tb_cl_reserve(cl, &ra->entry_t, &ra->entry_t_cap, npix * sizeof(cl_float), STAGE, err);
     if (!s) s = tb_cl_reserve(cl, &ra->box_rect, &ra->box_rect_cap, (nboxes ? nboxes : 1) * sizeof(cl_int4), STAGE,
                               err);
+    if (!s) s = tb_cl_reserve(cl, &ra->box_far, &ra->box_far_cap, (nboxes ? nboxes : 1) * sizeof(cl_uint), STAGE,
+                              err);
     size_t groups = level_counts(w, h);
     if (!s && count_levels)
         s = tb_cl_reserve(cl, &ra->level_count, &ra->level_count_cap, groups * sizeof(cl_ushort), STAGE, err);
@@ -47,13 +49,11 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
                                   0, NULL, NULL), STAGE, err);
     TB_CL_TRY(clEnqueueFillBuffer(cl->queue, ra->tile_cursor, &zero, sizeof zero, 0, ntiles * sizeof(cl_uint), 0,
                                   NULL, NULL), STAGE, err);
-    TB_CL_TRY(clEnqueueFillBuffer(cl->queue, ra->tile_far, &zero, sizeof zero, 0, ntiles * sizeof(cl_uint), 0,
-                                  NULL, NULL), STAGE, err);
     size_t nb = nboxes;
     s = tb_cl_args(ra->k_count, STAGE, err, 9, sizeof(cl_mem), &boxes, sizeof(cl_uint), &nboxes,
                    sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h,
                    sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count, sizeof(cl_mem), &ra->box_rect,
-                   sizeof(cl_mem), &ra->tile_far);
+                   sizeof(cl_mem), &ra->box_far);
     if (!s) s = tb_cl_run(cl, ra->k_count, 1, &nb, NULL, ms, STAGE, err);
     /* Counts become offsets in place; tile_count[ntiles] is then the total. */
     if (!s) s = tb_scan_run(cl, sc, ra->tile_count, ra->tile_count, ntiles, ntiles + 1, ms, err);
@@ -76,8 +76,9 @@ tb_status tb_raster_run(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes, uns
      * 2.2 ms on Intel's runtime on the ground view (bench/RESULTS.md). */
     cl_uint nt = (cl_uint)ntiles;
     size_t sort_wg = cl->cpu ? 4 : 64;
-    if (!s) s = tb_cl_args(ra->k_sort, STAGE, err, 3, sizeof(cl_mem), &ra->tile_count, sizeof(cl_uint), &nt,
-                           sizeof(cl_mem), &ra->tile_list);
+    if (!s) s = tb_cl_args(ra->k_sort, STAGE, err, 5, sizeof(cl_mem), &ra->tile_count, sizeof(cl_uint), &nt,
+                           sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->box_far, sizeof(cl_mem),
+                           &ra->tile_far);
     if (!s) s = tb_cl_run(cl, ra->k_sort, 1, &ntiles, &sort_wg, ms, STAGE, err);
     cl_mem counts = count_levels ? ra->level_count : ra->entry_t; /* not written without count_levels */
     if (!s) s = tb_cl_args(ra->k_resolve, STAGE, err, 12, sizeof(cl_mem), &boxes, sizeof(cl_mem), &ra->box_rect,
@@ -118,7 +119,7 @@ tb_status tb_raster_coarse_share(tb_cl *cl, tb_raster *ra, int w, int h, double 
 void tb_raster_release(tb_raster *ra)
 {
     cl_mem *bufs[] = {&ra->tile_count, &ra->tile_cursor, &ra->tile_far, &ra->tile_list,
-                      &ra->entry_box, &ra->entry_t, &ra->box_rect, &ra->level_count};
+                      &ra->entry_box, &ra->entry_t, &ra->box_rect, &ra->box_far, &ra->level_count};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);
     cl_kernel ks[] = {ra->k_count, ra->k_scatter, ra->k_sort, ra->k_resolve};
