@@ -89,31 +89,45 @@ float tb_box_dist(float8 box, constant tb_frame *frame, int far)
     return far ? d + margin : d - margin;
 }
 
-/* Also keeps each box's pixel rectangle, empty (x1 < x0) for a box no ray
- * enters: raster_scatter bins from it, and raster_resolve skips a box for
- * the rows and row segments it cannot cover (on the horizon views a box
- * covers a few of a tile's rows: most of a tile list's slab tests). And its
- * far tb_box_dist, as uint (the order of non-negative floats), from which
- * raster_sort takes each tile's reach: once per box here, where an
- * atomic_max per binned entry (a compare-and-swap loop on a CPU) took half
- * of this kernel's time (bench/RESULTS.md). */
+/* Binning in two steps, so that no tile's list needs a sort of its own:
+ * boxes to tile rows (raster_count, raster_scatter: a box once per row of
+ * tiles it covers, with atomics), then each row's list sorted once and
+ * expanded into its tiles' lists in that order (raster_sort, raster_expand:
+ * a work-item per row, which owns its tiles, so no atomics). A tile's list
+ * is then in the row's order, front to back. Sorting every tile's list
+ * instead, and binning each box-tile pair with an atomic_inc twice, took
+ * 2.5 of the ground view's 4.4 ms of rasterizer (bench/RESULTS.md). */
+
+/* Keeps each box's pixel rectangle, empty (x1 < x0) for a box no ray
+ * enters: the binning reads it, and raster_resolve skips a box for the rows
+ * and row segments it cannot cover (on the horizon views a box covers a few
+ * of a tile's rows: most of a tile list's slab tests). And its far
+ * tb_box_dist, as uint (the order of non-negative floats), for its tiles'
+ * reach (raster_sort). Counts the box in each tile row it covers: in the
+ * group's local counts first, then one global atomic per row and group,
+ * since every box of a horizon view covers the same few rows, whose shared
+ * counters, contended by every core, cost more than the rest of the kernel. */
 kernel void raster_count(global const float8 *boxes, uint nb, constant tb_frame *frame,
-                         int w, int h, int tiles_x, global uint *tile_count, global int4 *box_rect,
-                         global uint *box_far)
+                         int w, int h, int tiles_y, global uint *row_count, global int4 *box_rect,
+                         global uint *box_far, local uint *hist)
 {
-    uint b = get_global_id(0);
-    if (b >= nb) return;
+    uint b = get_global_id(0), lid = get_local_id(0), ls = get_local_size(0);
+    for (int ty = lid; ty < tiles_y; ty += ls) hist[ty] = 0;
+    barrier(CLK_LOCAL_MEM_FENCE);
     int4 r;
-    float8 box = boxes[b];
-    if (!tb_box_pixels(box, frame, w, h, &r)) {
-        box_rect[b] = (int4)(1, 1, 0, 0);
-        return;
+    if (b < nb) {
+        float8 box = boxes[b];
+        if (tb_box_pixels(box, frame, w, h, &r)) {
+            box_rect[b] = r;
+            box_far[b] = as_uint(tb_box_dist(box, frame, 1));
+            for (int ty = r.y / TB_TILE; ty <= r.w / TB_TILE; ty++) atomic_inc(&hist[ty]);
+        } else {
+            box_rect[b] = (int4)(1, 1, 0, 0);
+        }
     }
-    box_rect[b] = r;
-    box_far[b] = as_uint(tb_box_dist(box, frame, 1));
-    r /= TB_TILE;
-    for (int ty = r.y; ty <= r.w; ty++)
-        for (int tx = r.x; tx <= r.z; tx++) atomic_inc(&tile_count[ty * tiles_x + tx]);
+    barrier(CLK_LOCAL_MEM_FENCE);
+    for (int ty = lid; ty < tiles_y; ty += ls)
+        if (hist[ty]) atomic_add(&row_count[ty], hist[ty]);
 }
 
 /* A list entry: the box's near bound in the high 32 bits, as an unsigned
@@ -132,45 +146,53 @@ float tb_key_near(ulong key)
     return as_float(u ^ ((u >> 31) ? 0x80000000u : 0xffffffffu));
 }
 
-kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_frame *frame, int tiles_x,
-                           global const int4 *box_rect, global const uint *tile_offset, global uint *tile_cursor,
-                           global ulong *tile_list)
+/* Each box's entry into the lists of the tile rows it covers (raster_count's
+ * rows), in no particular order. rows: the tiles_y + 1 row offsets, then a
+ * cursor per row (zero before). Like raster_count, a group takes its slots
+ * in each row with one global atomic (hist: its count, then its first slot,
+ * per row). */
+kernel void raster_scatter(global const float8 *boxes, uint nb, constant tb_frame *frame,
+                           int tiles_y, global const int4 *box_rect, global uint *rows, global ulong *row_list,
+                           uint cap, local uint *hist)
 {
-    uint b = get_global_id(0);
-    if (b >= nb) return;
-    int4 r = box_rect[b]; /* raster_count's: the same tiles it counted */
-    if (r.z < r.x) return;
-    r /= TB_TILE;
+    uint b = get_global_id(0), lid = get_local_id(0), ls = get_local_size(0);
+    for (int ty = lid; ty < tiles_y; ty += ls) hist[ty] = 0;
+    barrier(CLK_LOCAL_MEM_FENCE);
+    int4 r = b < nb ? box_rect[b] : (int4)(1, 1, 0, 0);
+    int y0 = r.y / TB_TILE, y1 = r.z < r.x ? y0 - 1 : r.w / TB_TILE;
+    for (int ty = y0; ty <= y1; ty++) atomic_inc(&hist[ty]);
+    barrier(CLK_LOCAL_MEM_FENCE);
+    for (int ty = lid; ty < tiles_y; ty += ls)
+        if (hist[ty]) hist[ty] = rows[ty] + atomic_add(&rows[tiles_y + 1 + ty], hist[ty]);
+    barrier(CLK_LOCAL_MEM_FENCE);
+    if (y1 < y0) return;
     ulong key = tb_near_key(tb_box_dist(boxes[b], frame, 0), b);
-    for (int ty = r.y; ty <= r.w; ty++)
-        for (int tx = r.x; tx <= r.z; tx++) {
-            int t = ty * tiles_x + tx;
-            tile_list[tile_offset[t] + atomic_inc(&tile_cursor[t])] = key;
-        }
+    for (int ty = y0; ty <= y1; ty++) {
+        uint at = atomic_inc(&hist[ty]);
+        if (at < cap) row_list[at] = key; /* beyond: the host runs the pass again (raster.c) */
+    }
 }
 
-/* Each tile's list in front-to-back order of the near tb_box_dist (ties by box
- * index, so the order does not depend on the scatter's atomics), so that
- * raster_resolve can stop at the first box no lane can still prefer. A
- * work-item per tile, a Shell sort in place (Ciura's gaps): the lists are a
- * few to a few thousand entries long. One 64-bit key per entry
- * (tb_near_key): 16% fewer instructions than a float and an index compared
- * and moved apart (bench/RESULTS.md).
- * And per tile, tile_far: the largest far bound of its boxes (raster_count's
- * box_far; 0 for an empty list), beyond which no ray of the tile is inside
- * any box, so above the terrain (the ray cast's end). */
+/* Each row's list in front-to-back order of the near tb_box_dist (ties by
+ * box index, so the order does not depend on the scatter's atomics), so
+ * that raster_resolve can stop at the first box no lane can still prefer: a
+ * Shell sort in place (Ciura's gaps), of one 64-bit key per entry
+ * (tb_near_key: 16% fewer instructions than a float and an index compared
+ * and moved apart, bench/RESULTS.md). Then the row's tiles' counts and, per
+ * tile, tile_far: the largest far bound of its boxes (0 for none), beyond
+ * which no ray of the tile is inside any box, so above the terrain (the ray
+ * cast's end). A work-item per tile row. */
 constant uint tb_sort_gaps[10] = {3937, 1750, 701, 301, 132, 57, 23, 10, 4, 1};
 
-kernel void raster_sort(global const uint *tile_offset, uint ntiles, global ulong *tile_list,
-                        global const uint *box_far, global uint *tile_far)
+kernel void raster_sort(global const uint *row_offset, int tiles_y, int tiles_x, global ulong *row_list, uint cap,
+                        global const int4 *box_rect, global const uint *box_far, global uint *tile_count,
+                        global uint *tile_far)
 {
-    uint t = get_global_id(0);
-    if (t >= ntiles) return;
-    uint b0 = tile_offset[t], n = tile_offset[t + 1] - b0;
-    global ulong *L = tile_list + b0;
-    uint far = 0;
-    for (uint i = 0; i < n; i++) far = max(far, box_far[(uint)L[i]]);
-    tile_far[t] = far;
+    int ty = get_global_id(0);
+    if (ty >= tiles_y) return;
+    /* rows that did not fit the list (cap): a void pass, run again */
+    uint b0 = min(row_offset[ty], cap), n = min(row_offset[ty + 1], cap) - b0;
+    global ulong *L = row_list + b0;
     for (int g = 0; g < 10; g++) {
         uint gap = tb_sort_gaps[g];
         for (uint i = gap; i < n; i++) {
@@ -180,6 +202,38 @@ kernel void raster_sort(global const uint *tile_offset, uint ntiles, global ulon
                 L[j] = L[j - gap];
             L[j] = k;
         }
+    }
+    global uint *count = tile_count + ty * tiles_x, *far = tile_far + ty * tiles_x;
+    for (int tx = 0; tx < tiles_x; tx++) {
+        count[tx] = 0;
+        far[tx] = 0;
+    }
+    for (uint i = 0; i < n; i++) {
+        uint b = (uint)L[i], f = box_far[b];
+        int4 r = box_rect[b] / TB_TILE;
+        for (int tx = r.x; tx <= r.z; tx++) {
+            count[tx]++;
+            far[tx] = max(far[tx], f);
+        }
+    }
+}
+
+/* Each row's sorted list expanded into its tiles' lists, in its order. */
+kernel void raster_expand(global const uint *row_offset, int tiles_y, int tiles_x, global const ulong *row_list,
+                          global const int4 *box_rect, global const uint *tile_offset, global uint *tile_cursor,
+                          global ulong *tile_list)
+{
+    int ty = get_global_id(0);
+    if (ty >= tiles_y) return;
+    uint b0 = row_offset[ty], n = row_offset[ty + 1] - b0;
+    global const ulong *L = row_list + b0;
+    global uint *cursor = tile_cursor + ty * tiles_x;
+    global const uint *offset = tile_offset + ty * tiles_x;
+    for (int tx = 0; tx < tiles_x; tx++) cursor[tx] = offset[tx];
+    for (uint i = 0; i < n; i++) {
+        ulong key = L[i];
+        int4 r = box_rect[(uint)key] / TB_TILE;
+        for (int tx = r.x; tx <= r.z; tx++) tile_list[cursor[tx]++] = key;
     }
 }
 

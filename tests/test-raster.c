@@ -186,6 +186,19 @@ int main(void)
         check_case(&r, &cam, 8, 2, 0, 1, over[v].what);
         check_case(&r, &cam, 16, 4, 1, 1, over[v].what);
     }
+    /* A rows' list too small for the frame (it keeps its size from frame to
+     * frame): the pass is void and runs again with room, the same result. */
+    for (int no_lod = 0; no_lod < 2; no_lod++) {
+        tb_camera low = tl_camera_orbit(&dem, 1, 1, 1, 40, 4, 0.5, 320, 180);
+        clReleaseMemObject(r.raster.row_list);
+        r.raster.row_list = NULL;
+        r.raster.row_list_cap = 0;
+        CHECK(tb_cl_reserve(&cl, &r.raster.row_list, &r.raster.row_list_cap, 3 * sizeof(cl_ulong), "test", &err) ==
+              TB_OK);
+        size_t small = r.raster.row_list_cap;
+        check_case(&r, &low, 16, 4, no_lod, 1, no_lod ? "rows' list too small, no-lod" : "rows' list too small");
+        CHECK(r.raster.row_list_cap > small);
+    }
     /* Straight down with an axis-aligned basis: zero direction components. */
     tb_camera down = {.eye = {350, 216, 500}, .at = {350, 216, 0}, .up = {0, 1, 0}, .fov = 60, .w = 160, .h = 160};
     check_case(&r, &down, 16, 4, 0, 1, "straight down, axis-aligned");

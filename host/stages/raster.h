@@ -11,16 +11,19 @@
 
 typedef struct tb_raster {
     cl_program prog;
-    cl_kernel k_count, k_scatter, k_sort, k_resolve;
+    cl_kernel k_count, k_scatter, k_sort, k_expand, k_resolve;
     cl_mem tile_count, tile_cursor, tile_list, entry_box, entry_t;
     /* per tile, the farthest any of its boxes reaches from the eye (a float's
      * bits; raster.cl's raster_sort): no ray of the tile hits beyond */
     cl_mem tile_far;
     cl_mem box_rect; /* each box's pixel rectangle (int4), raster_count's */
     cl_mem box_far;  /* each box's far bound from the eye (a float's bits), raster_count's */
+    /* per tile row: its count, then offset (tiles_y + 1), then a cursor
+     * (tiles_y); and the rows' lists of entries (raster.cl) */
+    cl_mem row_count, row_list;
     cl_mem level_count; /* with count_levels: per 16 pixels of every 4th row, (coarse << 8) | entered (raster.cl) */
     size_t tile_count_cap, tile_cursor_cap, tile_far_cap, tile_list_cap, entry_box_cap, entry_t_cap, box_rect_cap,
-        box_far_cap, level_count_cap;
+        box_far_cap, row_count_cap, row_list_cap, level_count_cap;
     unsigned binned;       /* box-tile pairs of the last frame */
 } tb_raster;
 
