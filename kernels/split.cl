@@ -71,9 +71,56 @@ float tb_bottom_area(float3 lo, float3 hi, float16 cam, float16 proj, int w, int
     return 0.5f * fabs(a);
 }
 
+/* A node's decision: its flag (bit c for child c that exists,
+ * TB_FLAG_LEAF for a leaf, 0 when dropped), its children in *nchild. */
+uint tb_classify(int2 nd, int k, global const tb_zs *mip, float zq, uint off_k, int cwk, uint off_c, int cwc,
+                 int chc, int cw0, int ch0, float zmin, constant tb_frame *frame, int w, int h, float split_area,
+                 int ltau, uint *nchild)
+{
+    float zmax = tb_mipdec(mip[off_k + (size_t)nd.y * cwk + nd.x], zq);
+    float3 lo, hi;
+    tb_node_box(k, nd.x, nd.y, cw0, ch0, zmin, zmax, &lo, &hi);
+
+    float16 cam = frame->cam, proj = frame->proj;
+    uint flag = 0;
+    *nchild = 0;
+    if (zmax != -INFINITY && !tb_outside_frustum(lo, hi, cam, proj)) {
+        int split = k > ltau && tb_bottom_area(lo, hi, cam, proj, w, h) >= split_area;
+        if (split) {
+            for (int c = 0; c < 4; c++) {
+                int ci = 2 * nd.x + (c & 1), cj = 2 * nd.y + (c >> 1);
+                if (ci < cwc && cj < chc && mip[off_c + (size_t)cj * cwc + ci] != TB_ZVOID) {
+                    flag |= 1u << c;
+                    (*nchild)++;
+                }
+            }
+        } else {
+            flag = TB_FLAG_LEAF;
+        }
+    }
+    return flag;
+}
+
+/* A node's outputs: a leaf (k, i, j, m) and its box (lo.xyz, m, hi.xyz, k)
+ * at leaf slot `slot`, or its children at next[slot] on. */
+void tb_scatter_node(int2 nd, uint flag, uint slot, int k, global const tb_zs *mip, float zq, uint off_k, int cwk,
+                     int cw0, int ch0, float zmin, int ltau, int no_lod, global int2 *next, global int4 *leaves,
+                     global float8 *boxes)
+{
+    if (flag == TB_FLAG_LEAF) {
+        int m = no_lod ? 0 : max(0, k - ltau); /* an exact frame casts every leaf at level 0 */
+        float3 lo, hi;
+        tb_node_box(k, nd.x, nd.y, cw0, ch0, zmin, tb_mipdec(mip[off_k + (size_t)nd.y * cwk + nd.x], zq), &lo, &hi);
+        leaves[slot] = (int4)(k, nd.x, nd.y, m);
+        boxes[slot] = (float8)(lo, (float)m, hi, (float)k);
+    } else if (flag) {
+        for (int c = 0; c < 4; c++)
+            if (flag & (1u << c)) next[slot++] = (int2)(2 * nd.x + (c & 1), 2 * nd.y + (c >> 1));
+    }
+}
+
 /* Decides each node of level k. counts[idx] = children written if it splits,
- * counts[n + idx] = 1 if it is a leaf; flags[idx] = bit c for child c that
- * exists, TB_FLAG_LEAF for a leaf, 0 when dropped. */
+ * counts[n + idx] = 1 if it is a leaf; flags[idx]: tb_classify's flag. */
 kernel void split_classify(global const int2 *nodes, uint n, int k,
                            global const tb_zs *mip, float zq, uint off_k, int cwk,
                            uint off_c, int cwc, int chc,
@@ -84,34 +131,16 @@ kernel void split_classify(global const int2 *nodes, uint n, int k,
 {
     uint idx = get_global_id(0);
     if (idx >= n) return;
-    int2 nd = nodes[idx];
-    float zmax = tb_mipdec(mip[off_k + (size_t)nd.y * cwk + nd.x], zq);
-    float3 lo, hi;
-    tb_node_box(k, nd.x, nd.y, cw0, ch0, zmin, zmax, &lo, &hi);
-
-    float16 cam = frame->cam, proj = frame->proj;
-    uint flag = 0, nchild = 0;
-    if (zmax != -INFINITY && !tb_outside_frustum(lo, hi, cam, proj)) {
-        int split = k > ltau && tb_bottom_area(lo, hi, cam, proj, w, h) >= split_area;
-        if (split) {
-            for (int c = 0; c < 4; c++) {
-                int ci = 2 * nd.x + (c & 1), cj = 2 * nd.y + (c >> 1);
-                if (ci < cwc && cj < chc && mip[off_c + (size_t)cj * cwc + ci] != TB_ZVOID) {
-                    flag |= 1u << c;
-                    nchild++;
-                }
-            }
-        } else {
-            flag = TB_FLAG_LEAF;
-        }
-    }
+    uint nchild;
+    uint flag = tb_classify(nodes[idx], k, mip, zq, off_k, cwk, off_c, cwc, chc, cw0, ch0, zmin, frame, w, h,
+                            split_area, ltau, &nchild);
     counts[idx] = nchild;
     counts[n + idx] = flag == TB_FLAG_LEAF;
     flags[idx] = (uchar)flag;
 }
 
 /* Writes the outputs at the slots the scan gave: children to next, leaves to
- * leaves (k, i, j, m) and boxes (lo.xyz, m, hi.xyz, k) from leaf_base on. */
+ * leaves and boxes from leaf_base on. */
 kernel void split_scatter(global const int2 *nodes, uint n, int k,
                           global const uchar *flags, global const uint *scan,
                           global const tb_zs *mip, float zq, uint off_k, int cwk,
@@ -122,18 +151,77 @@ kernel void split_scatter(global const int2 *nodes, uint n, int k,
     uint idx = get_global_id(0);
     if (idx >= n) return;
     uint flag = flags[idx];
-    int2 nd = nodes[idx];
-    if (flag == TB_FLAG_LEAF) {
-        uint slot = leaf_base + scan[n + idx] - scan[n];
-        int m = no_lod ? 0 : max(0, k - ltau); /* an exact frame casts every leaf at level 0 */
-        float3 lo, hi;
-        tb_node_box(k, nd.x, nd.y, cw0, ch0, zmin, tb_mipdec(mip[off_k + (size_t)nd.y * cwk + nd.x], zq), &lo, &hi);
-        leaves[slot] = (int4)(k, nd.x, nd.y, m);
-        boxes[slot] = (float8)(lo, (float)m, hi, (float)k);
-    } else if (flag) {
-        uint slot = scan[idx];
-        for (int c = 0; c < 4; c++)
-            if (flag & (1u << c)) next[slot++] = (int2)(2 * nd.x + (c & 1), 2 * nd.y + (c >> 1));
+    uint slot = flag == TB_FLAG_LEAF ? leaf_base + scan[n + idx] - scan[n] : scan[idx];
+    tb_scatter_node(nodes[idx], flag, slot, k, mip, zq, off_k, cwk, cw0, ch0, zmin, ltau, no_lod, next, leaves,
+                    boxes);
+}
+
+/* A whole pass in one work-group: classify, the group's prefix sum in local
+ * memory, scatter, over its nodes in chunks of the group's size (the same
+ * outputs as the kernels above, in the same order). Its node count and
+ * first leaf slot are on the device, info[2p] and info[2p + 1], and it
+ * writes the next pass's there, so that a frame's passes need no read-back
+ * (split.c). Each node's child count (at most 4) and leaf flag are scanned
+ * as one uint, the flag in the high 16 bits (the group has at most 4096
+ * work-items). */
+kernel void split_pass(global const int2 *nodes, global uint *info, int p, int k,
+                       global const tb_zs *mip, float zq, uint off_k, int cwk,
+                       uint off_c, int cwc, int chc,
+                       int cw0, int ch0, float zmin,
+                       constant tb_frame *frame, int w, int h,
+                       float split_area, int ltau, int no_lod,
+                       global int2 *next, global int4 *leaves, global float8 *boxes, local uint *tmp)
+{
+    uint lid = get_local_id(0), ls = get_local_size(0);
+    uint n = info[2 * p], leaf_base = info[2 * p + 1], child_base = 0;
+    /* the trip counts are uniform across the group (barriers inside) */
+    for (uint c0 = 0; c0 < n; c0 += ls) {
+        uint idx = c0 + lid;
+        int2 nd = (int2)(0, 0);
+        uint flag = 0, nchild = 0;
+        if (idx < n) {
+            nd = nodes[idx];
+            flag = tb_classify(nd, k, mip, zq, off_k, cwk, off_c, cwc, chc, cw0, ch0, zmin, frame, w, h,
+                               split_area, ltau, &nchild);
+        }
+        barrier(CLK_LOCAL_MEM_FENCE); /* the chunk before has read tmp */
+        tmp[lid] = nchild + ((flag == TB_FLAG_LEAF) << 16);
+        /* Exclusive scan (Blelloch, as scan.cl's; ls a power of two). */
+        uint off = 1;
+        for (uint d = ls >> 1; d > 0; d >>= 1) {
+            barrier(CLK_LOCAL_MEM_FENCE);
+            if (lid < d) {
+                uint x = off * (2 * lid + 1) - 1, y = off * (2 * lid + 2) - 1;
+                tmp[y] += tmp[x];
+            }
+            off <<= 1;
+        }
+        barrier(CLK_LOCAL_MEM_FENCE);
+        uint total = tmp[ls - 1];
+        barrier(CLK_LOCAL_MEM_FENCE);
+        if (lid == 0) tmp[ls - 1] = 0;
+        for (uint d = 1; d < ls; d <<= 1) {
+            off >>= 1;
+            barrier(CLK_LOCAL_MEM_FENCE);
+            if (lid < d) {
+                uint x = off * (2 * lid + 1) - 1, y = off * (2 * lid + 2) - 1;
+                uint t = tmp[x];
+                tmp[x] = tmp[y];
+                tmp[y] += t;
+            }
+        }
+        barrier(CLK_LOCAL_MEM_FENCE);
+        uint before = tmp[lid];
+        uint slot = flag == TB_FLAG_LEAF ? leaf_base + (before >> 16) : child_base + (before & 0xffffu);
+        if (idx < n)
+            tb_scatter_node(nd, flag, slot, k, mip, zq, off_k, cwk, cw0, ch0, zmin, ltau, no_lod, next, leaves,
+                            boxes);
+        child_base += total & 0xffffu;
+        leaf_base += total >> 16;
+    }
+    if (lid == 0) {
+        info[2 * p + 2] = child_base;
+        info[2 * p + 3] = leaf_base;
     }
 }
 

@@ -253,9 +253,15 @@ static void run_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double s
         {0, 25, 0.9, "oblique, whole DEM"}, {30, 4, 0.6, "low, towards the horizon"},
         {200, 70, 0.5, "high, steep"}, {90, 1, 0.05, "near the ground, inside the footprint"}};
     char what[128];
-    for (size_t v = 0; v < sizeof views / sizeof views[0]; v++) {
-        tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, views[v].az, views[v].el, views[v].dist, 320, 180);
-        snprintf(what, sizeof what, "%s: %s", name, views[v].what);
+    /* Passes of more than one_group nodes run as three kernels over many
+     * work-groups (split.h): at this image size only with one_group lowered,
+     * to 5 (a pass reads back its count once its bound passes it). */
+    for (size_t v = 0; v < 2 * (sizeof views / sizeof views[0]); v++) {
+        size_t vi = v % (sizeof views / sizeof views[0]);
+        int wide = v >= sizeof views / sizeof views[0];
+        r.split.one_group = wide ? 5 : TB_SPLIT_ONE_GROUP;
+        tb_camera cam = tl_camera_orbit(dem, sx, sy, sz, views[vi].az, views[vi].el, views[vi].dist, 320, 180);
+        snprintf(what, sizeof what, "%s: %s%s", name, views[vi].what, wide ? ", wide passes" : "");
         check_case(&r, dem, &cam, 16, 4, 0, what);
         check_case(&r, dem, &cam, 4, 1, 0, what);
         check_case(&r, dem, &cam, 32, 16, 0, what);
@@ -266,8 +272,9 @@ static void run_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double s
          * fall 1e-4 to 3e-4 (relative) from the threshold, past the margin
          * accepted above: float32 cancellation in the area of a thin
          * projected quad, the same before level 0 became optional. */
-        if (views[v].el >= 25) check_case(&r, dem, &cam, 1, 4, 0, what);
+        if (views[vi].el >= 25) check_case(&r, dem, &cam, 1, 4, 0, what);
     }
+    r.split.one_group = TB_SPLIT_ONE_GROUP;
     /* Looking away from the terrain: nothing survives the frustum. */
     tb_camera away = tl_camera_orbit(dem, sx, sy, sz, 0, 25, 1.0, 320, 180);
     for (int i = 0; i < 3; i++) away.at[i] = 2 * away.eye[i] - away.at[i];

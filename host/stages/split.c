@@ -5,6 +5,9 @@
 
 static const char *STAGE = "split";
 
+/* split_pass's work-group (at most 4096, its scan's packing). */
+#define TB_SPLIT_GROUP 256
+
 tb_status tb_split_init(tb_cl *cl, const tb_terrain *t, tb_split *sp, tb_error *err)
 {
     memset(sp, 0, sizeof *sp);
@@ -13,6 +16,7 @@ tb_status tb_split_init(tb_cl *cl, const tb_terrain *t, tb_split *sp, tb_error *
     if (!s) s = tb_cl_kernel(sp->prog, "split_scatter", STAGE, &sp->k_scatter, err);
     if (!s) s = tb_cl_kernel(sp->prog, "split_levelmap", STAGE, &sp->k_levelmap, err);
     if (!s) s = tb_cl_kernel(sp->prog, "split_raster_boxes", STAGE, &sp->k_raster_boxes, err);
+    if (!s) s = tb_cl_kernel(sp->prog, "split_pass", STAGE, &sp->k_pass, err);
     /* The first pass reads the root from a buffer of its own, written once
      * here: a frame enqueues no host write, and the passes' ping-pong
      * buffers are written by kernels only. */
@@ -20,6 +24,7 @@ tb_status tb_split_init(tb_cl *cl, const tb_terrain *t, tb_split *sp, tb_error *
     if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof root, root, &sp->root, STAGE, err);
     if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_WRITE, sizeof(cl_uint), NULL, &sp->counter, STAGE, err);
     if (s) tb_split_release(sp);
+    sp->one_group = TB_SPLIT_ONE_GROUP;
     return s;
 }
 
@@ -85,56 +90,107 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
                        "is level %d: tau %d or more)", STAGE, p->tau, ltau, mm->first, 1 << mm->first);
 
     float zmin = t->zmin, split_area = (float)tb_split_area(p);
-    size_t n = 1;
+    /* A pass of up to one_group nodes runs as one work-group
+     * (split_pass: one command instead of four or more), its count on the
+     * device, so that its passes queue back to back: each read-back of a
+     * count left the device idle and its threads asleep, 50 to 120 us a
+     * pass, for passes of 1 to 30 us of work (bench/RESULTS.md). */
+    size_t group = tb_cl_local_1d(cl, sp->k_pass, TB_SPLIT_GROUP);
+    int npass = mm->nlevels - (ltau < mm->nlevels ? ltau : mm->nlevels - 1);
+    s = tb_cl_reserve(cl, &sp->info, &sp->info_cap, 2 * ((size_t)npass + 1) * sizeof(cl_uint), STAGE, err);
+    if (s) return s;
+    const cl_uint root_info[2] = {1, 0}; /* one node, leaves from slot 0 */
+    TB_CL_TRY(clEnqueueFillBuffer(cl->queue, sp->info, root_info, sizeof root_info, 0, sizeof root_info, 0, NULL,
+                                  NULL), STAGE, err);
+    /* n, leaf_total: this pass's nodes and the leaves before it, or bounds on
+     * them after a split_pass; dev: info holds this pass's. The loop ends
+     * on counts, read back or the host's own: a pass that can have no
+     * children (k <= ltau) reads them back. */
+    size_t n = 1, leaf_total = 0;
+    int dev = 1;
     cl_mem cur = sp->root;
     int nxt = 0;
 
-    size_t leaf_total = 0;
-    for (int k = mm->nlevels - 1; k >= 0 && n > 0; k--) {
+    for (int k = mm->nlevels - 1, pass = 0; k >= 0 && n > 0; k--, pass++) {
         sp->passes++;
-        s = tb_cl_reserve(cl, &sp->counts, &sp->counts_cap, (2 * n + 1) * sizeof(cl_uint), STAGE, err);
-        if (!s) s = tb_cl_reserve(cl, &sp->flags, &sp->flags_cap, n, STAGE, err);
-        if (s) return s;
         cl_uint nn = (cl_uint)n, off_k = (cl_uint)mm->offset[k];
         /* A level-0 pass has no children; its child-level arguments are unused. */
         int kc = k > 0 ? k - 1 : 0;
         cl_uint off_c = (cl_uint)mm->offset[kc];
-        s = tb_cl_args(sp->k_classify, STAGE, err, 20, sizeof(cl_mem), &cur, sizeof(cl_uint), &nn,
-                       sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(float), &t->zq, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
-                       sizeof(cl_uint), &off_c, sizeof(int), &mm->cw[kc], sizeof(int), &mm->ch[kc],
-                       sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin,
-                       sizeof(cl_mem), &p->frame, sizeof(int), &p->w,
-                       sizeof(int), &p->h, sizeof(float), &split_area, sizeof(int), &ltau,
-                       sizeof(cl_mem), &sp->counts, sizeof(cl_mem), &sp->flags);
-        if (!s) s = tb_cl_run(cl, sp->k_classify, 1, &n, NULL, ms, STAGE, err);
-        if (!s) s = tb_scan_run(cl, sc, sp->counts, sp->counts, 2 * n, 2 * n + 1, ms, err);
-        if (s) return s;
+        if (dev && n <= sp->one_group) {
+            /* Only nodes above tau's level split, each into 4 at most. */
+            size_t bound = k > ltau ? 4 * n : 0, cells = (size_t)mm->cw[kc] * mm->ch[kc];
+            if (bound > cells) bound = cells;
+            s = tb_cl_reserve(cl, &sp->nodes[nxt], &sp->nodes_cap[nxt], (bound ? bound : 1) * sizeof(cl_int2),
+                              STAGE, err);
+            if (!s) s = tb_cl_grow(cl, &sp->leaves, &sp->leaves_cap, (leaf_total + n) * sizeof(cl_int4),
+                                   leaf_total * sizeof(cl_int4), STAGE, err);
+            if (!s) s = tb_cl_grow(cl, &sp->boxes, &sp->boxes_cap, (leaf_total + n) * sizeof(cl_float8),
+                                   leaf_total * sizeof(cl_float8), STAGE, err);
+            size_t ls = 1; /* the group, no larger than the pass */
+            while (ls < n && ls < group) ls *= 2;
+            if (!s) s = tb_cl_args(sp->k_pass, STAGE, err, 24, sizeof(cl_mem), &cur, sizeof(cl_mem), &sp->info,
+                                   sizeof(int), &pass, sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(float),
+                                   &t->zq, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k], sizeof(cl_uint), &off_c,
+                                   sizeof(int), &mm->cw[kc], sizeof(int), &mm->ch[kc], sizeof(int), &cw0,
+                                   sizeof(int), &ch0, sizeof(float), &zmin, sizeof(cl_mem), &p->frame,
+                                   sizeof(int), &p->w, sizeof(int), &p->h, sizeof(float), &split_area,
+                                   sizeof(int), &ltau, sizeof(int), &no_lod, sizeof(cl_mem), &sp->nodes[nxt],
+                                   sizeof(cl_mem), &sp->leaves, sizeof(cl_mem), &sp->boxes,
+                                   ls * sizeof(cl_uint), NULL);
+            if (!s) s = tb_cl_run(cl, sp->k_pass, 1, &ls, &ls, ms, STAGE, err);
+            if (s) return s;
+            leaf_total += n;
+            n = bound;
+            if (n > sp->one_group || n == 0) {
+                cl_uint next[2]; /* the next pass's count and first leaf slot */
+                TB_CL_TRY(clEnqueueReadBuffer(cl->queue, sp->info, CL_TRUE, (2 * (size_t)pass + 2) * sizeof(cl_uint),
+                                              sizeof next, next, 0, NULL, NULL), STAGE, err);
+                n = next[0];
+                leaf_total = next[1];
+            }
+        } else {
+            dev = 0; /* from here on the host holds the counts (exact) */
+            s = tb_cl_reserve(cl, &sp->counts, &sp->counts_cap, (2 * n + 1) * sizeof(cl_uint), STAGE, err);
+            if (!s) s = tb_cl_reserve(cl, &sp->flags, &sp->flags_cap, n, STAGE, err);
+            if (s) return s;
+            s = tb_cl_args(sp->k_classify, STAGE, err, 20, sizeof(cl_mem), &cur, sizeof(cl_uint), &nn,
+                           sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(float), &t->zq, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
+                           sizeof(cl_uint), &off_c, sizeof(int), &mm->cw[kc], sizeof(int), &mm->ch[kc],
+                           sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin,
+                           sizeof(cl_mem), &p->frame, sizeof(int), &p->w,
+                           sizeof(int), &p->h, sizeof(float), &split_area, sizeof(int), &ltau,
+                           sizeof(cl_mem), &sp->counts, sizeof(cl_mem), &sp->flags);
+            if (!s) s = tb_cl_run(cl, sp->k_classify, 1, &n, NULL, ms, STAGE, err);
+            if (!s) s = tb_scan_run(cl, sc, sp->counts, sp->counts, 2 * n, 2 * n + 1, ms, err);
+            if (s) return s;
 
-        /* The one read-back of the pass: how many children and leaves. */
-        cl_uint tot[2];
-        TB_CL_TRY(clEnqueueReadBuffer(cl->queue, sp->counts, CL_FALSE, n * sizeof(cl_uint), sizeof(cl_uint),
-                                      &tot[0], 0, NULL, NULL), STAGE, err);
-        TB_CL_TRY(clEnqueueReadBuffer(cl->queue, sp->counts, CL_TRUE, 2 * n * sizeof(cl_uint), sizeof(cl_uint),
-                                      &tot[1], 0, NULL, NULL), STAGE, err);
-        size_t nchild = tot[0], nleaf = tot[1] - tot[0];
+            /* The one read-back of the pass: how many children and leaves. */
+            cl_uint tot[2];
+            TB_CL_TRY(clEnqueueReadBuffer(cl->queue, sp->counts, CL_FALSE, n * sizeof(cl_uint), sizeof(cl_uint),
+                                          &tot[0], 0, NULL, NULL), STAGE, err);
+            TB_CL_TRY(clEnqueueReadBuffer(cl->queue, sp->counts, CL_TRUE, 2 * n * sizeof(cl_uint), sizeof(cl_uint),
+                                          &tot[1], 0, NULL, NULL), STAGE, err);
+            size_t nchild = tot[0], nleaf = tot[1] - tot[0];
 
-        s = tb_cl_reserve(cl, &sp->nodes[nxt], &sp->nodes_cap[nxt], nchild * sizeof(cl_int2), STAGE, err);
-        if (!s) s = tb_cl_grow(cl, &sp->leaves, &sp->leaves_cap, (leaf_total + nleaf) * sizeof(cl_int4),
-                               leaf_total * sizeof(cl_int4), STAGE, err);
-        if (!s) s = tb_cl_grow(cl, &sp->boxes, &sp->boxes_cap, (leaf_total + nleaf) * sizeof(cl_float8),
-                               leaf_total * sizeof(cl_float8), STAGE, err);
-        if (s) return s;
-        cl_uint base = (cl_uint)leaf_total;
-        s = tb_cl_args(sp->k_scatter, STAGE, err, 18, sizeof(cl_mem), &cur, sizeof(cl_uint), &nn,
-                       sizeof(int), &k, sizeof(cl_mem), &sp->flags, sizeof(cl_mem), &sp->counts,
-                       sizeof(cl_mem), &mm->buf, sizeof(float), &t->zq, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
-                       sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin, sizeof(int), &ltau,
-                       sizeof(int), &no_lod, sizeof(cl_mem), &sp->nodes[nxt], sizeof(cl_mem), &sp->leaves, sizeof(cl_mem), &sp->boxes,
-                       sizeof(cl_uint), &base);
-        if (!s) s = tb_cl_run(cl, sp->k_scatter, 1, &n, NULL, ms, STAGE, err);
-        if (s) return s;
-        leaf_total += nleaf;
-        n = nchild;
+            s = tb_cl_reserve(cl, &sp->nodes[nxt], &sp->nodes_cap[nxt], nchild * sizeof(cl_int2), STAGE, err);
+            if (!s) s = tb_cl_grow(cl, &sp->leaves, &sp->leaves_cap, (leaf_total + nleaf) * sizeof(cl_int4),
+                                   leaf_total * sizeof(cl_int4), STAGE, err);
+            if (!s) s = tb_cl_grow(cl, &sp->boxes, &sp->boxes_cap, (leaf_total + nleaf) * sizeof(cl_float8),
+                                   leaf_total * sizeof(cl_float8), STAGE, err);
+            if (s) return s;
+            cl_uint base = (cl_uint)leaf_total;
+            s = tb_cl_args(sp->k_scatter, STAGE, err, 18, sizeof(cl_mem), &cur, sizeof(cl_uint), &nn,
+                           sizeof(int), &k, sizeof(cl_mem), &sp->flags, sizeof(cl_mem), &sp->counts,
+                           sizeof(cl_mem), &mm->buf, sizeof(float), &t->zq, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k],
+                           sizeof(int), &cw0, sizeof(int), &ch0, sizeof(float), &zmin, sizeof(int), &ltau,
+                           sizeof(int), &no_lod, sizeof(cl_mem), &sp->nodes[nxt], sizeof(cl_mem), &sp->leaves, sizeof(cl_mem), &sp->boxes,
+                           sizeof(cl_uint), &base);
+            if (!s) s = tb_cl_run(cl, sp->k_scatter, 1, &n, NULL, ms, STAGE, err);
+            if (s) return s;
+            leaf_total += nleaf;
+            n = nchild;
+        }
         cur = sp->nodes[nxt];
         nxt = 1 - nxt;
     }
@@ -153,7 +209,7 @@ fail:
 
 void tb_split_release(tb_split *sp)
 {
-    cl_mem *bufs[] = {&sp->root,   &sp->nodes[0], &sp->nodes[1], &sp->counts,  &sp->flags,
+    cl_mem *bufs[] = {&sp->root,   &sp->nodes[0], &sp->nodes[1], &sp->counts,  &sp->flags, &sp->info,
                       &sp->leaves, &sp->boxes,    &sp->levelmap, &sp->rboxes, &sp->counter};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++)
         if (*bufs[i]) clReleaseMemObject(*bufs[i]);
@@ -161,6 +217,7 @@ void tb_split_release(tb_split *sp)
     if (sp->k_scatter) clReleaseKernel(sp->k_scatter);
     if (sp->k_levelmap) clReleaseKernel(sp->k_levelmap);
     if (sp->k_raster_boxes) clReleaseKernel(sp->k_raster_boxes);
+    if (sp->k_pass) clReleaseKernel(sp->k_pass);
     if (sp->prog) clReleaseProgram(sp->prog);
     memset(sp, 0, sizeof *sp);
 }

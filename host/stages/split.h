@@ -51,11 +51,19 @@ static inline double tb_split_area(const tb_split_params *p)
  * paged from its pyramid (test-tiles). Boxes of 4 x 4 texels at least. */
 #define TB_SUBBOX_MIN_LEVEL 2
 
+/* The most nodes a pass runs as one work-group (split_pass, its count on
+ * the device): a pass that may have more reads its count back first, and
+ * one that has more runs as three kernels over many work-groups. At 16,384,
+ * sierra_4096's passes at 1600x900 and tau 16 read back once, before the
+ * last. */
+#define TB_SPLIT_ONE_GROUP 16384
+
 typedef struct tb_split {
     cl_program prog;
-    cl_kernel k_classify, k_scatter, k_levelmap, k_raster_boxes;
+    cl_kernel k_classify, k_scatter, k_levelmap, k_raster_boxes, k_pass;
     cl_mem root, nodes[2], counts, flags; /* root: the node (0, 0), read by the first pass */
-    size_t nodes_cap[2], counts_cap, flags_cap;
+    cl_mem info; /* per pass of split_pass, its node count and first leaf slot (uint each, split.cl) */
+    size_t nodes_cap[2], counts_cap, flags_cap, info_cap;
     cl_mem leaves, boxes;  /* int4 (k, i, j, m) and float8 (lo, m, hi, k) per box */
     size_t leaves_cap, boxes_cap;
     /* The rasterizer's boxes, float8 (lo, m, hi, k) of the leaf or child node
@@ -70,7 +78,9 @@ typedef struct tb_split {
     size_t levelmap_cap;
     int map_w, map_h, ltau;/* blocks per row and column, log2(tau) */
     unsigned nboxes;       /* boxes of the last frame */
-    int passes;            /* levels visited in the last frame */
+    int passes;            /* passes run in the last frame (one past the last node may run,
+                              empty, where the counts were on the device) */
+    size_t one_group;      /* TB_SPLIT_ONE_GROUP; a test sets it lower to run the wide passes */
 } tb_split;
 
 tb_status tb_split_init(tb_cl *cl, const tb_terrain *t, tb_split *sp, tb_error *err);
