@@ -274,6 +274,13 @@ static void check_dem(tb_cl *cl, const tb_dem *dem, double sx, double sy, double
     snprintf(what, sizeof what, "%s, pyramid", name);
     check_dem_with(cl, dem, sx, sy, sz, what, &pyr);
     tb_pyramid_close(&pyr);
+    /* Its mipmap checked and copied to the device in many slices, of a size
+     * no page or level is a multiple of: the same images. */
+    CHECK(tb_pyramid_open(path, &pyr, &err) == TB_OK);
+    pyr.mip_slice = 1001;
+    snprintf(what, sizeof what, "%s, pyramid, mipmap in slices", name);
+    check_dem_with(cl, dem, sx, sy, sz, what, &pyr);
+    tb_pyramid_close(&pyr);
     /* A pool takes tiles of its own size only. */
     CHECK(tb_pyramid_source_dem(&src, dem, name, &err) == TB_OK);
     CHECK(tb_pyramid_build(&src, path, 128, NULL, NULL, &err) == TB_OK);

@@ -876,6 +876,7 @@ static tb_status parse(tb_pyramid *p, tb_error *err)
 tb_status tb_pyramid_open(const char *path, tb_pyramid *p, tb_error *err)
 {
     memset(p, 0, sizeof *p);
+    p->mip_slice = TB_PYRAMID_MIP_SLICE;
     int fd = open(path, O_RDONLY);
     if (fd < 0) return tb_fail(err, TB_EIO, "%s: cannot open: %s", path, strerror(errno));
     struct stat sb;
@@ -1022,15 +1023,27 @@ tb_status tb_pyramid_mip_get(tb_pyramid *p, int k, const float **values, tb_erro
     const unsigned char *rec = p->mip + p->mip_off[k];
     size_t n = (size_t)p->mip_cw[k] * p->mip_ch[k];
     if (!p->mip_checked[k]) {
+        /* In slices whose pages are dropped once read, so that checking a
+         * level (1 GiB at level 2 of a 65537^2 DEM) does not make it
+         * resident: its copy reads it slice by slice again. */
         uint32_t sum = FNV_INIT;
-        for (size_t i = 0; i < n; i++) sum = (sum ^ get_u32(rec + M_VALUES + 4 * i)) * 16777619u;
+        int bad = 0;
+        float bad_v = 0;
+        for (size_t at = 0; at < n; at += p->mip_slice) {
+            size_t m = n - at < p->mip_slice ? n - at : p->mip_slice;
+            for (size_t i = at; i < at + m; i++) {
+                sum = (sum ^ get_u32(rec + M_VALUES + 4 * i)) * 16777619u;
+                float v = get_f32(rec + M_VALUES + 4 * i);
+                if (!bad && (isnan(v) || v == INFINITY)) { /* NaN or +inf would break the split's bounds */
+                    bad = 1;
+                    bad_v = v;
+                }
+            }
+            tb_pyramid_mip_drop_range(p, k, at, m);
+        }
         if (sum != get_u32(rec + M_CHECKSUM) && !CHECKSUMS_OFF)
             return tb_fail(err, TB_EFORMAT, "%s: max mipmap level %d is corrupt (checksum mismatch)", p->path, k);
-        for (size_t i = 0; i < n; i++) { /* NaN or +inf would break the split's bounds */
-            float v = get_f32(rec + M_VALUES + 4 * i);
-            if (isnan(v) || v == INFINITY)
-                return tb_fail(err, TB_EFORMAT, "%s: max mipmap level %d holds %g", p->path, k, v);
-        }
+        if (bad) return tb_fail(err, TB_EFORMAT, "%s: max mipmap level %d holds %g", p->path, k, bad_v);
         p->mip_checked[k] = 1;
     }
     *values = (const float *)(const void *)(rec + M_VALUES); /* 8-byte aligned in the mapping */
@@ -1074,6 +1087,17 @@ void tb_pyramid_mip_drop(tb_pyramid *p, int k)
     size_t a = (size_t)(p->mip + p->mip_off[k] - p->map), e = a + M_VALUES + 4 * (size_t)p->mip_cw[k] * p->mip_ch[k];
     a = a / (size_t)page * (size_t)page;
     madvise((void *)(p->map + a), e - a, MADV_DONTNEED);
+}
+
+void tb_pyramid_mip_drop_range(tb_pyramid *p, int k, size_t at, size_t n)
+{
+    if (k < p->mip_first || k >= p->mip_levels || n == 0) return;
+    size_t page = (size_t)sysconf(_SC_PAGESIZE);
+    size_t a = (size_t)(p->mip + p->mip_off[k] - p->map) + M_VALUES + 4 * at, e = a + 4 * n;
+    /* the pages wholly inside the values: their neighbours' may still be read */
+    a = (a + page - 1) / page * page;
+    e = e / page * page;
+    if (e > a) madvise((void *)(p->map + a), e - a, MADV_DONTNEED);
 }
 
 tb_status tb_pyramid_load_level0(tb_pyramid *p, tb_dem *dem, tb_error *err)

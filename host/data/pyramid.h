@@ -129,6 +129,7 @@ typedef struct tb_pyramid {
     uint64_t mip_off[TB_PYRAMID_MAX_LEVELS];
     const unsigned char *mip;  /* the mipmap's section in the mapping */
     unsigned char mip_checked[TB_PYRAMID_MAX_LEVELS];
+    size_t mip_slice; /* TB_PYRAMID_MIP_SLICE; a test sets it lower (at least 1) */
 } tb_pyramid;
 
 /* Maps path and validates it (magic, version, header and directory checksum,
@@ -168,8 +169,12 @@ void tb_pyramid_tile_drop(tb_pyramid *p, int level, int tx, int ty);
  * 1 when the hint was given. */
 int tb_pyramid_tile_prefetch(tb_pyramid *p, int level, int tx, int ty);
 
-/* The same for max mipmap level k, once it is copied out. */
+/* The same for max mipmap level k, once it is copied out; and for its
+ * values at .. at + n - 1 (the pages wholly inside them), as a copy goes. */
 void tb_pyramid_mip_drop(tb_pyramid *p, int k);
+void tb_pyramid_mip_drop_range(tb_pyramid *p, int k, size_t at, size_t n);
+/* The values a level is checked, and copied, in at a time: 64 MiB of them. */
+#define TB_PYRAMID_MIP_SLICE ((size_t)1 << 24)
 
 /* Fills out (w*h floats) with level's samples in columns x0..x0+w-1, rows
  * y0..y0+h-1, which must lie inside the level (else TB_EUSAGE). */

@@ -99,10 +99,15 @@ tb_status tb_mipmap_alloc_levels(tb_cl *cl, const tb_terrain *t, int nlevels, in
     return s;
 }
 
-tb_status tb_mipmap_write_level(tb_cl *cl, tb_mipmap *mm, const tb_terrain *t, int k, const float *raw, tb_error *err)
+tb_status tb_mipmap_write_level(tb_cl *cl, tb_mipmap *mm, const tb_terrain *t, int k, const float *raw, size_t first,
+                                 size_t count, tb_error *err)
 {
     if (k < mm->first || k >= mm->nlevels) return tb_fail(err, TB_EUSAGE, "%s: level %d is not stored", STAGE, k);
-    size_t n = (size_t)mm->cw[k] * mm->ch[k], each = t->z16 ? sizeof(cl_short) : sizeof(cl_float);
+    size_t size = (size_t)mm->cw[k] * mm->ch[k], each = t->z16 ? sizeof(cl_short) : sizeof(cl_float);
+    if (first > size || count > size - first)
+        return tb_fail(err, TB_EUSAGE, "%s: values %zu to %zu are outside level %d's %zu", STAGE, first,
+                       first + count, k, size);
+    size_t n = count;
     /* In chunks: a level of a huge DEM never sits in host memory twice. */
     size_t chunk = n < ((size_t)1 << 20) ? n : (size_t)1 << 20;
     unsigned char *host = malloc(chunk * each);
@@ -116,12 +121,12 @@ tb_status tb_mipmap_write_level(tb_cl *cl, tb_mipmap *mm, const tb_terrain *t, i
             if (t->z16) ((cl_short *)host)[i] = v == -INFINITY ? (cl_short)-32768 : (cl_short)(v - t->zbase);
             else ((cl_float *)host)[i] = v == -INFINITY ? -INFINITY : (float)(v * t->sz - t->zref);
         }
-        cl_int e = clEnqueueWriteBuffer(cl->queue, mm->buf, CL_TRUE, (mm->offset[k] + at) * each, m * each, host, 0,
-                                        NULL, NULL);
+        cl_int e = clEnqueueWriteBuffer(cl->queue, mm->buf, CL_TRUE, (mm->offset[k] + first + at) * each, m * each,
+                                        host, 0, NULL, NULL);
         if (e != CL_SUCCESS) s = tb_fail(err, TB_ECL, "%s: writing level %d failed: %s", STAGE, k, tb_cl_error_name(e));
     }
     free(host);
-    if (!s && k == mm->nlevels - 1) s = tb_mipmap_read(cl, mm, k, &mm->top, err);
+    if (!s && k == mm->nlevels - 1 && first + count == size) s = tb_mipmap_read(cl, mm, k, &mm->top, err);
     return s;
 }
 

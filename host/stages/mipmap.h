@@ -34,13 +34,15 @@ tb_status tb_mipmap_build(tb_cl *cl, const tb_terrain *t, int level0, tb_mipmap 
 /* The levels from stored maxima instead of the heights (a tiled terrain,
  * whose heights never sit in one buffer: its pyramid file holds them).
  * tb_mipmap_alloc_levels makes room for levels first .. nlevels - 1 of the
- * given sizes; tb_mipmap_write_level then takes level k's cw[k] x ch[k] raw
- * maxima (grid order, -inf for a void node), encoded as t encodes heights:
- * the values tb_mipmap_build computes from the same samples. Write every
- * level, the root (nlevels - 1) last. */
+ * given sizes; tb_mipmap_write_level then takes count of level k's cw[k] x
+ * ch[k] raw maxima (grid order, -inf for a void node) from value first on
+ * (raw points at value first), encoded as t encodes heights: the values
+ * tb_mipmap_build computes from the same samples. Write every level, the
+ * root (nlevels - 1) last, its values in order. */
 tb_status tb_mipmap_alloc_levels(tb_cl *cl, const tb_terrain *t, int nlevels, int first, const int *cw, const int *ch,
                                  tb_mipmap *mm, tb_error *err);
-tb_status tb_mipmap_write_level(tb_cl *cl, tb_mipmap *mm, const tb_terrain *t, int k, const float *raw, tb_error *err);
+tb_status tb_mipmap_write_level(tb_cl *cl, tb_mipmap *mm, const tb_terrain *t, int k, const float *raw, size_t first,
+                                 size_t count, tb_error *err);
 
 /* Copies level k (cw[k] * ch[k] floats, decoded) to host memory; TB_EUSAGE for a
  * level not stored (k < first). */

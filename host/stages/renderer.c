@@ -118,13 +118,20 @@ tb_status tb_renderer_init_pyramid(tb_renderer *r, tb_cl *cl, tb_pyramid *p, dou
                            .hmax = any ? m->max : -INFINITY, .median = p->median, .novoid = m->nodata_count == 0,
                            .lip_u = p->lip_u, .lip_v = p->lip_v};
     tb_terrain_describe(&st, sx, sy, sz, o->heights, &r->terrain);
-    /* Level by level, each one's pages of the file dropped once on the
-     * device, so that no more than a level is resident at a time. */
+    /* Slice by slice, each one's pages of the file dropped once on the
+     * device (and once checked, tb_pyramid_mip_get), so that no more than a
+     * slice is resident at a time: a whole level took 1 GiB of resident
+     * memory at 65537^2 (bench/RESULTS.md). */
     s = tb_mipmap_alloc_levels(cl, &r->terrain, p->mip_levels, p->mip_first, p->mip_cw, p->mip_ch, &r->mip, err);
     for (int k = p->mip_first; k < p->mip_levels && !s; k++) {
         const float *raw;
+        size_t n = (size_t)p->mip_cw[k] * p->mip_ch[k];
         s = tb_pyramid_mip_get(p, k, &raw, err);
-        if (!s) s = tb_mipmap_write_level(cl, &r->mip, &r->terrain, k, raw, err);
+        for (size_t at = 0; at < n && !s; at += p->mip_slice) {
+            size_t m = n - at < p->mip_slice ? n - at : p->mip_slice;
+            s = tb_mipmap_write_level(cl, &r->mip, &r->terrain, k, raw + at, at, m, err);
+            tb_pyramid_mip_drop_range(p, k, at, m);
+        }
         tb_pyramid_mip_drop(p, k);
     }
     r->mipmap_ms = tb_now_ms() - t0; /* read and encoded on the host */
