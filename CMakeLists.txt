@@ -18,7 +18,8 @@ find_package(PNG REQUIRED)
 # (its #include "x.h" lines inlined) so the binary runs from anywhere.
 set(TB_KERNELS mipmap split scan raster raycast shade shadow ao microbench)
 set(TB_KERNEL_HEADERS ${CMAKE_SOURCE_DIR}/kernels/common.h ${CMAKE_SOURCE_DIR}/kernels/raycast_step.h
-                      ${CMAKE_SOURCE_DIR}/kernels/occlusion.h ${CMAKE_SOURCE_DIR}/kernels/lanes.h)
+                      ${CMAKE_SOURCE_DIR}/kernels/occlusion.h ${CMAKE_SOURCE_DIR}/kernels/lanes.h
+                      ${CMAKE_SOURCE_DIR}/kernels/group_scan.h)
 set(TB_KERNEL_C ${CMAKE_BINARY_DIR}/kernels_embedded.c)
 set(TB_KERNEL_FILES "")
 foreach(k ${TB_KERNELS})

@@ -10,6 +10,7 @@
  *   s456 right   * (sx, sy, 1)   s7 tan(fov/2)
  *   s89a up      * (sx, sy, 1)   sb sx, sf sy                         */
 #include "common.h"
+#include "group_scan.h"
 
 #define TB_FLAG_LEAF 16u
 
@@ -186,31 +187,7 @@ kernel void split_pass(global const int2 *nodes, global uint *info, int p, int k
         }
         barrier(CLK_LOCAL_MEM_FENCE); /* the chunk before has read tmp */
         tmp[lid] = nchild + ((flag == TB_FLAG_LEAF) << 16);
-        /* Exclusive scan (Blelloch, as scan.cl's; ls a power of two). */
-        uint off = 1;
-        for (uint d = ls >> 1; d > 0; d >>= 1) {
-            barrier(CLK_LOCAL_MEM_FENCE);
-            if (lid < d) {
-                uint x = off * (2 * lid + 1) - 1, y = off * (2 * lid + 2) - 1;
-                tmp[y] += tmp[x];
-            }
-            off <<= 1;
-        }
-        barrier(CLK_LOCAL_MEM_FENCE);
-        uint total = tmp[ls - 1];
-        barrier(CLK_LOCAL_MEM_FENCE);
-        if (lid == 0) tmp[ls - 1] = 0;
-        for (uint d = 1; d < ls; d <<= 1) {
-            off >>= 1;
-            barrier(CLK_LOCAL_MEM_FENCE);
-            if (lid < d) {
-                uint x = off * (2 * lid + 1) - 1, y = off * (2 * lid + 2) - 1;
-                uint t = tmp[x];
-                tmp[x] = tmp[y];
-                tmp[y] += t;
-            }
-        }
-        barrier(CLK_LOCAL_MEM_FENCE);
+        uint total = tb_group_scan(tmp, ls, lid); /* ls a power of two */
         uint before = tmp[lid];
         uint slot = flag == TB_FLAG_LEAF ? leaf_base + (before >> 16) : child_base + (before & 0xffffu);
         if (idx < n)
