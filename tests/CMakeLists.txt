@@ -176,4 +176,8 @@ add_test(NAME bench-tools COMMAND ${CMAKE_COMMAND} -E env TABLE1=$<TARGET_FILE:t
          TB_BUILD=$<TARGET_FILE_DIR:terrabox>
          TB_DEFAULT_DATA=${TB_DATA_DEFAULT}
          bash ${CMAKE_CURRENT_SOURCE_DIR}/test-bench-tools.sh)
-set_tests_properties(bench-tools PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+# 600 s: bench/instr.sh runs a frame under callgrind, where PoCL compiles
+# every kernel for the CPU valgrind reports; with an empty kernel cache (a
+# fresh CI machine) that alone took 346 s on the Sapphire Rapids Xeon, and
+# the test timed out at 300 s there, beside the valgrind test.
+set_tests_properties(bench-tools PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)

@@ -127,8 +127,11 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
                                    leaf_total * sizeof(cl_int4), STAGE, err);
             if (!s) s = tb_cl_grow(cl, &sp->boxes, &sp->boxes_cap, (leaf_total + n) * sizeof(cl_float8),
                                    leaf_total * sizeof(cl_float8), STAGE, err);
-            size_t ls = 1; /* the group, no larger than the pass */
-            while (ls < n && ls < group) ls *= 2;
+            /* One group size for every pass: PoCL compiles a kernel once
+             * per local size, and a size per pass (1 to 256) made a cold
+             * start's compile 2.5 s longer (and valgrind's runs of it
+             * minutes longer), for a few microseconds a small pass saves. */
+            size_t ls = group;
             if (!s) s = tb_cl_args(sp->k_pass, STAGE, err, 24, sizeof(cl_mem), &cur, sizeof(cl_mem), &sp->info,
                                    sizeof(int), &pass, sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(float),
                                    &t->zq, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k], sizeof(cl_uint), &off_c,
