@@ -24,7 +24,7 @@ tb_status tb_split_init(tb_cl *cl, const tb_terrain *t, tb_split *sp, tb_error *
     if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof root, root, &sp->root, STAGE, err);
     if (!s) s = tb_cl_buffer(cl, CL_MEM_READ_WRITE, sizeof(cl_uint), NULL, &sp->counter, STAGE, err);
     if (s) tb_split_release(sp);
-    sp->one_group = TB_SPLIT_ONE_GROUP;
+    else sp->one_group = TB_SPLIT_ONE_GROUP;
     return s;
 }
 
@@ -131,7 +131,6 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
              * per local size, and a size per pass (1 to 256) made a cold
              * start's compile 2.5 s longer (and valgrind's runs of it
              * minutes longer), for a few microseconds a small pass saves. */
-            size_t ls = group;
             if (!s) s = tb_cl_args(sp->k_pass, STAGE, err, 24, sizeof(cl_mem), &cur, sizeof(cl_mem), &sp->info,
                                    sizeof(int), &pass, sizeof(int), &k, sizeof(cl_mem), &mm->buf, sizeof(float),
                                    &t->zq, sizeof(cl_uint), &off_k, sizeof(int), &mm->cw[k], sizeof(cl_uint), &off_c,
@@ -140,8 +139,8 @@ tb_status tb_split_run(tb_cl *cl, tb_split *sp, tb_scan *sc, const tb_terrain *t
                                    sizeof(int), &p->w, sizeof(int), &p->h, sizeof(float), &split_area,
                                    sizeof(int), &ltau, sizeof(int), &no_lod, sizeof(cl_mem), &sp->nodes[nxt],
                                    sizeof(cl_mem), &sp->leaves, sizeof(cl_mem), &sp->boxes,
-                                   ls * sizeof(cl_uint), NULL);
-            if (!s) s = tb_cl_run(cl, sp->k_pass, 1, &ls, &ls, ms, STAGE, err);
+                                   group * sizeof(cl_uint), NULL);
+            if (!s) s = tb_cl_run(cl, sp->k_pass, 1, &group, &group, ms, STAGE, err);
             if (s) return s;
             leaf_total += n;
             n = bound;

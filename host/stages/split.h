@@ -54,8 +54,8 @@ static inline double tb_split_area(const tb_split_params *p)
 /* The most nodes a pass runs as one work-group (split_pass, its count on
  * the device): a pass that may have more reads its count back first, and
  * one that has more runs as three kernels over many work-groups. At 16,384,
- * sierra_4096's passes at 1600x900 and tau 16 read back once, before the
- * last. */
+ * sierra_4096's passes at 1600x900 and tau 16 read a count back twice:
+ * before the last pass (its bound is 65,536) and after it. */
 #define TB_SPLIT_ONE_GROUP 16384
 
 typedef struct tb_split {
