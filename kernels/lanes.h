@@ -56,11 +56,30 @@ __attribute__((always_inline)) lidx tb_index_l(int W, lint u, lint v, lint live)
 }
 #endif
 
+/* The AVX-512 gather, where the kernel compiler targets it (PoCL's CPU
+ * device builds for the host's ISA and defines its feature macros): LLVM
+ * does not fuse TB_GATHER's per-lane loads and inserts into one, and they
+ * were 30% of the ray cast's samples (perf). One `vpgatherdd` for 16 lanes
+ * took 3% to 9% off the ray cast on an AVX-512 Xeon; AVX2's 8-lane gather
+ * measured no gain on Zen 3, so 8 lanes keep the portable code
+ * (bench/RESULTS.md, nineteenth and seventh blocks). The instruction
+ * sign-extends its 32-bit indices: an index i < 2^32 is given as i - 2^31
+ * from a base 2^31 elements on. TB_X86_GATHER32: the 32 bits at
+ * (char *)base + size * i for each lane. */
+#if defined(__x86_64__) && defined(__AVX512F__) && defined(TB_INDEX32) && TB_LANES == 16
+#define TB_X86_GATHER
+#define TB_X86_GATHER32(base, i, size)                                                                 \
+    __builtin_ia32_gathersiv16si((int16)(0), (const void *)((ulong)(base) + ((ulong)(size) << 31)), \
+                                 as_int16((i) ^ 0x80000000u), (ushort)0xffff, size)
+#endif
+
 /* Sample (u, v) of each lane; a lane outside `live` reads sample 0. */
 __attribute__((always_inline)) lfloat tb_gather_z(global const tb_zs *z, float zq, int W, lint u, lint v, lint live)
 {
     lidx i = tb_index_l(W, u, v, live);
-#if defined(TB_WALK_SOLID) && defined(TB_Z16)
+#if defined(TB_X86_GATHER) && !defined(TB_Z16)
+    return TB_CAT(as_float, TB_LANES)(TB_X86_GATHER32(z, i, 4));
+#elif defined(TB_WALK_SOLID) && defined(TB_Z16)
     return lto_float(TB_CAT(TB_GATHER, TB_LANES)(tb_zs, z, i)) * zq;
 #else
     return TB_ZDECN(TB_LANES, TB_CAT(TB_GATHER, TB_LANES)(tb_zs, z, i), zq);
@@ -71,12 +90,15 @@ __attribute__((always_inline)) lfloat tb_gather_z(global const tb_zs *z, float z
 /* Samples i and i + 1 of each lane, both from one 32-bit load a lane: a
  * cell's four corners in two gathers instead of four where its corners are
  * neighbours in a row (level 0 in one buffer, every level in a tile pool). The
- * gathers are most of a step's instructions: PoCL builds them lane by lane. */
+ * gathers are most of a step's instructions where PoCL builds them lane by
+ * lane (without TB_X86_GATHER). */
 __attribute__((always_inline)) void tb_gather_pairs(global const short *z, float zq, lidx i,
                                                     lfloat *h0, lfloat *h1)
 {
 #define TB_P(k) as_int(vload2(0, z + i.s##k))
-#if TB_LANES == 16
+#ifdef TB_X86_GATHER
+    lint w = TB_X86_GATHER32(z, i, 2);
+#elif TB_LANES == 16
     lint w = (lint)(TB_P(0), TB_P(1), TB_P(2), TB_P(3), TB_P(4), TB_P(5), TB_P(6), TB_P(7), TB_P(8), TB_P(9), TB_P(a),
                     TB_P(b), TB_P(c), TB_P(d), TB_P(e), TB_P(f));
 #else
