@@ -341,7 +341,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
                           global const int *levelmap, int map_w, int ltau,
                           global const tb_zs *mip, global const uint4 *levels, int nlev, float march_step,
                           float zmin, float zmax, global float *surf, global float *depth, global uint *steps,
-                          int want_surf, int one_level, float lip_u, float lip_v)
+                          int want_surf, int one_level, float lip_u, float lip_v, uint spread)
 {
 #ifdef TB_ONE_LEVEL
     /* An exact frame's own program (host/stages/raycast.c): with one_level a
@@ -355,7 +355,30 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
      * leaves out the hits' gradients (host/stages/raycast.c). */
     want_surf = 0;
 #endif
-    int px0 = TB_LANES * (int)get_global_id(0);
+#ifdef TB_COLUMN_ROWS
+    /* The work-groups in an order spread across the image for `spread`
+     * threads (1: image order): position i of the n groups casts group
+     * j = k spread + c, the k-th of class c (the groups j = c mod spread),
+     * the classes one after another, so that a run of consecutive
+     * positions, which is what PoCL deals a thread, is spread across the
+     * image (host/stages/raycast.c). Of n = q spread + r groups the first
+     * r classes hold q + 1. */
+    uint ngx = get_num_groups(0), n = ngx * get_num_groups(1), q = n / spread, r = n % spread;
+    uint i = get_group_id(0) + ngx * get_group_id(1), c, k;
+    if (i < r * (q + 1)) {
+        c = i / (q + 1);
+        k = i % (q + 1);
+    } else {
+        c = r + (i - r * (q + 1)) / q;
+        k = (i - r * (q + 1)) % q;
+    }
+    uint j = k * spread + c;
+    int gx = (int)((j % ngx) * get_local_size(0) + get_local_id(0));
+    int gy = (int)((j / ngx) * get_local_size(1) + get_local_id(1));
+#else
+    int gx = (int)get_global_id(0), gy = (int)get_global_id(1);
+#endif
+    int px0 = TB_LANES * gx;
 #ifdef TB_COLUMN_ROWS
     /* The column bound (docs/DESIGN.md): a work-item casts TB_COLUMN_ROWS
      * rows of its lanes' columns from the bottom up, and each lane starts
@@ -364,7 +387,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
      * its end where it missed, above the surface all the way (-inf: no
      * bound); b_ss where it started; b_m, b_gu, b_gv its climb and grid
      * motion per horizontal world unit. */
-    int py_top = TB_COLUMN_ROWS * (int)get_global_id(1);
+    int py_top = TB_COLUMN_ROWS * gy;
     if (px0 >= w || py_top >= h) return;
     lfloat b_s = (lfloat)(-INFINITY), b_ss = (lfloat)(0.0f), b_m = b_ss, b_gu = b_ss, b_gv = b_ss;
     float sxw = 1.0f / frame->cam.sb, syw = 1.0f / frame->cam.sf; /* world units per texel */
@@ -383,7 +406,7 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     for (int py = min(py_top + TB_COLUMN_ROWS, h) - 1; py >= py_top; py--) {
 #else
     {
-    int py = get_global_id(1);
+    int py = gy;
     if (px0 >= w || py >= h) return;
 #endif
     size_t pix0 = (size_t)py * w + px0;

@@ -30,7 +30,8 @@ static float *render_depth_step(tb_renderer *r, const tb_camera *cam, tb_method 
 
 /* A (exact, and with the default LOD) and B at both lane widths, the
  * device's and the other (raycast.h): the same image to the bit, since each
- * lane computes its own ray's walk. The other tests run the device's width
+ * lane computes its own ray's walk; and exact A with its work-groups in
+ * other orders. The other tests run the device's width
  * only. The other width walks with 64-bit sample indices (the largest
  * grids'), the device's with the 32-bit ones every grid here gets. exact_a,
  * b: the device's width, exact. */
@@ -59,6 +60,28 @@ static int check_lanes(tb_renderer *r, const tb_camera *cam, const float *exact_
         ok &= bad == 0;
         free(got);
         free(want);
+    }
+    /* Exact A's work-groups in the orders of other compute-unit counts
+     * (raycast.h's spread: 1 is image order; 3 and 7 leave remainders on
+     * this 200x112 frame's 13 groups, 40 more classes than groups). Each
+     * after a frame from another eye, so that a group cast twice and one
+     * never cast leave that frame's depths behind. */
+    int spreads[] = {1, 3, 7, 40};
+    tb_camera other_eye = *cam;
+    other_eye.eye[2] += 0.5 * hypot(cam->at[0] - cam->eye[0], cam->at[1] - cam->eye[1]);
+    for (size_t k = 0; k < sizeof spreads / sizeof spreads[0]; k++) {
+        tb_render_params p = {.method = TB_METHOD_BOXES, .tau = 16, .lod_factor = 4, .no_lod = 1, .march_step = 1,
+                              .sun = {0, 0, 1}, .spread = spreads[k]};
+        tb_render_params q = p;
+        q.spread = 0;
+        free(render_with(r, &other_eye, &q));
+        float *got = render_with(r, cam, &p);
+        size_t bad = 0;
+        for (size_t i = 0; i < n; i++) bad += memcmp(&got[i], &exact_a[i], sizeof(float)) != 0;
+        printf("%s: exact A with its work-groups spread by %d against the device's %u: %zu of %zu pixels differ\n",
+               name, spreads[k], r->cl->guided_threads, bad, n);
+        ok &= bad == 0;
+        free(got);
     }
     return ok;
 }

@@ -175,6 +175,9 @@ tb_status tb_cl_open(tb_cl *cl, const char *sel, tb_error *err)
     cl_device_type type = 0;
     clGetDeviceInfo(cl->device, CL_DEVICE_TYPE, sizeof type, &type, NULL);
     cl->cpu = (type & CL_DEVICE_TYPE_CPU) != 0;
+    cl_uint units = 0;
+    clGetDeviceInfo(cl->device, CL_DEVICE_MAX_COMPUTE_UNITS, sizeof units, &units, NULL);
+    cl->guided_threads = cl->cpu && strstr(cl->platform_name, "Portable Computing Language") && units > 0 ? units : 1;
     cl_uint width = 0; /* unknown: the narrower choice */
     clGetDeviceInfo(cl->device, CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT, sizeof width, &width, NULL);
     cl->lanes = width >= 16 ? 16 : 8;

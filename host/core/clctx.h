@@ -29,6 +29,10 @@ typedef struct tb_cl {
     cl_ulong global_mem, max_alloc, local_mem;
     size_t max_wg;
     int cpu; /* CL_DEVICE_TYPE_CPU: work-groups run one after another on a core */
+    /* PoCL's CPU device: its compute units, the threads that its scheduler
+     * hands runs of consecutive work-groups, ceil(remaining / threads) at a
+     * time (up to 32 times the threads); 1 elsewhere (host/stages/raycast.c). */
+    unsigned guided_threads;
     /* Rays a work-item of the lane walks (kernels/lanes.h) casts: 16 where
      * the device's native float vectors are 16 wide or more, else 8. */
     int lanes;

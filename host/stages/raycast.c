@@ -152,7 +152,23 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     cl_mem heights = paged ? a.pool : t->z;
     float lip_u = column ? t->lip_u : 0, lip_v = column ? t->lip_v : 0;
     int tiles_x = (w + TB_RASTER_TILE - 1) / TB_RASTER_TILE, rtile = in && in->tile_far ? TB_RASTER_TILE : 0;
-    s = tb_cl_args(k, STAGE, err, tb_walk_lanes(walk) ? 30 : 28, sizeof(cl_mem), &heights, sizeof(float), &t->zq, sizeof(cl_mem), &a.page,
+    size_t rows = column ? (size_t)tb_raycast_column_rows(cl) : 1;
+    size_t g[2] = {(size_t)(w + lanes - 1) / lanes, ((size_t)h + rows - 1) / rows};
+    size_t want[2] = {1, 16};
+    /* Under the column bound, on PoCL, the work-groups are cast in an order
+     * that spreads any run of consecutive ones across the image (kernels/
+     * raycast.cl): a 1600x900 frame has only 100 of them, and PoCL 3.1's
+     * pthread scheduler hands a thread ceil(remaining / threads)
+     * consecutive groups at a time (up to 32 times the threads; tb_cl's
+     * guided_threads): with two threads the first took the image's left
+     * half, which on the low and north views costs more than the right,
+     * while the other thread finished early. Spread, their ray casts took
+     * 13% and 21% less (bench/RESULTS.md, nineteenth block). Intel's
+     * runtime, which splits the range itself, ran 1% to 6% slower spread,
+     * and a frame of one row per work-item, whose thousands of groups PoCL
+     * deals in many runs, no faster: both keep image order. */
+    cl_uint spread = !column ? 1 : a.spread > 0 ? (cl_uint)a.spread : (cl_uint)cl->guided_threads;
+    s = tb_cl_args(k, STAGE, err, tb_walk_lanes(walk) ? 31 : 28, sizeof(cl_mem), &heights, sizeof(float), &t->zq, sizeof(cl_mem), &a.page,
                    sizeof(cl_mem), &a.plev, sizeof(int), &W, sizeof(int), &H,
                    sizeof(cl_mem), &frame, sizeof(int), &w, sizeof(int), &h, sizeof(cl_mem), &a.entry_box,
                    sizeof(cl_mem), &a.entry_t, sizeof(cl_mem), &a.tile_far, sizeof(int), &tiles_x, sizeof(int), &rtile,
@@ -161,10 +177,7 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
                    sizeof(float), &a.march_step, sizeof(float), &zmin, sizeof(float), &zmax,
                    sizeof(cl_mem), &surf,
                    sizeof(cl_mem), &rc->depth, sizeof(cl_mem), &rc->steps, sizeof(int), &want_surf,
-                   sizeof(int), &a.one_level, sizeof(float), &lip_u, sizeof(float), &lip_v);
-    size_t rows = column ? (size_t)tb_raycast_column_rows(cl) : 1;
-    size_t g[2] = {(size_t)(w + lanes - 1) / lanes, ((size_t)h + rows - 1) / rows};
-    size_t want[2] = {1, 16};
+                   sizeof(int), &a.one_level, sizeof(float), &lip_u, sizeof(float), &lip_v, sizeof(cl_uint), &spread);
     if (!s) s = tb_cl_run(cl, k, 2, g, lanes > 1 ? want : NULL, ms, STAGE, err);
     return s;
 }

@@ -76,6 +76,11 @@ typedef struct tb_raycast_inputs {
      * which otherwise get 32-bit ones (-DTB_INDEX32): the same image, for
      * the tests, so that the wide indices of the largest grids run too */
     int index64;
+    /* Under the column bound, the work-groups are cast in an order that
+     * spreads every run of consecutive ones across the image for `spread`
+     * threads (kernels/raycast.cl); 0: tb_cl's guided_threads (1: image
+     * order). The same image at any spread, for the tests. */
+    int spread;
 } tb_raycast_inputs;
 
 /* Rows of a work-item's columns under the column bound: the bottom one of

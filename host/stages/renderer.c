@@ -242,7 +242,8 @@ tb_status tb_renderer_frame(tb_renderer *r, const tb_camera *cam, const tb_rende
     tb_raycast_inputs in = {.mip = r->mip.buf, .levels = r->mip.levels, .nlevels = r->mip.nlevels,
                             .march_step = (float)p->march_step,
                             .no_surf = p->no_colour && !r->shadow.k && !r->ao.k, .no_flyover = p->no_flyover,
-                            .no_column = p->no_column, .one_level = p->no_lod, .lanes = p->lanes, .index64 = p->index64};
+                            .no_column = p->no_column, .one_level = p->no_lod, .lanes = p->lanes, .index64 = p->index64,
+                            .spread = p->spread};
     if (uses_split) {
         s = tb_split_run(r->cl, &r->split, &r->scan, &r->terrain, &r->mip, &sp, &st->split_ms, err);
         in.levelmap = r->split.levelmap;

@@ -84,6 +84,8 @@ typedef struct tb_render_params {
                              same image); 0: the device's choice (raycast.h) */
     int index64;          /* 64-bit sample indices in the walks of A and B wherever (the
                              same image; for the tests, raycast.h) */
+    int spread;           /* the order of a one-level frame's work-groups (raycast.h);
+                             0: the device's (the same image; for the tests) */
 } tb_render_params;
 
 /* Timings of one frame: wall time from the first enqueue to the finished
