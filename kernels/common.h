@@ -350,4 +350,28 @@ __attribute__((always_inline)) int tb_leave_node(tb_exit e, float3 o, float3 d, 
     return 1;
 }
 
+/* The work-group (gx, gy) that this one casts, in an order that spreads
+ * any run of consecutive groups across the NDRange for `spread` threads
+ * (1: itself): linear position i takes the k-th group of class c (the
+ * groups j = c mod spread), the classes one after another; of n = q spread
+ * + r groups the first r classes hold q + 1. PoCL's pthread scheduler hands
+ * a thread ceil(remaining / threads) consecutive groups at a time, half of
+ * a small kernel's at its first call with two threads, so in image order
+ * one thread took half the image and the kernel lasted as long as that
+ * half's work (host/core/clctx.h, guided_threads). */
+__attribute__((always_inline)) int2 tb_spread_group(uint spread)
+{
+    uint ngx = get_num_groups(0), n = ngx * get_num_groups(1), q = n / spread, r = n % spread;
+    uint i = get_group_id(0) + ngx * get_group_id(1), c, k;
+    if (i < r * (q + 1)) {
+        c = i / (q + 1);
+        k = i % (q + 1);
+    } else {
+        c = r + (i - r * (q + 1)) / q;
+        k = (i - r * (q + 1)) % q;
+    }
+    uint j = k * spread + c;
+    return (int2)((int)(j % ngx), (int)(j / ngx));
+}
+
 #endif

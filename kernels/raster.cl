@@ -186,9 +186,9 @@ constant uint tb_sort_gaps[10] = {3937, 1750, 701, 301, 132, 57, 23, 10, 4, 1};
 
 kernel void raster_sort(global const uint *row_offset, int tiles_y, int tiles_x, global ulong *row_list, uint cap,
                         global const int4 *box_rect, global const uint *box_far, global uint *tile_count,
-                        global uint *tile_far)
+                        global uint *tile_far, uint spread)
 {
-    int ty = get_global_id(0);
+    int ty = tb_spread_group(spread).x * (int)get_local_size(0) + (int)get_local_id(0); /* common.h */
     if (ty >= tiles_y) return;
     /* rows that did not fit the list (cap): a void pass, run again */
     uint b0 = min(row_offset[ty], cap), n = min(row_offset[ty + 1], cap) - b0;
@@ -221,9 +221,9 @@ kernel void raster_sort(global const uint *row_offset, int tiles_y, int tiles_x,
 /* Each row's sorted list expanded into its tiles' lists, in its order. */
 kernel void raster_expand(global const uint *row_offset, int tiles_y, int tiles_x, global const ulong *row_list,
                           global const int4 *box_rect, global const uint *tile_offset, global uint *tile_cursor,
-                          global ulong *tile_list)
+                          global ulong *tile_list, uint spread)
 {
-    int ty = get_global_id(0);
+    int ty = tb_spread_group(spread).x * (int)get_local_size(0) + (int)get_local_id(0); /* common.h */
     if (ty >= tiles_y) return;
     uint b0 = row_offset[ty], n = row_offset[ty + 1] - b0;
     global const ulong *L = row_list + b0;

@@ -356,25 +356,11 @@ kernel void raycast_lanes(global const tb_zs *z, float zq, global const int *pag
     want_surf = 0;
 #endif
 #ifdef TB_COLUMN_ROWS
-    /* The work-groups in an order spread across the image for `spread`
-     * threads (1: image order): position i of the n groups casts group
-     * j = k spread + c, the k-th of class c (the groups j = c mod spread),
-     * the classes one after another, so that a run of consecutive
-     * positions, which is what PoCL deals a thread, is spread across the
-     * image (host/stages/raycast.c). Of n = q spread + r groups the first
-     * r classes hold q + 1. */
-    uint ngx = get_num_groups(0), n = ngx * get_num_groups(1), q = n / spread, r = n % spread;
-    uint i = get_group_id(0) + ngx * get_group_id(1), c, k;
-    if (i < r * (q + 1)) {
-        c = i / (q + 1);
-        k = i % (q + 1);
-    } else {
-        c = r + (i - r * (q + 1)) / q;
-        k = (i - r * (q + 1)) % q;
-    }
-    uint j = k * spread + c;
-    int gx = (int)((j % ngx) * get_local_size(0) + get_local_id(0));
-    int gy = (int)((j / ngx) * get_local_size(1) + get_local_id(1));
+    /* the groups in an order spread across the image (common.h; host/
+     * stages/raycast.c says where) */
+    int2 sg = tb_spread_group(spread);
+    int gx = sg.x * (int)get_local_size(0) + (int)get_local_id(0);
+    int gy = sg.y * (int)get_local_size(1) + (int)get_local_id(1);
 #else
     int gx = (int)get_global_id(0), gy = (int)get_global_id(1);
 #endif

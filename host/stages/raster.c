@@ -82,6 +82,15 @@ static tb_status raster_pass(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes
      * idle (and Intel's runtime runs a group's work-items in SIMD lanes,
      * each waiting for the longest row). */
     size_t row_wg = cl->cpu ? 1 : 64;
+    /* The rows in an order spread across the frame where the implementation
+     * hands a thread runs of consecutive groups (tb_cl's guided_threads):
+     * the horizon's rows, most of the entries, lie in one half of the
+     * image, which went to one thread. Spread, raster_sort took 30% to 40%
+     * less and raster_expand about as much (bench/RESULTS.md, nineteenth
+     * block); raster_resolve's thousands of tiles gained nothing. */
+    cl_uint spread = (cl_uint)cl->guided_threads;
+    if (!s) s = tb_cl_args_at(ra->k_sort, STAGE, err, 9, 1, sizeof(cl_uint), &spread);
+    if (!s) s = tb_cl_args_at(ra->k_expand, STAGE, err, 8, 1, sizeof(cl_uint), &spread);
     if (!s) s = tb_cl_args(ra->k_sort, STAGE, err, 9, sizeof(cl_mem), &ra->row_count, sizeof(int), &ty,
                            sizeof(int), &tx, sizeof(cl_mem), &ra->row_list, sizeof(cl_uint), &cap,
                            sizeof(cl_mem), &ra->box_rect,
