@@ -31,7 +31,10 @@ typedef struct tb_cl {
     int cpu; /* CL_DEVICE_TYPE_CPU: work-groups run one after another on a core */
     /* PoCL's CPU device: its compute units, the threads that its scheduler
      * hands runs of consecutive work-groups, ceil(remaining / threads) at a
-     * time (up to 32 times the threads); 1 elsewhere (host/stages/raycast.c). */
+     * time (up to 32 times the threads), for the spread order of the
+     * kernels with few groups (kernels/common.h, tb_spread_group); 1
+     * elsewhere: Intel's runtime, which splits the range itself, ran 1% to
+     * 6% slower spread. */
     unsigned guided_threads;
     /* Rays a work-item of the lane walks (kernels/lanes.h) casts: 16 where
      * the device's native float vectors are 16 wide or more, else 8. */

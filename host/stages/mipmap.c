@@ -107,14 +107,13 @@ tb_status tb_mipmap_write_level(tb_cl *cl, tb_mipmap *mm, const tb_terrain *t, i
     if (first > size || count > size - first)
         return tb_fail(err, TB_EUSAGE, "%s: values %zu to %zu are outside level %d's %zu", STAGE, first,
                        first + count, k, size);
-    size_t n = count;
     /* In chunks: a level of a huge DEM never sits in host memory twice. */
-    size_t chunk = n < ((size_t)1 << 20) ? n : (size_t)1 << 20;
+    size_t chunk = count < ((size_t)1 << 20) ? count : (size_t)1 << 20;
     unsigned char *host = malloc(chunk * each);
     if (!host) return tb_fail(err, TB_ENOMEM, "%s: cannot allocate %zu values", STAGE, chunk);
     tb_status s = TB_OK;
-    for (size_t at = 0; at < n && !s; at += chunk) {
-        size_t m = n - at < chunk ? n - at : chunk;
+    for (size_t at = 0; at < count && !s; at += chunk) {
+        size_t m = count - at < chunk ? count - at : chunk;
         for (size_t i = 0; i < m; i++) {
             float v = raw[at + i];
             /* -inf (a void node) is the stored nodata: what mip_base leaves there. */

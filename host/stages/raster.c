@@ -82,20 +82,17 @@ static tb_status raster_pass(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes
      * idle (and Intel's runtime runs a group's work-items in SIMD lanes,
      * each waiting for the longest row). */
     size_t row_wg = cl->cpu ? 1 : 64;
-    /* The rows in an order spread across the frame where the implementation
-     * hands a thread runs of consecutive groups (tb_cl's guided_threads):
-     * the horizon's rows, most of the entries, lie in one half of the
-     * image, which went to one thread. Spread, raster_sort took 30% to 40%
+    /* The rows in the spread order (kernels/common.h, tb_spread_group): the
+     * horizon's rows, most of the entries, lie in one half of the image,
+     * which PoCL handed to one thread. Spread, raster_sort took 30% to 40%
      * less and raster_expand about as much (bench/RESULTS.md, nineteenth
      * block); raster_resolve's thousands of tiles gained nothing. */
     cl_uint spread = (cl_uint)cl->guided_threads;
-    if (!s) s = tb_cl_args_at(ra->k_sort, STAGE, err, 9, 1, sizeof(cl_uint), &spread);
-    if (!s) s = tb_cl_args_at(ra->k_expand, STAGE, err, 8, 1, sizeof(cl_uint), &spread);
-    if (!s) s = tb_cl_args(ra->k_sort, STAGE, err, 9, sizeof(cl_mem), &ra->row_count, sizeof(int), &ty,
+    if (!s) s = tb_cl_args(ra->k_sort, STAGE, err, 10, sizeof(cl_mem), &ra->row_count, sizeof(int), &ty,
                            sizeof(int), &tx, sizeof(cl_mem), &ra->row_list, sizeof(cl_uint), &cap,
                            sizeof(cl_mem), &ra->box_rect,
                            sizeof(cl_mem), &ra->box_far, sizeof(cl_mem), &ra->tile_count, sizeof(cl_mem),
-                           &ra->tile_far);
+                           &ra->tile_far, sizeof(cl_uint), &spread);
     if (!s) s = tb_cl_run(cl, ra->k_sort, 1, &nrows, &row_wg, ms, STAGE, err);
     /* Tile counts become offsets in place; tile_count[ntiles] is then the total. */
     if (!s) s = tb_scan_run(cl, sc, ra->tile_count, ra->tile_count, ntiles, ntiles + 1, ms, err);
@@ -107,10 +104,10 @@ static tb_status raster_pass(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes
     if (*row_total > cap) return TB_OK; /* void: the caller grows the rows' list and runs it again */
     s = tb_cl_reserve(cl, &ra->tile_list, &ra->tile_list_cap, (size_t)(total ? total : 1) * sizeof(cl_ulong), STAGE,
                       err);
-    if (!s) s = tb_cl_args(ra->k_expand, STAGE, err, 8, sizeof(cl_mem), &ra->row_count, sizeof(int), &ty,
+    if (!s) s = tb_cl_args(ra->k_expand, STAGE, err, 9, sizeof(cl_mem), &ra->row_count, sizeof(int), &ty,
                            sizeof(int), &tx, sizeof(cl_mem), &ra->row_list, sizeof(cl_mem), &ra->box_rect,
                            sizeof(cl_mem), &ra->tile_count, sizeof(cl_mem), &ra->tile_cursor, sizeof(cl_mem),
-                           &ra->tile_list);
+                           &ra->tile_list, sizeof(cl_uint), &spread);
     if (!s) s = tb_cl_run(cl, ra->k_expand, 1, &nrows, &row_wg, ms, STAGE, err);
     cl_mem counts = count_levels ? ra->level_count : ra->entry_t; /* not written without count_levels */
     if (!s) s = tb_cl_args(ra->k_resolve, STAGE, err, 12, sizeof(cl_mem), &boxes, sizeof(cl_mem), &ra->box_rect,

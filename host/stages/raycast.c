@@ -155,18 +155,14 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     size_t rows = column ? (size_t)tb_raycast_column_rows(cl) : 1;
     size_t g[2] = {(size_t)(w + lanes - 1) / lanes, ((size_t)h + rows - 1) / rows};
     size_t want[2] = {1, 16};
-    /* Under the column bound, on PoCL, the work-groups are cast in an order
-     * that spreads any run of consecutive ones across the image (kernels/
-     * raycast.cl): a 1600x900 frame has only 100 of them, and PoCL 3.1's
-     * pthread scheduler hands a thread ceil(remaining / threads)
-     * consecutive groups at a time (up to 32 times the threads; tb_cl's
-     * guided_threads): with two threads the first took the image's left
-     * half, which on the low and north views costs more than the right,
-     * while the other thread finished early. Spread, their ray casts took
-     * 13% and 21% less (bench/RESULTS.md, nineteenth block). Intel's
-     * runtime, which splits the range itself, ran 1% to 6% slower spread,
-     * and a frame of one row per work-item, whose thousands of groups PoCL
-     * deals in many runs, no faster: both keep image order. */
+    /* Under the column bound the work-groups go in the spread order
+     * (kernels/common.h, tb_spread_group): a 1600x900 frame has only 100 of
+     * them, and in image order PoCL handed one of two threads the image's
+     * left half, which on the low and north views costs more than the
+     * right. Spread, their ray casts took 13% and 21% less (bench/
+     * RESULTS.md, nineteenth block). Elsewhere (guided_threads 1) and for a
+     * frame of one row per work-item, thousands of groups, image order,
+     * which measured no worse. */
     cl_uint spread = !column ? 1 : a.spread > 0 ? (cl_uint)a.spread : (cl_uint)cl->guided_threads;
     s = tb_cl_args(k, STAGE, err, tb_walk_lanes(walk) ? 31 : 28, sizeof(cl_mem), &heights, sizeof(float), &t->zq, sizeof(cl_mem), &a.page,
                    sizeof(cl_mem), &a.plev, sizeof(int), &W, sizeof(int), &H,
