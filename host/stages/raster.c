@@ -115,8 +115,17 @@ static tb_status raster_pass(tb_cl *cl, tb_raster *ra, tb_scan *sc, cl_mem boxes
                            sizeof(int), &w, sizeof(int), &h, sizeof(int), &tx, sizeof(cl_mem), &ra->tile_count,
                            sizeof(cl_mem), &ra->tile_list, sizeof(cl_mem), &ra->entry_box,
                            sizeof(cl_mem), &ra->entry_t, sizeof(int), &count_levels, sizeof(cl_mem), &counts);
-    /* raster_resolve: a work-item per 16 pixels of a row; a group per tile. */
+    /* raster_resolve: a work-item per 16 pixels of a row; a group per tile,
+     * whose rows share its list. On a CPU a group is instead an image row's
+     * work-items, in as few groups of up to 64 as hold it: Intel's runtime
+     * pays each of a frame's 5,700 tile groups its set-up, 0.8 ms a frame
+     * (bench/RESULTS.md, twentieth block). */
     size_t g[2] = {(size_t)(w + 15) / 16, (size_t)h}, want[2] = {TB_RASTER_TILE / 16, TB_RASTER_TILE};
+    if (cl->cpu) {
+        size_t n = (g[0] + 63) / 64;
+        want[0] = (g[0] + n - 1) / n;
+        want[1] = 1;
+    }
     if (!s) s = tb_cl_run(cl, ra->k_resolve, 2, g, want, ms, STAGE, err);
     return s;
 fail:
