@@ -155,12 +155,14 @@ tb_status tb_raycast_run(tb_cl *cl, tb_raycast *rc, tb_walk walk, const tb_terra
     size_t rows = column ? (size_t)tb_raycast_column_rows(cl) : 1;
     size_t g[2] = {(size_t)(w + lanes - 1) / lanes, ((size_t)h + rows - 1) / rows};
     /* Under the column bound a work-group is a column of 16 work-items (64
-     * rows each). A frame of one row per work-item has thousands of groups,
-     * and on a CPU each group costs the runtime its set-up: there a group is
-     * a row of 32 work-items (512 pixels) instead of a 16 x 16-pixel tile
-     * (bench/RESULTS.md, twentieth block). */
+     * rows each). A box frame of one row per work-item has thousands of
+     * groups of short walks, and on a CPU each group costs the runtime its
+     * set-up: there a group is a row of 32 work-items (512 pixels) instead
+     * of a 16 x 16-pixel tile. B's long walks keep the tile, whose rays
+     * share cache lines (rows: 24% slower on PoCL; bench/RESULTS.md,
+     * twentieth block). */
     size_t want[2] = {1, 16};
-    if (!column && cl->cpu) want[0] = 32, want[1] = 1;
+    if (walk == TB_WALK_BOXES && !column && cl->cpu) want[0] = 32, want[1] = 1;
     /* Under the column bound the work-groups go in the spread order
      * (kernels/common.h, tb_spread_group): a 1600x900 frame has only 100 of
      * them, and in image order PoCL handed one of two threads the image's
