@@ -176,14 +176,18 @@ expect 2 "--frame-range goes with --path"    -- render --frame-range 0:1 "${smal
 expect 0 "" -- render --path "$tmp/ok.path" --frames 7 -o "$tmp/whole" "${small[@]}"
 if command -v parallel >/dev/null; then
     parallel --halt now,fail=1 -j2 "$tb" render --path "$tmp/ok.path" --frames 7 -o "$tmp/sliced" "${small[@]}" \
-        --frame-range {} ::: 0:2 3:3 4: 2>/dev/null
+        --frame-range {} ::: 0:2 3:3 4: 2>"$tmp/parallel.err"
     rc=$?
-    same_files() { for f in "$1"/*; do cmp -s "$f" "$2/$(basename "$f")" || return 1; done; }
+    differing() { for f in "$1"/*; do cmp -s "$f" "$2/$(basename "$f")" || printf '%s ' "$(basename "$f")"; done; }
+    diff_files=$(differing "$tmp/whole" "$tmp/sliced")
     if [ $rc -eq 0 ] && [ "$(ls "$tmp/sliced")" = "$(ls "$tmp/whole")" ] && whole=("$tmp"/whole/*) && [ ${#whole[@]} -eq 7 ] &&
-       same_files "$tmp/whole" "$tmp/sliced"; then
+       [ -z "$diff_files" ]; then
         pass=$((pass + 1))
     else
-        fail=$((fail + 1)); echo "FAIL: --frame-range slices through GNU parallel differ from the whole run"
+        fail=$((fail + 1))
+        echo "FAIL: --frame-range slices through GNU parallel differ from the whole run: status $rc," \
+             "whole: $(ls "$tmp/whole" | tr '\n' ' '), sliced: $(ls "$tmp/sliced" | tr '\n' ' '), differing: ${diff_files:-none};" \
+             "stderr: $(head -c 600 "$tmp/parallel.err")"
     fi
 else
     fail=$((fail + 1)); echo "FAIL: GNU parallel not installed (scripts/install-deps.sh installs it)"
